@@ -1,0 +1,40 @@
+# Two commands: `make run` (set-up if needed, then the main job) and
+# `make test` (set-up if needed, then the whole test suite). Set-up creates
+# .venv/ with every Python dependency pinned and builds the plugin into build/.
+
+PYTHON3 ?= python3
+VENV    := .venv
+PY      := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed
+PLUGIN  := build/rarefiedplugin.so
+OUT     ?= OUT
+PYTEST_ARGS ?=
+
+.PHONY: all setup run test clean
+
+all: setup
+
+setup: $(STAMP) $(PLUGIN)
+
+$(STAMP): requirements.txt requirements.lock pyproject.toml
+	test -x $(PY) || $(PYTHON3) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements.txt -c requirements.lock
+	$(VENV)/bin/pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps -e .
+	touch $@
+
+$(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
+	cmake -S . -B build -DPython_EXECUTABLE=$(abspath $(PY)) -DCMAKE_BUILD_TYPE=Release > build.log 2>&1 || (cat build.log; exit 1)
+	cmake --build build -j 2 >> build.log 2>&1 || (cat build.log; exit 1)
+	@echo "built $(PLUGIN)"
+
+run: setup
+	mkdir -p $(OUT)/example
+	cd $(OUT)/example && $(abspath $(VENV))/bin/lmp -in $(abspath examples/in.paper_box) -log log.lammps -echo none -screen none
+	@grep -A8 "^ *Step" $(OUT)/example/log.lammps | head -8
+	@echo "results: $(OUT)/example/log.lammps"
+
+test: setup
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+clean:
+	rm -rf build build.log

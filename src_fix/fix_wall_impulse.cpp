@@ -1,0 +1,248 @@
+/* ----------------------------------------------------------------------
+   Fix wall/impulse. See fix_wall_impulse.h and doc/fix_wall_impulse.md.
+------------------------------------------------------------------------- */
+
+#include "fix_wall_impulse.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "update.h"
+
+#include <cmath>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+static const char *const FACE_NAMES[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zhi"};
+
+/* ----------------------------------------------------------------------
+   fix ID group wall/impulse face coord [face coord ...]
+------------------------------------------------------------------------- */
+
+FixWallImpulse::FixWallImpulse(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), total_step(-1), time_origin(0.0)
+{
+  if (narg < 5)
+    error->all(FLERR,
+               "Fix wall/impulse needs at least one face and its coordinate: "
+               "fix ID group wall/impulse face coord [face coord ...]");
+
+  int seen[6] = {0, 0, 0, 0, 0, 0};
+  int iarg = 3;
+  while (iarg < narg) {
+    int which = -1;
+    for (int n = 0; n < 6; n++)
+      if (strcmp(arg[iarg], FACE_NAMES[n]) == 0) which = n;
+    if (which < 0)
+      error->all(FLERR, "Unknown fix wall/impulse face: {} (allowed: xlo xhi ylo yhi zlo zhi)",
+                 arg[iarg]);
+    if (iarg + 2 > narg)
+      error->all(FLERR, "Fix wall/impulse face {} needs a coordinate or EDGE", arg[iarg]);
+    if (seen[which]) error->all(FLERR, "Fix wall/impulse face {} given twice", arg[iarg]);
+    seen[which] = 1;
+
+    Face face;
+    face.dim = which / 2;
+    face.side = (which % 2) ? 1 : -1;
+    if (face.dim == 2 && domain->dimension == 2)
+      error->all(FLERR, "Fix wall/impulse cannot use face {} in a 2d simulation", arg[iarg]);
+    if (domain->periodicity[face.dim])
+      error->all(FLERR, "Fix wall/impulse cannot be used in periodic dimension {}",
+                 "xyz"[face.dim]);
+
+    if (strcmp(arg[iarg + 1], "EDGE") == 0)
+      face.coord = (face.side < 0) ? domain->boxlo[face.dim] : domain->boxhi[face.dim];
+    else
+      face.coord = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+    face.area = 0.0;
+    faces.push_back(face);
+    iarg += 2;
+  }
+
+  const int nface = faces.size();
+  impulse.assign(nface, 0.0);
+  hits.assign(nface, 0.0);
+  total.assign(2 * nface, 0.0);
+
+  vector_flag = 1;
+  size_vector = 3 * nface;
+  global_freq = 1;
+  // impulse and hits are extensive, the running pressure is intensive
+  extvector = -1;
+  extlist = new int[size_vector];
+  for (int w = 0; w < nface; w++) {
+    extlist[3 * w] = 1;
+    extlist[3 * w + 1] = 1;
+    extlist[3 * w + 2] = 0;
+  }
+  restart_global = 1;
+
+  time_origin = elapsed_time();
+}
+
+/* ---------------------------------------------------------------------- */
+
+FixWallImpulse::~FixWallImpulse()
+{
+  delete[] extlist;
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixWallImpulse::setmask()
+{
+  return POST_INTEGRATE;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixWallImpulse::init()
+{
+  // face length (2d) or area (3d): the box extent along the other dimensions
+  for (auto &face : faces) {
+    double area = 1.0;
+    for (int d = 0; d < domain->dimension; d++)
+      if (d != face.dim) area *= domain->prd[d];
+    face.area = area;
+  }
+}
+
+/* ----------------------------------------------------------------------
+   reflect like fix wall/reflect, but at the face offset by the radius, and
+   count the impulse: the half-step velocity of velocity Verlet is reversed,
+   so momentum balance holds exactly (DESIGN.md section 2)
+------------------------------------------------------------------------- */
+
+void FixWallImpulse::post_integrate()
+{
+  double **x = atom->x;
+  double **v = atom->v;
+  double *radius = atom->radius;
+  double *rmass = atom->rmass;
+  double *mass = atom->mass;
+  int *type = atom->type;
+  int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+
+  for (std::size_t w = 0; w < faces.size(); w++) {
+    const int dim = faces[w].dim;
+    const double coord = faces[w].coord;
+    double sum_impulse = 0.0;
+    double sum_hits = 0.0;
+
+    for (int i = 0; i < nlocal; i++) {
+      if (!(mask[i] & groupbit)) continue;
+      const double rad = radius ? radius[i] : 0.0;
+      const double m = rmass ? rmass[i] : mass[type[i]];
+      if (faces[w].side < 0) {
+        const double contact = coord + rad;
+        if (x[i][dim] < contact) {
+          x[i][dim] = contact + (contact - x[i][dim]);
+          sum_impulse += 2.0 * m * fabs(v[i][dim]);
+          sum_hits += 1.0;
+          v[i][dim] = -v[i][dim];
+        }
+      } else {
+        const double contact = coord - rad;
+        if (x[i][dim] > contact) {
+          x[i][dim] = contact - (x[i][dim] - contact);
+          sum_impulse += 2.0 * m * fabs(v[i][dim]);
+          sum_hits += 1.0;
+          v[i][dim] = -v[i][dim];
+        }
+      }
+    }
+    impulse[w] += sum_impulse;
+    hits[w] += sum_hits;
+  }
+  total_step = -1;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixWallImpulse::elapsed_time() const
+{
+  return update->atime + (double) (update->ntimestep - update->atimestep) * update->dt;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixWallImpulse::sum_over_ranks()
+{
+  const int nface = faces.size();
+  std::vector<double> local(2 * nface);
+  for (int w = 0; w < nface; w++) {
+    local[2 * w] = impulse[w];
+    local[2 * w + 1] = hits[w];
+  }
+  MPI_Allreduce(local.data(), total.data(), 2 * nface, MPI_DOUBLE, MPI_SUM, world);
+  total_step = update->ntimestep;
+}
+
+/* ----------------------------------------------------------------------
+   3 values per face, in the order given: impulse, hits, running pressure
+------------------------------------------------------------------------- */
+
+double FixWallImpulse::compute_vector(int n)
+{
+  if (total_step != update->ntimestep) sum_over_ranks();
+  const int w = n / 3;
+  const int which = n % 3;
+  if (which == 0) return total[2 * w];
+  if (which == 1) return total[2 * w + 1];
+
+  double area = faces[w].area;
+  if (area <= 0.0) {
+    area = 1.0;
+    for (int d = 0; d < domain->dimension; d++)
+      if (d != faces[w].dim) area *= domain->prd[d];
+  }
+  const double duration = elapsed_time() - time_origin;
+  if (duration <= 0.0) return 0.0;
+  return total[2 * w] / (area * duration);
+}
+
+/* ----------------------------------------------------------------------
+   global restart: time origin, then impulse and hits per face summed over
+   ranks (called on all ranks)
+------------------------------------------------------------------------- */
+
+void FixWallImpulse::write_restart(FILE *fp)
+{
+  const int nface = faces.size();
+  sum_over_ranks();
+  if (comm->me == 0) {
+    std::vector<double> list;
+    list.push_back(nface);
+    list.push_back(time_origin);
+    for (int w = 0; w < nface; w++) {
+      list.push_back(total[2 * w]);
+      list.push_back(total[2 * w + 1]);
+    }
+    int size = list.size() * sizeof(double);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(list.data(), sizeof(double), list.size(), fp);
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixWallImpulse::restart(char *buf)
+{
+  auto *list = (double *) buf;
+  const int nface = static_cast<int>(list[0]);
+  if (nface != (int) faces.size())
+    error->all(FLERR,
+               "Fix wall/impulse {} was restarted with {} faces, but the restart file has {}", id,
+               faces.size(), nface);
+  time_origin = list[1];
+  // the totals live on rank 0 only, so that the sum over ranks stays right
+  for (int w = 0; w < nface; w++) {
+    impulse[w] = (comm->me == 0) ? list[2 + 2 * w] : 0.0;
+    hits[w] = (comm->me == 0) ? list[3 + 2 * w] : 0.0;
+  }
+  total_step = -1;
+}

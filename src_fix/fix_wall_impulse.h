@@ -1,0 +1,54 @@
+/* -*- c++ -*- ----------------------------------------------------------
+   Fix wall/impulse: specular, elastic walls that count the impulse 2 m |v_n|
+   of every hit, and report the running pressure I_w / (A_w (t - t0)) of each
+   face (paper, "Numerical analysis"). Documentation: doc/fix_wall_impulse.md
+------------------------------------------------------------------------- */
+
+#ifdef FIX_CLASS
+// clang-format off
+FixStyle(wall/impulse,FixWallImpulse);
+// clang-format on
+#else
+
+#ifndef LMP_FIX_WALL_IMPULSE_H
+#define LMP_FIX_WALL_IMPULSE_H
+
+#include "fix.h"
+
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixWallImpulse : public Fix {
+ public:
+  FixWallImpulse(class LAMMPS *, int, char **);
+  ~FixWallImpulse() override;
+  int setmask() override;
+  void init() override;
+  void post_integrate() override;
+  double compute_vector(int) override;
+  void write_restart(FILE *) override;
+  void restart(char *) override;
+
+ protected:
+  struct Face {
+    int dim;         // 0, 1, 2 for x, y, z
+    int side;        // -1 lower face (particles kept above), +1 upper face
+    double coord;    // wall position
+    double area;     // face length (2d) or area (3d), from the box extent
+  };
+  std::vector<Face> faces;
+  std::vector<double> impulse;    // accumulated 2 m |v_n| on this rank, per face
+  std::vector<double> hits;       // number of hits on this rank, per face
+  std::vector<double> total;      // impulse and hits summed over ranks
+  bigint total_step;              // step at which total was last summed
+  double time_origin;             // simulated time when the fix was defined
+
+  double elapsed_time() const;
+  void sum_over_ranks();
+};
+
+}    // namespace LAMMPS_NS
+
+#endif
+#endif

@@ -1,0 +1,413 @@
+/* ----------------------------------------------------------------------
+   Pair style harmonic/stochastic. See pair_harmonic_stochastic.h and
+   doc/pair_harmonic_stochastic.md.
+------------------------------------------------------------------------- */
+
+#include "pair_harmonic_stochastic.h"
+
+#include "fix_stochastic_encounters.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "error.h"
+#include "force.h"
+#include "memory.h"
+#include "modify.h"
+#include "neigh_list.h"
+#include "neighbor.h"
+#include "update.h"
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+
+namespace {
+
+// SplitMix64 finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mixer
+inline uint64_t mix64(uint64_t x)
+{
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// uniform in [0, 1) from the top 53 bits
+inline double unit_double(uint64_t x)
+{
+  return (double) (x >> 11) * (1.0 / 9007199254740992.0);
+}
+
+const Encounter *find_encounter(const std::vector<Encounter> &list, tagint partner)
+{
+  for (const auto &e : list)
+    if (e.partner == partner) return &e;
+  return nullptr;
+}
+
+}    // namespace
+
+/* ---------------------------------------------------------------------- */
+
+PairHarmonicStochastic::PairHarmonicStochastic(LAMMPS *lmp) :
+    Pair(lmp), ci(0.0), seed(0), vicinity(2.0), k(nullptr), maxrad(nullptr),
+    fix_id("HARMONIC_STOCHASTIC_ENCOUNTERS"), fix_encounters(nullptr)
+{
+  single_enable = 0;
+  restartinfo = 1;
+  finitecutflag = 1;
+  // pairs with a ghost atom are computed on both owning ranks (half list,
+  // newton off) so each rank updates the encounter state of its own atoms;
+  // the virial therefore cannot come from fdotr over owned + ghost atoms
+  no_virial_fdotr_compute = 1;
+
+  nextra = FixStochasticEncounters::NCOUNT;
+  pvector = new double[nextra];
+  for (int n = 0; n < nextra; n++) pvector[n] = 0.0;
+}
+
+/* ---------------------------------------------------------------------- */
+
+PairHarmonicStochastic::~PairHarmonicStochastic()
+{
+  delete[] pvector;
+  if (modify->nfix && modify->get_fix_by_id(fix_id)) modify->delete_fix(fix_id);
+
+  if (allocated) {
+    memory->destroy(setflag);
+    memory->destroy(cutsq);
+    memory->destroy(k);
+    memory->destroy(maxrad);
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+bool PairHarmonicStochastic::draw_interaction(tagint a, tagint b, bigint begin) const
+{
+  const uint64_t lo = (uint64_t) (a < b ? a : b);
+  const uint64_t hi = (uint64_t) (a < b ? b : a);
+  uint64_t h = mix64((uint64_t) seed);
+  h = mix64(h ^ lo);
+  h = mix64(h ^ hi);
+  h = mix64(h ^ (uint64_t) begin);
+  // one die per particle of the pair (paper, "Numerical analysis")
+  const double u_first = unit_double(mix64(h ^ 1ULL));
+  const double u_second = unit_double(mix64(h ^ 2ULL));
+  return (u_first < ci) && (u_second < ci);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::compute(int eflag, int vflag)
+{
+  ev_init(eflag, vflag);
+
+  double **x = atom->x;
+  double **f = atom->f;
+  double *radius = atom->radius;
+  int *type = atom->type;
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const bigint step = update->ntimestep;
+
+  auto &current = fix_encounters->encounters;
+  double *count = fix_encounters->count;
+  if ((int) fresh.size() < nlocal) fresh.resize(nlocal);
+  for (int i = 0; i < nlocal; i++) fresh[i].clear();
+
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  const int *numneigh = list->numneigh;
+  int **firstneigh = list->firstneigh;
+
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    const double xtmp = x[i][0];
+    const double ytmp = x[i][1];
+    const double ztmp = x[i][2];
+    const double radi = radius[i];
+    const tagint tagi = tag[i];
+    const int itype = type[i];
+    const int *jlist = firstneigh[i];
+    const int jnum = numneigh[i];
+
+    for (int jj = 0; jj < jnum; jj++) {
+      const int j = jlist[jj] & NEIGHMASK;
+      const double delx = xtmp - x[j][0];
+      const double dely = ytmp - x[j][1];
+      const double delz = ztmp - x[j][2];
+      const double rsq = delx * delx + dely * dely + delz * delz;
+      const double radsum = radi + radius[j];
+      const double reach = vicinity * radsum;
+      if (rsq >= reach * reach) continue;
+
+      // inside the vicinity: continue the current encounter or begin one
+      const tagint tagj = tag[j];
+      const Encounter *known = find_encounter(current[i], tagj);
+      Encounter e;
+      if (known) {
+        e = *known;
+      } else {
+        e.begin = step;
+        const bool overlapped = rsq < radsum * radsum;
+        if (!draw_interaction(tagi, tagj, step))
+          e.decision = ENCOUNTER_PASS;
+        else
+          e.decision = overlapped ? ENCOUNTER_OVERLAPPED : ENCOUNTER_INTERACT;
+        // a pair with a ghost atom is seen on two ranks: count it where the
+        // smaller ID is owned
+        if (j < nlocal || tagi < tagj) {
+          count[FixStochasticEncounters::BEGUN] += 1.0;
+          if (e.decision != ENCOUNTER_PASS) count[FixStochasticEncounters::INTERACTING] += 1.0;
+          if (e.decision == ENCOUNTER_OVERLAPPED) count[FixStochasticEncounters::OVERLAPPED] += 1.0;
+        }
+      }
+      e.partner = tagj;
+      fresh[i].push_back(e);
+      if (j < nlocal) {
+        e.partner = tagi;
+        fresh[j].push_back(e);
+      }
+
+      // contact force (paper, eq. springfrommd): k (r_i + r_j - r) along n_ij
+      if (e.decision != ENCOUNTER_INTERACT || rsq >= radsum * radsum || rsq == 0.0) continue;
+      const double r = sqrt(rsq);
+      const double kij = k[itype][type[j]];
+      const double fpair = kij * (radsum - r) / r;
+
+      f[i][0] += delx * fpair;
+      f[i][1] += dely * fpair;
+      f[i][2] += delz * fpair;
+      if (j < nlocal) {
+        f[j][0] -= delx * fpair;
+        f[j][1] -= dely * fpair;
+        f[j][2] -= delz * fpair;
+      }
+
+      double evdwl = 0.0;
+      if (eflag) evdwl = 0.5 * kij * (radsum - r) * (radsum - r);
+      if (evflag) ev_tally(i, j, nlocal, 0, evdwl, 0.0, fpair, delx, dely, delz);
+    }
+  }
+
+  // encounters not seen this step have ended: the fresh lists replace the old
+  int most = 0;
+  for (int i = 0; i < nlocal; i++) {
+    current[i].swap(fresh[i]);
+    if ((int) current[i].size() > most) most = current[i].size();
+  }
+  fix_encounters->note_partner_count(most);
+
+  for (int n = 0; n < nextra; n++) pvector[n] = count[n];
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::allocate()
+{
+  allocated = 1;
+  const int np1 = atom->ntypes + 1;
+
+  memory->create(setflag, np1, np1, "pair:setflag");
+  for (int i = 1; i < np1; i++)
+    for (int j = i; j < np1; j++) setflag[i][j] = 0;
+
+  memory->create(cutsq, np1, np1, "pair:cutsq");
+  memory->create(k, np1, np1, "pair:k");
+  memory->create(maxrad, np1, "pair:maxrad");
+  for (int i = 0; i < np1; i++) maxrad[i] = 0.0;
+}
+
+/* ----------------------------------------------------------------------
+   pair_style harmonic/stochastic CI SEED [vicinity F]
+------------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::settings(int narg, char **arg)
+{
+  if (narg < 2)
+    error->all(FLERR,
+               "Pair style harmonic/stochastic requires CI and SEED: "
+               "pair_style harmonic/stochastic CI SEED [vicinity F]");
+
+  ci = utils::numeric(FLERR, arg[0], false, lmp);
+  if (ci < 0.0 || ci > 1.0)
+    error->all(FLERR, "Pair style harmonic/stochastic CI must be in [0, 1], got {}", arg[0]);
+
+  const bigint seed_value = utils::bnumeric(FLERR, arg[1], false, lmp);
+  if (seed_value <= 0 || seed_value > MAXSMALLINT)
+    error->all(FLERR,
+               "Pair style harmonic/stochastic SEED must be a positive integer below 2^31, got {}",
+               arg[1]);
+  seed = (int) seed_value;
+
+  vicinity = 2.0;
+  int iarg = 2;
+  while (iarg < narg) {
+    if (strcmp(arg[iarg], "vicinity") == 0) {
+      if (iarg + 2 > narg)
+        error->all(FLERR, "Pair style harmonic/stochastic keyword vicinity needs a value F > 1");
+      vicinity = utils::numeric(FLERR, arg[iarg + 1], false, lmp);
+      if (vicinity <= 1.0)
+        error->all(FLERR,
+                   "Pair style harmonic/stochastic vicinity F must be > 1 (an encounter must begin "
+                   "before contact), got {}",
+                   arg[iarg + 1]);
+      iarg += 2;
+    } else {
+      error->all(FLERR, "Unknown pair_style harmonic/stochastic keyword: {} (allowed: vicinity)",
+                 arg[iarg]);
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   pair_coeff I J K
+------------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::coeff(int narg, char **arg)
+{
+  if (narg != 3)
+    error->all(FLERR, "Pair coeff for harmonic/stochastic needs exactly: pair_coeff I J K");
+  if (!allocated) allocate();
+
+  int ilo, ihi, jlo, jhi;
+  utils::bounds(FLERR, arg[0], 1, atom->ntypes, ilo, ihi, error);
+  utils::bounds(FLERR, arg[1], 1, atom->ntypes, jlo, jhi, error);
+
+  const double k_one = utils::numeric(FLERR, arg[2], false, lmp);
+  if (k_one <= 0.0)
+    error->all(FLERR, "Pair coeff K for harmonic/stochastic must be > 0 (force/distance), got {}",
+               arg[2]);
+
+  int count = 0;
+  for (int i = ilo; i <= ihi; i++) {
+    for (int j = (jlo > i ? jlo : i); j <= jhi; j++) {
+      k[i][j] = k_one;
+      setflag[i][j] = 1;
+      count++;
+    }
+  }
+  if (count == 0) error->all(FLERR, "Incorrect args for pair coefficients");
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::init_style()
+{
+  if (!atom->radius_flag || !atom->rmass_flag)
+    error->all(FLERR,
+               "Pair style harmonic/stochastic requires atom attributes radius and rmass "
+               "(atom_style sphere)");
+  if (!atom->tag_enable)
+    error->all(FLERR, "Pair style harmonic/stochastic requires atom IDs (atom_modify id yes)");
+
+  neighbor->add_request(this, NeighConst::REQ_NEWTON_OFF);
+
+  fix_encounters = dynamic_cast<FixStochasticEncounters *>(modify->get_fix_by_id(fix_id));
+  if (!fix_encounters)
+    fix_encounters = dynamic_cast<FixStochasticEncounters *>(
+        modify->add_fix(fix_id + " all STOCHASTIC_ENCOUNTERS"));
+  if (!fix_encounters)
+    error->all(FLERR, "Pair style harmonic/stochastic could not create its encounter fix");
+
+  // the cutoff covers the vicinity of the largest spheres of each type
+  const int ntypes = atom->ntypes;
+  std::vector<double> local(ntypes + 1, 0.0), global(ntypes + 1, 0.0);
+  for (int i = 0; i < atom->nlocal; i++)
+    if (atom->radius[i] > local[atom->type[i]]) local[atom->type[i]] = atom->radius[i];
+  MPI_Allreduce(local.data(), global.data(), ntypes + 1, MPI_DOUBLE, MPI_MAX, world);
+  for (int t = 1; t <= ntypes; t++) maxrad[t] = global[t];
+}
+
+/* ---------------------------------------------------------------------- */
+
+double PairHarmonicStochastic::init_one(int i, int j)
+{
+  if (setflag[i][j] == 0) {
+    if (setflag[i][i] == 0 || setflag[j][j] == 0)
+      error->all(FLERR, "Pair harmonic/stochastic: all pair coeffs are not set for types {} {}", i,
+                 j);
+    k[i][j] = sqrt(k[i][i] * k[j][j]);
+  }
+  k[j][i] = k[i][j];
+  return vicinity * (maxrad[i] + maxrad[j]);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::write_restart(FILE *fp)
+{
+  write_restart_settings(fp);
+  for (int i = 1; i <= atom->ntypes; i++) {
+    for (int j = i; j <= atom->ntypes; j++) {
+      fwrite(&setflag[i][j], sizeof(int), 1, fp);
+      if (setflag[i][j]) fwrite(&k[i][j], sizeof(double), 1, fp);
+    }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::read_restart(FILE *fp)
+{
+  read_restart_settings(fp);
+  allocate();
+  const int me = comm->me;
+  for (int i = 1; i <= atom->ntypes; i++) {
+    for (int j = i; j <= atom->ntypes; j++) {
+      if (me == 0) utils::sfread(FLERR, &setflag[i][j], sizeof(int), 1, fp, nullptr, error);
+      MPI_Bcast(&setflag[i][j], 1, MPI_INT, 0, world);
+      if (setflag[i][j]) {
+        if (me == 0) utils::sfread(FLERR, &k[i][j], sizeof(double), 1, fp, nullptr, error);
+        MPI_Bcast(&k[i][j], 1, MPI_DOUBLE, 0, world);
+      }
+    }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::write_restart_settings(FILE *fp)
+{
+  fwrite(&ci, sizeof(double), 1, fp);
+  fwrite(&seed, sizeof(int), 1, fp);
+  fwrite(&vicinity, sizeof(double), 1, fp);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::read_restart_settings(FILE *fp)
+{
+  if (comm->me == 0) {
+    utils::sfread(FLERR, &ci, sizeof(double), 1, fp, nullptr, error);
+    utils::sfread(FLERR, &seed, sizeof(int), 1, fp, nullptr, error);
+    utils::sfread(FLERR, &vicinity, sizeof(double), 1, fp, nullptr, error);
+  }
+  MPI_Bcast(&ci, 1, MPI_DOUBLE, 0, world);
+  MPI_Bcast(&seed, 1, MPI_INT, 0, world);
+  MPI_Bcast(&vicinity, 1, MPI_DOUBLE, 0, world);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void *PairHarmonicStochastic::extract(const char *str, int &dim)
+{
+  dim = 0;
+  if (strcmp(str, "ci") == 0) return (void *) &ci;
+  if (strcmp(str, "vicinity") == 0) return (void *) &vicinity;
+  dim = 2;
+  if (strcmp(str, "k") == 0) return (void *) k;
+  return nullptr;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double PairHarmonicStochastic::memory_usage()
+{
+  double bytes = Pair::memory_usage();
+  for (const auto &list : fresh) bytes += (double) list.capacity() * sizeof(Encounter);
+  return bytes;
+}
