@@ -1,0 +1,1 @@
+"""Wall data and dumps of finished runs -> pressure series, Maxwell-Boltzmann fits, figures."""
