@@ -8,6 +8,7 @@
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
+#include "memory.h"
 
 #include <cstring>
 
@@ -22,7 +23,7 @@ static constexpr int VALUES_PER_ENCOUNTER = 3;
 /* ---------------------------------------------------------------------- */
 
 FixStochasticEncounters::FixStochasticEncounters(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), maxpartner(0), overlap_warned(0)
+    Fix(lmp, narg, arg), contacts(nullptr), nmax_contacts(0), maxpartner(0), overlap_warned(0)
 {
   if (narg != 3) error->all(FLERR, "Illegal fix STOCHASTIC_ENCOUNTERS command");
 
@@ -33,10 +34,17 @@ FixStochasticEncounters::FixStochasticEncounters(LAMMPS *lmp, int narg, char **a
   maxexchange = 1 + VALUES_PER_ENCOUNTER * MIN_PARTNER_CAPACITY;
   for (double &c : count) c = 0.0;
 
+  peratom_flag = 1;
+  size_peratom_cols = 0;
+  peratom_freq = 1;
+
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
   atom->add_callback(Atom::RESTART);
-  for (int i = 0; i < atom->nlocal; i++) encounters[i].clear();
+  for (int i = 0; i < atom->nlocal; i++) {
+    encounters[i].clear();
+    contacts[i] = 0.0;
+  }
 }
 
 /* ---------------------------------------------------------------------- */
@@ -45,6 +53,7 @@ FixStochasticEncounters::~FixStochasticEncounters()
 {
   atom->delete_callback(id, Atom::GROW);
   atom->delete_callback(id, Atom::RESTART);
+  memory->destroy(contacts);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -90,6 +99,11 @@ void FixStochasticEncounters::note_partner_count(int n)
 void FixStochasticEncounters::grow_arrays(int nmax)
 {
   if ((int) encounters.size() < nmax) encounters.resize(nmax);
+  if (nmax > nmax_contacts) {
+    memory->grow(contacts, nmax, "stochastic/encounters:contacts");
+    nmax_contacts = nmax;
+  }
+  vector_atom = contacts;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -97,6 +111,7 @@ void FixStochasticEncounters::grow_arrays(int nmax)
 void FixStochasticEncounters::copy_arrays(int i, int j, int /*delflag*/)
 {
   encounters[j] = encounters[i];
+  contacts[j] = contacts[i];
 }
 
 /* ---------------------------------------------------------------------- */
@@ -104,6 +119,7 @@ void FixStochasticEncounters::copy_arrays(int i, int j, int /*delflag*/)
 void FixStochasticEncounters::set_arrays(int i)
 {
   encounters[i].clear();
+  contacts[i] = 0.0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -207,6 +223,7 @@ void FixStochasticEncounters::restart(char *buf)
 double FixStochasticEncounters::memory_usage()
 {
   double bytes = (double) encounters.capacity() * sizeof(std::vector<Encounter>);
+  bytes += (double) nmax_contacts * sizeof(double);
   for (const auto &list : encounters) bytes += (double) list.capacity() * sizeof(Encounter);
   return bytes;
 }

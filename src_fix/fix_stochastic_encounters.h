@@ -61,12 +61,17 @@ class FixStochasticEncounters : public Fix {
   // current encounters of each local atom, indexed like atom->x
   std::vector<std::vector<Encounter>> encounters;
 
+  // per-atom output: number of spheres this atom is in contact with and
+  // interacting with (force on), set by the pair style every step
+  double *contacts;
+
   // cumulative counts on this rank: encounters begun, drawn to interact,
   // drawn to interact but begun overlapped; summed over ranks on output
   enum { BEGUN = 0, INTERACTING = 1, OVERLAPPED = 2, NCOUNT = 3 };
   double count[NCOUNT];
 
  private:
+  int nmax_contacts;
   int maxpartner;    // high-water mark of partners per atom on this rank
   int overlap_warned;
 };

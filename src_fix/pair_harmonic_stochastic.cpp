@@ -115,6 +115,8 @@ void PairHarmonicStochastic::compute(int eflag, int vflag)
 
   auto &current = fix_encounters->encounters;
   double *count = fix_encounters->count;
+  double *contacts = fix_encounters->contacts;
+  for (int i = 0; i < nlocal; i++) contacts[i] = 0.0;
   if ((int) fresh.size() < nlocal) fresh.resize(nlocal);
   for (int i = 0; i < nlocal; i++) fresh[i].clear();
 
@@ -181,10 +183,12 @@ void PairHarmonicStochastic::compute(int eflag, int vflag)
       f[i][0] += delx * fpair;
       f[i][1] += dely * fpair;
       f[i][2] += delz * fpair;
+      contacts[i] += 1.0;
       if (j < nlocal) {
         f[j][0] -= delx * fpair;
         f[j][1] -= dely * fpair;
         f[j][2] -= delz * fpair;
+        contacts[j] += 1.0;
       }
 
       double evdwl = 0.0;
@@ -291,6 +295,10 @@ void PairHarmonicStochastic::coeff(int narg, char **arg)
     }
   }
   if (count == 0) error->all(FLERR, "Incorrect args for pair coefficients");
+
+  // created here, not only in init_style, so that dump custom and compute
+  // commands can refer to f_HARMONIC_STOCHASTIC_ENCOUNTERS before the first run
+  ensure_encounter_fix();
 }
 
 /* ---------------------------------------------------------------------- */
@@ -306,12 +314,7 @@ void PairHarmonicStochastic::init_style()
 
   neighbor->add_request(this, NeighConst::REQ_NEWTON_OFF);
 
-  fix_encounters = dynamic_cast<FixStochasticEncounters *>(modify->get_fix_by_id(fix_id));
-  if (!fix_encounters)
-    fix_encounters = dynamic_cast<FixStochasticEncounters *>(
-        modify->add_fix(fix_id + " all STOCHASTIC_ENCOUNTERS"));
-  if (!fix_encounters)
-    error->all(FLERR, "Pair style harmonic/stochastic could not create its encounter fix");
+  ensure_encounter_fix();
 
   // the cutoff covers the vicinity of the largest spheres of each type
   const int ntypes = atom->ntypes;
@@ -320,6 +323,18 @@ void PairHarmonicStochastic::init_style()
     if (atom->radius[i] > local[atom->type[i]]) local[atom->type[i]] = atom->radius[i];
   MPI_Allreduce(local.data(), global.data(), ntypes + 1, MPI_DOUBLE, MPI_MAX, world);
   for (int t = 1; t <= ntypes; t++) maxrad[t] = global[t];
+}
+
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::ensure_encounter_fix()
+{
+  fix_encounters = dynamic_cast<FixStochasticEncounters *>(modify->get_fix_by_id(fix_id));
+  if (!fix_encounters)
+    fix_encounters = dynamic_cast<FixStochasticEncounters *>(
+        modify->add_fix(fix_id + " all STOCHASTIC_ENCOUNTERS"));
+  if (!fix_encounters)
+    error->all(FLERR, "Pair style harmonic/stochastic could not create its encounter fix");
 }
 
 /* ---------------------------------------------------------------------- */

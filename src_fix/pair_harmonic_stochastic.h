@@ -57,6 +57,7 @@ class PairHarmonicStochastic : public Pair {
   std::vector<std::vector<Encounter>> fresh;    // this step's encounters, per local atom
 
   void allocate();
+  void ensure_encounter_fix();
 };
 
 }    // namespace LAMMPS_NS
