@@ -37,6 +37,12 @@ FixStochasticEncounters::FixStochasticEncounters(LAMMPS *lmp, int narg, char **a
   peratom_flag = 1;
   size_peratom_cols = 0;
   peratom_freq = 1;
+  // the same counts as compute pair harmonic/stochastic, but available on any
+  // step (compute pair needs energy tallied on the step it is invoked)
+  vector_flag = 1;
+  size_vector = NCOUNT;
+  global_freq = 1;
+  extvector = 1;
 
   grow_arrays(atom->nmax);
   atom->add_callback(Atom::GROW);
@@ -81,6 +87,15 @@ void FixStochasticEncounters::post_run()
                      "atoms placed overlapping); they pass through without force",
                      overlapped);
   }
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixStochasticEncounters::compute_vector(int n)
+{
+  double total = 0.0;
+  MPI_Allreduce(&count[n], &total, 1, MPI_DOUBLE, MPI_SUM, world);
+  return total;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -41,6 +41,7 @@ class FixStochasticEncounters : public Fix {
   ~FixStochasticEncounters() override;
   int setmask() override;
   void post_run() override;
+  double compute_vector(int) override;
 
   void grow_arrays(int) override;
   void copy_arrays(int, int, int) override;

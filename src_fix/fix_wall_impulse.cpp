@@ -25,7 +25,7 @@ static const char *const FACE_NAMES[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zh
 FixWallImpulse::FixWallImpulse(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), total_step(-1), time_origin(0.0)
 {
-  if (narg < 5)
+  if (narg < 4)
     error->all(FLERR,
                "Fix wall/impulse needs at least one face and its coordinate: "
                "fix ID group wall/impulse face coord [face coord ...]");

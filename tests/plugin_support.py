@@ -1,0 +1,173 @@
+"""Shared set-up of the plugin tests: the paper's box as a LAMMPS data file.
+
+Every test builds its system from a data file written here, so that the
+initial state is the same whichever style, rank count or restart path runs it.
+Values are the paper's (DESIGN.md section 1) unless a test says otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from workflow.lmp import make_lammps
+
+REPO = Path(__file__).resolve().parent.parent
+VENV_BIN = Path(sys.prefix) / "bin"
+LMP = VENV_BIN / "lmp"
+MPIEXEC = VENV_BIN / "mpiexec"
+
+L = 20.0  # box side
+NX = 20  # particles per side, N = NX**2
+RADIUS = 0.2  # C_r L
+MASS = 1.0
+V0 = 1.0
+
+# LAMMPS library constants
+STYLE_GLOBAL = 0
+TYPE_VECTOR = 1
+
+# wall/impulse vector layout for "xlo EDGE xhi EDGE ylo EDGE yhi EDGE"
+WALLS = ("A", "B", "C", "D")
+
+
+def stiffness(mass: float = MASS, v0: float = V0, radius: float = RADIUS, delta_over_r: float = 0.01):
+    """K from the allowed penetration at the largest approach speed (DESIGN.md 1).
+
+    Head-on, v_rel = 2 sqrt(2) v0, reduced mass m/2: K = m v_rel^2 / (2 delta_max^2).
+    """
+    v_rel = 2.0 * math.sqrt(2.0) * v0
+    delta_max = delta_over_r * radius
+    return mass * v_rel**2 / (2.0 * delta_max**2)
+
+
+def contact_time(k: float, mass: float = MASS) -> float:
+    """Half period of the harmonic contact with reduced mass m/2: pi sqrt(m / (2 k))."""
+    return math.pi * math.sqrt(mass / (2.0 * k))
+
+
+def paper_state(seed: int = 1, nx: int = NX, box: float = L, v0: float = V0):
+    """Grid positions (spacing L/nx, offset half a spacing) and +-v0 velocities."""
+    spacing = box / nx
+    coords = (np.arange(nx) + 0.5) * spacing
+    gx, gy = np.meshgrid(coords, coords, indexing="ij")
+    x = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(nx * nx)])
+    rng = np.random.default_rng(seed)
+    v = np.zeros_like(x)
+    v[:, :2] = rng.choice([-v0, v0], size=(nx * nx, 2))
+    return x, v
+
+
+def write_data(path: Path, x: np.ndarray, v: np.ndarray, radius=RADIUS, box=L, dimension=2):
+    """Write a LAMMPS data file for atom_style sphere (mass is set afterwards)."""
+    n = len(x)
+    radius = np.broadcast_to(np.asarray(radius, dtype=float), (n,)).tolist()
+    x = np.asarray(x, dtype=float).tolist()
+    v = np.asarray(v, dtype=float).tolist()
+    zlo, zhi = (-0.5, 0.5) if dimension == 2 else (0.0, box)
+    lines = [
+        "rarefied-gas test system",
+        "",
+        f"{n} atoms",
+        "1 atom types",
+        "",
+        f"0.0 {box!r} xlo xhi",
+        f"0.0 {box!r} ylo yhi",
+        f"{zlo!r} {zhi!r} zlo zhi",
+        "",
+        "Atoms # sphere",
+        "",
+    ]
+    for i in range(n):
+        lines.append(f"{i + 1} 1 {2 * radius[i]!r} 1.0 {x[i][0]!r} {x[i][1]!r} {x[i][2]!r}")
+    lines += ["", "Velocities", ""]
+    for i in range(n):
+        lines.append(f"{i + 1} {v[i][0]!r} {v[i][1]!r} {v[i][2]!r} 0.0 0.0 0.0")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def box_commands(datafile: Path, dt: float, dimension: int = 2, skin: float = 0.3) -> list[str]:
+    """The common head of every test input: box, atoms, masses, neighbours, timestep."""
+    boundary = "f f p" if dimension == 2 else "f f f"
+    return [
+        "units lj",
+        f"dimension {dimension}",
+        "atom_style sphere",
+        f"boundary {boundary}",
+        "atom_modify map array",
+        f"read_data {datafile}",
+        f"set type 1 mass {MASS!r}",
+        f"neighbor {skin} bin",
+        "neigh_modify every 1 delay 0 check yes",
+        f"timestep {dt!r}",
+        "thermo_modify norm no",
+    ]
+
+
+def gravity_of(c_e: float, v0: float = V0, box: float = L) -> float:
+    """g = C_E v0^2 / (2 L) (DESIGN.md 1)."""
+    return c_e * v0**2 / (2.0 * box)
+
+
+@contextmanager
+def lammps_instance(*args: str):
+    """A LAMMPS instance with the plugin, closed however the test ends."""
+    lmp = make_lammps(["-log", "none", *args])
+    try:
+        yield lmp
+    finally:
+        lmp.close()
+
+
+def atoms_by_id(lmp, name: str) -> np.ndarray:
+    """Per-atom array `name` (x, v, ...) of the local atoms, ordered by atom ID (1 rank)."""
+    ids = np.asarray(lmp.numpy.extract_atom("id")).copy()
+    values = np.asarray(lmp.numpy.extract_atom(name)).copy()
+    return values[np.argsort(ids)]
+
+
+def fix_vector(lmp, fix_id: str, n: int) -> np.ndarray:
+    return np.array([lmp.extract_fix(fix_id, STYLE_GLOBAL, TYPE_VECTOR, i) for i in range(n)])
+
+
+def wall_data(lmp, fix_id: str = "walls") -> dict[str, dict[str, float]]:
+    """Impulse, hits and running pressure per wall A-D of a wall/impulse fix."""
+    values = fix_vector(lmp, fix_id, 12)
+    return {
+        w: {"impulse": values[3 * k], "hits": values[3 * k + 1], "pressure": values[3 * k + 2]}
+        for k, w in enumerate(WALLS)
+    }
+
+
+def encounter_counts(lmp) -> np.ndarray:
+    """[begun, drawn to interact, begun overlapped], summed over ranks."""
+    return fix_vector(lmp, "HARMONIC_STOCHASTIC_ENCOUNTERS", 3)
+
+
+def run_lmp(input_text: str, cwd: Path, ranks: int = 1, extra_env: dict | None = None, unset=(), timeout=120):
+    """Run `lmp -in` (under the venv's mpiexec when ranks > 1); return the completed process.
+
+    `unset` names environment variables removed from the child's environment.
+    """
+    infile = cwd / "in.test"
+    infile.write_text(input_text)
+    cmd = [str(LMP), "-in", str(infile), "-log", str(cwd / "log.lammps"), "-nocite"]
+    if ranks > 1:
+        cmd = [str(MPIEXEC), "-n", str(ranks)] + cmd
+    env = {k: v for k, v in os.environ.items() if k not in unset}
+    env.update(extra_env or {})
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def read_sorted_dump(path: Path) -> np.ndarray:
+    """Atom rows of a single-frame text dump written with `modify sort id`."""
+    lines = path.read_text().splitlines()
+    start = lines.index(next(s for s in lines if s.startswith("ITEM: ATOMS"))) + 1
+    return np.loadtxt(lines[start:])

@@ -1,0 +1,112 @@
+"""Decisions and trajectories independent of the MPI decomposition and of restarts.
+
+Issue 2, tests 7 and 8. The decision of an encounter is a function of
+(SEED, IDs, start step) and its state travels with the atoms, so 1 and 2 ranks,
+and a run split by write_restart / read_restart, must agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from plugin_support import (
+    atoms_by_id,
+    box_commands,
+    encounter_counts,
+    gravity_of,
+    lammps_instance,
+    paper_state,
+    read_sorted_dump,
+    run_lmp,
+    stiffness,
+    wall_data,
+    write_data,
+)
+
+pytestmark = pytest.mark.lammps
+
+MODEL = [
+    "pair_style harmonic/stochastic 0.5 2024",
+    f"pair_coeff * * {stiffness()!r}",
+    "compute contacts all reduce sum f_HARMONIC_STOCHASTIC_ENCOUNTERS",
+    "fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE",
+    "fix integrate all nve",
+    f"fix gravity all gravity {gravity_of(0.05)!r} vector 1 0 0",
+    "fix flat all enforce2d",
+]
+
+
+@pytest.mark.mpi
+def test_one_and_two_ranks_give_the_same_decisions_and_trajectories(tmp_path):
+    x, v = paper_state(seed=12)
+    data = write_data(tmp_path / "box.data", x, v)
+    results = {}
+    for ranks in (1, 2):
+        run_dir = tmp_path / f"np{ranks}"
+        run_dir.mkdir()
+        text = "\n".join(
+            [
+                # the 2-rank grid cuts the box at x = L/2, between two grid columns
+                f"processors {ranks} 1 1",
+                *box_commands(data, 2e-5),
+                *MODEL,
+                "thermo_style custom step c_contacts",
+                "run 40000",
+                'print "$(f_HARMONIC_STOCHASTIC_ENCOUNTERS[1]) $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[2])'
+                ' $(f_walls[1]:%.17g) $(f_walls[4]:%.17g)" file counts.txt screen no',
+                "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g",
+            ]
+        )
+        proc = run_lmp(text, run_dir, ranks=ranks)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+        assert f"{ranks} by 1 by 1 MPI processor grid" in proc.stdout
+        results[ranks] = (np.loadtxt(run_dir / "counts.txt"), read_sorted_dump(run_dir / "final.dump"))
+    (counts1, dump1), (counts2, dump2) = results[1], results[2]
+    assert counts1[1] >= 50, f"only {counts1[1]} interacting encounters"
+    np.testing.assert_array_equal(counts1[:2], counts2[:2])
+    np.testing.assert_allclose(counts1[2:], counts2[2:], rtol=1e-12)
+    np.testing.assert_array_equal(dump1[:, 0], dump2[:, 0])
+    np.testing.assert_allclose(dump1[:, 1:], dump2[:, 1:], rtol=0, atol=1e-10)
+
+
+def test_run_split_by_restart_equals_uninterrupted_run(tmp_path):
+    x, v = paper_state(seed=13)
+    data = write_data(tmp_path / "box.data", x, v)
+    restart = tmp_path / "split.restart"
+    tail = 20000
+
+    # uninterrupted: advance in chunks until contacts are in progress, then go on
+    with lammps_instance() as lmp:
+        lmp.commands_list(box_commands(data, 2e-5))
+        lmp.commands_list([*MODEL, "thermo_style custom step c_contacts", "run 0"])
+        split = 0
+        while split < 20000 or lmp.extract_compute("contacts", 0, 0) < 2:
+            lmp.command("run 500 pre no post no")
+            split += 500
+            assert split < 200000, "no contact in progress found"
+        in_progress = lmp.extract_compute("contacts", 0, 0)
+        lmp.command(f"run {tail} pre no post no")
+        whole = (atoms_by_id(lmp, "x"), atoms_by_id(lmp, "v"), encounter_counts(lmp), wall_data(lmp))
+
+    # the same, stopped at the split and written to a restart file
+    with lammps_instance() as lmp:
+        lmp.commands_list(box_commands(data, 2e-5))
+        lmp.commands_list([*MODEL, f"run {split}", f"write_restart {restart}"])
+
+    with lammps_instance() as lmp:
+        lmp.commands_list([f"read_restart {restart}", "neighbor 0.3 bin", "neigh_modify every 1 delay 0 check yes"])
+        lmp.commands_list(["thermo_modify norm no", *MODEL[1:], f"run {tail}"])
+        parts = (atoms_by_id(lmp, "x"), atoms_by_id(lmp, "v"), encounter_counts(lmp), wall_data(lmp))
+
+    assert in_progress >= 2
+    # an encounter in contact at the split that lost its state would begin anew, overlapped
+    assert parts[2][2] == 0
+    np.testing.assert_array_equal(whole[2], parts[2])
+    np.testing.assert_allclose(whole[0], parts[0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(whole[1], parts[1], rtol=0, atol=1e-9)
+    for w in "ABCD":
+        assert whole[3][w]["hits"] == parts[3][w]["hits"]
+        assert whole[3][w]["impulse"] == pytest.approx(parts[3][w]["impulse"], rel=1e-12)
+        assert whole[3][w]["pressure"] == pytest.approx(parts[3][w]["pressure"], rel=1e-12)
+    assert sum(whole[3][w]["hits"] for w in "ABCD") > 0
