@@ -1,0 +1,176 @@
+"""Confidence intervals used by the ensembles and the verdicts of the report.
+
+All intervals are two-sided at ``level`` (default 0.95).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import stats as _stats
+
+
+@dataclass(frozen=True)
+class Interval:
+    """An estimate with a two-sided confidence interval.
+
+    Attributes
+    ----------
+    value : float
+        Point estimate (same unit as the data).
+    lo, hi : float
+        Bounds of the interval; ``nan`` when it cannot be computed.
+    n : int
+        Number of independent values behind it.
+    method : str
+        How the interval was made (``"student-t"``, ``"normal"``, ...).
+    """
+
+    value: float
+    lo: float
+    hi: float
+    n: int
+    method: str
+
+    @property
+    def half_width(self) -> float:
+        """Half the interval's width (nan when undefined)."""
+        return 0.5 * (self.hi - self.lo)
+
+    @property
+    def defined(self) -> bool:
+        """True when both bounds are finite numbers."""
+        return bool(np.isfinite(self.lo) and np.isfinite(self.hi))
+
+    def contains(self, x: float) -> bool:
+        """True when ``lo <= x <= hi``."""
+        return self.defined and self.lo <= x <= self.hi
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    def text(self, fmt: str = ".4g") -> str:
+        """``value [lo, hi]`` for tables; just the value when undefined."""
+        if not np.isfinite(self.value):
+            return "n/a"
+        if not self.defined:
+            return f"{self.value:{fmt}}"
+        return f"{self.value:{fmt}} [{self.lo:{fmt}}, {self.hi:{fmt}}]"
+
+
+def t_interval(values, level: float = 0.95) -> Interval:
+    """Student-t confidence interval of the mean of independent values.
+
+    Parameters
+    ----------
+    values : array_like
+        Independent measurements (e.g. one per seed); nan entries are dropped.
+    level : float
+        Confidence level.
+
+    Returns
+    -------
+    Interval
+        Mean and ``mean +- t_{(1+level)/2, n-1} s / sqrt(n)``; bounds are nan
+        when fewer than two values remain.
+    """
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    n = int(x.size)
+    if n == 0:
+        return Interval(math.nan, math.nan, math.nan, 0, "student-t")
+    mean = float(x.mean())
+    if n < 2:
+        return Interval(mean, math.nan, math.nan, n, "student-t")
+    sem = float(x.std(ddof=1)) / math.sqrt(n)
+    q = float(_stats.t.ppf(0.5 + level / 2.0, n - 1))
+    return Interval(mean, mean - q * sem, mean + q * sem, n, "student-t")
+
+
+def normal_interval(value: float, sigma: float, level: float = 0.95, n: int = 1,
+                    method: str = "normal") -> Interval:
+    """``value +- z sigma``, z the standard normal quantile at ``(1+level)/2``."""
+    if not (np.isfinite(value) and np.isfinite(sigma)):
+        return Interval(float(value), math.nan, math.nan, n, method)
+    z = float(_stats.norm.ppf(0.5 + level / 2.0))
+    return Interval(float(value), float(value - z * sigma), float(value + z * sigma), n, method)
+
+
+def wilson_interval(successes: int, trials: int, level: float = 0.95) -> Interval:
+    """Wilson score interval of a binomial proportion.
+
+    Used for the fraction of encounters drawn to interact, which the model
+    makes C_I^2 per encounter (DESIGN.md 1).
+    """
+    if trials <= 0:
+        return Interval(math.nan, math.nan, math.nan, 0, "wilson")
+    z = float(_stats.norm.ppf(0.5 + level / 2.0))
+    p = successes / trials
+    denom = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return Interval(p, centre - half, centre + half, int(trials), "wilson")
+
+
+def slope_interval(x, y, level: float = 0.95) -> Interval:
+    """Least-squares slope of ``y`` on ``x`` with its Student-t interval (n - 2 dof).
+
+    Bounds are nan with fewer than three points or fewer than two distinct ``x``.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    n = int(x.size)
+    if n < 2 or np.unique(x).size < 2:
+        return Interval(math.nan, math.nan, math.nan, n, "ols-slope")
+    xm = x - x.mean()
+    sxx = float((xm ** 2).sum())
+    slope = float((xm * (y - y.mean())).sum() / sxx)
+    if n < 3:
+        return Interval(slope, math.nan, math.nan, n, "ols-slope")
+    resid = y - y.mean() - slope * xm
+    s2 = float((resid ** 2).sum()) / (n - 2)
+    se = math.sqrt(s2 / sxx)
+    q = float(_stats.t.ppf(0.5 + level / 2.0, n - 2))
+    return Interval(slope, slope - q * se, slope + q * se, n, "ols-slope")
+
+
+def integrated_autocorrelation_time(series: np.ndarray, max_lag: int | None = None) -> float:
+    """Integrated autocorrelation time (in samples) of many parallel series.
+
+    Parameters
+    ----------
+    series : ndarray, shape (n_samples, n_series)
+        E.g. ``v_x^2`` of each particle (columns) over the frames (rows).
+    max_lag : int, optional
+        Largest lag considered; default ``n_samples - 1``.
+
+    Returns
+    -------
+    float
+        ``tau = 1 + 2 sum_k rho_k``, the sum stopped at the first lag where the
+        autocorrelation ``rho_k`` drops below 0.05 (the noise floor of the
+        estimate); at least 1. With one sample it is 1.
+    """
+    a = np.asarray(series, dtype=float)
+    if a.ndim == 1:
+        a = a[:, None]
+    n = a.shape[0]
+    if n < 2:
+        return 1.0
+    d = a - a.mean()
+    var = float((d * d).mean())
+    if var == 0.0:
+        # frozen values never decorrelate: every sample repeats the first
+        return float(n)
+    tau = 1.0
+    last = n - 1 if max_lag is None else min(max_lag, n - 1)
+    for k in range(1, last + 1):
+        rho = float((d[:-k] * d[k:]).mean()) / var
+        if rho < 0.05:
+            break
+        tau += 2.0 * rho
+    return min(tau, float(n))

@@ -1,0 +1,119 @@
+"""Velocity distributions of a dump over a time window, with Maxwell-Boltzmann fits (DESIGN.md 1)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from MDAnalysis.analysis.base import AnalysisBase
+
+from .maxwell import fit_maxwell_boltzmann, null_r2_band
+from .stats import integrated_autocorrelation_time
+
+#: the paper's window for the velocity histograms (time units, its Figure 3)
+PAPER_WINDOW = (250.0, 500.0)
+
+
+def default_window(duration: float) -> tuple[float, float]:
+    """The paper's 250-500 window, or the last half of a run shorter than 500 (time)."""
+    if duration >= PAPER_WINDOW[1]:
+        return PAPER_WINDOW
+    return (0.5 * duration, float(duration))
+
+
+class VelocityDistribution(AnalysisBase):
+    """Histograms of v_x, v_y and the speed over frames, each fitted by Maxwell-Boltzmann.
+
+    Parameters
+    ----------
+    atomgroup : MDAnalysis.AtomGroup
+        The gas (all atoms of a case's dump).
+    m : float
+        Particle mass.
+    dimension : int
+        2 (the paper) or 3.
+    bins : int
+        Bins per histogram.
+    n_null : int
+        Synthetic Maxwellian histograms for the R^2 band
+        (:func:`analysis.maxwell.null_r2_band`); 0 to skip.
+    free_flight : (float, float), optional
+        ``(v0, half_width)``: the band ``||v_x| - v0| <= half_width`` in
+        which a particle that never collided stays (velocity); its fraction
+        of samples is reported.
+
+    Attributes
+    ----------
+    results.vx, results.vy, results.speed : analysis.maxwell.MBFit
+        Fits with kT (energy), kT_err, R^2 (-), the histogram (1/velocity).
+    results.samples : dict of str to ndarray
+        ``"vx"``, ``"vy"``, ``"speed"`` pooled over frames and atoms (velocity).
+    results.mean_vx : float
+        Mean v_x (velocity): the gas's drift along gravity.
+    results.tau_frames : float
+        Integrated autocorrelation time of each particle's v_x^2, in frames.
+    results.n_eff : int
+        Independent samples behind the v_x histogram:
+        ``atoms x frames / tau_frames``.
+    results.r2_null : ndarray
+        R^2 a perfect Maxwellian gives with ``n_eff`` samples: 5%, 50%, 95%
+        quantiles (-).
+    results.contact_fraction : float
+        Mean fraction of atoms with ``v_contacts > 0`` (in a contact) (-).
+    results.free_flight_fraction : float
+        Fraction of v_x samples in the free-flight band (-), nan if not asked.
+    """
+
+    def __init__(self, atomgroup, m=1.0, dimension=2, bins=40, n_null=200, free_flight=None,
+                 **kwargs):
+        super().__init__(atomgroup.universe.trajectory, **kwargs)
+        self._ag = atomgroup
+        self.m = float(m)
+        self.dimension = int(dimension)
+        self.bins = int(bins)
+        self.n_null = int(n_null)
+        self.free_flight = free_flight
+
+    def _prepare(self):
+        self._v = []
+        self._contacts = []
+
+    def _single_frame(self):
+        if not self._ts.has_velocities:
+            raise ValueError("the dump has no vx vy vz columns")
+        self._v.append(np.array(self._ag.velocities[:, : self.dimension], dtype=float))
+        c = self._ts.data.get("v_contacts")
+        if c is not None:
+            self._contacts.append(float(np.mean(np.asarray(c)[self._ag.ix] > 0)))
+
+    def _conclude(self):
+        res = self.results
+        v = np.stack(self._v) if self._v else np.zeros((0, self._ag.n_atoms, self.dimension))
+        n_frames, n_atoms = v.shape[0], v.shape[1]
+        vx = v[:, :, 0]
+        speed = np.sqrt(np.sum(v * v, axis=2))
+        res.samples = {"vx": vx.ravel(), "vy": v[:, :, 1].ravel(), "speed": speed.ravel()}
+        res.vx = fit_maxwell_boltzmann(res.samples["vx"], self.m, "component", self.dimension,
+                                       self.bins)
+        res.vy = fit_maxwell_boltzmann(res.samples["vy"], self.m, "component", self.dimension,
+                                       self.bins)
+        res.speed = fit_maxwell_boltzmann(res.samples["speed"], self.m, "speed", self.dimension,
+                                          self.bins)
+        res.mean_vx = float(vx.mean()) if vx.size else math.nan
+        res.n_frames = n_frames
+        # only collisions change |v_x| (walls flip its sign, gravity bends it
+        # slightly), so v_x^2 measures how long a particle's sample repeats
+        res.tau_frames = integrated_autocorrelation_time(vx ** 2) if n_frames else math.nan
+        res.n_eff = int(max(n_atoms, round(n_atoms * n_frames / res.tau_frames))) \
+            if n_frames else 0
+        res.r2_null = null_r2_band(res.vx, res.n_eff, self.n_null) if self.n_null else \
+            np.full(3, math.nan)
+        res.vx.extra = {"r2_null_p05": float(res.r2_null[0]), "r2_null_p50": float(res.r2_null[1]),
+                        "r2_null_p95": float(res.r2_null[2]), "n_eff": res.n_eff,
+                        "frames": n_frames}
+        res.contact_fraction = float(np.mean(self._contacts)) if self._contacts else math.nan
+        if self.free_flight is not None and vx.size:
+            v0, half = self.free_flight
+            res.free_flight_fraction = float(np.mean(np.abs(np.abs(vx) - v0) <= half))
+        else:
+            res.free_flight_fraction = math.nan
