@@ -5,6 +5,8 @@
 
 #include "fix_stochastic_encounters.h"
 
+#include "pair_harmonic_stochastic.h"
+
 #include "atom.h"
 #include "comm.h"
 #include "error.h"
@@ -23,7 +25,8 @@ static constexpr int VALUES_PER_ENCOUNTER = 3;
 /* ---------------------------------------------------------------------- */
 
 FixStochasticEncounters::FixStochasticEncounters(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), contacts(nullptr), nmax_contacts(0), maxpartner(0), overlap_warned(0)
+    Fix(lmp, narg, arg), contacts(nullptr), pair(nullptr), nmax_contacts(0), maxpartner(0),
+    overlap_warned(0)
 {
   if (narg != 3) error->all(FLERR, "Illegal fix STOCHASTIC_ENCOUNTERS command");
 
@@ -66,7 +69,23 @@ FixStochasticEncounters::~FixStochasticEncounters()
 
 int FixStochasticEncounters::setmask()
 {
-  return POST_RUN;
+  return PRE_EXCHANGE | POST_RUN;
+}
+
+/* ----------------------------------------------------------------------
+   atoms are about to migrate or be sorted: the per-atom lists must be current
+------------------------------------------------------------------------- */
+
+void FixStochasticEncounters::pre_exchange()
+{
+  if (pair) pair->pack_state();
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixStochasticEncounters::setup_pre_exchange()
+{
+  if (pair) pair->pack_state();
 }
 
 /* ----------------------------------------------------------------------
@@ -76,6 +95,8 @@ int FixStochasticEncounters::setmask()
 
 void FixStochasticEncounters::post_run()
 {
+  if (pair) pair->release_state();
+
   double overlapped = 0.0;
   MPI_Allreduce(&count[OVERLAPPED], &overlapped, 1, MPI_DOUBLE, MPI_SUM, world);
   if (overlapped > 0.0 && !overlap_warned) {
@@ -215,6 +236,9 @@ int FixStochasticEncounters::maxsize_restart()
 
 void FixStochasticEncounters::write_restart(FILE *fp)
 {
+  // per-atom records are packed after this call: bring them up to date
+  if (pair) pair->pack_state();
+
   double total[NCOUNT];
   MPI_Allreduce(count, total, NCOUNT, MPI_DOUBLE, MPI_SUM, world);
   if (comm->me == 0) {

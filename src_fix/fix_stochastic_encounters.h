@@ -40,6 +40,8 @@ class FixStochasticEncounters : public Fix {
   FixStochasticEncounters(class LAMMPS *, int, char **);
   ~FixStochasticEncounters() override;
   int setmask() override;
+  void setup_pre_exchange() override;
+  void pre_exchange() override;
   void post_run() override;
   double compute_vector(int) override;
 
@@ -58,6 +60,9 @@ class FixStochasticEncounters : public Fix {
 
   // record that some atom now has n current partners (sizes exchange buffers)
   void note_partner_count(int n);
+
+  // the pair style that keeps the live state per neighbor entry (may be null)
+  class PairHarmonicStochastic *pair;
 
   // current encounters of each local atom, indexed like atom->x
   std::vector<std::vector<Encounter>> encounters;

@@ -126,37 +126,50 @@ void FixWallImpulse::post_integrate()
   int *type = atom->type;
   int *mask = atom->mask;
   const int nlocal = atom->nlocal;
+  const int ndim = domain->dimension;
 
+  // one pass over the atoms with the faces gathered per dimension (an absent
+  // face sits at infinity): most atoms touch no wall, and cost a few compares
+  double lo[3], hi[3];
+  int lo_face[3], hi_face[3];
+  for (int d = 0; d < 3; d++) {
+    lo[d] = -INFINITY;
+    hi[d] = INFINITY;
+    lo_face[d] = hi_face[d] = -1;
+  }
   for (std::size_t w = 0; w < faces.size(); w++) {
-    const int dim = faces[w].dim;
-    const double coord = faces[w].coord;
-    double sum_impulse = 0.0;
-    double sum_hits = 0.0;
-
-    for (int i = 0; i < nlocal; i++) {
-      if (!(mask[i] & groupbit)) continue;
-      const double rad = radius ? radius[i] : 0.0;
-      const double m = rmass ? rmass[i] : mass[type[i]];
-      if (faces[w].side < 0) {
-        const double contact = coord + rad;
-        if (x[i][dim] < contact) {
-          x[i][dim] = contact + (contact - x[i][dim]);
-          sum_impulse += 2.0 * m * fabs(v[i][dim]);
-          sum_hits += 1.0;
-          v[i][dim] = -v[i][dim];
-        }
-      } else {
-        const double contact = coord - rad;
-        if (x[i][dim] > contact) {
-          x[i][dim] = contact - (x[i][dim] - contact);
-          sum_impulse += 2.0 * m * fabs(v[i][dim]);
-          sum_hits += 1.0;
-          v[i][dim] = -v[i][dim];
-        }
-      }
+    const int d = faces[w].dim;
+    if (faces[w].side < 0) {
+      lo[d] = faces[w].coord;
+      lo_face[d] = w;
+    } else {
+      hi[d] = faces[w].coord;
+      hi_face[d] = w;
     }
-    impulse[w] += sum_impulse;
-    hits[w] += sum_hits;
+  }
+
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const double rad = radius ? radius[i] : 0.0;
+    for (int d = 0; d < ndim; d++) {
+      const double lo_contact = lo[d] + rad;
+      const double hi_contact = hi[d] - rad;
+      const double xd = x[i][d];
+      int w;
+      if (xd < lo_contact) {
+        x[i][d] = lo_contact + (lo_contact - xd);
+        w = lo_face[d];
+      } else if (xd > hi_contact) {
+        x[i][d] = hi_contact - (xd - hi_contact);
+        w = hi_face[d];
+      } else {
+        continue;
+      }
+      const double m = rmass ? rmass[i] : mass[type[i]];
+      impulse[w] += 2.0 * m * fabs(v[i][d]);
+      hits[w] += 1.0;
+      v[i][d] = -v[i][d];
+    }
   }
   total_step = -1;
 }

@@ -25,6 +25,10 @@ using namespace LAMMPS_NS;
 
 namespace {
 
+struct dbl3_t {
+  double x, y, z;
+};
+
 // SplitMix64 finaliser (Steele, Lea, Flood 2014): a bijective 64-bit mixer
 inline uint64_t mix64(uint64_t x)
 {
@@ -53,7 +57,8 @@ const Encounter *find_encounter(const std::vector<Encounter> &list, tagint partn
 
 PairHarmonicStochastic::PairHarmonicStochastic(LAMMPS *lmp) :
     Pair(lmp), ci(0.0), seed(0), vicinity(2.0), k(nullptr), maxrad(nullptr),
-    fix_id("HARMONIC_STOCHASTIC_ENCOUNTERS"), fix_encounters(nullptr)
+    fix_id("HARMONIC_STOCHASTIC_ENCOUNTERS"), fix_encounters(nullptr), state_mapped(0),
+    mapped_build(-1)
 {
   single_enable = 0;
   restartinfo = 1;
@@ -105,107 +110,208 @@ void PairHarmonicStochastic::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
 
-  double **x = atom->x;
-  double **f = atom->f;
-  double *radius = atom->radius;
-  int *type = atom->type;
-  tagint *tag = atom->tag;
-  const int nlocal = atom->nlocal;
-  const bigint step = update->ntimestep;
+  if (!state_mapped || mapped_build != neighbor->lastcall) unpack_state();
 
-  auto &current = fix_encounters->encounters;
-  double *count = fix_encounters->count;
-  double *contacts = fix_encounters->contacts;
-  for (int i = 0; i < nlocal; i++) contacts[i] = 0.0;
-  if ((int) fresh.size() < nlocal) fresh.resize(nlocal);
-  for (int i = 0; i < nlocal; i++) fresh[i].clear();
+  // contiguous view of x, as LAMMPS's OPT styles use
+  const auto *_noalias const x = (dbl3_t *) atom->x[0];
+  auto *_noalias const f = (dbl3_t *) atom->f[0];
+  const double *_noalias const radius = atom->radius;
+  const double vicinity_factor = vicinity;
+  const int nlocal = atom->nlocal;
+  if (nlocal > 0) memset(fix_encounters->contacts, 0, sizeof(double) * nlocal);
 
   const int inum = list->inum;
   const int *ilist = list->ilist;
   const int *numneigh = list->numneigh;
   int **firstneigh = list->firstneigh;
+  NeighborEncounter *_noalias const states = neighbor_state.data();
+  const int *_noalias const offset = neighbor_offset.data();
 
+  // the hot loop only finds the pairs inside the vicinity; encounters and
+  // contacts are rare in a rarefied gas and handled out of line
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
-    const double xtmp = x[i][0];
-    const double ytmp = x[i][1];
-    const double ztmp = x[i][2];
+    const double xtmp = x[i].x;
+    const double ytmp = x[i].y;
+    const double ztmp = x[i].z;
     const double radi = radius[i];
-    const tagint tagi = tag[i];
-    const int itype = type[i];
     const int *jlist = firstneigh[i];
     const int jnum = numneigh[i];
+    NeighborEncounter *state = states + offset[i];
+    double fi[3] = {0.0, 0.0, 0.0};
+    bool touched = false;
 
     for (int jj = 0; jj < jnum; jj++) {
       const int j = jlist[jj] & NEIGHMASK;
-      const double delx = xtmp - x[j][0];
-      const double dely = ytmp - x[j][1];
-      const double delz = ztmp - x[j][2];
+      const double delx = xtmp - x[j].x;
+      const double dely = ytmp - x[j].y;
+      const double delz = ztmp - x[j].z;
       const double rsq = delx * delx + dely * dely + delz * delz;
       const double radsum = radi + radius[j];
-      const double reach = vicinity * radsum;
-      if (rsq >= reach * reach) continue;
-
-      // inside the vicinity: continue the current encounter or begin one
-      const tagint tagj = tag[j];
-      const Encounter *known = find_encounter(current[i], tagj);
-      Encounter e;
-      if (known) {
-        e = *known;
-      } else {
-        e.begin = step;
-        const bool overlapped = rsq < radsum * radsum;
-        if (!draw_interaction(tagi, tagj, step))
-          e.decision = ENCOUNTER_PASS;
-        else
-          e.decision = overlapped ? ENCOUNTER_OVERLAPPED : ENCOUNTER_INTERACT;
-        // a pair with a ghost atom is seen on two ranks: count it where the
-        // smaller ID is owned
-        if (j < nlocal || tagi < tagj) {
-          count[FixStochasticEncounters::BEGUN] += 1.0;
-          if (e.decision != ENCOUNTER_PASS) count[FixStochasticEncounters::INTERACTING] += 1.0;
-          if (e.decision == ENCOUNTER_OVERLAPPED) count[FixStochasticEncounters::OVERLAPPED] += 1.0;
-        }
+      const double reach = vicinity_factor * radsum;
+      // outside the vicinity: no encounter (one that was going on has ended)
+      if (rsq >= reach * reach) {
+        state[jj].active = 0;
+        continue;
       }
-      e.partner = tagj;
-      fresh[i].push_back(e);
-      if (j < nlocal) {
-        e.partner = tagi;
-        fresh[j].push_back(e);
-      }
-
-      // contact force (paper, eq. springfrommd): k (r_i + r_j - r) along n_ij
-      if (e.decision != ENCOUNTER_INTERACT || rsq >= radsum * radsum || rsq == 0.0) continue;
-      const double r = sqrt(rsq);
-      const double kij = k[itype][type[j]];
-      const double fpair = kij * (radsum - r) / r;
-
-      f[i][0] += delx * fpair;
-      f[i][1] += dely * fpair;
-      f[i][2] += delz * fpair;
-      contacts[i] += 1.0;
-      if (j < nlocal) {
-        f[j][0] -= delx * fpair;
-        f[j][1] -= dely * fpair;
-        f[j][2] -= delz * fpair;
-        contacts[j] += 1.0;
-      }
-
-      double evdwl = 0.0;
-      if (eflag) evdwl = 0.5 * kij * (radsum - r) * (radsum - r);
-      if (evflag) ev_tally(i, j, nlocal, 0, evdwl, 0.0, fpair, delx, dely, delz);
+      touched |= in_vicinity(i, j, state[jj], rsq, radsum, delx, dely, delz, fi, eflag);
+    }
+    if (touched) {
+      f[i].x += fi[0];
+      f[i].y += fi[1];
+      f[i].z += fi[2];
     }
   }
 
-  // encounters not seen this step have ended: the fresh lists replace the old
-  int most = 0;
-  for (int i = 0; i < nlocal; i++) {
-    current[i].swap(fresh[i]);
-    if ((int) current[i].size() > most) most = current[i].size();
-  }
-  fix_encounters->note_partner_count(most);
+  for (int n = 0; n < nextra; n++) pvector[n] = fix_encounters->count[n];
+}
 
-  for (int n = 0; n < nextra; n++) pvector[n] = count[n];
+/* ----------------------------------------------------------------------
+   a pair inside the vicinity: begin its encounter if it has none (roll the
+   dice), then apply the contact force if it interacts and overlaps; returns
+   true if a force acted on i (accumulated in fi)
+------------------------------------------------------------------------- */
+
+bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, double rsq,
+                                         double radsum, double delx, double dely, double delz,
+                                         double *fi, int eflag)
+{
+  const int nlocal = atom->nlocal;
+  if (!e.active) {
+    // an encounter begins: both atoms roll their dice once for all of it
+    const tagint tagi = atom->tag[i];
+    const tagint tagj = atom->tag[j];
+    const bigint step = update->ntimestep;
+    e.active = 1;
+    e.begin = step;
+    if (!draw_interaction(tagi, tagj, step))
+      e.decision = ENCOUNTER_PASS;
+    else
+      e.decision = (rsq < radsum * radsum) ? ENCOUNTER_OVERLAPPED : ENCOUNTER_INTERACT;
+    // a pair with a ghost atom is seen on two ranks: count it where the
+    // smaller ID is owned
+    if (j < nlocal || tagi < tagj) {
+      double *count = fix_encounters->count;
+      count[FixStochasticEncounters::BEGUN] += 1.0;
+      if (e.decision != ENCOUNTER_PASS) count[FixStochasticEncounters::INTERACTING] += 1.0;
+      if (e.decision == ENCOUNTER_OVERLAPPED) count[FixStochasticEncounters::OVERLAPPED] += 1.0;
+    }
+  }
+
+  // contact force (paper, eq. springfrommd): k (r_i + r_j - r) along n_ij
+  if (e.decision != ENCOUNTER_INTERACT || rsq >= radsum * radsum || rsq == 0.0) return false;
+  const double r = sqrt(rsq);
+  const double kij = k[atom->type[i]][atom->type[j]];
+  const double fpair = kij * (radsum - r) / r;
+
+  fi[0] += delx * fpair;
+  fi[1] += dely * fpair;
+  fi[2] += delz * fpair;
+  double *contacts = fix_encounters->contacts;
+  contacts[i] += 1.0;
+  if (j < nlocal) {
+    double **f = atom->f;
+    f[j][0] -= delx * fpair;
+    f[j][1] -= dely * fpair;
+    f[j][2] -= delz * fpair;
+    contacts[j] += 1.0;
+  }
+
+  if (evflag) {
+    const double evdwl = eflag ? 0.5 * kij * (radsum - r) * (radsum - r) : 0.0;
+    ev_tally(i, j, nlocal, 0, evdwl, 0.0, fpair, delx, dely, delz);
+  }
+  return true;
+}
+
+/* ----------------------------------------------------------------------
+   copy the encounters going on from the neighbor entries into the per-atom
+   lists of the fix: each owned atom lists every partner it is in an encounter
+   with (both atoms of an owned pair; the owned atom of a pair with a ghost,
+   whose own rank stores the other side)
+------------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::pack_state()
+{
+  if (!state_mapped || !list || !fix_encounters) return;
+
+  auto &lists = fix_encounters->encounters;
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  for (int i = 0; i < nlocal; i++) lists[i].clear();
+
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  const int *numneigh = list->numneigh;
+  int **firstneigh = list->firstneigh;
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    const int *jlist = firstneigh[i];
+    const NeighborEncounter *state = &neighbor_state[neighbor_offset[i]];
+    for (int jj = 0; jj < numneigh[i]; jj++) {
+      if (!state[jj].active) continue;
+      const int j = jlist[jj] & NEIGHMASK;
+      lists[i].push_back({tag[j], state[jj].begin, state[jj].decision});
+      if (j < nlocal) lists[j].push_back({tag[i], state[jj].begin, state[jj].decision});
+    }
+  }
+  int most = 0;
+  for (int i = 0; i < nlocal; i++)
+    if ((int) lists[i].size() > most) most = lists[i].size();
+  fix_encounters->note_partner_count(most);
+}
+
+/* ----------------------------------------------------------------------
+   lay the per-atom encounter lists onto a new neighbor list
+------------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::unpack_state()
+{
+  const auto &lists = fix_encounters->encounters;
+  tagint *tag = atom->tag;
+  const int inum = list->inum;
+  const int *ilist = list->ilist;
+  const int *numneigh = list->numneigh;
+  int **firstneigh = list->firstneigh;
+
+  int nall = 0;
+  if ((int) neighbor_offset.size() < atom->nmax) neighbor_offset.resize(atom->nmax);
+  for (int ii = 0; ii < inum; ii++) {
+    neighbor_offset[ilist[ii]] = nall;
+    nall += numneigh[ilist[ii]];
+  }
+  neighbor_state.resize(nall > 0 ? nall : 1);
+
+  for (int ii = 0; ii < inum; ii++) {
+    const int i = ilist[ii];
+    const int *jlist = firstneigh[i];
+    NeighborEncounter *state = &neighbor_state[neighbor_offset[i]];
+    for (int jj = 0; jj < numneigh[i]; jj++) {
+      const Encounter *known = find_encounter(lists[i], tag[jlist[jj] & NEIGHMASK]);
+      if (known) {
+        state[jj].active = 1;
+        state[jj].begin = known->begin;
+        state[jj].decision = known->decision;
+      } else {
+        state[jj].active = 0;
+        state[jj].begin = -1;
+        state[jj].decision = ENCOUNTER_PASS;
+      }
+    }
+  }
+  state_mapped = 1;
+  mapped_build = neighbor->lastcall;
+}
+
+/* ----------------------------------------------------------------------
+   after a run: the per-atom lists hold the state, as commands between runs
+   may reorder or delete atoms
+------------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::release_state()
+{
+  pack_state();
+  state_mapped = 0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -335,6 +441,7 @@ void PairHarmonicStochastic::ensure_encounter_fix()
         modify->add_fix(fix_id + " all STOCHASTIC_ENCOUNTERS"));
   if (!fix_encounters)
     error->all(FLERR, "Pair style harmonic/stochastic could not create its encounter fix");
+  fix_encounters->pair = this;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -423,6 +530,7 @@ void *PairHarmonicStochastic::extract(const char *str, int &dim)
 double PairHarmonicStochastic::memory_usage()
 {
   double bytes = Pair::memory_usage();
-  for (const auto &list : fresh) bytes += (double) list.capacity() * sizeof(Encounter);
+  bytes += (double) neighbor_state.capacity() * sizeof(NeighborEncounter);
+  bytes += (double) neighbor_offset.capacity() * sizeof(int);
   return bytes;
 }

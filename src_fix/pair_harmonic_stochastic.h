@@ -45,6 +45,14 @@ class PairHarmonicStochastic : public Pair {
   // true if both atoms' draws fall below CI (a pure function of SEED, the IDs, the step)
   bool draw_interaction(tagint a, tagint b, bigint begin) const;
 
+  // the encounter state is kept per neighbor-list entry while a list lasts (no
+  // search per pair and step) and per atom (in the fix) when atoms may move
+  // between ranks or into a restart file, as fix NEIGH_HISTORY does for the
+  // granular styles
+  void pack_state();      // per neighbor entry -> per atom, before atoms migrate
+  void unpack_state();    // per atom -> per neighbor entry, on a new neighbor list
+  void release_state();   // pack, then forget the mapping (end of a run)
+
  protected:
   double ci;          // each atom's draw probability C_I
   int seed;           // positive integer seeding the draws
@@ -54,10 +62,21 @@ class PairHarmonicStochastic : public Pair {
 
   std::string fix_id;
   FixStochasticEncounters *fix_encounters;
-  std::vector<std::vector<Encounter>> fresh;    // this step's encounters, per local atom
+
+  struct NeighborEncounter {
+    bigint begin;    // step at which the encounter began
+    int decision;    // EncounterDecision
+    int active;      // 1 while the pair is inside the vicinity
+  };
+  std::vector<NeighborEncounter> neighbor_state;    // aligned with the neighbor list entries
+  std::vector<int> neighbor_offset;                 // first entry of local atom i
+  int state_mapped;                                 // 1 if neighbor_state matches the list
+  bigint mapped_build;                              // neighbor->lastcall when it was mapped
 
   void allocate();
   void ensure_encounter_fix();
+  bool in_vicinity(int i, int j, NeighborEncounter &e, double rsq, double radsum, double delx,
+                   double dely, double delz, double *fi, int eflag);
 };
 
 }    // namespace LAMMPS_NS
