@@ -1,0 +1,680 @@
+"""The scene schema: typed, validated TOML scenes and their sweeps.
+
+A scene is a TOML file with the sections ``box``, ``particles``, ``effects``,
+``outputs``, ``run`` and ``sweep`` (see ``scenes/paper.toml``). Every field is
+a dataclass field whose metadata carries its unit, its allowed range and a
+one-line description; :func:`describe_schema` prints them all
+(``python -m workflow schema``). A value of the wrong type, out of range, or a
+key the schema does not know is a :class:`SceneError` whose one-line message
+names the key by its dotted path (``effects.collisions.C_I``) and says what is
+allowed.
+
+Defaults are the paper's values (DESIGN.md 1), so a scene states what differs.
+Time is in microseconds (the LAMMPS ``units lj`` time unit of the scenes),
+length in the units of ``box.L``, mass in the units of ``particles.mass``.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import itertools
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+class SceneError(ValueError):
+    """A scene, preset or ``--set`` value the schema rejects (one-line message)."""
+
+
+# ---------------------------------------------------------------------------
+# field metadata
+
+
+@dataclass(frozen=True)
+class Range:
+    """Allowed interval of a number; ``None`` is an open end at infinity."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def contains(self, x: float) -> bool:
+        if self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo):
+            return False
+        if self.hi is not None and (x >= self.hi if self.hi_open else x > self.hi):
+            return False
+        return True
+
+    def describe(self, name: str) -> str:
+        def show(x):
+            return str(x) if isinstance(x, int) else f"{x:g}"
+
+        parts = []
+        if self.lo is not None:
+            parts.append(f"{show(self.lo)} {'<' if self.lo_open else '<='} ")
+        parts.append(name)
+        if self.hi is not None:
+            parts.append(f" {'<' if self.hi_open else '<='} {show(self.hi)}")
+        return "".join(parts)
+
+
+def spec(unit: str, doc: str, *, range: Range | None = None, choices: tuple | None = None,
+         length: int | None = None) -> dict:
+    """Field metadata: unit, one-line description, allowed range or choices.
+
+    For a list field, ``range`` and ``choices`` apply to each element and
+    ``length`` (if given) is the required number of elements.
+    """
+    return {"unit": unit, "doc": doc, "range": range, "choices": choices, "length": length}
+
+
+def _f(default, unit: str, doc: str, **kw):
+    if isinstance(default, list):
+        return field(default_factory=lambda d=default: list(d), metadata=spec(unit, doc, **kw))
+    return field(default=default, metadata=spec(unit, doc, **kw))
+
+
+POSITIVE = Range(0.0, None, lo_open=True)
+
+# ---------------------------------------------------------------------------
+# the sections
+
+
+@dataclass(frozen=True)
+class Box:
+    """The simulation box: a square (cube) of side L with walls on its faces."""
+
+    L: float = _f(20.0, "length", "side of the square (2D) or cubic (3D) box", range=POSITIVE)
+    dimension: int = _f(2, "-", "2: the paper's square box of unit thickness; 3: a cube",
+                        choices=(2, 3))
+
+
+@dataclass(frozen=True)
+class Particles:
+    """The gas: identical soft spheres on a regular grid, velocity components +-v0."""
+
+    grid: list[int] = _f([20, 20], "-", "particles per side along x, y (and z): N is their "
+                         "product; spacing L/n, offset half a spacing", range=Range(1, 1000))
+    C_r: float = _f(0.01, "-", "radius ratio r / L (paper: 1/100)",
+                    range=Range(0.0, 0.5, lo_open=True, hi_open=True))
+    mass: float = _f(1.0, "mass", "particle mass m (not given in the paper; 1)", range=POSITIVE)
+    v0: float = _f(1.0, "length/time", "initial speed per velocity component (each +-v0, "
+                   "random sign)", range=POSITIVE)
+    seed: int = _f(1, "-", "seed of the initial signs (numpy default_rng) and of the "
+                   "encounter draws", range=Range(1, 2**31 - 1))
+
+
+@dataclass(frozen=True)
+class Gravity:
+    """Uniform gravity along +x, from wall A to wall B."""
+
+    C_E: float = _f(0.0, "-", "energy ratio g L / (v0^2 / 2); g = C_E v0^2 / (2 L); "
+                    "0: no gravity", range=Range(0.0, 100.0))
+
+
+@dataclass(frozen=True)
+class Collisions:
+    """Stochastic soft-sphere collisions (the plugin's pair harmonic/stochastic)."""
+
+    C_I: float = _f(0.0, "-", "interaction parameter: an encounter interacts with probability "
+                    "C_I^2; 0: no pair computation at all", range=Range(0.0, 1.0))
+    delta_max_over_r: float | None = _f(None, "-", "allowed penetration at the largest "
+                                        "approach speed, over r (paper: 0.01); sets K; "
+                                        "default 0.01 unless K is given",
+                                        range=Range(0.0, 0.5, lo_open=True))
+    K: float | None = _f(None, "force/length", "spring constant, instead of "
+                         "delta_max_over_r", range=POSITIVE)
+    vicinity: float = _f(2.0, "-", "an encounter lasts while the centre distance is below "
+                         "vicinity x (r_i + r_j)", range=Range(1.0, 10.0, lo_open=True))
+
+
+FACES = ("xlo", "xhi", "ylo", "yhi", "zlo", "zhi")
+WALL_NAMES = dict(zip(FACES, "ABCDEF"))
+
+
+@dataclass(frozen=True)
+class Walls:
+    """Elastic, impulse-counting walls (the plugin's fix wall/impulse)."""
+
+    faces: list[str] | None = _f(None, "-", "walled faces (A xlo, B xhi, C ylo, D yhi, E zlo, "
+                                 "F zhi), in pairs; a dimension without walls is periodic; "
+                                 "default all", choices=FACES)
+
+
+@dataclass(frozen=True)
+class Effects:
+    """The physical effects a scene switches on; an effect that is off costs nothing."""
+
+    gravity: Gravity = field(default_factory=Gravity)
+    collisions: Collisions = field(default_factory=Collisions)
+    walls: Walls = field(default_factory=Walls)
+
+
+@dataclass(frozen=True)
+class Dumps:
+    """Particle snapshots (dump.lammpstrj), for velocity histograms."""
+
+    window: list[float] = _f([0.5, 1.0], "fraction of run.duration", "[start, end] of the "
+                             "snapshots (paper: 250-500 of 500 microseconds)",
+                             range=Range(0.0, 1.0), length=2)
+    interval: float = _f(1.0, "time", "time between snapshots", range=POSITIVE)
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """What a case records besides walls.csv and summary.json."""
+
+    wall_interval: float = _f(0.1, "time", "time between rows of walls.csv", range=POSITIVE)
+    dumps: Dumps | None = _f(None, "-", "snapshots, only if this table is given")
+    video: bool = _f(False, "-", "ask the analysis for a video from the snapshots "
+                     "(needs outputs.dumps)")
+
+
+@dataclass(frozen=True)
+class Run:
+    """Time integration: velocity Verlet (LAMMPS fix nve)."""
+
+    dt: float = _f(1e-5, "time", "timestep (paper: 1e-5)", range=Range(0.0, 1.0, lo_open=True))
+    duration: float = _f(500.0, "time", "simulated time (paper: 500 microseconds)",
+                         range=Range(0.0, 1e6, lo_open=True))
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One fully specified case (a scene with every sweep key fixed)."""
+
+    name: str = _f("", "-", "name of the scene (default: the file name)")
+    description: str = _f("", "-", "what the scene is for")
+    box: Box = field(default_factory=Box)
+    particles: Particles = field(default_factory=Particles)
+    effects: Effects = field(default_factory=Effects)
+    outputs: Outputs = field(default_factory=Outputs)
+    run: Run = field(default_factory=Run)
+
+    @property
+    def N(self) -> int:
+        """Number of particles."""
+        return math.prod(self.particles.grid)
+
+    @property
+    def faces(self) -> list[str]:
+        """Walled faces, in the order xlo xhi ylo yhi (zlo zhi)."""
+        if self.effects.walls.faces is None:
+            return list(FACES[: 2 * self.box.dimension])
+        return [f for f in FACES if f in self.effects.walls.faces]
+
+
+TOP_LEVEL = {f.name for f in dataclasses.fields(Scene)} | {"sweep"}
+
+# ---------------------------------------------------------------------------
+# short names (sweep keys and --set)
+
+SHORT_NAMES = {
+    "C_E": "effects.gravity.C_E",
+    "C_I": "effects.collisions.C_I",
+    "seed": "particles.seed",
+    "dt": "run.dt",
+    "duration": "run.duration",
+    "N": "particles.grid",
+}
+"""Short name -> dotted path. ``N`` is the total particle count, a perfect
+square in 2D (cube in 3D): it sets ``particles.grid`` to ``[n, n]`` with
+``n = sqrt(N)``."""
+
+CASE_ID_LABELS = {"C_E": "CE", "C_I": "CI", "seed": "seed", "dt": "dt", "duration": "T", "N": "N"}
+
+# ---------------------------------------------------------------------------
+# presets: values for dotted paths, applied over the scene's own values but
+# under its sweep and --set. An optional table (outputs.dumps) is only tuned,
+# never created, by a preset.
+
+PRESETS: dict[str, dict[str, object]] = {
+    # the paper's settings (DESIGN.md 1)
+    "paper": {"run.dt": 1e-5, "run.duration": 500.0, "outputs.wall_interval": 0.1,
+              "outputs.dumps.interval": 1.0},
+    # provisional until the accuracy study (issue 5): dt = 1e-4 is about 22
+    # steps per contact at K = 1e6. Half the paper's duration keeps its 20
+    # cases within about 12 minutes on 2 cores: measured 4.3e4 steps/s per
+    # case at C_I = 0.5-0.7 and 8e4 at C_I = 0 with two cases at a time
+    "fast": {"run.dt": 1e-4, "run.duration": 250.0, "outputs.wall_interval": 0.1,
+             "outputs.dumps.interval": 1.0},
+    # seconds per case, for tests: 5000 steps
+    "smoke": {"run.dt": 1e-4, "run.duration": 0.5, "outputs.wall_interval": 0.01,
+              "outputs.dumps.interval": 0.05},
+}
+
+# ---------------------------------------------------------------------------
+# building dataclasses from TOML tables
+
+
+def _type_name(tp) -> str:
+    origin = typing.get_origin(tp)
+    if origin is list:
+        return f"a list of {_type_name(typing.get_args(tp)[0])}"
+    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
+        tp, "a table")
+
+
+def _strip_optional(tp):
+    args = typing.get_args(tp)
+    if typing.get_origin(tp) in (typing.Union, types.UnionType) and type(None) in args:
+        rest = [a for a in args if a is not type(None)]
+        return rest[0], True
+    return tp, False
+
+
+def _scalar(value, tp, meta: dict, path: str, name: str):
+    given = value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise SceneError(f"{path} = {value!r}: must be true or false")
+        return value
+    if tp in (int, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise SceneError(f"{path} = {value!r}: must be {_type_name(tp)}"
+                             + _allowed(meta, name))
+        if tp is int:
+            if isinstance(value, float):
+                if not value.is_integer():
+                    raise SceneError(f"{path} = {value!r}: must be an integer"
+                                     + _allowed(meta, name))
+                value = int(value)
+        else:
+            value = float(value)
+            if not math.isfinite(value):
+                raise SceneError(f"{path} = {value!r}: must be finite" + _allowed(meta, name))
+    elif tp is str:
+        if not isinstance(value, str):
+            raise SceneError(f"{path} = {value!r}: must be a string" + _allowed(meta, name))
+    choices = meta.get("choices")
+    if choices is not None and value not in choices:
+        raise SceneError(f"{path} = {given!r} is not allowed" + _allowed(meta, name))
+    rng = meta.get("range")
+    if rng is not None and not rng.contains(value):
+        raise SceneError(f"{path} = {given!r} is out of range" + _allowed(meta, name))
+    return value
+
+
+def _allowed(meta: dict, name: str) -> str:
+    unit = meta.get("unit")
+    unit_text = f" ({unit})" if unit and unit != "-" else ""
+    if meta.get("choices") is not None:
+        return f": allowed {', '.join(repr(c) for c in meta['choices'])}"
+    if meta.get("range") is not None:
+        return f": allowed {meta['range'].describe(name)}{unit_text}"
+    return ""
+
+
+def _build(cls, data, path: str):
+    """Instantiate dataclass ``cls`` from TOML table ``data``; ``path`` names it."""
+    where = path or "the scene"
+    if not isinstance(data, dict):
+        raise SceneError(f"{where} must be a table, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            raise SceneError(f"unknown key {_join(path, key)} (allowed in {where}: "
+                             f"{', '.join(sorted(names))})")
+    kwargs = {}
+    for name, fld in names.items():
+        if name not in data:
+            continue
+        tp, optional = _strip_optional(hints[name])
+        value = data[name]
+        dotted = _join(path, name)
+        if dataclasses.is_dataclass(tp):
+            kwargs[name] = _build(tp, value, dotted)
+        elif typing.get_origin(tp) is list:
+            (elem,) = typing.get_args(tp)
+            if not isinstance(value, list):
+                raise SceneError(f"{dotted} = {value!r}: must be {_type_name(tp)}"
+                                 + _allowed(fld.metadata, "each"))
+            length = fld.metadata.get("length")
+            if length is not None and len(value) != length:
+                raise SceneError(f"{dotted} = {value!r}: must have {length} elements")
+            kwargs[name] = [_scalar(v, elem, fld.metadata, f"{dotted}[{i}]", name)
+                            for i, v in enumerate(value)]
+        else:
+            kwargs[name] = _scalar(value, tp, fld.metadata, dotted, name)
+    return cls(**kwargs)
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _multiple(x: float, of: float) -> int | None:
+    """``x / of`` if it is an integer to 1e-9 relative, else None."""
+    q = x / of
+    n = round(q)
+    return n if n >= 1 and abs(q - n) <= 1e-9 * max(1.0, abs(q)) else None
+
+
+def check_scene(scene: Scene) -> None:
+    """Cross-field checks the per-field ranges cannot express."""
+    dim = scene.box.dimension
+    grid = scene.particles.grid
+    if len(grid) != dim:
+        raise SceneError(f"particles.grid = {grid}: must have {dim} elements (box.dimension)")
+    spacing = min(scene.box.L / n for n in grid)
+    diameter = 2 * scene.particles.C_r * scene.box.L
+    if spacing <= diameter:
+        raise SceneError(f"particles.grid = {grid}: spacing L/n = {spacing:g} must exceed the "
+                         f"diameter 2 C_r L = {diameter:g} (particles would overlap)")
+    faces = scene.effects.walls.faces
+    if faces is not None:
+        if len(set(faces)) != len(faces):
+            raise SceneError(f"effects.walls.faces = {faces}: a face is given twice")
+        for f in faces:
+            if FACES.index(f) >= 2 * dim:
+                raise SceneError(f"effects.walls.faces = {faces}: {f} is not a face of a "
+                                 f"{dim}D box: allowed {', '.join(FACES[:2 * dim])}")
+        for lo, hi in zip(FACES[0::2], FACES[1::2]):
+            if (lo in faces) != (hi in faces):
+                raise SceneError(f"effects.walls.faces = {faces}: {lo} and {hi} go together "
+                                 "(a dimension is walled or periodic)")
+    col = scene.effects.collisions
+    if col.delta_max_over_r is not None and col.K is not None:
+        raise SceneError("effects.collisions: give delta_max_over_r or K, not both")
+    run = scene.run
+    if _multiple(run.duration, run.dt) is None:
+        raise SceneError(f"run.duration = {run.duration:g} must be a whole number of "
+                         f"run.dt = {run.dt:g}")
+    out = scene.outputs
+    if _multiple(out.wall_interval, run.dt) is None:
+        raise SceneError(f"outputs.wall_interval = {out.wall_interval:g} must be a whole "
+                         f"number of run.dt = {run.dt:g}")
+    if _multiple(run.duration, out.wall_interval) is None:
+        raise SceneError(f"run.duration = {run.duration:g} must be a whole number of "
+                         f"outputs.wall_interval = {out.wall_interval:g} (the last row of "
+                         "walls.csv is the end of the run)")
+    if out.dumps is not None:
+        start, end = out.dumps.window
+        if not start < end:
+            raise SceneError(f"outputs.dumps.window = {out.dumps.window}: start must be "
+                             "below end")
+        if _multiple(out.dumps.interval, run.dt) is None:
+            raise SceneError(f"outputs.dumps.interval = {out.dumps.interval:g} must be a "
+                             f"whole number of run.dt = {run.dt:g}")
+        if out.dumps.interval > (end - start) * run.duration:
+            raise SceneError(f"outputs.dumps.interval = {out.dumps.interval:g} is longer than "
+                             f"the window ({(end - start) * run.duration:g}): no snapshot")
+    if out.video and out.dumps is None:
+        raise SceneError("outputs.video = true needs an outputs.dumps table (the snapshots "
+                         "the video is made of)")
+
+
+def build_scene(data: dict) -> Scene:
+    """Validate one case's table (no sweep) and return the :class:`Scene`."""
+    scene = _build(Scene, data, "")
+    check_scene(scene)
+    return scene
+
+
+# ---------------------------------------------------------------------------
+# scenes, sweeps, presets, --set
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of a scene: the validated :class:`Scene` and its identity."""
+
+    case_id: str
+    scene_name: str
+    preset: str
+    swept: dict  # short name or dotted path -> value, for this case
+    scene: Scene
+
+
+def _set_path(data: dict, dotted: str, value) -> None:
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        nxt = node.setdefault(k, {})
+        if not isinstance(nxt, dict):
+            raise SceneError(f"{dotted}: {k} is not a table")
+        node = nxt
+    node[keys[-1]] = value
+
+
+def _has_path(data: dict, dotted: str) -> bool:
+    node = data
+    for k in dotted.split("."):
+        if not isinstance(node, dict) or k not in node:
+            return False
+        node = node[k]
+    return True
+
+
+def _check_key(key: str, origin: str) -> str:
+    """Return the dotted path of a sweep/--set key, or a one-line error."""
+    if key in SHORT_NAMES:
+        return SHORT_NAMES[key]
+    node = Scene
+    parts = key.split(".")
+    for i, part in enumerate(parts):
+        hints = typing.get_type_hints(node) if dataclasses.is_dataclass(node) else {}
+        if part not in hints:
+            raise SceneError(f"{origin}: unknown key {key} (short names: "
+                             f"{', '.join(SHORT_NAMES)}; or a dotted path like "
+                             "effects.collisions.vicinity)")
+        tp, _ = _strip_optional(hints[part])
+        if dataclasses.is_dataclass(tp) and i == len(parts) - 1:
+            raise SceneError(f"{origin}: {key} is a table, not a value")
+        node = tp
+    return key
+
+
+def _apply(data: dict, key: str, value, origin: str) -> None:
+    """Set short name or dotted path ``key`` to ``value`` in the raw table."""
+    if key == "N":
+        dim = data.get("box", {}).get("dimension", 2) if isinstance(data.get("box"), dict) else 2
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise SceneError(f"{origin}: N = {value!r} must be a positive integer (the number "
+                             "of particles)")
+        n = round(value ** (1.0 / dim)) if dim in (2, 3) else 0
+        if n < 1 or n**dim != value:
+            raise SceneError(f"{origin}: N = {value} must be a perfect "
+                             f"{'square' if dim == 2 else 'cube'} in {dim}D (N = n^{dim}, n "
+                             "the grid side); set particles.grid for other grids")
+        value = [n] * dim
+    _set_path(data, _check_key(key, origin), value)
+
+
+def parse_set_value(text: str):
+    """A ``--set`` value: TOML syntax (``0.5``, ``[1, 2]``, ``true``); commas make a list."""
+    for candidate in (text, f"[{text}]" if "," in text and not text.startswith("[") else None):
+        if candidate is None:
+            continue
+        try:
+            return tomllib.loads(f"v = {candidate}")["v"]
+        except tomllib.TOMLDecodeError:
+            pass
+    return text
+
+
+def parse_sets(items: list[str]) -> list[tuple[str, object]]:
+    """``["C_I=0.5", "seed=1,2"]`` -> ``[("C_I", 0.5), ("seed", [1, 2])]``."""
+    out = []
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise SceneError(f"--set {item!r}: expected key=value (e.g. --set C_I=0.5)")
+        _check_key(key, f"--set {key}")
+        out.append((key, parse_set_value(text.strip())))
+    return out
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list):
+        return "x".join(_fmt(v) for v in value)
+    return str(value)
+
+
+def case_id_for(values: dict) -> str:
+    """Case id from the case's values: C_E, C_I and seed always, then other swept keys."""
+    parts = [f"CE{_fmt(values['C_E'])}", f"CI{_fmt(values['C_I'])}", f"seed{values['seed']}"]
+    for key, value in values.items():
+        if key in ("C_E", "C_I", "seed"):
+            continue
+        label = CASE_ID_LABELS.get(key, key.split(".")[-1])
+        parts.append(f"{label}{_fmt(value)}")
+    return "_".join(parts)
+
+
+@dataclass
+class SceneFile:
+    """A parsed scene file: its base table, sweep, and the preset/--set applied."""
+
+    name: str
+    preset: str
+    base: dict
+    sweep: dict  # key -> list of values, in file order
+
+    def cases(self) -> list[Case]:
+        """Every case of the sweep, validated; the first key of the sweep varies slowest."""
+        keys = list(self.sweep)
+        cases = []
+        seen = set()
+        for combo in itertools.product(*(self.sweep[k] for k in keys)) if keys else [()]:
+            data = copy.deepcopy(self.base)
+            for key, value in zip(keys, combo):
+                _apply(data, key, value, f"sweep.{key} = {value!r}")
+            try:
+                scene = build_scene(data)
+            except SceneError as err:
+                where = ", ".join(f"{k} = {v!r}" for k, v in zip(keys, combo))
+                raise SceneError(f"{err} (in the case {where})" if where else str(err)) from None
+            swept = dict(zip(keys, combo))
+            values = {"C_E": scene.effects.gravity.C_E, "C_I": scene.effects.collisions.C_I,
+                      "seed": scene.particles.seed, **swept}
+            cid = case_id_for(values)
+            if cid in seen:
+                raise SceneError(f"sweep: two cases have the same id {cid}")
+            seen.add(cid)
+            cases.append(Case(cid, scene.name or self.name, self.preset, swept, scene))
+        return cases
+
+    def open_keys(self) -> list[str]:
+        """Sweep keys with more than one value."""
+        return [k for k, v in self.sweep.items() if len(v) > 1]
+
+
+def load_scene(path: str | Path, preset: str | None = None,
+               sets: list[tuple[str, object]] | None = None) -> SceneFile:
+    """Read and validate a scene file, apply a preset and ``--set`` values.
+
+    Parameters
+    ----------
+    path
+        The TOML scene file.
+    preset
+        A name in :data:`PRESETS`, or None for the scene's own values.
+    sets
+        ``(key, value)`` pairs (short name or dotted path); a list value sweeps
+        over it, a scalar fixes it (and removes it from the sweep).
+
+    Raises
+    ------
+    SceneError
+        With a one-line message naming the offending key.
+    """
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            raw = tomllib.load(fh)
+    except FileNotFoundError:
+        raise SceneError(f"scene file not found: {path}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{path}: invalid TOML: {err}") from None
+    for key in raw:
+        if key not in TOP_LEVEL:
+            raise SceneError(f"unknown key {key} (allowed at the top of a scene: "
+                             f"{', '.join(sorted(TOP_LEVEL))})")
+    sweep_raw = raw.pop("sweep", {})
+    if not isinstance(sweep_raw, dict):
+        raise SceneError("sweep must be a table of key = [values]")
+    sweep: dict[str, list] = {}
+    for key, values in sweep_raw.items():
+        if isinstance(values, dict):
+            raise SceneError(f"sweep.{key}: use a short name ({', '.join(SHORT_NAMES)}) or a "
+                             "quoted dotted path as the key, with a list of values")
+        _check_key(key, f"sweep.{key}")
+        if not isinstance(values, list) or not values:
+            raise SceneError(f"sweep.{key} = {values!r}: must be a non-empty list of values")
+        sweep[key] = values
+    # the scene must be valid by itself, whatever a preset or --set changes later
+    build_scene(copy.deepcopy(raw))
+    if preset is not None:
+        if preset not in PRESETS:
+            raise SceneError(f"--preset {preset}: unknown preset (allowed: "
+                             f"{', '.join(PRESETS)})")
+        for dotted, value in PRESETS[preset].items():
+            short = [s for s, d in SHORT_NAMES.items() if d == dotted]
+            if dotted in sweep or any(s in sweep for s in short):
+                continue  # a sweep is explicit intent: the preset does not override it
+            parent = dotted.rsplit(".", 1)[0]
+            if parent == "outputs.dumps" and not _has_path(raw, parent):
+                continue
+            _set_path(raw, dotted, value)
+
+    for key, value in sets or []:
+        origin = f"--set {key}"
+        # a short name and its dotted path are the same key
+        canonical = SHORT_NAMES.get(key, key)
+        for swept in [k for k in sweep if SHORT_NAMES.get(k, k) == canonical]:
+            del sweep[swept]
+        if isinstance(value, list) and key not in ("particles.grid", "effects.walls.faces",
+                                                    "outputs.dumps.window"):
+            if not value:
+                raise SceneError(f"{origin}: empty list")
+            sweep[key] = value
+        else:
+            _apply(raw, key, value, origin)
+
+    # and with them (a sweep's values are checked case by case)
+    build_scene(copy.deepcopy(raw))
+    name = raw.get("name") or path.stem
+    return SceneFile(name=name, preset=preset or "none", base=raw, sweep=sweep)
+
+
+def iter_fields(cls=Scene, path: str = ""):
+    """Yield ``(dotted path, field, type)`` of every leaf field of the schema."""
+    hints = typing.get_type_hints(cls)
+    for fld in dataclasses.fields(cls):
+        tp, _ = _strip_optional(hints[fld.name])
+        dotted = _join(path, fld.name)
+        if dataclasses.is_dataclass(tp):
+            yield from iter_fields(tp, dotted)
+        else:
+            yield dotted, fld, tp
+
+
+def describe_schema() -> str:
+    """Every field: dotted path, unit, allowed values, default, description."""
+    lines = []
+    for dotted, fld, tp in iter_fields():
+        meta = fld.metadata
+        default = fld.default if fld.default is not dataclasses.MISSING else (
+            fld.default_factory() if fld.default_factory is not dataclasses.MISSING else "")
+        allowed = _allowed(meta, dotted.split(".")[-1]).removeprefix(": allowed ") or "-"
+        lines.append(f"{dotted:36s} {meta.get('unit', '-'):24s} {allowed:34s} "
+                     f"default {default!r}: {meta.get('doc', '')}")
+    lines.append("")
+    lines.append("short names (sweep and --set): " + ", ".join(
+        f"{k} = {v}" for k, v in SHORT_NAMES.items()) + " (N: the particle count, a perfect "
+        "square in 2D, cube in 3D)")
+    lines.append("presets: " + "; ".join(
+        f"{p}: " + ", ".join(f"{k} = {v:g}" for k, v in vals.items())
+        for p, vals in PRESETS.items()))
+    return "\n".join(lines)
