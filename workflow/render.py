@@ -1,0 +1,307 @@
+"""A case -> its LAMMPS input (``in.lammps``) and initial state (``data.lammps``).
+
+The input is assembled from the blocks in ``lammps_inputs/``: the base box,
+then one block per effect the case switches on (walls, collisions, gravity),
+the wall-data output, the snapshots if asked for, and the ``run``. An effect
+that is off leaves no command behind: no pair style at C_I = 0, no gravity
+fix at C_E = 0, no dump without ``outputs.dumps``. Placeholders in the
+templates are ``@name`` (``string.Template`` with ``@`` as delimiter, since
+LAMMPS itself uses ``$``).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+import string
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .plugin import REPO_ROOT
+from .schema import WALL_NAMES, Case, Scene
+
+TEMPLATE_DIR = REPO_ROOT / "lammps_inputs"
+WORKFLOW_DIR = Path(__file__).resolve().parent
+PLUGIN_SOURCE_DIR = REPO_ROOT / "src_fix"
+
+
+class _Template(string.Template):
+    delimiter = "@"
+
+
+def _clean(x: float) -> float:
+    """Round a derived value to 12 significant digits.
+
+    So that g = 0.05 / 40 prints as 0.00125 and K as 1e6, not
+    999999.9999999999; the physics does not see 1e-12.
+    """
+    return float(f"{x:.12g}")
+
+
+def num(x) -> str:
+    """A number as LAMMPS and humans read it: shortest round-trip form."""
+    if isinstance(x, bool):
+        raise TypeError(x)
+    if isinstance(x, int):
+        return str(x)
+    if float(x).is_integer() and abs(x) < 1e15:
+        return str(int(x))
+    return repr(float(x))
+
+
+@dataclass(frozen=True)
+class Derived:
+    """The values a case derives from its scene (DESIGN.md 1).
+
+    Attributes
+    ----------
+    N : int
+        Number of particles.
+    r : float
+        Radius r = C_r L (length).
+    g : float
+        Gravity g = C_E v0^2 / (2 L) (length/time^2).
+    delta_max : float
+        Allowed penetration at the head-on approach speed (length).
+    K : float
+        Spring constant K = m v_rel^2 / (2 delta_max^2), v_rel = 2 sqrt(2) v0
+        (force/length).
+    steps : int
+        Number of timesteps.
+    wall_every : int
+        Steps between rows of walls.csv.
+    walls : dict
+        Wall name (A-F) -> face (xlo ...), in the order of the fix.
+    """
+
+    N: int
+    r: float
+    g: float
+    delta_max: float
+    K: float
+    steps: int
+    wall_every: int
+    walls: dict
+    dump_first: int | None
+    dump_last: int | None
+    dump_every: int | None
+
+
+def derive(scene: Scene) -> Derived:
+    """Derived values of ``scene`` (DESIGN.md 1)."""
+    L = scene.box.L
+    p = scene.particles
+    col = scene.effects.collisions
+    r = _clean(p.C_r * L)
+    g = _clean(scene.effects.gravity.C_E * p.v0**2 / (2 * L))
+    # head-on approach of two particles with components +-v0: |v_rel| = 2 sqrt(2) v0,
+    # reduced mass m/2; kinetic energy (m/2) v_rel^2 / 2 = K delta_max^2 / 2
+    v_rel_sq = 8.0 * p.v0**2
+    if col.K is not None:
+        K = col.K
+        delta_max = _clean(math.sqrt(p.mass * v_rel_sq / (2 * K)))
+    else:
+        ratio = 0.01 if col.delta_max_over_r is None else col.delta_max_over_r
+        delta_max = _clean(ratio * r)
+        K = _clean(p.mass * v_rel_sq / (2 * delta_max**2))
+    run = scene.run
+    steps = round(run.duration / run.dt)
+    wall_every = round(scene.outputs.wall_interval / run.dt)
+    walls = {WALL_NAMES[f]: f for f in scene.faces}
+    dump_first = dump_last = dump_every = None
+    if scene.outputs.dumps is not None:
+        d = scene.outputs.dumps
+        dump_first = round(d.window[0] * steps)
+        dump_last = round(d.window[1] * steps)
+        dump_every = round(d.interval / run.dt)
+    return Derived(N=scene.N, r=r, g=g, delta_max=delta_max, K=K, steps=steps,
+                   wall_every=wall_every, walls=walls, dump_first=dump_first,
+                   dump_last=dump_last, dump_every=dump_every)
+
+
+def _block(name: str, **values) -> str:
+    text = (TEMPLATE_DIR / f"{name}.lmp").read_text()
+    return _Template(text).substitute(values)
+
+
+def wall_columns(walls: dict, dimension: int) -> list[str]:
+    """Columns of walls_raw.csv (walls.csv without Pwin_W), in order."""
+    cols = ["step", "time"]
+    for w in walls:
+        cols += [f"I_{w}", f"hits_{w}", f"P_{w}"]
+    cols += ["px", "py"] + (["pz"] if dimension == 3 else [])
+    cols += ["ke", "pe", "etotal", "encounters", "interacting"]
+    return cols
+
+
+def render_input(case: Case) -> str:
+    """The LAMMPS input of ``case``, ending with its ``run`` command."""
+    s = case.scene
+    d = derive(s)
+    dim = s.box.dimension
+    p = s.particles
+    col = s.effects.collisions
+    walled = {f[0] for f in d.walls.values()}
+    boundary = " ".join("f" if axis in walled else "p" for axis in "xyz"[:dim])
+    if dim == 2:
+        boundary += " p"
+    if s.effects.gravity.C_E > 0:
+        gravity_text = f"C_E = {num(s.effects.gravity.C_E)} -> g = C_E v0^2 / (2 L) = {num(d.g)}"
+    else:
+        gravity_text = "off (C_E = 0)"
+    if col.C_I > 0:
+        collisions_text = (f"C_I = {num(col.C_I)}, vicinity {num(col.vicinity)}, K = m v_rel^2 "
+                           f"/ (2 delta_max^2) = {num(d.K)}\n#              (v_rel = 2 sqrt(2) "
+                           f"v0, delta_max = {num(d.delta_max)})")
+    else:
+        collisions_text = "off (C_I = 0)"
+    common = dict(gravity_text=gravity_text, collisions_text=collisions_text, case_id=case.case_id, scene=case.scene_name, preset=case.preset,
+                  L=num(s.box.L), dimension=dim, N=d.N,
+                  grid_text=" x ".join(str(n) for n in p.grid),
+                  walls=", ".join(f"{w} {f}" for w, f in d.walls.items()) or "none",
+                  r=num(d.r), m=num(p.mass), v0=num(p.v0), seed=p.seed,
+                  C_E=num(s.effects.gravity.C_E), g=num(d.g), C_I=num(col.C_I),
+                  vicinity=num(col.vicinity), K=num(d.K), delta_max=num(d.delta_max),
+                  dt=num(s.run.dt), duration=num(s.run.duration), steps=d.steps)
+
+    # neighbour skin 1.5 r: rebuilds every ~ 1.5 r / (v0 dt) steps, short lists
+    blocks = [_block("base", boundary=boundary, skin=num(_clean(1.5 * d.r)), **common)]
+    if d.walls:
+        blocks.append(_block("walls", wall_args=" ".join(f"{f} EDGE" for f in d.walls.values())))
+    if col.C_I > 0:
+        blocks.append(_block("collisions", **common))
+    else:
+        blocks.append(_block("no_collisions"))
+    if s.effects.gravity.C_E > 0:
+        blocks.append(_block("gravity", g=num(d.g)))
+    blocks.append(_block("integrate"))
+    if dim == 2:
+        blocks.append(_block("flat"))
+
+    axes = "xyz"[:dim]
+    momentum_vars = "\n".join(f"variable        p{a}_atom atom mass*v{a}" for a in axes)
+    row = ["$(step)", "$(time:%.17g)"]
+    thermo_walls = []
+    for w, _face in enumerate(d.walls):
+        row += [f"$(f_walls[{3 * w + k}]:%.17g)" for k in (1, 2, 3)]
+        thermo_walls.append(f"f_walls[{3 * w + 3}]")
+    row += [f"$(c_momentum[{i + 1}]:%.17g)" for i in range(dim)]
+    row += ["$(ke:%.17g)", "$(pe:%.17g)", "$(etotal:%.17g)", "$(v_encounters:%.17g)",
+            "$(v_interacting:%.17g)"]
+    blocks.append(_block(
+        "wall_data", wall_every=d.wall_every, wall_interval=num(s.outputs.wall_interval),
+        momentum_vars=momentum_vars,
+        momentum_args=" ".join(f"v_p{a}_atom" for a in axes),
+        thermo_walls=" ".join(thermo_walls), thermo_every=max(1, d.steps // 20),
+        row=",".join(row), header=",".join(wall_columns(d.walls, dim))))
+    if s.outputs.dumps is not None:
+        blocks.append(_block(
+            "dumps", dump_first=d.dump_first, dump_last=d.dump_last, dump_every=d.dump_every,
+            dump_never=d.steps + 1,
+            window="-".join(num(x) for x in s.outputs.dumps.window)))
+    blocks.append(_block("run", steps=d.steps))
+    return "".join(blocks)
+
+
+def initial_state(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """Grid positions and +-v0 velocities (DESIGN.md 1), ordered by atom ID.
+
+    Returns
+    -------
+    x, v : ndarray, shape (N, 3)
+        Positions (length; spacing L/n, offset half a spacing) and velocities
+        (length/time; each component +v0 or -v0, signs from
+        ``numpy.random.default_rng(seed)``; z components 0 in 2D).
+    """
+    L = scene.box.L
+    grid = scene.particles.grid
+    dim = scene.box.dimension
+    axes = [(np.arange(n) + 0.5) * (L / n) for n in grid]
+    # ID order: x fastest, then y, then z
+    mesh = np.meshgrid(*axes, indexing="ij")
+    coords = np.stack([m.ravel(order="F") for m in mesh], axis=1)
+    x = np.zeros((coords.shape[0], 3))
+    x[:, :dim] = coords
+    rng = np.random.default_rng(scene.particles.seed)
+    signs = 2 * rng.integers(0, 2, size=(coords.shape[0], dim)) - 1
+    v = np.zeros_like(x)
+    v[:, :dim] = signs * scene.particles.v0
+    return x, v
+
+
+def render_data(case: Case) -> str:
+    """``data.lammps`` (read_data, atom_style sphere) of ``case``."""
+    s = case.scene
+    d = derive(s)
+    L = s.box.L
+    x, v = initial_state(s)
+    # LAMMPS gives a sphere of atom_style sphere the volume 4/3 pi r^3 in 2D too
+    density = s.particles.mass / (4.0 / 3.0 * math.pi * d.r**3)
+    zlo, zhi = (0.0, L) if s.box.dimension == 3 else (-0.5, 0.5)
+    lines = [f"LAMMPS data file of case {case.case_id}, scene {case.scene_name}: N = {d.N} "
+             f"on a grid, velocity signs from numpy default_rng({s.particles.seed})", "",
+             f"{d.N} atoms", "1 atom types", "",
+             f"0 {num(L)} xlo xhi", f"0 {num(L)} ylo yhi", f"{num(zlo)} {num(zhi)} zlo zhi", "",
+             "Atoms # sphere", ""]
+    diameter = num(2 * d.r)
+    dens = repr(density)
+    for i in range(d.N):
+        lines.append(f"{i + 1} 1 {diameter} {dens} {num(x[i, 0])} {num(x[i, 1])} "
+                     f"{num(x[i, 2])}")
+    lines += ["", "Velocities", ""]
+    for i in range(d.N):
+        lines.append(f"{i + 1} {num(v[i, 0])} {num(v[i, 1])} {num(v[i, 2])} 0 0 0")
+    return "\n".join(lines) + "\n"
+
+
+def _source_files() -> list[Path]:
+    files = sorted(PLUGIN_SOURCE_DIR.glob("*"))
+    files += sorted(TEMPLATE_DIR.glob("*.lmp"))
+    files += sorted(WORKFLOW_DIR.glob("*.py"))
+    return [f for f in files if f.is_file()]
+
+
+@functools.lru_cache(maxsize=1)
+def _sources_digest() -> str:
+    h = hashlib.sha256()
+    for path in _source_files():
+        h.update(str(path.relative_to(REPO_ROOT)).encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def code_version(input_text: str, data_text: str) -> str:
+    """Hash of the rendered input and data, plugin sources, templates and workflow code."""
+    h = hashlib.sha256(_sources_digest().encode())
+    for chunk in (input_text, data_text):
+        h.update(b"\0")
+        h.update(chunk.encode())
+    return h.hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Rendered:
+    """What a case's folder starts with, and the hash that identifies it."""
+
+    case: Case
+    derived: Derived
+    input_text: str
+    data_text: str
+    code_version: str
+
+    def write(self, folder: Path) -> None:
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "in.lammps").write_text(self.input_text)
+        (folder / "data.lammps").write_text(self.data_text)
+
+
+def prepare(case: Case) -> Rendered:
+    """Render ``case`` and hash it."""
+    text = render_input(case)
+    data = render_data(case)
+    return Rendered(case, derive(case.scene), text, data, code_version(text, data))

@@ -1,0 +1,118 @@
+"""Run one case folder's ``in.lammps`` with the LAMMPS Python module, reporting progress.
+
+``python -m workflow.runner CASE_DIR`` (or under ``mpiexec -n K``) executes
+the input up to its final ``run N`` command, then runs the N steps in pieces
+(``run M upto pre no post no``) so that rank 0 can write ``progress.json``
+after each piece for the parent's progress bars. With ``pre no`` LAMMPS skips
+the set-up between pieces, so the trajectory, walls_raw.csv and the dumps are
+those of the single ``run N`` of ``.venv/bin/lmp -in in.lammps`` (a test
+checks this). The piece size depends only on N, never on timing, so that all
+ranks issue the same commands.
+
+At the end rank 0 writes ``run.json``: wall seconds of the run and steps/s.
+A LAMMPS error is printed to stderr and the exit status is 1.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+import time
+from pathlib import Path
+
+from .lmp import make_lammps
+
+PIECES = 200
+MIN_PIECE = 500
+
+_RUN_LINE = re.compile(r"^\s*run\s+(\d+)\s*$")
+
+
+def split_final_run(text: str) -> tuple[str, int]:
+    """Split an input into everything before its last command, ``run N``, and N.
+
+    Raises
+    ------
+    ValueError
+        If the last command is not a plain ``run N``.
+    """
+    lines = text.splitlines()
+    for i in range(len(lines) - 1, -1, -1):
+        stripped = lines[i].split("#", 1)[0].strip()
+        if not stripped:
+            continue
+        match = _RUN_LINE.match(stripped)
+        if not match:
+            raise ValueError(f"the last command of the input is not 'run N': {lines[i]!r}")
+        return "\n".join(lines[:i]) + "\n", int(match.group(1))
+    raise ValueError("the input has no commands")
+
+
+def piece_ends(steps: int) -> list[int]:
+    """Steps at which the pieces of a run of ``steps`` steps end (the last is ``steps``)."""
+    size = max(MIN_PIECE, -(-steps // PIECES))
+    ends = list(range(size, steps, size))
+    return ends + [steps]
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data))
+    os.replace(tmp, path)
+
+
+def run_case(folder: Path) -> dict:
+    """Run ``folder/in.lammps`` in pieces; return the run's cost (rank 0 writes files).
+
+    Returns
+    -------
+    dict
+        ``steps``, ``wall_seconds`` (s, the run commands only),
+        ``steps_per_second`` (1/s) and ``ranks``.
+    """
+    os.chdir(folder)
+    setup, steps = split_final_run(Path("in.lammps").read_text())
+    lmp = make_lammps(["-log", "log.lammps"])
+    try:
+        rank = lmp.extract_setting("world_rank")
+        ranks = lmp.extract_setting("world_size")
+        lmp.commands_string(setup)
+        dt = lmp.extract_global("dt")
+        start = time.perf_counter()
+        ends = piece_ends(steps)
+        for n, end in enumerate(ends):
+            pre = "" if n == 0 else " pre no"
+            post = "" if end == steps else " post no"
+            lmp.command(f"run {end} upto{pre}{post}")
+            if rank == 0:
+                _write_json(Path("progress.json"), {
+                    "step": end, "steps": steps, "time": end * dt,
+                    "wall": time.perf_counter() - start})
+        wall = time.perf_counter() - start
+    finally:
+        lmp.close()
+    result = {"steps": steps, "wall_seconds": wall,
+              "steps_per_second": steps / wall if wall > 0 else None, "ranks": ranks}
+    if rank == 0:
+        _write_json(Path("run.json"), result)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print("usage: python -m workflow.runner CASE_DIR", file=sys.stderr)
+        return 2
+    try:
+        run_case(Path(argv[0]).resolve())
+    except Exception as err:  # noqa: BLE001 (LAMMPS raises plain Exception)
+        message = str(err).strip()
+        print(message if message.startswith("ERROR") else f"error: {message}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
