@@ -1,5 +1,15 @@
 """Scenes -> rendered LAMMPS inputs -> runs, for the rarefied-gas study.
 
+- :mod:`workflow.schema`: the typed scene schema (TOML), sweeps, presets, ``--set``.
+- :mod:`workflow.render`: a case -> ``in.lammps`` (from ``lammps_inputs/``) and
+  ``data.lammps``; derived values (DESIGN.md 1); the code version hash.
+- :mod:`workflow.runner`: one case folder run by the LAMMPS Python module
+  (a child process, possibly under ``mpiexec``), with progress.
+- :mod:`workflow.execute`: the cases of a sweep in parallel, cached, resumable.
+- :mod:`workflow.results`: ``walls.csv``, ``summary.json``, ``summary.csv``
+  (doc/output_format.md).
+- :mod:`workflow.cli`: ``python -m workflow run|render|list|schema``.
+
 :mod:`workflow.lmp` starts LAMMPS from Python with the project's plugin
 loaded; :mod:`workflow.plugin` tells LAMMPS where the plugin is.
 """

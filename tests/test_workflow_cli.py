@@ -1,0 +1,90 @@
+"""The CLI's answer to bad input: one line naming the key and what is allowed, exit 2.
+
+These run ``python -m workflow`` as a user would, but never reach LAMMPS: the
+scene is rejected before anything is rendered or written.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+PAPER = REPO / "scenes" / "paper.toml"
+
+
+def workflow(*args, cwd=REPO):
+    return subprocess.run([sys.executable, "-m", "workflow", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=60)
+
+
+def _bad_scene(tmp_path, text):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("[effects.collisions]\nC_I = 1.5\n",
+     "effects.collisions.C_I = 1.5 is out of range: allowed 0 <= C_I <= 1"),
+    ("[effects.collisions]\nCI = 0.5\n", "unknown key effects.collisions.CI (allowed in "
+     "effects.collisions: C_I, K, delta_max_over_r, vicinity)"),
+    ("[box]\ndimension = 4\n", "box.dimension = 4 is not allowed: allowed 2, 3"),
+    ("[run]\ndt = 0.0\n", "run.dt = 0.0 is out of range: allowed 0 < dt <= 1 (time)"),
+    ("[particles]\ngrid = [20, 20, 20]\n", "particles.grid = [20, 20, 20]: must have 2 "
+     "elements (box.dimension)"),
+    ("[effects.walls]\nfaces = [\"xlo\"]\n", "xlo and xhi go together"),
+    ("[sweep]\nC_I = [0.5, 2.0]\n", "effects.collisions.C_I = 2.0 is out of range: allowed "
+     "0 <= C_I <= 1 (in the case C_I = 2.0)"),
+    ("[sweep]\nfoo = [1, 2]\n", "sweep.foo: unknown key foo"),
+    ("[box\nL = 3\n", "invalid TOML"),
+])
+def test_bad_scene_is_one_line_exit_2_and_writes_nothing(tmp_path, text, expected):
+    scene = _bad_scene(tmp_path, text)
+    out = tmp_path / "OUT"
+    result = workflow("run", scene, "--out", out, "--preset", "smoke")
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and result.stderr.startswith("error: ")
+    assert expected in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--set", "C_I=-0.1"], "effects.collisions.C_I = -0.1 is out of range: allowed 0 <= C_I <= 1"),
+    (["--set", "N=300"], "N = 300 must be a perfect square in 2D"),
+    (["--set", "nonsense=1"], "--set nonsense: unknown key nonsense"),
+    (["--set", "C_I"], "expected key=value"),
+    (["--preset", "turbo"], "argument --preset: invalid choice: 'turbo'"),
+    (["--set", "duration=0.555"], "run.duration = 0.555 must be a whole number of "
+     "outputs.wall_interval = 0.01"),
+])
+def test_bad_settings_are_one_line_exit_2(tmp_path, args, expected):
+    args = ["--preset", "smoke", *args] if "--preset" not in args else args
+    result = workflow("list", PAPER, *args)
+    assert result.returncode == 2, result.stdout
+    assert result.stderr.count("\n") == 1 and expected in result.stderr
+    assert result.stdout == ""
+
+
+def test_render_with_open_sweep_names_the_open_keys():
+    result = workflow("render", PAPER, "--preset", "smoke", "--set", "C_E=0.05")
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1
+    assert "the settings select 5" in result.stderr
+    assert "C_I (5 values)" in result.stderr and "C_E" not in result.stderr.split("keys")[1]
+    both = workflow("render", PAPER)
+    assert "select 20" in both.stderr and "C_E (4 values), C_I (5 values)" in both.stderr
+
+
+def test_list_shows_the_cases_and_set_fixes_or_sweeps_a_key():
+    result = workflow("list", PAPER, "--preset", "fast", "--set", "C_I=0.5", "--set", "seed=1,2")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0].startswith("scene paper (preset fast): 8 cases, C_E (4) x seed (2)")
+    ids = [ln.split()[0] for ln in lines[1:]]
+    assert ids[:2] == ["CE0_CI0.5_seed1", "CE0_CI0.5_seed2"] and len(ids) == 8
+    assert all("steps=2500000" in ln for ln in lines[1:])  # fast: dt 1e-4, 250 time units

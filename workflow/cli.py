@@ -1,0 +1,131 @@
+"""``python -m workflow run|render|list|schema``.
+
+::
+
+    python -m workflow run SCENE [--preset P] [--out DIR] [--jobs N] [--ranks K] [--set key=value ...]
+    python -m workflow render SCENE [--preset P] [--set key=value ...] [--dir DIR]
+    python -m workflow list SCENE [--preset P] [--set key=value ...]
+    python -m workflow schema
+
+Bad input (unknown key, value out of range, a ``render`` that selects more
+than one case) is one line on stderr and exit status 2, nothing written.
+``run`` exits 1 if a case failed, 130 if interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+from pathlib import Path
+
+from .schema import PRESETS, SceneError, describe_schema, load_scene, parse_sets
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse prints usage too)
+        raise SceneError(f"{message} (see python -m {self.prog.split()[0]} --help)")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="workflow", description="Scenes -> LAMMPS runs of the rarefied gas.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def scene_args(p):
+        p.add_argument("scene", type=Path, help="a TOML scene file, e.g. scenes/paper.toml")
+        p.add_argument("--preset", choices=list(PRESETS), default=None,
+                       help="run settings over the scene's own (default: none)")
+        p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                       help="fix a value (short name C_E, C_I, seed, dt, duration, N, or a "
+                       "dotted path); a comma list sweeps over it")
+
+    run = sub.add_parser("run", help="run every case of the scene")
+    scene_args(run)
+    run.add_argument("--out", type=Path, default=Path("OUT"), help="output folder (OUT)")
+    run.add_argument("--jobs", type=int, default=None,
+                     help="cases at a time (default: cores / ranks)")
+    run.add_argument("--ranks", type=int, default=1, help="MPI ranks per case (1)")
+    run.add_argument("--no-bars", action="store_true", help="one line per case, no bars")
+
+    render = sub.add_parser("render", help="print the LAMMPS input of one case")
+    scene_args(render)
+    render.add_argument("--dir", type=Path, default=None,
+                        help="also write in.lammps and data.lammps into this folder")
+
+    lst = sub.add_parser("list", help="list the cases and their ids")
+    scene_args(lst)
+
+    sub.add_parser("schema", help="every scene field with unit, range and description")
+    return parser
+
+
+def _cases(args):
+    scene = load_scene(args.scene, args.preset, parse_sets(args.sets))
+    return scene, scene.cases()
+
+
+def cmd_list(args) -> int:
+    scene, cases = _cases(args)
+    sweep = " x ".join(f"{k} ({len(v)})" for k, v in scene.sweep.items()) or "no sweep"
+    print(f"scene {scene.name} (preset {scene.preset}): {len(cases)} case"
+          f"{'s' if len(cases) != 1 else ''}, {sweep}")
+    from .render import derive
+
+    for case in cases:
+        d = derive(case.scene)
+        print(f"{case.case_id:28s} C_E={case.scene.effects.gravity.C_E:<6g} "
+              f"C_I={case.scene.effects.collisions.C_I:<5g} seed={case.scene.particles.seed:<4d}"
+              f" N={d.N:<6d} dt={case.scene.run.dt:<8g} steps={d.steps}")
+    return 0
+
+
+def cmd_render(args) -> int:
+    scene, cases = _cases(args)
+    if len(cases) != 1:
+        open_keys = ", ".join(f"{k} ({len(scene.sweep[k])} values)" for k in scene.open_keys())
+        raise SceneError(f"render needs one case, the settings select {len(cases)}: fix the "
+                         f"open sweep keys {open_keys} with --set (e.g. --set "
+                         f"{scene.open_keys()[0]}={scene.sweep[scene.open_keys()[0]][0]})")
+    from .render import prepare
+
+    rendered = prepare(cases[0])
+    if args.dir is not None:
+        rendered.write(args.dir)
+    sys.stdout.write(rendered.input_text)
+    return 0
+
+
+def cmd_run(args) -> int:
+    if args.ranks < 1:
+        raise SceneError(f"--ranks {args.ranks}: allowed >= 1")
+    if args.jobs is not None and args.jobs < 1:
+        raise SceneError(f"--jobs {args.jobs}: allowed >= 1")
+    jobs = args.jobs or max(1, (os.cpu_count() or 1) // args.ranks)
+    _, cases = _cases(args)
+    from .execute import run_cases
+
+    # a plain kill stops the children too, as Ctrl-C does
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    report = run_cases(cases, args.out, jobs=jobs, ranks=args.ranks,
+                       bars=False if args.no_bars else None, log=None)
+    done = len(report.completed) + len(report.cached)
+    print(f"{done} of {len(cases)} cases completed ({len(report.cached)} cached, "
+          f"{len(report.completed)} run), {len(report.failed)} failed"
+          + (", interrupted" if report.interrupted else ""))
+    print(f"results: {args.out}/<case_id>/ and {args.out / 'summary.csv'}")
+    if report.failed:
+        print("failed: " + ", ".join(report.failed), file=sys.stderr)
+    return report.exit_status
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = _parser().parse_args(argv)
+        if args.command == "schema":
+            print(describe_schema())
+            return 0
+        return {"run": cmd_run, "render": cmd_render, "list": cmd_list}[args.command](args)
+    except SceneError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2

@@ -1,0 +1,255 @@
+"""Run the cases of a scene in parallel, one LAMMPS per child process, cached and resumable.
+
+Each case runs in ``OUT/.tmp-<case_id>/`` as ``python -m workflow.runner``
+(under ``mpiexec -n K`` with ``--ranks K``). When the child ends, the parent
+derives ``walls.csv`` and writes ``summary.json`` (completed, or failed with
+the log tail) there, then renames the folder to ``OUT/<case_id>/``: a case
+folder exists only once it is complete, so an interrupted case is rerun and
+never mistaken for finished. A case whose ``summary.json`` is completed with
+the same ``code_version`` is skipped. ``OUT/summary.csv`` is rebuilt from the
+case folders at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tqdm import tqdm
+
+from . import results
+from .render import Rendered, prepare
+from .schema import Case
+
+POLL_SECONDS = 0.2
+STOP_GRACE_SECONDS = 5.0
+
+
+def mpiexec() -> Path:
+    """The venv's ``mpiexec`` (the mpich wheel's, matching the LAMMPS wheel)."""
+    return Path(sys.prefix) / "bin" / "mpiexec"
+
+
+def child_command(folder: Path, ranks: int) -> list[str]:
+    """The command that runs one case folder."""
+    cmd = [sys.executable, "-m", "workflow.runner", str(folder)]
+    if ranks > 1:
+        cmd = [str(mpiexec()), "-n", str(ranks)] + cmd
+    return cmd
+
+
+def cached(out: Path, rendered: Rendered) -> bool:
+    """True if ``out/<case_id>/summary.json`` is completed with the same code version."""
+    path = out / rendered.case.case_id / "summary.json"
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+    return data.get("status") == "completed" and data.get("code_version") == \
+        rendered.code_version
+
+
+@dataclass
+class _Running:
+    rendered: Rendered
+    folder: Path
+    proc: subprocess.Popen
+    stderr_path: Path
+    started: float
+    bar: tqdm | None = None
+    shown: int = 0
+    slot: int = 0
+
+
+@dataclass
+class Report:
+    """What a sweep did: case ids by outcome."""
+
+    cached: list[str] = field(default_factory=list)
+    completed: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+    interrupted: bool = False
+
+    @property
+    def exit_status(self) -> int:
+        if self.interrupted:
+            return 130
+        return 1 if self.failed else 0
+
+
+def _finalize(out: Path, folder: Path, case_id: str) -> None:
+    """Move a finished ``.tmp-<id>`` folder to ``<id>``, replacing an old one."""
+    final = out / case_id
+    trash = None
+    if final.exists():
+        trash = out / f".old-{case_id}-{os.getpid()}"
+        os.replace(final, trash)
+    os.replace(folder, final)
+    if trash is not None:
+        shutil.rmtree(trash, ignore_errors=True)
+
+
+def _error_line(stderr_path: Path, returncode: int) -> str:
+    text = stderr_path.read_text(errors="replace") if stderr_path.exists() else ""
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    errors = [ln for ln in lines if "ERROR" in ln or ln.startswith("error:")]
+    if errors:
+        return errors[-1]
+    if lines:
+        return lines[-1]
+    return f"the case's process ended with status {returncode}"
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """Stop a child and what it started (its own process group), by its id."""
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except ProcessLookupError:
+        return
+    try:
+        proc.wait(timeout=STOP_GRACE_SECONDS)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
+def run_cases(cases: list[Case], out: Path, jobs: int, ranks: int = 1,
+              bars: bool | None = None, log=None) -> Report:
+    """Run ``cases`` into ``out``, at most ``jobs`` at a time, each on ``ranks`` MPI ranks.
+
+    Parameters
+    ----------
+    bars
+        Progress bars (default: if stderr is a terminal); otherwise one line
+        per finished case.
+    log
+        Where lines go (default: ``tqdm.write`` to stderr).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    if bars is None:
+        bars = sys.stderr.isatty()
+    say = log or (lambda text: tqdm.write(text, file=sys.stderr))
+    report = Report()
+    pending: list[Rendered] = []
+    for case in cases:
+        rendered = prepare(case)
+        if cached(out, rendered):
+            report.cached.append(case.case_id)
+        else:
+            pending.append(rendered)
+    say(f"{len(cases)} cases: {len(report.cached)} cached, {len(pending)} to run "
+        f"({jobs} at a time, {ranks} rank{'s' if ranks > 1 else ''} each) -> {out}")
+
+    sweep_bar = tqdm(total=len(cases), initial=len(report.cached), desc="cases", unit="case",
+                     position=0, disable=not bars, file=sys.stderr, dynamic_ncols=True)
+    running: list[_Running] = []
+    free_slots = list(range(1, jobs + 1))
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                rendered = pending.pop(0)
+                folder = out / f".tmp-{rendered.case.case_id}"
+                shutil.rmtree(folder, ignore_errors=True)
+                rendered.write(folder)
+                stderr_path = folder / "runner.err"
+                with stderr_path.open("w") as err:
+                    proc = subprocess.Popen(child_command(folder, ranks), cwd=folder,
+                                            stdout=subprocess.DEVNULL, stderr=err, env=env,
+                                            start_new_session=True)
+                slot = free_slots.pop(0)
+                bar = None
+                if bars:
+                    bar = tqdm(total=rendered.derived.steps, desc=rendered.case.case_id,
+                               unit="step", unit_scale=True, position=slot, leave=False,
+                               file=sys.stderr, dynamic_ncols=True)
+                running.append(_Running(rendered, folder, proc, stderr_path, time.time(),
+                                        bar=bar, slot=slot))
+            time.sleep(POLL_SECONDS)
+            for job in list(running):
+                _update_bar(job)
+                if job.proc.poll() is None:
+                    continue
+                running.remove(job)
+                free_slots.append(job.slot)
+                free_slots.sort()
+                if job.bar is not None:
+                    job.bar.close()
+                _conclude(out, job, report, say)
+                sweep_bar.update(1)
+    except KeyboardInterrupt:
+        report.interrupted = True
+        for job in running:
+            _stop(job.proc)
+        for job in running:
+            if job.bar is not None:
+                job.bar.close()
+            shutil.rmtree(job.folder, ignore_errors=True)
+        say(f"interrupted: {len(running)} running and {len(pending)} waiting cases not run; "
+            "run the same command again to compute only the missing cases")
+    finally:
+        sweep_bar.close()
+        results.write_summary_csv(out)
+    return report
+
+
+def _update_bar(job: _Running) -> None:
+    if job.bar is None:
+        return
+    try:
+        progress = json.loads((job.folder / "progress.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return
+    step = int(progress["step"])
+    if step > job.shown:
+        job.bar.update(step - job.shown)
+        job.shown = step
+        job.bar.set_postfix_str(f"t={progress['time']:.4g}/{job.rendered.case.scene.run.duration:g}",
+                                refresh=False)
+
+
+def _conclude(out: Path, job: _Running, report: Report, say) -> None:
+    """Write the case's summary.json (completed or failed) and move it into place."""
+    rendered, folder = job.rendered, job.folder
+    case_id = rendered.case.case_id
+    rc = job.proc.returncode
+    summary = None
+    error = None
+    if rc == 0:
+        try:
+            run_info = json.loads((folder / "run.json").read_text())
+            summary = results.summarize(folder, rendered, run_info)
+        except (OSError, ValueError, KeyError) as err:
+            error = f"post-processing failed: {err}"
+    else:
+        error = _error_line(job.stderr_path, rc)
+    if summary is None:
+        tail = results.log_tail(folder)
+        summary = results.failed_summary(rendered.case, rendered, error, tail)
+        report.failed.append(case_id)
+        say(f"FAILED {case_id}: {error}\n  last lines of {out / case_id / 'log.lammps'}:\n"
+            + "\n".join("    " + ln for ln in tail.splitlines()[-10:]))
+    else:
+        report.completed.append(case_id)
+        say(f"done {case_id}: {rendered.derived.steps} steps in {summary['wall_seconds']:.1f} s "
+            f"({summary['steps_per_second']:.3g} steps/s), momentum residual "
+            f"{summary['momentum_residual']:.1e}")
+    for name in ("progress.json", "run.json", "runner.err"):
+        path = folder / name
+        if name == "runner.err" and summary["status"] == "failed":
+            continue
+        path.unlink(missing_ok=True)
+    results.write_json(folder / "summary.json", summary)
+    _finalize(out, folder, case_id)

@@ -1,0 +1,245 @@
+"""A finished case folder -> ``walls.csv`` and ``summary.json``; all folders -> ``summary.csv``.
+
+The formats are those of ``doc/output_format.md``. ``walls_raw.csv`` is what
+the LAMMPS input writes by itself (``fix print``); :func:`write_walls` derives
+``walls.csv`` from it: ``time = step * dt`` (LAMMPS's own elapsed time carries
+round-off that depends on how the run was split into pieces), the running
+pressure ``P_W = I_W / (L_W t)`` recomputed from it, and the windowed pressure
+``Pwin_W = dI_W / (L_W dt)`` over each row's interval.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .render import Derived, num
+from .schema import Case
+
+LOG_TAIL_LINES = 30
+
+
+def read_table(path: Path) -> dict[str, np.ndarray]:
+    """A CSV with one header line -> column name -> float array (empty cells: NaN)."""
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    if not rows:
+        raise ValueError(f"{path} is empty")
+    header, body = rows[0], rows[1:]
+    if any(len(r) != len(header) for r in body):
+        raise ValueError(f"{path}: a row has not {len(header)} columns")
+    data = np.array([[float(x) if x != "" else math.nan for x in r] for r in body],
+                    dtype=float).reshape(len(body), len(header))
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def wall_length(case: Case) -> float:
+    """Length (2D) or area (3D) L_W of any wall of the square box: L^(dimension - 1)."""
+    return case.scene.box.L ** (case.scene.box.dimension - 1)
+
+
+def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndarray]:
+    """Derive ``walls.csv`` from ``walls_raw.csv`` (written atomically); return its columns."""
+    raw = read_table(folder / "walls_raw.csv")
+    steps = raw["step"]
+    if len(steps) == 0 or steps[0] != 0:
+        raise ValueError("walls_raw.csv does not start at step 0")
+    t = steps * case.scene.run.dt
+    out: dict[str, np.ndarray] = {"step": steps, "time": t}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for wall in derived.walls:
+            length = wall_length(case)
+            impulse = raw[f"I_{wall}"]
+            out[f"I_{wall}"] = impulse
+            out[f"hits_{wall}"] = raw[f"hits_{wall}"]
+            # the paper's running pressure I_W / (L_W t), 0 at t = 0 (DESIGN.md 1)
+            out[f"P_{wall}"] = np.where(t > 0, impulse / (length * t), 0.0)
+            pwin = np.full_like(t, math.nan)
+            pwin[1:] = np.diff(impulse) / (length * np.diff(t))
+            out[f"Pwin_{wall}"] = pwin
+    for name in ("px", "py", "pz", "ke", "pe", "etotal", "encounters", "interacting"):
+        if name in raw:
+            out[name] = raw[name]
+    integer = {"step", "encounters", "interacting"} | {f"hits_{w}" for w in derived.walls}
+    tmp = folder / "walls.csv.tmp"
+    with tmp.open("w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(out)
+        for i in range(len(t)):
+            row = []
+            for name, col in out.items():
+                x = col[i]
+                if math.isnan(x):
+                    row.append("")
+                elif name in integer:
+                    row.append(str(int(x)))
+                else:
+                    row.append(repr(float(x)))
+            writer.writerow(row)
+    os.replace(tmp, folder / "walls.csv")
+    return out
+
+
+def momentum_residual(walls: dict[str, np.ndarray], case: Case, derived: Derived) -> float:
+    """Max relative residual of the momentum identities of DESIGN.md 2.
+
+    I_B - I_A = N m g t - (Px(t) - Px(0)) and I_D - I_C = -(Py(t) - Py(0))
+    (and I_F - I_E = -(Pz - Pz(0)) in 3D), each residual divided by the sum of
+    the magnitudes of its terms, |I_B| + |I_A| + N m |g| t + |Px(t)| + |Px(0)|,
+    max over rows and walled axes. Only walled axes have an identity.
+    """
+    t = walls["time"]
+    total_mass = derived.N * case.scene.particles.mass
+    worst = 0.0
+    pairs = [("A", "B", "px", derived.g), ("C", "D", "py", 0.0), ("E", "F", "pz", 0.0)]
+    for lo, hi, p, g in pairs:
+        if f"I_{lo}" not in walls or p not in walls:
+            continue
+        i_lo, i_hi, mom = walls[f"I_{lo}"], walls[f"I_{hi}"], walls[p]
+        drift = total_mass * g * t
+        residual = (i_hi - i_lo) - (drift - (mom - mom[0]))
+        scale = np.abs(i_hi) + np.abs(i_lo) + np.abs(drift) + np.abs(mom) + abs(mom[0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.where(scale > 0, np.abs(residual) / scale, 0.0)
+        worst = max(worst, float(np.max(rel)))
+    return worst
+
+
+def steady_window(t: np.ndarray) -> tuple[int, int]:
+    """Row indices of the steady window: the second half of the run (as the paper's 250-500)."""
+    end = len(t) - 1
+    start = int(np.searchsorted(t, t[-1] / 2.0))
+    return min(start, end - 1) if end > 0 else 0, end
+
+
+def summarize(folder: Path, rendered, run_info: dict) -> dict:
+    """The ``summary.json`` of a completed case (doc/output_format.md)."""
+    case, derived = rendered.case, rendered.derived
+    walls = write_walls(folder, case, derived)
+    t = walls["time"]
+    s = case.scene
+    if len(t) < 2:
+        raise ValueError("walls_raw.csv has fewer than 2 rows")
+    i0, i1 = steady_window(t)
+    delta_p = None
+    if "I_A" in walls and "I_B" in walls:
+        length = wall_length(case)
+        d_ib = walls["I_B"][i1] - walls["I_B"][i0]
+        d_ia = walls["I_A"][i1] - walls["I_A"][i0]
+        delta_p = float((d_ib - d_ia) / (length * (t[i1] - t[i0])))
+    etot = walls["etotal"]
+    energy_rel_error = float(np.max(np.abs(etot - etot[0])) / abs(etot[0])) \
+        if etot[0] != 0 else None
+    summary = parameters(case, rendered)
+    summary.update({
+        "status": "completed",
+        "pressure": {w: float(walls[f"P_{w}"][-1]) for w in derived.walls},
+        "hits": {w: int(walls[f"hits_{w}"][-1]) for w in derived.walls},
+        "steady_window": [float(t[i0]), float(t[i1])],
+        "delta_p": delta_p,
+        # momentum balance in steady state, DESIGN.md 2: P_B - P_A = N m g / L (2D)
+        "delta_p_theory": derived.N * s.particles.mass * derived.g / wall_length(case),
+        "momentum_residual": momentum_residual(walls, case, derived),
+        "energy_rel_error": energy_rel_error,
+        "encounters": int(walls["encounters"][-1]),
+        "interacting_encounters": int(walls["interacting"][-1]),
+        "wall_seconds": run_info.get("wall_seconds"),
+        "steps_per_second": run_info.get("steps_per_second"),
+        "ranks": run_info.get("ranks"),
+    })
+    return summary
+
+
+def parameters(case: Case, rendered) -> dict:
+    """The identity and parameters of a case, after derivation."""
+    s, d = case.scene, rendered.derived
+    return {
+        "status": None,
+        "case_id": case.case_id, "scene": case.scene_name, "preset": case.preset,
+        "C_E": s.effects.gravity.C_E, "C_I": s.effects.collisions.C_I,
+        "seed": s.particles.seed, "dt": s.run.dt, "steps": d.steps,
+        "duration": s.run.duration, "N": d.N, "L": s.box.L, "r": d.r, "m": s.particles.mass,
+        "v0": s.particles.v0, "g": d.g, "K": d.K, "dimension": s.box.dimension,
+        "delta_max": d.delta_max, "vicinity": s.effects.collisions.vicinity,
+        "grid": list(s.particles.grid), "walls": dict(d.walls),
+        "wall_interval": s.outputs.wall_interval,
+        "dumps": None if s.outputs.dumps is None else {
+            "window": [w * s.run.duration for w in s.outputs.dumps.window],
+            "interval": s.outputs.dumps.interval},
+        "video": s.outputs.video,
+        "swept": dict(case.swept),
+        "code_version": rendered.code_version,
+    }
+
+
+def failed_summary(case: Case, rendered, error: str, log_tail: str) -> dict:
+    """The ``summary.json`` of a failed case: its parameters, the error and the log tail."""
+    summary = parameters(case, rendered)
+    summary.update({"status": "failed", "error": error, "log_tail": log_tail})
+    return summary
+
+
+def log_tail(folder: Path, lines: int = LOG_TAIL_LINES) -> str:
+    """The last lines of the case's log.lammps (empty if there is none)."""
+    path = folder / "log.lammps"
+    if not path.exists():
+        return ""
+    return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+
+
+def write_json(path: Path, data: dict) -> None:
+    """Write JSON to a temporary name and rename it (readers never see half a file)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+
+
+def _flatten(data: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{name}_"))
+        elif isinstance(value, list):
+            for i, v in enumerate(value):
+                if not isinstance(v, (dict, list)):
+                    flat[f"{name}_{i}"] = v
+        else:
+            flat[name] = value
+    return flat
+
+
+def write_summary_csv(out: Path) -> Path:
+    """Rebuild ``out/summary.csv`` from every ``out/*/summary.json``, sorted by case_id."""
+    rows = []
+    for path in sorted(out.glob("*/summary.json")):
+        if path.parent.name.startswith("."):
+            continue
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+        # the log tail is many lines: it stays in summary.json
+        data.pop("log_tail", None)
+        rows.append(_flatten(data))
+    rows.sort(key=lambda r: str(r.get("case_id", "")))
+    columns: list[str] = []
+    for row in rows:
+        for key in row:
+            if key not in columns:
+                columns.append(key)
+    target = out / "summary.csv"
+    tmp = out / "summary.csv.tmp"
+    with tmp.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns, lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ("" if v is None else (num(v) if isinstance(v, float) else v))
+                             for k, v in row.items()})
+    os.replace(tmp, target)
+    return target
