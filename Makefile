@@ -27,11 +27,11 @@ $(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
 	cmake --build build -j 2 >> build.log 2>&1 || (cat build.log; exit 1)
 	@echo "built $(PLUGIN)"
 
+# the paper's 20 cases (scenes/paper.toml) with the fast preset; cached: a second
+# `make run` (or one after an interruption) computes only the missing cases
 run: setup
-	mkdir -p $(OUT)/example
-	cd $(OUT)/example && $(abspath $(VENV))/bin/lmp -in $(abspath examples/in.paper_box) -log log.lammps -echo none -screen none
-	@grep -A8 "^ *Step" $(OUT)/example/log.lammps | head -8
-	@echo "results: $(OUT)/example/log.lammps"
+	$(PY) -m workflow run scenes/paper.toml --preset fast --out $(OUT)
+	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, dump.lammpstrj) and $(OUT)/summary.csv"
 
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS)
