@@ -214,10 +214,10 @@ def _update_bar(job: _Running) -> None:
         return
     step = int(progress["step"])
     if step > job.shown:
+        duration = job.rendered.case.scene.run.duration
+        job.bar.set_postfix_str(f"t={progress['time']:.4g}/{duration:g}", refresh=False)
         job.bar.update(step - job.shown)
         job.shown = step
-        job.bar.set_postfix_str(f"t={progress['time']:.4g}/{job.rendered.case.scene.run.duration:g}",
-                                refresh=False)
 
 
 def _conclude(out: Path, job: _Running, report: Report, say) -> None:

@@ -238,11 +238,11 @@ PRESETS: dict[str, dict[str, object]] = {
     # the paper's settings (DESIGN.md 1)
     "paper": {"run.dt": 1e-5, "run.duration": 500.0, "outputs.wall_interval": 0.1,
               "outputs.dumps.interval": 1.0},
-    # provisional until the accuracy study (issue 5): dt = 1e-4 is about 22
-    # steps per contact at K = 1e6. Half the paper's duration keeps its 20
-    # cases within about 12 minutes on 2 cores: measured 4.3e4 steps/s per
-    # case at C_I = 0.5-0.7 and 8e4 at C_I = 0 with two cases at a time
-    "fast": {"run.dt": 1e-4, "run.duration": 250.0, "outputs.wall_interval": 0.1,
+    # provisional until the accuracy study (issue 5): the paper's run with
+    # dt = 1e-4, about 22 steps per contact at K = 1e6. Measured with two cases
+    # at a time on 2 cores: 8e4 steps/s per case at C_I = 0.1-0.7, 1.2e5 at
+    # C_I = 0, so the 20 cases of 5e6 steps take about 10 minutes
+    "fast": {"run.dt": 1e-4, "run.duration": 500.0, "outputs.wall_interval": 0.1,
              "outputs.dumps.interval": 1.0},
     # seconds per case, for tests: 5000 steps
     "smoke": {"run.dt": 1e-4, "run.duration": 0.5, "outputs.wall_interval": 0.01,
