@@ -44,13 +44,14 @@ WALLS_COLUMNS = (["step", "time"]
                  + ["px", "py", "ke", "pe", "etotal", "encounters", "interacting"])
 
 
-def workflow(*args, timeout=240):
-    return subprocess.run([sys.executable, "-m", "workflow", *map(str, args)], cwd=REPO,
+def workflow(*args, timeout=240, cwd=REPO):
+    return subprocess.run([sys.executable, "-m", "workflow", *map(str, args)], cwd=cwd,
                           capture_output=True, text=True, timeout=timeout)
 
 
-def smoke_run(out: Path, *extra):
-    return workflow("run", SCENE, "--preset", "smoke", "--out", out, "--no-bars", *extra)
+def smoke_run(out: Path, *extra, cwd=REPO):
+    return workflow("run", SCENE, "--preset", "smoke", "--out", out, "--no-bars", *extra,
+                    cwd=cwd)
 
 
 def summary(out: Path, case_id: str) -> dict:
@@ -59,8 +60,10 @@ def summary(out: Path, case_id: str) -> dict:
 
 @pytest.fixture(scope="module")
 def smoke_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("workflow") / "OUT"
-    result = smoke_run(out, "--jobs", "2")
+    where = tmp_path_factory.mktemp("workflow")
+    out = where / "OUT"
+    # a relative --out, as make run gives it
+    result = smoke_run(Path("OUT"), "--jobs", "2", cwd=where)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "2 of 2 cases completed (0 cached, 2 run), 0 failed" in result.stdout
     return out

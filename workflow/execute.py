@@ -39,7 +39,7 @@ def mpiexec() -> Path:
 
 def child_command(folder: Path, ranks: int) -> list[str]:
     """The command that runs one case folder."""
-    cmd = [sys.executable, "-m", "workflow.runner", str(folder)]
+    cmd = [sys.executable, "-m", "workflow.runner", str(folder.resolve())]
     if ranks > 1:
         cmd = [str(mpiexec()), "-n", str(ranks)] + cmd
     return cmd
@@ -166,7 +166,7 @@ def run_cases(cases: list[Case], out: Path, jobs: int, ranks: int = 1,
                 rendered.write(folder)
                 stderr_path = folder / "runner.err"
                 with stderr_path.open("w") as err:
-                    proc = subprocess.Popen(child_command(folder, ranks), cwd=folder,
+                    proc = subprocess.Popen(child_command(folder, ranks), cwd=folder.resolve(),
                                             stdout=subprocess.DEVNULL, stderr=err, env=env,
                                             start_new_session=True)
                 slot = free_slots.pop(0)
