@@ -171,3 +171,28 @@ def read_sorted_dump(path: Path) -> np.ndarray:
     lines = path.read_text().splitlines()
     start = lines.index(next(s for s in lines if s.startswith("ITEM: ATOMS"))) + 1
     return np.loadtxt(lines[start:])
+
+
+# --- a reference of the decision rule, in Python ---------------------------
+
+_MASK64 = (1 << 64) - 1
+
+
+def _mix64(x: int) -> int:
+    """SplitMix64 finaliser, as in src_fix/pair_harmonic_stochastic.cpp."""
+    x = (x + 0x9E3779B97F4A7C15) & _MASK64
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return x ^ (x >> 31)
+
+
+def encounter_interacts(seed: int, a: int, b: int, begin: int, ci: float) -> bool:
+    """Decision of the encounter of atoms a and b begun at step `begin`: both dice below CI."""
+    lo, hi = min(a, b), max(a, b)
+    h = _mix64(seed)
+    h = _mix64(h ^ lo)
+    h = _mix64(h ^ hi)
+    h = _mix64(h ^ (begin & _MASK64))
+    u_first = (_mix64(h ^ 1) >> 11) * 2.0**-53
+    u_second = (_mix64(h ^ 2) >> 11) * 2.0**-53
+    return u_first < ci and u_second < ci
