@@ -1,0 +1,317 @@
+"""``python -m workflow bench``: what the project's styles cost against LAMMPS's own.
+
+The paper's box (and boxes of 10x and 100x as many particles at the same
+density), the same initial state, dt and steps, run with four sets of styles:
+
+(a) ours:     pair harmonic/stochastic (CI = 1), fix wall/impulse, fix nve
+(b) granular: pair gran/hooke (kn = K, all else 0), fix wall/reflect, fix nve/sphere
+(c) harmonic: pair harmonic/cut (k = K/2, cutoff 2r), fix wall/harmonic, fix nve
+(d) floor:    pair zero (cutoff of the vicinity), fix wall/reflect, fix nve
+
+all with fix gravity and fix enforce2d. CI = 1 makes (a) the deterministic soft
+sphere gas that (b) and (c) compute. Every figure is the median over repeats,
+the variants interleaved so that a noisy machine slows all of them alike. Each
+run's LAMMPS timing breakdown (Pair, Neigh, Comm, Modify, Other) says where
+the time goes. Output: bench.csv, bench.png and bench.svg, and a table on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+VENV_BIN = Path(sys.prefix) / "bin"
+
+# the paper's values (DESIGN.md 1)
+RADIUS, MASS, V0, SPACING = 0.2, 1.0, 1.0, 1.0
+K = MASS * (2 * math.sqrt(2) * V0) ** 2 / (2 * (RADIUS / 100) ** 2)  # 1e6
+G = 0.05 * V0**2 / (2 * 20.0)  # C_E = 0.05 in the paper's box
+DT = 1e-5
+
+VARIANTS = {
+    "ours": "harmonic/stochastic + wall/impulse + nve",
+    "granular": "gran/hooke + wall/reflect + nve/sphere",
+    "harmonic": "harmonic/cut + wall/harmonic + nve",
+    "floor": "zero + wall/reflect + nve",
+}
+
+# (grid nx, ny, steps): same density as the paper's box, about a second a run
+SIZES = {400: (20, 20, 100000), 4000: (80, 50, 10000), 40000: (200, 200, 1000)}
+
+
+@dataclass
+class Measurement:
+    variant: str
+    n: int
+    ranks: int
+    steps: int
+    steps_per_second: float
+    breakdown: dict[str, float]  # percent of the loop time
+
+
+def write_state(path: Path, nx: int, ny: int, seed: int = 1) -> tuple[float, float]:
+    """The grid of the paper (spacing 1, offset half a spacing), velocities +-v0."""
+    lx, ly = nx * SPACING, ny * SPACING
+    gx, gy = np.meshgrid((np.arange(nx) + 0.5) * SPACING, (np.arange(ny) + 0.5) * SPACING, indexing="ij")
+    rng = np.random.default_rng(seed)
+    v = rng.choice([-V0, V0], size=(nx * ny, 2))
+    lines = [
+        "benchmark box", "", f"{nx * ny} atoms", "1 atom types", "",
+        f"0.0 {lx!r} xlo xhi", f"0.0 {ly!r} ylo yhi", "-0.5 0.5 zlo zhi", "", "Atoms # sphere", "",
+    ]
+    xs, ys = gx.ravel().tolist(), gy.ravel().tolist()
+    lines += [f"{i + 1} 1 {2 * RADIUS!r} 1.0 {x!r} {y!r} 0.0" for i, (x, y) in enumerate(zip(xs, ys))]
+    lines += ["", "Velocities", ""]
+    lines += [f"{i + 1} {a!r} {b!r} 0.0 0.0 0.0 0.0" for i, (a, b) in enumerate(v.tolist())]
+    path.write_text("\n".join(lines) + "\n")
+    return lx, ly
+
+
+def input_text(variant: str, data: Path, steps: int, skin: float) -> str:
+    head = [
+        "units lj", "dimension 2", "atom_style sphere", "boundary f f p",
+        f"read_data {data}", f"set group all mass {MASS!r}",
+        f"neighbor {skin} bin", "neigh_modify every 1 delay 0 check yes", f"timestep {DT!r}",
+        f"variable wlo_x equal xlo+{RADIUS!r}", f"variable whi_x equal xhi-{RADIUS!r}",
+        f"variable wlo_y equal ylo+{RADIUS!r}", f"variable whi_y equal yhi-{RADIUS!r}",
+    ]
+    reflect = "fix walls all wall/reflect xlo v_wlo_x xhi v_whi_x ylo v_wlo_y yhi v_whi_y"
+    body = {
+        "ours": [
+            "pair_style harmonic/stochastic 1.0 12345", f"pair_coeff * * {K!r}",
+            "fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE", "fix integrate all nve",
+        ],
+        "granular": [
+            f"pair_style gran/hooke {K!r} 0.0 0.0 0.0 0.0 0", "pair_coeff * *", "comm_modify vel yes",
+            reflect, "fix integrate all nve/sphere",
+        ],
+        "harmonic": [
+            "pair_style harmonic/cut", f"pair_coeff * * {K / 2!r} {2 * RADIUS!r}",
+            # E = eps (r - rc)^2 within rc = r of a wall: a wall as stiff as a contact
+            f"fix walls all wall/harmonic xlo EDGE {K / 2!r} 1.0 {RADIUS!r} xhi EDGE {K / 2!r} 1.0 {RADIUS!r}"
+            f" ylo EDGE {K / 2!r} 1.0 {RADIUS!r} yhi EDGE {K / 2!r} 1.0 {RADIUS!r}",
+            "fix integrate all nve",
+        ],
+        "floor": [f"pair_style zero {4 * RADIUS!r}", "pair_coeff * *", reflect, "fix integrate all nve"],
+    }[variant]
+    tail = [f"fix gravity all gravity {G!r} vector 1 0 0", "fix flat all enforce2d", "thermo_modify norm no",
+            f"thermo {steps}", f"run {steps}"]
+    return "\n".join(head + body + tail) + "\n"
+
+
+_SECTIONS = ("Pair", "Neigh", "Comm", "Output", "Modify", "Other")
+
+
+def parse_log(text: str) -> tuple[float, dict[str, float]]:
+    """Steps/s and the timing breakdown (percent) from a LAMMPS screen output."""
+    match = re.search(r"Performance:.*?([0-9.]+) timesteps/s", text)
+    if not match:
+        raise RuntimeError("no 'Performance:' line in the LAMMPS output:\n" + text[-1500:])
+    breakdown = {}
+    for name in _SECTIONS:
+        row = re.search(rf"^{name}\s*\|.*\|\s*([0-9.]+)\s*$", text, re.M)
+        if row:
+            breakdown[name] = float(row.group(1))
+    return float(match.group(1)), breakdown
+
+
+def run_one(variant: str, data: Path, steps: int, ranks: int, skin: float, workdir: Path) -> tuple[float, dict]:
+    infile = workdir / f"in.{variant}"
+    infile.write_text(input_text(variant, data, steps, skin))
+    cmd = [str(VENV_BIN / "lmp"), "-in", str(infile), "-log", "none", "-nocite"]
+    if ranks > 1:
+        cmd = [str(VENV_BIN / "mpiexec"), "-n", str(ranks)] + cmd
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, timeout=1800)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{variant} failed:\n{proc.stdout[-1500:]}{proc.stderr[-500:]}")
+    return parse_log(proc.stdout)
+
+
+def measure(sizes, variants, repeats, ranks_at_largest, skin, progress=print) -> list[Measurement]:
+    results: list[Measurement] = []
+    with tempfile.TemporaryDirectory(prefix="bench-") as tmp:
+        workdir = Path(tmp)
+        plan = [(n, 1) for n in sizes]
+        if ranks_at_largest > 1:
+            plan.append((max(sizes), ranks_at_largest))
+        for n, ranks in plan:
+            nx, ny, steps = SIZES[n]
+            data = workdir / f"box{n}.data"
+            if not data.exists():
+                write_state(data, nx, ny)
+            samples: dict[str, list[tuple[float, dict]]] = {v: [] for v in variants}
+            for rep in range(repeats):
+                for variant in variants:
+                    t0 = time.perf_counter()
+                    samples[variant].append(run_one(variant, data, steps, ranks, skin, workdir))
+                    progress(f"  N={n:<6d} ranks={ranks} {variant:9s} repeat {rep + 1}/{repeats}: "
+                             f"{samples[variant][-1][0]:10.0f} steps/s ({time.perf_counter() - t0:.1f} s)")
+            for variant in variants:
+                rates = [s[0] for s in samples[variant]]
+                median = statistics.median(rates)
+                # the breakdown of the run closest to the median
+                closest = min(samples[variant], key=lambda s: abs(s[0] - median))
+                results.append(Measurement(variant, n, ranks, steps, median, closest[1]))
+    return results
+
+
+def ratios(results: list[Measurement]) -> list[dict]:
+    """a/b, a/c, a/d per size and rank count, and the 2-rank speed-up of each variant."""
+    by = {(m.variant, m.n, m.ranks): m.steps_per_second for m in results}
+    rows = []
+    for n, ranks in sorted({(m.n, m.ranks) for m in results}):
+        ours = by.get(("ours", n, ranks))
+        row = {"N": n, "ranks": ranks}
+        for other in ("granular", "harmonic", "floor"):
+            if ours and by.get((other, n, ranks)):
+                row[f"ours/{other}"] = ours / by[(other, n, ranks)]
+        rows.append(row)
+    for variant in VARIANTS:
+        multi = [(n, r) for (v, n, r) in by if v == variant and r > 1]
+        for n, r in multi:
+            if (variant, n, 1) in by:
+                rows.append({"N": n, "ranks": r, f"speedup_{variant}": by[(variant, n, r)] / by[(variant, n, 1)]})
+    return rows
+
+
+def instructions_per_step(variant: str, skin: float, steps: int = 2000) -> float:
+    """Instructions per step of the N = 400 box under callgrind: repeatable on a busy machine.
+
+    Two runs, of `steps` and of 2 `steps`; the difference removes start-up and set-up.
+    """
+    totals = []
+    with tempfile.TemporaryDirectory(prefix="bench-cg-") as tmp:
+        workdir = Path(tmp)
+        data = workdir / "box400.data"
+        write_state(data, *SIZES[400][:2])
+        import lammps
+
+        binary = Path(lammps.__file__).parent / "lmp"
+        env = {"LD_LIBRARY_PATH": str(Path(sys.prefix) / "lib"), "LAMMPS_PLUGIN_PATH": str(_plugin_dir()),
+               "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"}
+        for n in (steps, 2 * steps):
+            infile = workdir / f"in.{variant}.{n}"
+            infile.write_text(input_text(variant, data, n, skin))
+            out = workdir / f"cg.{n}"
+            proc = subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(binary),
+                                   "-in", str(infile), "-log", "none", "-screen", "none"],
+                                  capture_output=True, text=True, cwd=workdir, env=env, timeout=3600)
+            if proc.returncode != 0:
+                raise RuntimeError(f"callgrind of {variant} failed: {proc.stderr[-800:]}")
+            summary = re.search(r"^summary:\s*(\d+)", out.read_text(), re.M)
+            totals.append(int(summary.group(1)))
+    return (totals[1] - totals[0]) / steps
+
+
+def _plugin_dir() -> Path:
+    from .plugin import BUILD_DIR
+
+    return BUILD_DIR
+
+
+def write_outputs(results: list[Measurement], out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "bench.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["variant", "styles", "N", "ranks", "steps", "dt", "steps_per_second",
+                         "atom_steps_per_second"] + [f"pct_{s.lower()}" for s in _SECTIONS])
+        for m in results:
+            writer.writerow([m.variant, VARIANTS[m.variant], m.n, m.ranks, m.steps, DT,
+                             f"{m.steps_per_second:.1f}", f"{m.steps_per_second * m.n:.4g}"]
+                            + [m.breakdown.get(s, "") for s in _SECTIONS])
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    for variant in VARIANTS:
+        pts = sorted((m.n, m.steps_per_second * m.n) for m in results if m.variant == variant and m.ranks == 1)
+        if pts:
+            left.plot(*zip(*pts), marker="o", label=f"{variant}: {VARIANTS[variant]}")
+    left.set(xscale="log", yscale="log", xlabel="N (particles)", ylabel="atom-steps per second (1 rank)",
+             title="cost against N at the paper's density")
+    left.legend(fontsize=7)
+    sizes = sorted({m.n for m in results if m.ranks == 1})
+    width = 0.8 / max(1, len(VARIANTS) - 1)
+    by = {(m.variant, m.n, m.ranks): m.steps_per_second for m in results}
+    for k, other in enumerate(("granular", "harmonic", "floor")):
+        values = [by.get(("ours", n, 1), math.nan) / by.get((other, n, 1), math.nan) for n in sizes]
+        right.bar(np.arange(len(sizes)) + k * width, values, width, label=f"ours / {other}")
+    right.axhline(1.0, color="k", lw=0.8)
+    right.set_xticks(np.arange(len(sizes)) + width, [str(n) for n in sizes])
+    right.set(xlabel="N", ylabel="steps/s ratio", title="ours against LAMMPS's styles (>1: ours faster)")
+    right.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "bench.png", dpi=120)
+    fig.savefig(out / "bench.svg")
+    plt.close(fig)
+
+
+def format_table(results: list[Measurement]) -> str:
+    lines = [f"{'variant':10s} {'N':>6s} {'ranks':>5s} {'steps/s':>10s}  pair% neigh% comm% modify% other%"]
+    for m in results:
+        b = m.breakdown
+        lines.append(f"{m.variant:10s} {m.n:6d} {m.ranks:5d} {m.steps_per_second:10.0f}  "
+                     + " ".join(f"{b.get(s, float('nan')):5.1f}" for s in ("Pair", "Neigh", "Comm", "Modify", "Other")))
+    lines.append("")
+    for row in ratios(results):
+        rest = ", ".join(f"{k} = {v:.2f}" for k, v in row.items() if k not in ("N", "ranks"))
+        lines.append(f"N = {row['N']:<6d} ranks = {row['ranks']}: {rest}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="workflow bench", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("OUT/bench"), help="output folder (OUT/bench)")
+    parser.add_argument("--repeats", type=int, default=3, help="runs per figure, median taken (3)")
+    parser.add_argument("--sizes", default="400,4000,40000", help="N values among 400, 4000, 40000")
+    parser.add_argument("--ranks", type=int, default=2, help="MPI ranks for the largest N (2; 1 = skip)")
+    parser.add_argument("--skin", type=float, default=0.1, help="neighbor skin, the same for all (0.1)")
+    parser.add_argument("--instructions", action="store_true",
+                        help="also count instructions per step at N = 400 under valgrind's callgrind")
+    args = parser.parse_args(argv)
+    try:
+        sizes = [int(s) for s in args.sizes.split(",")]
+    except ValueError:
+        sizes = []
+    if not sizes or any(n not in SIZES for n in sizes):
+        print(f"workflow bench: --sizes must be a comma list of {', '.join(map(str, SIZES))}, got {args.sizes!r}",
+              file=sys.stderr)
+        return 2
+    if args.repeats < 1 or args.ranks < 1 or args.skin <= 0:
+        print("workflow bench: --repeats and --ranks must be >= 1 and --skin > 0", file=sys.stderr)
+        return 2
+    print(f"benchmark: dt = {DT}, K = {K:g}, N in {sizes}, {args.repeats} repeats, skin {args.skin}")
+    results = measure(sizes, list(VARIANTS), args.repeats, args.ranks, args.skin)
+    write_outputs(results, args.out)
+    print(format_table(results))
+    if args.instructions:
+        counts = {v: instructions_per_step(v, args.skin) for v in VARIANTS}
+        with open(args.out / "instructions.csv", "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(["variant", "styles", "N", "instructions_per_step"])
+            for v, c in counts.items():
+                writer.writerow([v, VARIANTS[v], 400, f"{c:.0f}"])
+        print("instructions per step at N = 400 (callgrind): "
+              + ", ".join(f"{v} {c:,.0f}" for v, c in counts.items()))
+        print("ratios (fewer is faster): "
+              + ", ".join(f"{other}/ours = {counts[other] / counts['ours']:.2f}"
+                          for other in ("granular", "harmonic", "floor")))
+    print(f"wrote {args.out / 'bench.csv'} and {args.out / 'bench.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
