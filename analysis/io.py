@@ -34,13 +34,18 @@ def walls_of(dimension: int) -> tuple[str, ...]:
 
 
 def required_wall_columns(dimension: int = 2) -> list[str]:
-    """Columns of ``walls.csv`` the analysis needs."""
-    cols = ["step", "time"]
-    for w in walls_of(dimension):
-        cols += [f"I_{w}", f"hits_{w}"]
-    cols += ["px", "py"] + (["pz"] if int(dimension) == 3 else [])
-    cols += ["ke", "pe", "etotal"]
-    return cols
+    """Columns of ``walls.csv`` the analysis needs whatever the walled faces.
+
+    A face without a wall (periodic) has no ``I_W`` column; walls A and B are
+    needed for P_B - P_A only.
+    """
+    cols = ["step", "time", "px", "py"] + (["pz"] if int(dimension) == 3 else [])
+    return cols + ["ke", "pe", "etotal"]
+
+
+def walls_in(table: dict, dimension: int = 2) -> tuple[str, ...]:
+    """Walls of a ``walls.csv`` table: those with ``I_W`` and ``hits_W`` columns, in order."""
+    return tuple(w for w in walls_of(dimension) if f"I_{w}" in table and f"hits_{w}" in table)
 
 
 def read_walls(path: str | os.PathLike, dimension: int = 2) -> dict[str, np.ndarray]:
@@ -80,6 +85,10 @@ def read_walls(path: str | os.PathLike, dimension: int = 2) -> dict[str, np.ndar
         raise OutputFormatError(f"{path}: missing column(s) {', '.join(missing)}")
     if not rows:
         raise OutputFormatError(f"{path}: no data rows")
+    if not any(h.startswith("I_") for h in header):
+        raise OutputFormatError(f"{path}: no wall column I_W (W in {', '.join(walls_of(dimension))})")
+    if any(len(r) != len(header) for r in rows):
+        raise OutputFormatError(f"{path}: a row has not {len(header)} cells")
     out: dict[str, np.ndarray] = {}
     for j, name in enumerate(header):
         vals = np.empty(len(rows))
@@ -176,10 +185,12 @@ def flatten(summary: dict, prefix: str = "") -> dict:
     """Scalar entries of a summary, nested dicts joined with ``_`` (``pressure_A``, ``mb_r2``).
 
     Lists of scalars (``steady_window``, ``delta_p_ci``) become ``key_0``,
-    ``key_1``; longer lists and other non-scalars are left out.
+    ``key_1``; longer lists, other non-scalars and ``log_tail`` are left out.
     """
     flat: dict = {}
     for key, val in summary.items():
+        if key == "log_tail":  # many lines of log; summary.json keeps it
+            continue
         name = f"{prefix}{key}"
         if isinstance(val, dict):
             flat.update(flatten(val, prefix=f"{name}_"))

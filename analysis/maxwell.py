@@ -22,8 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, special
 
-#: default histogram: 40 bins over +-4 rms for a component, 40 over [0, 3 rms] for the speed
-DEFAULT_BINS = 40
+#: default histogram: 41 bins over +-4 rms for a component, 41 over [0, 3 rms] for the speed.
+#: An odd count centres a bin on v = 0 and keeps every edge off +-rms, where the
+#: C_I = 0 gas has all its samples (+-v0 with rms = v0).
+DEFAULT_BINS = 41
 COMPONENT_SPAN = 4.0
 SPEED_SPAN = 3.0
 

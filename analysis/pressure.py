@@ -26,7 +26,7 @@ import numpy as np
 
 from . import theory
 from .base import SeriesAnalysisBase
-from .io import walls_of
+from .io import walls_in
 from .stats import normal_interval
 
 #: blocks per free-flight round trip for the periodic-memory test
@@ -117,7 +117,7 @@ class WallPressure(SeriesAnalysisBase):
         if round_trip is None:
             round_trip = theory.round_trip_time(L, r if r is not None else 0.0, v0)
         self.round_trip = float(round_trip)
-        self.wall_names = walls_of(self.dimension)
+        self.wall_names = walls_in(walls, self.dimension)
         self.extent = theory.wall_extent(self.L, self.dimension)
 
     def _prepare(self):
@@ -130,12 +130,18 @@ class WallPressure(SeriesAnalysisBase):
 
     def _single_frame(self):
         row = self._row
-        i_a, i_b, i_c, i_d = (row[f"I_{w}"] for w in "ABCD")
         t = row["time"]
-        res_x = abs(i_b - i_a - (self.N * self.m * self.g * t - (row["px"] - self._px0)))
-        res_y = abs(i_d - i_c + (row["py"] - self._py0))
-        sx, sy = i_a + i_b, i_c + i_d
-        self._res.append(max(res_x / sx if sx > 0 else 0.0, res_y / sy if sy > 0 else 0.0))
+        worst = 0.0
+        # DESIGN.md 2: I_B - I_A = N m g t - (Px - Px0), I_D - I_C = -(Py - Py0)
+        for lo, hi, drift, p, p0 in (("A", "B", self.N * self.m * self.g * t, "px", self._px0),
+                                     ("C", "D", 0.0, "py", self._py0)):
+            if lo not in self.wall_names or hi not in self.wall_names:
+                continue
+            i_lo, i_hi = row[f"I_{lo}"], row[f"I_{hi}"]
+            scale = i_lo + i_hi
+            if scale > 0:
+                worst = max(worst, abs(i_hi - i_lo - (drift - (row[p] - p0))) / scale)
+        self._res.append(worst)
         self._eerr.append(abs(row["etotal"] - self._e0) / abs(self._e0) if self._e0 else math.nan)
 
     def _conclude(self):
@@ -170,9 +176,9 @@ class WallPressure(SeriesAnalysisBase):
             res.steady_window = (float(t[i0]), float(t[i1]))
             for w in self.wall_names:
                 res.steady[w] = float((impulse[w][i1] - impulse[w][i0]) / (self.extent * span))
-            res.delta_p = res.steady["B"] - res.steady["A"]
+            res.delta_p = res.steady.get("B", math.nan) - res.steady.get("A", math.nan)
             px = tab["px"][rows][inside]
-            if inside.size >= 3:
+            if inside.size >= 3 and np.isfinite(res.delta_p):
                 res.delta_p_err = math.sqrt(2.0) * float(np.std(px, ddof=1)) / (self.extent * span)
             res.kT_kinetic = 2.0 * float(np.mean(tab["ke"][rows][inside])) / (self.dimension * self.N)
         res.delta_p_ci = normal_interval(res.delta_p, res.delta_p_err, n=1,
@@ -183,6 +189,8 @@ class WallPressure(SeriesAnalysisBase):
         half = t >= 0.5 * t[-1]
         ranges = []
         for w in ("A", "B"):
+            if w not in res.running:
+                continue
             p = res.running[w][half & np.isfinite(res.running[w])]
             if p.size >= 2 and np.mean(p) > 0:
                 ranges.append(float((p.max() - p.min()) / p.mean()))
@@ -215,6 +223,8 @@ class WallPressure(SeriesAnalysisBase):
             return
         corr = []
         for w in ("A", "B"):
+            if w not in res.block:
+                continue
             b = res.block[w]
             a0, a1 = b[:-lag], b[lag:]
             if np.std(a0) > 0 and np.std(a1) > 0:

@@ -174,3 +174,27 @@ def integrated_autocorrelation_time(series: np.ndarray, max_lag: int | None = No
             break
         tau += 2.0 * rho
     return min(tau, float(n))
+
+
+def weighted_slope_interval(x, y, sigma, level: float = 0.95) -> Interval:
+    """Weighted least-squares slope of ``y`` on ``x`` with known standard errors ``sigma``.
+
+    The interval is normal, ``slope +- z / sqrt(sum w (x - xbar_w)^2)`` with
+    ``w = 1 / sigma^2``: it uses each point's own uncertainty, not the
+    scatter about the line (which is near zero when the points share their
+    noise, e.g. the same seed at several gravities). Bounds are nan with
+    fewer than two distinct ``x``.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    s = np.asarray(sigma, dtype=float)
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(s) & (s > 0)
+    x, y, s = x[ok], y[ok], s[ok]
+    n = int(x.size)
+    if n < 2 or np.unique(x).size < 2:
+        return Interval(math.nan, math.nan, math.nan, n, "weighted slope")
+    w = 1.0 / s ** 2
+    xm = x - np.sum(w * x) / np.sum(w)
+    sxx = float(np.sum(w * xm ** 2))
+    slope = float(np.sum(w * xm * y) / sxx)
+    return normal_interval(slope, math.sqrt(1.0 / sxx), level, n=n, method="weighted slope")

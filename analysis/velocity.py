@@ -7,7 +7,7 @@ import math
 import numpy as np
 from MDAnalysis.analysis.base import AnalysisBase
 
-from .maxwell import fit_maxwell_boltzmann, null_r2_band
+from .maxwell import DEFAULT_BINS, fit_maxwell_boltzmann, null_r2_band
 from .stats import integrated_autocorrelation_time
 
 #: the paper's window for the velocity histograms (time units, its Figure 3)
@@ -64,7 +64,7 @@ class VelocityDistribution(AnalysisBase):
         Fraction of v_x samples in the free-flight band (-), nan if not asked.
     """
 
-    def __init__(self, atomgroup, m=1.0, dimension=2, bins=40, n_null=200, free_flight=None,
+    def __init__(self, atomgroup, m=1.0, dimension=2, bins=DEFAULT_BINS, n_null=200, free_flight=None,
                  **kwargs):
         super().__init__(atomgroup.universe.trajectory, **kwargs)
         self._ag = atomgroup

@@ -11,6 +11,7 @@ C_I = 0.7, C_E = 0.05.
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import shutil
@@ -282,3 +283,92 @@ def test_velocity_distribution_on_real_dump(tiny_case):
     assert r.vx.kT_moment == pytest.approx(np.mean(r.samples["vx"].astype(float) ** 2), rel=1e-12)
     assert r.vx.kT == pytest.approx(r.vx.kT_moment, rel=0.3)
     assert params["N"] <= r.n_eff <= r.vx.n_samples
+
+
+def _copy_case(tiny_case, out: Path, **summary_changes) -> Path:
+    case, _, _ = tiny_case
+    dest = out / case.name
+    shutil.copytree(case, dest)
+    if summary_changes:
+        s = json.loads((dest / "summary.json").read_text())
+        s.update(summary_changes)
+        (dest / "summary.json").write_text(json.dumps(s))
+    return dest
+
+
+@pytest.mark.lammps
+def test_report_from_tiny_real_case(tiny_case, tmp_path):
+    """python -m analysis report on a real case: results written back, figures, report, video."""
+    import imageio_ffmpeg
+
+    out = tmp_path / "OUT"
+    out.mkdir()
+    case = _copy_case(tiny_case, out, video=True)
+    proc = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
+                           "--null-draws", "40"], cwd=REPO, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "report:" in proc.stdout
+    for name in ("fig2_pressure", "fig3_velocity", "fig4_r2", "fig5_delta_p"):
+        assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert b"<svg" in (out / f"{name}.svg").read_bytes()[:2000]
+    s = json.loads((case / "summary.json").read_text())
+    # the workflow's keys are kept, the analysis's added
+    assert s["status"] == "completed" and s["delta_p"] == pytest.approx(s["analysis"]["delta_p"])
+    assert s["mb"]["r2"] < 1.0 and s["mb"]["kT"] > 0
+    lo, hi = s["delta_p_ci"]
+    assert lo < s["analysis"]["delta_p"] < hi
+    l_free = 1.0 / (4 * math.sqrt(2) * s["r"] * s["N"] / s["L"] ** 2)
+    assert s["Kn"] == pytest.approx(l_free / (s["C_I"] ** 2 * s["L"]))
+    assert s["analysis"]["velocity_window"] == pytest.approx([5.0, 10.0], abs=1e-9)
+    # summary.csv agrees with the case's summary.json
+    with (out / "summary.csv").open(newline="") as fh:
+        header, row = list(csv.reader(fh))[:2]
+    cols = dict(zip(header, row))
+    assert float(cols["mb_r2"]) == s["mb"]["r2"]
+    assert float(cols["delta_p_ci_0"]) == lo
+    # the report is filled from this run's numbers
+    md = (out / "report.md").read_text()
+    assert case.name in md
+    assert f"of {s['encounters']} encounters" in md
+    assert f"{s['interacting_fraction']:.4f}" in md
+    assert "reproduced" in md and "not resolved" in md
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 4
+    # the scene asked for a video: every snapshot is a frame
+    video = case / "video.mp4"
+    assert video.read_bytes()[4:8] == b"ftyp"
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
+    assert frames == params_frames(case)
+
+
+def params_frames(case: Path) -> int:
+    return (case / "dump.lammpstrj").read_text().count("ITEM: TIMESTEP")
+
+
+@pytest.mark.lammps
+def test_report_rerun_is_idempotent_and_skips_failed(tiny_case, tmp_path):
+    """A second report rewrites the same results; a failed case is listed, not analysed."""
+    from analysis.report import make_report
+
+    out = tmp_path / "OUT"
+    out.mkdir()
+    case = _copy_case(tiny_case, out)
+    bad = out / "CE0_CI0.5_seed9"
+    bad.mkdir()
+    (bad / "summary.json").write_text(json.dumps({"status": "failed", "case_id": bad.name,
+                                                  "error": "LAMMPS stopped: lost atoms"}))
+    first = make_report(out, n_null=20, videos=False)
+    s1 = json.loads((case / "summary.json").read_text())
+    second = make_report(out, n_null=20, videos=False)
+    s2 = json.loads((case / "summary.json").read_text())
+    assert s1 == s2
+    assert len(first.cases) == len(second.cases) == 1
+    assert first.failed == [(bad.name, "LAMMPS stopped: lost atoms")]
+    assert "lost atoms" in (out / "report.md").read_text()
+    assert not (case / "video.mp4").exists()
+    # summary.csv has the failed case too (one row per folder with a summary.json)
+    with (out / "summary.csv").open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    k = rows[0].index("case_id")
+    assert [r[k] for r in rows[1:]] == sorted([case.name, bad.name])

@@ -1,0 +1,84 @@
+"""Command line: ``python -m analysis report OUT [options]``.
+
+Bad input ends with a one-line error naming the field and what is allowed,
+exit status 2, no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2 (argparse prints usage too)
+        print(f"analysis: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m analysis",
+                description="Analyse a finished run output folder (doc/output_format.md).")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    r = sub.add_parser("report", help="analyse OUT, write results, figures and report.md/html")
+    r.add_argument("out", metavar="OUT", help="folder written by python -m workflow run")
+    r.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
+                   help="time window of the velocity histograms (default 250-500, or the last "
+                        "half of a shorter run)")
+    r.add_argument("--bins", type=int, default=41, help="bins per velocity histogram (default 41)")
+    r.add_argument("--null-draws", type=int, default=200,
+                   help="synthetic Maxwellian histograms for the R^2 band (default 200, 0: none)")
+    v = r.add_mutually_exclusive_group()
+    v.add_argument("--videos", dest="videos", action="store_true", default=None,
+                   help="a video of every case with a dump")
+    v.add_argument("--no-videos", dest="videos", action="store_false",
+                   help="no videos, even where the scene asks")
+    r.add_argument("--quiet", action="store_true", help="no progress lines")
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    if args.window is not None and not (0 <= args.window[0] < args.window[1]):
+        print(f"analysis: --window {args.window[0]:g} {args.window[1]:g}: need 0 <= T0 < T1",
+              file=sys.stderr)
+        return 2
+    if args.bins < 5:
+        print(f"analysis: --bins {args.bins}: need at least 5", file=sys.stderr)
+        return 2
+    if args.null_draws < 0:
+        print(f"analysis: --null-draws {args.null_draws}: need 0 or more", file=sys.stderr)
+        return 2
+    from pathlib import Path  # noqa: PLC0415
+
+    out = Path(args.out)
+    # checked before the heavy imports (MDAnalysis, matplotlib) so that a
+    # mistyped path fails at once
+    if not out.is_dir():
+        what = "does not exist" if not out.exists() else "is not a folder"
+        print(f"analysis report: OUT '{out}' {what} (give a folder written by python -m "
+              "workflow run)", file=sys.stderr)
+        return 2
+    from .io import OutputFormatError  # noqa: PLC0415 (keep --help fast)
+    from .report import ReportError, make_report  # noqa: PLC0415
+
+    def say(msg):
+        # progress on stdout: stderr holds only the one-line error, if any
+        if not args.quiet:
+            print(msg, flush=True)
+
+    try:
+        report = make_report(args.out, window=args.window, bins=args.bins,
+                             n_null=args.null_draws, videos=args.videos, progress=say)
+    except (ReportError, OutputFormatError) as exc:
+        print(f"analysis report: {exc}", file=sys.stderr)
+        return 2
+    c = report.counts()
+    print(f"report: {args.out}/report.md ({len(report.cases)} cases; findings "
+          f"{c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
+          f"{c['not resolved']} not resolved)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

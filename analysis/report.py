@@ -1,0 +1,269 @@
+"""``python -m analysis report OUT``: every case analysed, results written back, figures, report.
+
+Writes into OUT: each case's ``summary.json`` (analysis keys added),
+``summary.csv`` (rebuilt from the case folders), ``fig2_pressure``,
+``fig3_velocity``, ``fig4_r2``, ``fig5_delta_p`` (PNG and SVG), videos of the
+cases whose scene asked for one (``<case>/video.mp4``), ``report.md`` and
+``report.html``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .case import CaseResult, analyse_case
+from .document import to_html, to_markdown
+from .ensemble import Group, make_groups
+from .findings import (NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, ci_text, fmt,
+                       r2_interval)
+from .io import case_folders, read_summary, write_json_atomic, write_summary_csv, \
+    write_text_atomic
+from .maxwell import DEFAULT_BINS
+
+
+class ReportError(ValueError):
+    """OUT cannot be reported on (one-line message)."""
+
+
+@dataclass
+class Report:
+    """What :func:`make_report` produced.
+
+    Attributes
+    ----------
+    cases : list of CaseResult
+    groups : list of Group
+    findings : list of Finding
+    failed : list of (str, str)
+        ``(case_id, error)`` of the failed cases.
+    files : list of Path
+        Every file written.
+    """
+
+    cases: list
+    groups: list
+    findings: list
+    failed: list
+    files: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    def counts(self) -> dict:
+        c = {REPRODUCED: 0, NOT_REPRODUCED: 0, NOT_RESOLVED: 0}
+        for f in self.findings:
+            c[f.verdict] += 1
+        return c
+
+
+def wants_video(summary: dict) -> bool:
+    """The scene asked for a video (``"video": true`` in summary.json, from outputs.video)."""
+    v = summary.get("video")
+    if isinstance(v, dict):
+        return bool(v.get("enabled", True))
+    return bool(v)
+
+
+def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 200,
+                videos: bool | None = None, progress=None) -> Report:
+    """Analyse every completed case of ``out`` and write figures and report.
+
+    Parameters
+    ----------
+    out : Path
+        A run output folder (doc/output_format.md).
+    window : (float, float), optional
+        Velocity-histogram window (time); default 250-500, or the last half
+        of shorter runs.
+    bins : int
+        Bins of the velocity histograms.
+    n_null : int
+        Synthetic Maxwellian histograms per case for the R^2 band.
+    videos : bool, optional
+        True: a video of every case with a dump; False: none; None (default):
+        the cases whose scene asked for one.
+    progress : callable, optional
+        Called with a one-line message per step.
+
+    Raises
+    ------
+    ReportError
+        OUT missing, or without any completed case.
+    OutputFormatError
+        A file of a case does not follow doc/output_format.md.
+    """
+    out = Path(out)
+    say = progress or (lambda msg: None)
+    if not out.exists():
+        raise ReportError(f"OUT '{out}' does not exist (give a folder written by "
+                          "python -m workflow run)")
+    if not out.is_dir():
+        raise ReportError(f"OUT '{out}' is not a folder (give a folder written by "
+                          "python -m workflow run)")
+    folders = case_folders(out)
+    if not folders:
+        raise ReportError(f"OUT '{out}' holds no case folder with a summary.json "
+                          "(doc/output_format.md)")
+    cases: list[CaseResult] = []
+    failed = []
+    for folder in folders:
+        summary = read_summary(folder / "summary.json")
+        if summary.get("status") != "completed":
+            failed.append((str(summary.get("case_id", folder.name)),
+                           str(summary.get("error", f"status {summary.get('status')!r}"))))
+            continue
+        say(f"analysing {folder.name}")
+        # written only once every case has been read: a bad file stops the
+        # report before anything that looks like a result is written
+        cases.append(analyse_case(folder, window=window, bins=bins, n_null=n_null, write=False))
+    if not cases:
+        raise ReportError(f"OUT '{out}' holds no completed case ({len(failed)} failed)")
+    for c in cases:
+        write_json_atomic(c.folder / "summary.json", c.summary)
+    files = [write_summary_csv(out)]
+    groups = make_groups(cases, n_null=n_null)
+    findings = all_findings(groups)
+
+    from .figures import make_figures  # noqa: PLC0415 (matplotlib only when drawing)
+
+    say("drawing figures")
+    files += make_figures(groups, out)
+    video_paths = []
+    for c in cases:
+        ask = wants_video(c.summary) if videos is None else videos
+        if ask and (c.folder / "dump.lammpstrj").is_file():
+            from .video import make_video  # noqa: PLC0415
+
+            say(f"video of {c.case_id}")
+            video_paths.append(make_video(c.folder, c.summary))
+        elif ask:
+            c.notes.append("a video was asked for but the case has no dump.lammpstrj")
+    files += video_paths
+    report = Report(cases, groups, findings, failed, files)
+    blocks = report_blocks(report, out, video_paths)
+    write_text_atomic(out / "report.md", to_markdown(blocks, out))
+    write_text_atomic(out / "report.html", to_html(blocks, f"Report: {out.name}"))
+    report.files += [out / "report.md", out / "report.html"]
+    return report
+
+
+# --------------------------------------------------------------------------
+# the report's content
+
+
+def _num(x, spec=".4g"):
+    return fmt(x, spec)
+
+
+def case_row(c: CaseResult) -> list:
+    s = c.summary
+    p = c.pressure
+    dp = p.delta_p_ci
+    eos = s.get("eos", {})
+    r2 = s.get("mb", {}).get("r2") if s.get("mb") else None
+    r2_null = s.get("mb", {}).get("r2_null_p05") if s.get("mb") else None
+    return [
+        c.case_id, _num(c.C_E, "g"), _num(c.C_I, "g"), str(c.seed),
+        _num(p.steady.get("A", math.nan)), _num(p.steady.get("B", math.nan)),
+        f"{_num(dp.value)} [{_num(dp.lo)}, {_num(dp.hi)}]",
+        _num(p.delta_p_theory),
+        f"{_num(eos.get('P_B_modified_eos'))} ({_num(eos.get('P_B_over_eos'), '.4f')})",
+        (f"{_num(r2, '.4f')} (null 5%: {_num(r2_null, '.4f')})" if r2 is not None else "no dump"),
+        _num(s.get("mb", {}).get("kT")) if s.get("mb") else "n/a",
+        _num(s.get("mb", {}).get("kT_moment")) if s.get("mb") else "n/a",
+        _num(p.energy_rel_error, ".2e"),
+        _num(s.get("Kn", math.inf) if s.get("Kn") is not None else math.inf, ".3g"),
+        _num(s.get("wall_seconds"), ".3g"),
+    ]
+
+
+CASE_HEADER = ["case", "C_E", "C_I", "seed", "P_A", "P_B", "P_B - P_A [95% CI]", "N m g / L",
+               "P_B mod. EOS (P_B / EOS)", "R^2 of v_x", "kT (fit)", "m <v_x^2>",
+               "energy error", "Kn", "wall s"]
+
+
+def group_row(g: Group) -> list:
+    pooled = g.pooled
+    return [
+        _num(g.C_E, "g"), _num(g.C_I, "g"), str(g.n_seeds),
+        ci_text(g.delta_p()), _num(g.delta_p_theory()),
+        ci_text(r2_interval(g), ".4f") if g.has_velocity() else "no dump",
+        (f"{pooled.r2:.4f} (null 5%: {_num(g.pooled_r2_null[0], '.4f')})"
+         if pooled is not None else "no dump"),
+        ci_text(g.interval("mb.kT"), ".4g") if g.has_velocity() else "n/a",
+        ci_text(g.interval("periodic_memory"), ".3f"),
+        ci_text(g.interval("running_range"), ".3g"),
+        ci_text(g.interacting_fraction(), ".4f") if g.C_I > 0 else "n/a",
+    ]
+
+
+GROUP_HEADER = ["C_E", "C_I", "seeds", "P_B - P_A mean [95%]", "N m g / L",
+                "R^2 mean [95% t]", "R^2 pooled", "kT (fit) [95% t]", "periodic memory",
+                "running-pressure range", "interacting / encounters [95%]"]
+
+
+def report_blocks(report: Report, out: Path, video_paths: list) -> list:
+    cases, groups, findings = report.cases, report.groups, report.findings
+    counts = report.counts()
+    scenes = sorted({str(c.summary.get("scene")) for c in cases})
+    presets = sorted({str(c.summary.get("preset")) for c in cases})
+    durations = sorted({float(c.summary["duration"]) for c in cases})
+    versions = sorted({str(c.summary.get("code_version")) for c in cases})
+    seeds = sorted({g.n_seeds for g in groups})
+    b: list = [("h", 1, f"Rarefied gas under weak gravity: report on {out.name}")]
+    b.append(("p", f"{len(cases)} completed case(s) in {len(groups)} (C_E, C_I) group(s), "
+                   f"{len(report.failed)} failed; scene(s) {', '.join(scenes)}, preset(s) "
+                   f"{', '.join(presets)}, duration(s) {', '.join(f'{d:g}' for d in durations)} "
+                   f"time units, seeds per group {', '.join(map(str, seeds))}; code version(s) "
+                   f"{', '.join(versions)}. Made by `python -m analysis report {out}` from "
+                   "walls.csv, dump.lammpstrj and summary.json (doc/output_format.md)."))
+    b.append(("p", f"Findings: {counts[REPRODUCED]} reproduced, {counts[NOT_REPRODUCED]} not "
+                   f"reproduced, {counts[NOT_RESOLVED]} not resolved. The paper shows single "
+                   "500-time-unit runs without error bars; every number here carries its 95% "
+                   "interval, and a claim the data cannot decide is 'not resolved'."))
+    b.append(("h", 2, "The paper's findings and this run"))
+    b.append(("table", ["#", "paper's finding", "paper", "this run", "verdict"],
+              [[str(i + 1), f.claim, f.paper, f.ours, f.verdict]
+               for i, f in enumerate(findings)]))
+    b.append(("h", 3, "How each verdict is decided"))
+    b.append(("list", [f"{i + 1}. {f.key}: {f.rule}" for i, f in enumerate(findings)]))
+    b.append(("p", "Uncertainties: P_B - P_A of one run deviates from N m g / L by exactly "
+                   "-[Px(t1) - Px(t0)] / (L T) (the momentum identity), so its standard error "
+                   "is sqrt(2) std(Px) / (L T) with std(Px) measured in the window; over "
+                   "several seeds, Student-t 95% intervals of the per-seed values. R^2 of one "
+                   "run is compared with the R^2 that a perfect Maxwellian gives with the same "
+                   "number of independent samples (atoms x frames / autocorrelation time of "
+                   "v_x^2), drawn 200 times ('null 5%' = its 5% quantile)."))
+    b.append(("h", 2, "Cases"))
+    b.append(("table", CASE_HEADER, [case_row(c) for c in cases]))
+    b.append(("p", "P_A, P_B: impulse per wall length and time over the steady window. "
+                   "P_B mod. EOS: the paper's (N kT + N m g L) / L^2 with kT from the fit "
+                   "(kinetic energy at C_I = 0), its virial term left out. Kn = l / (C_I^2 L), "
+                   "l = 1 / (4 sqrt(2) r n) (paper's Discussion; L / (16 sqrt 2) in its box)."))
+    b.append(("h", 2, "Seed ensembles"))
+    if max(seeds) < 2:
+        b.append(("p", "One seed per (C_E, C_I): the intervals are those of single runs. "
+                       "Sweep over seed for Student-t intervals."))
+    b.append(("table", GROUP_HEADER, [group_row(g) for g in groups]))
+    b.append(("h", 2, "Figures"))
+    captions = {
+        "fig2_pressure": "Figure 2: running pressure on walls A and B; dashed the theory's "
+                         "P_B = P_A + N m g / L over the steady window",
+        "fig3_velocity": "Figure 3: v_x PDF and least-squares Maxwell-Boltzmann fit, R^2",
+        "fig4_r2": "Figure 4: R^2 against C_I and C_E, 95% t intervals over seeds",
+        "fig5_delta_p": "Figure 5: measured P_B - P_A against N m g / L, 95% intervals",
+    }
+    for name, cap in captions.items():
+        b.append(("figure", out / f"{name}.png", cap))
+    if video_paths:
+        b.append(("h", 2, "Videos"))
+        b.append(("list", [f"{p.relative_to(out)}: particles coloured red while in contact "
+                           "(v_contacts > 0)" for p in video_paths]))
+    if report.failed:
+        b.append(("h", 2, "Failed cases"))
+        b.append(("table", ["case", "error"], [[cid, err] for cid, err in report.failed]))
+    notes = [f"{c.case_id}: {n}" for c in cases for n in c.notes]
+    if notes:
+        b.append(("h", 2, "Notes on the input"))
+        b.append(("list", notes))
+    return b

@@ -1,0 +1,79 @@
+"""The command line on bad input: one line on stderr, exit status 2, nothing written (no LAMMPS)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "analysis", *map(str, args)], cwd=REPO,
+                          capture_output=True, text=True, timeout=60)
+
+
+def assert_one_line_error(proc, *words):
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for w in words:
+        assert w in lines[0]
+    assert "report:" not in proc.stdout
+
+
+def test_cli_missing_out(tmp_path):
+    assert_one_line_error(run_cli("report", tmp_path / "nowhere"), "OUT", "does not exist")
+
+
+def test_cli_out_is_a_file(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert_one_line_error(run_cli("report", f), "OUT", "not a folder")
+
+
+def test_cli_out_without_cases(tmp_path):
+    (tmp_path / "empty").mkdir()
+    assert_one_line_error(run_cli("report", tmp_path), "no case folder", "summary.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
+
+
+def test_cli_only_failed_cases(tmp_path):
+    (tmp_path / "c1").mkdir()
+    (tmp_path / "c1" / "summary.json").write_text(json.dumps({"status": "failed"}))
+    assert_one_line_error(run_cli("report", tmp_path), "no completed case", "1 failed")
+    assert not (tmp_path / "report.md").exists()
+
+
+def test_cli_case_with_bad_walls(tmp_path):
+    """A completed case whose walls.csv lacks a column: the error names file and column."""
+    c = tmp_path / "c1"
+    c.mkdir()
+    (c / "summary.json").write_text(json.dumps(
+        {"status": "completed", "C_E": 0.0, "C_I": 0.5, "dt": 1e-4, "duration": 1.0, "N": 4,
+         "L": 2.0, "r": 0.2, "m": 1.0, "g": 0.0}))
+    (c / "walls.csv").write_text("step,time,I_A,hits_A,px,ke,pe,etotal\n0,0,0,0,0,1,0,1\n")
+    good = tmp_path / "c0"
+    good.mkdir()
+    (good / "summary.json").write_text(json.dumps({"status": "failed"}))
+    before = (c / "summary.json").read_text()
+    assert_one_line_error(run_cli("report", tmp_path), "walls.csv", "py")
+    assert not (tmp_path / "report.md").exists()
+    assert not (tmp_path / "summary.csv").exists()
+    assert (c / "summary.json").read_text() == before
+
+
+@pytest.mark.parametrize("args, words", [
+    (("report", ".", "--window", "5", "1"), ("--window", "T0 < T1")),
+    (("report", ".", "--bins", "2"), ("--bins", "at least 5")),
+    (("report", ".", "--window", "a", "1"), ("--window", "invalid float")),
+    (("frobnicate",), ("invalid choice", "report")),
+    ((), ("required",)),
+])
+def test_cli_bad_arguments(args, words):
+    assert_one_line_error(run_cli(*args), *words)
