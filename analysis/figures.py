@@ -45,8 +45,9 @@ def _save(fig, out: Path, name: str) -> list[Path]:
 
 def _grid(groups: list[Group], panel_size=(3.2, 2.4)):
     ces, cis, cells = grid_layout(groups)
-    fig, axes = plt.subplots(len(cis), len(ces), figsize=(panel_size[0] * len(ces),
-                                                          panel_size[1] * len(cis)),
+    # at least 6 inches wide so that the title fits above one column
+    width = max(panel_size[0] * len(ces), 6.0)
+    fig, axes = plt.subplots(len(cis), len(ces), figsize=(width, panel_size[1] * len(cis)),
                              squeeze=False, constrained_layout=True)
     placed = {}
     for g in groups:

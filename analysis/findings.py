@@ -33,7 +33,7 @@ NOT_RESOLVED = "not resolved"
 
 #: the paper's relative energy error after 5e7 steps at C_I = 0 (0.0005 %)
 PAPER_ENERGY_ERROR = 5e-6
-PAPER_STEPS = 50_000_000
+PAPER_DURATION = 500.0
 #: round-off bound for the exact momentum identity (values written with repr)
 IDENTITY_TOLERANCE = 1e-8
 #: a velocity distribution is judged only after this many mean free times
@@ -329,25 +329,27 @@ def finding_delta_p_slope(groups: list[Group]) -> Finding:
 
 
 def finding_energy(groups: list[Group]) -> Finding:
-    f = Finding("energy", "Relative total-energy error after all 5e7 steps at C_I = 0",
-                "<= 5e-6 (0.0005 %)",
-                rule="max over rows: > 5e-6 -> not reproduced (it only grows with the run); "
-                     "<= 5e-6 -> reproduced if the run has the paper's 5e7 steps, otherwise "
-                     "not resolved")
+    f = Finding("energy", "Relative total-energy error after the whole 500-time-unit run "
+                "(5e7 steps of 1e-5) at C_I = 0", "<= 5e-6 (0.0005 %)",
+                rule="max over rows: > 5e-6 -> not reproduced (the max only grows with the run); "
+                     "<= 5e-6 -> reproduced if the run lasts the paper's 500 time units, "
+                     "otherwise not resolved")
     verdicts = []
     for g in (g for g in groups if g.C_I == 0.0):
         err = float(np.nanmax(g.values("analysis.energy_rel_error")))
+        duration = float(np.nanmin(g.values("duration")))
         steps = int(np.nanmin(g.values("steps"))) if np.isfinite(g.values("steps")).any() else 0
         if not np.isfinite(err):
             v = NOT_RESOLVED
         elif err > PAPER_ENERGY_ERROR:
             v = NOT_REPRODUCED
-        elif steps >= PAPER_STEPS:
+        elif duration >= PAPER_DURATION:
             v = REPRODUCED
         else:
             v = NOT_RESOLVED
         verdicts.append(v)
-        f.ours.append(f"{g.label}: {fmt(err, '.2e')} after {steps} steps -> {v}")
+        f.ours.append(f"{g.label}: {fmt(err, '.2e')} after {fmt(duration, 'g')} time units "
+                      f"({steps} steps of {fmt(g.first.value('dt'), 'g')}) -> {v}")
     if not verdicts:
         f.ours.append("no case at C_I = 0")
     f.verdict = combine(verdicts)

@@ -17,6 +17,18 @@ def run_cli(*args):
                           capture_output=True, text=True, timeout=60)
 
 
+def run_main(args, capsys):
+    """main() of python -m analysis in this process (no interpreter start-up per test)."""
+    from analysis.__main__ import main
+
+    try:
+        status = main([str(a) for a in args])
+    except SystemExit as exc:  # argparse's own errors
+        status = exc.code
+    captured = capsys.readouterr()
+    return subprocess.CompletedProcess(args, status, captured.out, captured.err)
+
+
 def assert_one_line_error(proc, *words):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
@@ -28,29 +40,32 @@ def assert_one_line_error(proc, *words):
 
 
 def test_cli_missing_out(tmp_path):
+    """The real command line, as a user runs it."""
     assert_one_line_error(run_cli("report", tmp_path / "nowhere"), "OUT", "does not exist")
 
 
-def test_cli_out_is_a_file(tmp_path):
+def test_cli_out_is_a_file(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
-    assert_one_line_error(run_cli("report", f), "OUT", "not a folder")
+    assert_one_line_error(run_main(["report", f], capsys), "OUT", "not a folder")
 
 
-def test_cli_out_without_cases(tmp_path):
+def test_cli_out_without_cases(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
-    assert_one_line_error(run_cli("report", tmp_path), "no case folder", "summary.json")
+    assert_one_line_error(run_main(["report", tmp_path], capsys), "no case folder",
+                          "summary.json")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
 
 
-def test_cli_only_failed_cases(tmp_path):
+def test_cli_only_failed_cases(tmp_path, capsys):
     (tmp_path / "c1").mkdir()
     (tmp_path / "c1" / "summary.json").write_text(json.dumps({"status": "failed"}))
-    assert_one_line_error(run_cli("report", tmp_path), "no completed case", "1 failed")
+    assert_one_line_error(run_main(["report", tmp_path], capsys), "no completed case",
+                          "1 failed")
     assert not (tmp_path / "report.md").exists()
 
 
-def test_cli_case_with_bad_walls(tmp_path):
+def test_cli_case_with_bad_walls(tmp_path, capsys):
     """A completed case whose walls.csv lacks a column: the error names file and column."""
     c = tmp_path / "c1"
     c.mkdir()
@@ -62,7 +77,7 @@ def test_cli_case_with_bad_walls(tmp_path):
     good.mkdir()
     (good / "summary.json").write_text(json.dumps({"status": "failed"}))
     before = (c / "summary.json").read_text()
-    assert_one_line_error(run_cli("report", tmp_path), "walls.csv", "py")
+    assert_one_line_error(run_main(["report", tmp_path], capsys), "walls.csv", "py")
     assert not (tmp_path / "report.md").exists()
     assert not (tmp_path / "summary.csv").exists()
     assert (c / "summary.json").read_text() == before
@@ -75,5 +90,5 @@ def test_cli_case_with_bad_walls(tmp_path):
     (("frobnicate",), ("invalid choice", "report")),
     ((), ("required",)),
 ])
-def test_cli_bad_arguments(args, words):
-    assert_one_line_error(run_cli(*args), *words)
+def test_cli_bad_arguments(args, words, capsys):
+    assert_one_line_error(run_main(args, capsys), *words)

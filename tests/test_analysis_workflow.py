@@ -1,0 +1,74 @@
+"""The report and figures from a tiny real run of the workflow (smoke preset), as ``make run`` does.
+
+Two seeds of (C_E, C_I) = (0.05, 0.5), 5000 steps each, with videos asked
+for: the ensemble path (Student t over seeds, pooled fits) and the video
+path run on real output of ``python -m workflow run``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def smoke_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("smoke") / "OUT"
+    run = subprocess.run([sys.executable, "-m", "workflow", "run", "scenes/paper.toml",
+                          "--preset", "smoke", "--set", "C_E=0.05", "--set", "C_I=0.5",
+                          "--set", "seed=1,2", "--set", "outputs.video=true", "--out", str(out),
+                          "--no-bars"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    report = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
+                             "--null-draws", "50"], cwd=REPO, capture_output=True, text=True,
+                            timeout=300)
+    assert report.returncode == 0, report.stderr
+    return out, report.stdout
+
+
+@pytest.mark.lammps
+def test_report_and_figures_from_smoke_run(smoke_out):
+    out, stdout = smoke_out
+    cases = sorted(p for p in out.iterdir() if (p / "summary.json").is_file())
+    assert [c.name for c in cases] == ["CE0.05_CI0.5_seed1", "CE0.05_CI0.5_seed2"]
+    assert "report:" in stdout and "2 cases" in stdout
+    for name in ("fig2_pressure", "fig3_velocity", "fig4_r2", "fig5_delta_p"):
+        assert (out / f"{name}.png").stat().st_size > 10_000
+        assert (out / f"{name}.svg").stat().st_size > 10_000
+    summaries = [json.loads((c / "summary.json").read_text()) for c in cases]
+    for c, s in zip(cases, summaries):
+        assert s["status"] == "completed"
+        assert s["encounters"] > 0 and s["interacting_encounters"] > 0  # collisions happened
+        assert np.isfinite(s["mb"]["kT"]) and np.isfinite(s["mb"]["r2"])
+        lo, hi = s["delta_p_ci"]
+        assert lo < s["analysis"]["delta_p"] < hi
+        # the analysis's P_B - P_A from walls.csv is the workflow's over the same window
+        assert s["analysis"]["delta_p"] == pytest.approx(s["delta_p"], rel=1e-9)
+        assert s["analysis"]["momentum_residual"] < 1e-8
+        assert (c / "video.mp4").read_bytes()[4:8] == b"ftyp"
+
+    md = (out / "report.md").read_text()
+    # the ensemble's Student-t interval of P_B - P_A is the one over these two seeds
+    dp = np.array([s["analysis"]["delta_p"] for s in summaries])
+    half = stats.t.ppf(0.975, 1) * dp.std(ddof=1) / math.sqrt(2)
+    assert f"{dp.mean():.4g} [{dp.mean() - half:.4g}, {dp.mean() + half:.4g}] (t over 2 seeds)" \
+        in md
+    # honesty: 0.5 time units cannot show the steady state of P_B - P_A
+    row = next(line for line in md.splitlines() if line.startswith("| 1 |"))
+    assert row.rstrip().endswith("| not resolved |")
+    assert "too early or too short for a steady state" in row
+    with (out / "summary.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["case_id"] for r in rows] == [c.name for c in cases]
+    assert [float(r["mb_r2"]) for r in rows] == [s["mb"]["r2"] for s in summaries]
+    assert (out / "report.html").read_text().count("data:image/png;base64,") == 4
