@@ -276,25 +276,36 @@ def judge_delta_p(g: Group) -> tuple[str, str]:
     return NOT_RESOLVED, f"{text}; the interval includes 0"
 
 
-def finding_delta_p(groups: list[Group]) -> Finding:
-    f = Finding("delta_p", "(a) Under weak gravity (C_E = 1-5 %) the pressure on the downstream "
-                "wall B exceeds that on A: P_B - P_A = N m g / L in steady state (momentum "
-                "balance; the modified equation of state P_B L^2 = N kT + N m g L)",
-                "N m g / L = 0.005, 0.015, 0.025 at C_E = 0.01, 0.03, 0.05 (paper's box); "
-                "shown without error bars",
-                rule="per case, if the steady window starts >= one free-flight round trip "
-                     "2 (L - 2r) / v0 after t = 0 and lasts as long (else not resolved): the "
-                     "95% interval (t over seeds, or one run's momentum-fluctuation interval) "
-                     "holds N m g / L and excludes 0 -> reproduced; excludes N m g / L -> not "
-                     "reproduced; holds both -> not resolved. At C_E = 0: holds 0 and "
-                     "half-width <= N m g / L at C_E = 0.01 -> reproduced")
-    verdicts = []
-    for g in groups:
-        v, text = judge_delta_p(g)
-        verdicts.append(v)
-        f.ours.append(f"{text} -> {v}")
-    f.verdict = combine(verdicts)
-    return f
+def finding_delta_p(groups: list[Group]) -> list[Finding]:
+    """One finding per gravity C_E of the run: the effect and its resolution depend on it."""
+    findings = []
+    for ce in sorted({g.C_E for g in groups}):
+        members = [g for g in groups if g.C_E == ce]
+        th = members[0].delta_p_theory()
+        if ce == 0.0:
+            claim = ("Without gravity (C_E = 0) P_B - P_A = 0: the walls A and B see the same "
+                     "pressure (Figure 2 A-E)")
+        else:
+            claim = (f"(a) Under weak gravity, C_E = {ce:g}, the pressure on the downstream "
+                     "wall B exceeds that on A: P_B - P_A = N m g / L in steady state "
+                     "(momentum balance; the modified equation of state P_B L^2 = N kT + "
+                     "N m g L)")
+        f = Finding(f"delta_p_CE{ce:g}", claim,
+                    f"N m g / L = {fmt(th)}; shown without error bars",
+                    rule="per case, if the steady window starts >= one free-flight round trip "
+                         "2 (L - 2r) / v0 after t = 0 and lasts as long (else not resolved): "
+                         "the 95% interval (t over seeds, or one run's momentum-fluctuation "
+                         "interval) holds N m g / L and excludes 0 -> reproduced; excludes "
+                         "N m g / L -> not reproduced; holds both -> not resolved. At C_E = 0: "
+                         "holds 0 and half-width <= N m g / L at C_E = 0.01 -> reproduced")
+        verdicts = []
+        for g in members:
+            v, text = judge_delta_p(g)
+            verdicts.append(v)
+            f.ours.append(f"{text} -> {v}")
+        f.verdict = combine(verdicts)
+        findings.append(f)
+    return findings
 
 
 def finding_delta_p_slope(groups: list[Group]) -> Finding:
@@ -653,4 +664,8 @@ ALL_FINDINGS = (finding_delta_p, finding_delta_p_slope, finding_periodic, findin
 
 def all_findings(groups: list[Group]) -> list[Finding]:
     """Every finding of DESIGN.md 2 judged on these case groups."""
-    return [fn(groups) for fn in ALL_FINDINGS]
+    out: list[Finding] = []
+    for fn in ALL_FINDINGS:
+        got = fn(groups)
+        out += got if isinstance(got, list) else [got]
+    return out

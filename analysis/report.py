@@ -171,6 +171,8 @@ def case_row(c: CaseResult) -> list:
         (f"{_num(r2, '.4f')} (null 5%: {_num(r2_null, '.4f')})" if r2 is not None else "no dump"),
         _num(s.get("mb", {}).get("kT")) if s.get("mb") else "n/a",
         _num(s.get("mb", {}).get("kT_moment")) if s.get("mb") else "n/a",
+        (f"{_num(s['mb_vy'].get('r2'), '.4f')} / {_num(s['mb_speed'].get('r2'), '.4f')}"
+         if s.get("mb_vy") and s.get("mb_speed") else "n/a"),
         _num(p.energy_rel_error, ".2e"),
         _num(s.get("Kn", math.inf) if s.get("Kn") is not None else math.inf, ".3g"),
         _num(s.get("wall_seconds"), ".3g"),
@@ -179,7 +181,7 @@ def case_row(c: CaseResult) -> list:
 
 CASE_HEADER = ["case", "C_E", "C_I", "seed", "P_A", "P_B", "P_B - P_A [95% CI]", "N m g / L",
                "P_B mod. EOS (P_B / EOS)", "R^2 of v_x", "kT (fit)", "m <v_x^2>",
-               "energy error", "Kn", "wall s"]
+               "R^2 of v_y / speed", "energy error", "Kn", "wall s"]
 
 
 def group_row(g: Group) -> list:
