@@ -284,3 +284,41 @@ def test_theory_synthetic_paper_values():
     assert theory.delta_p_theory(400, 1.0, 0.05 / 40, 20.0) == pytest.approx(0.025)
     assert theory.modified_eos_pressure_b(400, 1.0, 1.0, 0.05 / 40, 20.0) == pytest.approx(
         (400 + 400 * 0.05 / 40 * 20) / 400)
+
+
+def _dump_text(frames, with_time):
+    """LAMMPS dump custom text, frames = [(step, time, rows)], rows = (id, x, y, vx, vy, contacts)."""
+    out = []
+    for step, time, rows in frames:
+        if with_time:
+            out += ["ITEM: TIME", repr(time)]
+        out += ["ITEM: TIMESTEP", str(step), "ITEM: NUMBER OF ATOMS", str(len(rows)),
+                "ITEM: BOX BOUNDS ff ff pp", "0 4", "0 4", "-0.5 0.5",
+                "ITEM: ATOMS id type x y z vx vy vz v_contacts"]
+        out += [f"{i} 1 {x!r} {y!r} 0 {vx!r} {vy!r} 0 {c}" for i, x, y, vx, vy, c in rows]
+    return "\n".join(out) + "\n"
+
+
+@pytest.mark.parametrize("with_time", [True, False])
+def test_case_dump_synthetic_times_and_order(tmp_path, with_time):
+    """Frames carry their written time (dump_modify time yes) or step * dt; atoms come sorted by id.
+
+    MDAnalysis 2.11 alone cannot parse ``ITEM: TIME``; CaseDump reads both forms.
+    """
+    from analysis.io import CaseDump
+
+    rows0 = [(2, 1.0, 1.0, -0.5, 0.25, 0), (1, 3.0, 2.0, 0.75, -1.0, 1)]
+    rows1 = [(1, 3.1, 1.9, 0.7, -1.1, 0), (2, 0.9, 1.0, -0.5, 0.25, 2)]
+    path = tmp_path / "dump.lammpstrj"
+    path.write_text(_dump_text([(0, 0.0, rows0), (500, 0.0625, rows1)], with_time))
+    with CaseDump(path, dt=1e-4) as dump:
+        assert dump.has_written_time is with_time
+        expected = [0.0, 0.0625] if with_time else [0.0, 0.05]
+        assert dump.times.tolist() == pytest.approx(expected, abs=1e-15)
+        assert dump.frames_in_window(0.01, 1.0).tolist() == [1]
+        u = dump.universe
+        ts = u.trajectory[0]
+        assert ts.velocities[:, 0].tolist() == [0.75, -0.5]  # id 1 first
+        assert ts.data["v_contacts"].tolist() == [1.0, 0.0]
+        ts = u.trajectory[1]
+        assert ts.data["v_contacts"].tolist() == [0.0, 2.0]
