@@ -176,16 +176,21 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 
 
 def case_folders(out: str | os.PathLike) -> list[Path]:
-    """Case folders of ``out``: its subfolders holding a ``summary.json``, sorted by name."""
+    """Case folders of ``out``: its subfolders holding a ``summary.json``, sorted by name.
+
+    Hidden folders (``.name``, e.g. a workflow's scratch space) are not cases.
+    """
     out = Path(out)
-    return sorted(p for p in out.iterdir() if p.is_dir() and (p / "summary.json").is_file())
+    return sorted(p for p in out.iterdir() if p.is_dir() and not p.name.startswith(".")
+                  and (p / "summary.json").is_file())
 
 
 def flatten(summary: dict, prefix: str = "") -> dict:
     """Scalar entries of a summary, nested dicts joined with ``_`` (``pressure_A``, ``mb_r2``).
 
-    Lists of scalars (``steady_window``, ``delta_p_ci``) become ``key_0``,
-    ``key_1``; longer lists, other non-scalars and ``log_tail`` are left out.
+    List elements that are scalars (``steady_window``, ``delta_p_ci``) become
+    ``key_0``, ``key_1``, ...; ``log_tail`` (many lines) is left out. The same
+    rule as the workflow's own summary.csv.
     """
     flat: dict = {}
     for key, val in summary.items():
@@ -195,9 +200,8 @@ def flatten(summary: dict, prefix: str = "") -> dict:
         if isinstance(val, dict):
             flat.update(flatten(val, prefix=f"{name}_"))
         elif isinstance(val, (list, tuple)):
-            if len(val) <= 3 and all(isinstance(v, (int, float, str, bool)) or v is None
-                                     for v in val):
-                for i, v in enumerate(val):
+            for i, v in enumerate(val):
+                if not isinstance(v, (dict, list, tuple)):
                     flat[f"{name}_{i}"] = v
         elif isinstance(val, (int, float, str, bool)) or val is None:
             flat[name] = val
@@ -229,7 +233,7 @@ def write_summary_csv(out: str | os.PathLike) -> Path:
                 columns.append(k)
     fd, tmp = tempfile.mkstemp(prefix=".summary.csv.", suffix=".tmp", dir=out)
     with os.fdopen(fd, "w", newline="") as fh:
-        w = csv.writer(fh)
+        w = csv.writer(fh, lineterminator="\n")
         w.writerow(columns)
         for r in rows:
             w.writerow(["" if r.get(c) is None else _csv_cell(r.get(c)) for c in columns])
@@ -238,7 +242,12 @@ def write_summary_csv(out: str | os.PathLike) -> Path:
 
 
 def _csv_cell(v):
+    """Shortest round-trip text of a number; integral floats without '.0' (as the workflow)."""
+    if isinstance(v, bool):
+        return v
     if isinstance(v, float):
+        if v.is_integer() and abs(v) < 1e15:
+            return str(int(v))
         return repr(v)
     return v
 
