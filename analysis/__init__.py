@@ -1,1 +1,22 @@
-"""Wall data and dumps of finished runs -> pressure series, Maxwell-Boltzmann fits, figures."""
+"""Wall data and dumps of finished runs -> pressure series, Maxwell-Boltzmann fits, figures.
+
+Command line: ``python -m analysis report OUT`` reads a run output folder
+(doc/output_format.md), adds its results to every case's ``summary.json``,
+rebuilds ``OUT/summary.csv`` and writes the figures ``fig2_pressure``,
+``fig3_velocity``, ``fig4_r2``, ``fig5_delta_p`` (PNG, SVG), videos where a
+scene asked for one, ``report.md`` and ``report.html``.
+
+Modules (imported on demand; this package import stays light):
+
+- :mod:`analysis.io`: walls.csv, summary.json, dumps (MDAnalysis), summary.csv
+- :mod:`analysis.pressure`: :class:`~analysis.pressure.WallPressure`, running and
+  windowed pressure, P_B - P_A with its uncertainty, momentum balance
+- :mod:`analysis.velocity`: :class:`~analysis.velocity.VelocityDistribution`
+  (an MDAnalysis ``AnalysisBase``), v_x / v_y / speed histograms
+- :mod:`analysis.maxwell`: least-squares Maxwell-Boltzmann fits, R^2 and its null band
+- :mod:`analysis.theory`: N m g / L, modified equation of state, mean free path, Kn
+- :mod:`analysis.stats`: Student-t, normal, Wilson and slope intervals
+- :mod:`analysis.case`, :mod:`analysis.ensemble`: one case, seed ensembles
+- :mod:`analysis.findings`: the paper's findings judged on a run
+- :mod:`analysis.figures`, :mod:`analysis.video`, :mod:`analysis.report`
+"""
