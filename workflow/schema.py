@@ -238,11 +238,12 @@ PRESETS: dict[str, dict[str, object]] = {
     # the paper's settings (DESIGN.md 1)
     "paper": {"run.dt": 1e-5, "run.duration": 500.0, "outputs.wall_interval": 0.1,
               "outputs.dumps.interval": 1.0},
-    # provisional until the accuracy study (issue 5): the paper's run with
-    # dt = 1e-4, about 22 steps per contact at K = 1e6. Measured with two cases
-    # at a time on 2 cores: 8e4 steps/s per case at C_I = 0.1-0.7, 1.2e5 at
-    # C_I = 0, so the 20 cases of 5e6 steps take about 10 minutes
-    "fast": {"run.dt": 1e-4, "run.duration": 500.0, "outputs.wall_interval": 0.1,
+    # provisional until the accuracy study (issue 5): dt = 1e-4, about 22 steps
+    # per contact at K = 1e6. Measured with two cases at a time on 2 cores:
+    # 8e4 steps/s per case at C_I = 0.1-0.7 and 1.3e5 at C_I = 0 on a quiet
+    # machine, half that while others' tests ran; the paper's 500 time units
+    # then took 14.5 minutes for the 20 cases, so 300: about 6-9 minutes
+    "fast": {"run.dt": 1e-4, "run.duration": 300.0, "outputs.wall_interval": 0.1,
              "outputs.dumps.interval": 1.0},
     # seconds per case, for tests: 5000 steps
     "smoke": {"run.dt": 1e-4, "run.duration": 0.5, "outputs.wall_interval": 0.01,
