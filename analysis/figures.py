@@ -113,8 +113,8 @@ def figure_pressure(groups: list[Group], out: Path) -> list[Path]:
         txt = f"P_B-P_A = {dp.value:.3g}" if np.isfinite(dp.value) else "P_B-P_A n/a"
         if dp.defined:
             txt += f" [{dp.lo:.3g}, {dp.hi:.3g}]"
-        txt += f"\ntheory {th:.3g}" + (f", {g.n_seeds} seeds" if g.n_seeds > 1 else "")
-        ax.text(0.02, 0.03, txt, transform=ax.transAxes, fontsize=6, va="bottom")
+        txt += f", theory {th:.3g}" + (f", {g.n_seeds} seeds" if g.n_seeds > 1 else "")
+        ax.set_title(f"{ax.get_title()}\n{txt}", fontsize=7)
         if lo_all:
             lo, hi = min(lo_all), max(hi_all)
             pad = 0.15 * max(hi - lo, 0.05 * abs(hi), 1e-12)
