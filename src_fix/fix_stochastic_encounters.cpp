@@ -69,23 +69,31 @@ FixStochasticEncounters::~FixStochasticEncounters()
 
 int FixStochasticEncounters::setmask()
 {
-  return PRE_EXCHANGE | POST_RUN;
+  return POST_NEIGHBOR | MIN_POST_NEIGHBOR | POST_RUN;
 }
 
 /* ----------------------------------------------------------------------
-   atoms are about to migrate or be sorted: the per-atom lists must be current
+   a new neighbor list: the pair style must lay its per-entry mirror of the
+   encounter state out again before its next force computation
 ------------------------------------------------------------------------- */
 
-void FixStochasticEncounters::pre_exchange()
+void FixStochasticEncounters::post_neighbor()
 {
-  if (pair) pair->pack_state();
+  if (pair) pair->invalidate_mapping();
 }
 
 /* ---------------------------------------------------------------------- */
 
-void FixStochasticEncounters::setup_pre_exchange()
+void FixStochasticEncounters::setup_post_neighbor()
 {
-  if (pair) pair->pack_state();
+  if (pair) pair->invalidate_mapping();
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixStochasticEncounters::min_post_neighbor()
+{
+  if (pair) pair->invalidate_mapping();
 }
 
 /* ----------------------------------------------------------------------
@@ -95,8 +103,6 @@ void FixStochasticEncounters::setup_pre_exchange()
 
 void FixStochasticEncounters::post_run()
 {
-  if (pair) pair->release_state();
-
   double overlapped = 0.0;
   MPI_Allreduce(&count[OVERLAPPED], &overlapped, 1, MPI_DOUBLE, MPI_SUM, world);
   if (overlapped > 0.0 && !overlap_warned) {
@@ -184,6 +190,7 @@ int FixStochasticEncounters::unpack_exchange(int nlocal, double *buf)
     list[k].partner = (tagint) ubuf(buf[m++]).i;
     list[k].begin = (bigint) ubuf(buf[m++]).i;
     list[k].decision = static_cast<int>(buf[m++]);
+    list[k].seen = 0;
   }
   note_partner_count(n);
   return m;
@@ -236,9 +243,6 @@ int FixStochasticEncounters::maxsize_restart()
 
 void FixStochasticEncounters::write_restart(FILE *fp)
 {
-  // per-atom records are packed after this call: bring them up to date
-  if (pair) pair->pack_state();
-
   double total[NCOUNT];
   MPI_Allreduce(count, total, NCOUNT, MPI_DOUBLE, MPI_SUM, world);
   if (comm->me == 0) {

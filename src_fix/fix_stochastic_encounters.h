@@ -33,6 +33,7 @@ struct Encounter {
   tagint partner;    // atom ID of the other atom of the pair
   bigint begin;      // timestep at which the encounter began
   int decision;      // EncounterDecision
+  int seen;          // scratch of PairHarmonicStochastic::unpack_state(), not stored
 };
 
 class FixStochasticEncounters : public Fix {
@@ -40,8 +41,9 @@ class FixStochasticEncounters : public Fix {
   FixStochasticEncounters(class LAMMPS *, int, char **);
   ~FixStochasticEncounters() override;
   int setmask() override;
-  void setup_pre_exchange() override;
-  void pre_exchange() override;
+  void setup_post_neighbor() override;
+  void post_neighbor() override;
+  void min_post_neighbor() override;
   void post_run() override;
   double compute_vector(int) override;
 

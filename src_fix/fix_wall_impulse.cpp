@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <string>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
@@ -156,17 +157,23 @@ void FixWallImpulse::post_integrate()
       const double hi_contact = hi[d] - rad;
       const double xd = x[i][d];
       int w;
+      double outward;    // the velocity component away from the wall
       if (xd < lo_contact) {
         x[i][d] = lo_contact + (lo_contact - xd);
         w = lo_face[d];
+        outward = v[i][d];
       } else if (xd > hi_contact) {
         x[i][d] = hi_contact - (xd - hi_contact);
         w = hi_face[d];
+        outward = -v[i][d];
       } else {
         continue;
       }
+      // the momentum the wall gives: 2 m |v_n| for a particle arriving at it;
+      // signed, so that one found inside the contact zone moving away (placed
+      // there) keeps the momentum balance exact
       const double m = rmass ? rmass[i] : mass[type[i]];
-      impulse[w] += 2.0 * m * fabs(v[i][d]);
+      impulse[w] -= 2.0 * m * outward;
       hits[w] += 1.0;
       v[i][d] = -v[i][d];
     }
@@ -232,6 +239,7 @@ void FixWallImpulse::write_restart(FILE *fp)
     list.push_back(nface);
     list.push_back(time_origin);
     for (int w = 0; w < nface; w++) {
+      list.push_back(2 * faces[w].dim + (faces[w].side > 0 ? 1 : 0));
       list.push_back(total[2 * w]);
       list.push_back(total[2 * w + 1]);
     }
@@ -247,15 +255,23 @@ void FixWallImpulse::restart(char *buf)
 {
   auto *list = (double *) buf;
   const int nface = static_cast<int>(list[0]);
-  if (nface != (int) faces.size())
-    error->all(FLERR,
-               "Fix wall/impulse {} was restarted with {} faces, but the restart file has {}", id,
-               faces.size(), nface);
+  std::string stored, given;
+  for (int n = 0; n < nface; n++) stored += std::string(" ") + FACE_NAMES[(int) list[2 + 3 * n]];
+  for (const auto &face : faces) given += std::string(" ") + FACE_NAMES[2 * face.dim + (face.side > 0)];
   time_origin = list[1];
-  // the totals live on rank 0 only, so that the sum over ranks stays right
-  for (int w = 0; w < nface; w++) {
-    impulse[w] = (comm->me == 0) ? list[2 + 2 * w] : 0.0;
-    hits[w] = (comm->me == 0) ? list[3 + 2 * w] : 0.0;
+  // each face takes the totals of the same face in the file, in whatever order given
+  for (std::size_t w = 0; w < faces.size(); w++) {
+    const int which = 2 * faces[w].dim + (faces[w].side > 0 ? 1 : 0);
+    int found = -1;
+    for (int n = 0; n < nface; n++)
+      if ((int) list[2 + 3 * n] == which) found = n;
+    if (found < 0 || nface != (int) faces.size())
+      error->all(FLERR,
+                 "Fix wall/impulse {} restarted with faces{}, but the restart file has faces{}", id,
+                 given, stored);
+    // the totals live on rank 0 only, so that the sum over ranks stays right
+    impulse[w] = (comm->me == 0) ? list[3 + 3 * found] : 0.0;
+    hits[w] = (comm->me == 0) ? list[4 + 3 * found] : 0.0;
   }
   total_step = -1;
 }

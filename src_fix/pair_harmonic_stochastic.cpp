@@ -44,9 +44,9 @@ inline double unit_double(uint64_t x)
   return (double) (x >> 11) * (1.0 / 9007199254740992.0);
 }
 
-const Encounter *find_encounter(const std::vector<Encounter> &list, tagint partner)
+Encounter *find_encounter(std::vector<Encounter> &list, tagint partner)
 {
-  for (const auto &e : list)
+  for (auto &e : list)
     if (e.partner == partner) return &e;
   return nullptr;
 }
@@ -151,7 +151,7 @@ void PairHarmonicStochastic::compute(int eflag, int vflag)
       const double reach = vicinity_factor * radsum;
       // outside the vicinity: no encounter (one that was going on has ended)
       if (rsq >= reach * reach) {
-        state[jj].active = 0;
+        if (state[jj].active) end_encounter(i, j, state[jj]);
         continue;
       }
       touched |= in_vicinity(i, j, state[jj], rsq, radsum, delx, dely, delz, fi, eflag);
@@ -188,6 +188,15 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
       e.decision = ENCOUNTER_PASS;
     else
       e.decision = (rsq < radsum * radsum) ? ENCOUNTER_OVERLAPPED : ENCOUNTER_INTERACT;
+    // the per-atom lists, which travel with the atoms, change only here and in
+    // end_encounter(): events, not steps
+    auto &lists = fix_encounters->encounters;
+    lists[i].push_back({tagj, step, e.decision});
+    fix_encounters->note_partner_count(lists[i].size());
+    if (j < nlocal) {
+      lists[j].push_back({tagi, step, e.decision});
+      fix_encounters->note_partner_count(lists[j].size());
+    }
     // a pair with a ghost atom is seen on two ranks: count it where the
     // smaller ID is owned
     if (j < nlocal || tagi < tagj) {
@@ -225,50 +234,41 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
 }
 
 /* ----------------------------------------------------------------------
-   copy the encounters going on from the neighbor entries into the per-atom
-   lists of the fix: each owned atom lists every partner it is in an encounter
-   with (both atoms of an owned pair; the owned atom of a pair with a ghost,
-   whose own rank stores the other side)
+   the pair has left the vicinity: its encounter ends, on both atoms' lists
 ------------------------------------------------------------------------- */
 
-void PairHarmonicStochastic::pack_state()
+void PairHarmonicStochastic::end_encounter(int i, int j, NeighborEncounter &e)
 {
-  if (!state_mapped || !list || !fix_encounters) return;
-
+  e.active = 0;
   auto &lists = fix_encounters->encounters;
-  tagint *tag = atom->tag;
-  const int nlocal = atom->nlocal;
-  for (int i = 0; i < nlocal; i++) lists[i].clear();
+  const tagint *tag = atom->tag;
+  erase_encounter(lists[i], tag[j]);
+  if (j < atom->nlocal) erase_encounter(lists[j], tag[i]);
+}
 
-  const int inum = list->inum;
-  const int *ilist = list->ilist;
-  const int *numneigh = list->numneigh;
-  int **firstneigh = list->firstneigh;
-  for (int ii = 0; ii < inum; ii++) {
-    const int i = ilist[ii];
-    const int *jlist = firstneigh[i];
-    const NeighborEncounter *state = &neighbor_state[neighbor_offset[i]];
-    for (int jj = 0; jj < numneigh[i]; jj++) {
-      if (!state[jj].active) continue;
-      const int j = jlist[jj] & NEIGHMASK;
-      lists[i].push_back({tag[j], state[jj].begin, state[jj].decision});
-      if (j < nlocal) lists[j].push_back({tag[i], state[jj].begin, state[jj].decision});
+/* ---------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::erase_encounter(std::vector<Encounter> &list, tagint partner)
+{
+  for (std::size_t k = 0; k < list.size(); k++) {
+    if (list[k].partner == partner) {
+      list[k] = list.back();
+      list.pop_back();
+      return;
     }
   }
-  int most = 0;
-  for (int i = 0; i < nlocal; i++)
-    if ((int) lists[i].size() > most) most = lists[i].size();
-  fix_encounters->note_partner_count(most);
 }
 
 /* ----------------------------------------------------------------------
-   lay the per-atom encounter lists onto a new neighbor list
+   lay the per-atom encounter lists onto a new neighbor list; an encounter
+   whose pair is not in the new list has ended (the pair is beyond the cutoff)
 ------------------------------------------------------------------------- */
 
 void PairHarmonicStochastic::unpack_state()
 {
-  const auto &lists = fix_encounters->encounters;
-  tagint *tag = atom->tag;
+  auto &lists = fix_encounters->encounters;
+  const tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
   const int inum = list->inum;
   const int *ilist = list->ilist;
   const int *numneigh = list->numneigh;
@@ -282,13 +282,22 @@ void PairHarmonicStochastic::unpack_state()
   }
   neighbor_state.resize(nall > 0 ? nall : 1);
 
+  for (int i = 0; i < nlocal; i++)
+    for (auto &e : lists[i]) e.seen = 0;
+
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     const int *jlist = firstneigh[i];
     NeighborEncounter *state = &neighbor_state[neighbor_offset[i]];
     for (int jj = 0; jj < numneigh[i]; jj++) {
-      const Encounter *known = find_encounter(lists[i], tag[jlist[jj] & NEIGHMASK]);
+      const int j = jlist[jj] & NEIGHMASK;
+      Encounter *known = find_encounter(lists[i], tag[j]);
       if (known) {
+        known->seen = 1;
+        if (j < nlocal) {
+          Encounter *other = find_encounter(lists[j], tag[i]);
+          if (other) other->seen = 1;
+        }
         state[jj].active = 1;
         state[jj].begin = known->begin;
         state[jj].decision = known->decision;
@@ -299,19 +308,17 @@ void PairHarmonicStochastic::unpack_state()
       }
     }
   }
+
+  for (int i = 0; i < nlocal; i++) {
+    auto &list_i = lists[i];
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < list_i.size(); k++)
+      if (list_i[k].seen) list_i[kept++] = list_i[k];
+    list_i.resize(kept);
+  }
+
   state_mapped = 1;
   mapped_build = neighbor->lastcall;
-}
-
-/* ----------------------------------------------------------------------
-   after a run: the per-atom lists hold the state, as commands between runs
-   may reorder or delete atoms
-------------------------------------------------------------------------- */
-
-void PairHarmonicStochastic::release_state()
-{
-  pack_state();
-  state_mapped = 0;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -448,12 +455,8 @@ void PairHarmonicStochastic::ensure_encounter_fix()
 
 double PairHarmonicStochastic::init_one(int i, int j)
 {
-  if (setflag[i][j] == 0) {
-    if (setflag[i][i] == 0 || setflag[j][j] == 0)
-      error->all(FLERR, "Pair harmonic/stochastic: all pair coeffs are not set for types {} {}", i,
-                 j);
-    k[i][j] = sqrt(k[i][i] * k[j][j]);
-  }
+  // unset cross terms: the mixing rule of LAMMPS for an energy (geometric)
+  if (setflag[i][j] == 0) k[i][j] = mix_energy(k[i][i], k[j][j], 0.0, 0.0);
   k[j][i] = k[i][j];
   return vicinity * (maxrad[i] + maxrad[j]);
 }

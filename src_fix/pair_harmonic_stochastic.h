@@ -45,13 +45,13 @@ class PairHarmonicStochastic : public Pair {
   // true if both atoms' draws fall below CI (a pure function of SEED, the IDs, the step)
   bool draw_interaction(tagint a, tagint b, bigint begin) const;
 
-  // the encounter state is kept per neighbor-list entry while a list lasts (no
-  // search per pair and step) and per atom (in the fix) when atoms may move
-  // between ranks or into a restart file, as fix NEIGH_HISTORY does for the
-  // granular styles
-  void pack_state();      // per neighbor entry -> per atom, before atoms migrate
-  void unpack_state();    // per atom -> per neighbor entry, on a new neighbor list
-  void release_state();   // pack, then forget the mapping (end of a run)
+  // The encounter state lives per atom in the fix (it migrates with the atoms
+  // and goes into restart files) and is changed there only when an encounter
+  // begins or ends; while a neighbor list lasts it is mirrored per list entry,
+  // so that a step costs no search. After a new list is built the mirror is
+  // laid out again (unpack_state).
+  void unpack_state();
+  void invalidate_mapping() { state_mapped = 0; }
 
  protected:
   double ci;          // each atom's draw probability C_I
@@ -77,6 +77,8 @@ class PairHarmonicStochastic : public Pair {
   void ensure_encounter_fix();
   bool in_vicinity(int i, int j, NeighborEncounter &e, double rsq, double radsum, double delx,
                    double dely, double delz, double *fi, int eflag);
+  void end_encounter(int i, int j, NeighborEncounter &e);
+  static void erase_encounter(std::vector<Encounter> &list, tagint partner);
 };
 
 }    // namespace LAMMPS_NS

@@ -110,3 +110,64 @@ def test_run_split_by_restart_equals_uninterrupted_run(tmp_path):
         assert whole[3][w]["impulse"] == pytest.approx(parts[3][w]["impulse"], rel=1e-12)
         assert whole[3][w]["pressure"] == pytest.approx(parts[3][w]["pressure"], rel=1e-12)
     assert sum(whole[3][w]["hits"] for w in "ABCD") > 0
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize("restarted", [False, True])
+def test_encounters_survive_a_fix_that_migrates_atoms_before_the_pair_style(tmp_path, restarted):
+    """fix balance (rcb) defined first migrates atoms in its pre_exchange, before any
+    other fix runs; the encounter state must already be with the atoms then. After a
+    restart the internal encounter fix is created last, which must not matter either."""
+    x, v = paper_state(seed=14)
+    data = write_data(tmp_path / "box.data", x, v)
+    finish = [
+        'print "$(f_HARMONIC_STOCHASTIC_ENCOUNTERS[1]) $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[2])'
+        ' $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[3])" file counts.txt screen no',
+        "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g",
+    ]
+    balance = ["comm_style tiled", "fix bal all balance 200 1.0 rcb"]
+    outputs = {}
+    for name, ranks in (("plain", 1), ("balanced", 2)):
+        run_dir = tmp_path / name
+        run_dir.mkdir()
+        head = box_commands(data, 2e-5)
+        if restarted:
+            first = "\n".join([*head, *MODEL, "run 20000", "write_restart split.restart"])
+            proc = run_lmp(first, run_dir, ranks=ranks)
+            assert proc.returncode == 0, proc.stdout[-2000:]
+            head = ["read_restart split.restart", "neighbor 0.3 bin", "neigh_modify every 1 delay 0 check yes"]
+            model = ["thermo_modify norm no", *MODEL[1:]]
+        else:
+            model = MODEL
+        lines = [*head, *(balance if name == "balanced" else []), *model, "run 40000", *finish]
+        proc = run_lmp("\n".join(lines), run_dir, ranks=ranks)
+        assert proc.returncode == 0, proc.stdout[-2000:]
+        outputs[name] = (np.loadtxt(run_dir / "counts.txt"), read_sorted_dump(run_dir / "final.dump"))
+    (counts1, dump1), (counts2, dump2) = outputs["plain"], outputs["balanced"]
+    assert counts1[1] >= 50
+    assert counts2[2] == 0  # no encounter in progress was lost and begun anew overlapped
+    np.testing.assert_array_equal(counts1, counts2)
+    np.testing.assert_allclose(dump1[:, 1:], dump2[:, 1:], rtol=0, atol=1e-9)
+
+
+def test_wall_totals_follow_their_faces_across_a_restart(tmp_path):
+    x, v = paper_state(seed=15)
+    data = write_data(tmp_path / "box.data", x, v)
+    restart = tmp_path / "walls.restart"
+    with lammps_instance() as lmp:
+        lmp.commands_list(box_commands(data, 1e-3))
+        lmp.commands_list(["fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE",
+                           "fix integrate all nve", f"fix gravity all gravity {gravity_of(1.0)!r} vector 1 0 0",
+                           "fix flat all enforce2d", "run 3000", f"write_restart {restart}"])
+        before = wall_data(lmp)
+    with lammps_instance() as lmp:
+        lmp.commands_list([f"read_restart {restart}", "fix walls all wall/impulse yhi EDGE ylo EDGE xhi EDGE xlo EDGE"])
+        after = {face: [lmp.extract_fix("walls", 0, 1, 3 * k + n) for n in range(2)]
+                 for k, face in enumerate("DCBA")}
+    assert before["B"]["impulse"] != before["A"]["impulse"]  # gravity makes the faces differ
+    for face in "ABCD":
+        assert before[face]["hits"] > 0
+        assert after[face] == [before[face]["impulse"], before[face]["hits"]]
+    with lammps_instance() as lmp:
+        with pytest.raises(Exception, match=r"restarted with faces xlo xhi, but the restart file has faces xlo xhi ylo yhi"):
+            lmp.commands_list([f"read_restart {restart}", "fix walls all wall/impulse xlo EDGE xhi EDGE"])

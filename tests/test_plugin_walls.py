@@ -105,3 +105,19 @@ def test_momentum_balance_with_gravity_and_collisions(tmp_path):
     rhs_y = -(p1[1] - p0[1])
     scale_y = walls["D"]["impulse"] + walls["C"]["impulse"]
     assert abs(lhs_y - rhs_y) / scale_y <= 1e-9, (lhs_y, rhs_y)
+
+
+def test_sphere_placed_inside_the_contact_zone_keeps_the_momentum_balance(tmp_path):
+    """A sphere overlapping wall A and moving away is flipped like fix wall/reflect does;
+    the impulse counted is the momentum the wall really gave, so dPx = I_A - I_B holds."""
+    x = np.array([[0.1, 10.0, 0.0], [10.0, 10.0, 0.0]])
+    v = np.array([[0.5, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    data = write_data(tmp_path / "two.data", x, v)
+    with lammps_instance() as lmp:
+        lmp.commands_list(box_commands(data, 1e-3))
+        lmp.commands_list(["fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE",
+                           "fix integrate all nve", "fix flat all enforce2d", "run 30000"])
+        walls = wall_data(lmp)
+        p1 = MASS * atoms_by_id(lmp, "v").sum(axis=0)
+    assert walls["A"]["hits"] >= 2 and walls["B"]["hits"] >= 1
+    assert p1[0] - MASS * v[:, 0].sum() == pytest.approx(walls["A"]["impulse"] - walls["B"]["impulse"], abs=1e-12)
