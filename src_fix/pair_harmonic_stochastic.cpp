@@ -456,7 +456,7 @@ void PairHarmonicStochastic::ensure_encounter_fix()
 double PairHarmonicStochastic::init_one(int i, int j)
 {
   // unset cross terms: the mixing rule of LAMMPS for an energy (geometric)
-  if (setflag[i][j] == 0) k[i][j] = mix_energy(k[i][i], k[j][j], 0.0, 0.0);
+  if (setflag[i][j] == 0) k[i][j] = mix_energy(k[i][i], k[j][j], 1.0, 1.0);
   k[j][i] = k[i][j];
   return vicinity * (maxrad[i] + maxrad[j]);
 }
