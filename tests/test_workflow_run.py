@@ -283,3 +283,19 @@ def test_two_ranks_per_case_give_the_one_rank_results(smoke_out, tmp_path):
             assert np.allclose(a[f"I_{w}"], b[f"I_{w}"], rtol=1e-12, atol=0)
         # momentum sums differ in the order of summation only
         assert np.allclose(a["px"], b["px"], rtol=0, atol=1e-12)
+
+
+def test_cube_in_3d_has_six_walls_and_the_momentum_identity_on_each_axis(tmp_path):
+    out = tmp_path / "OUT"
+    result = workflow("run", REPO / "tests" / "golden" / "cube.toml", "--out", out, "--no-bars")
+    assert result.returncode == 0, result.stdout + result.stderr
+    data = summary(out, "CE0.05_CI0.7_seed1")
+    assert data["dimension"] == 3 and data["N"] == 125
+    assert set(data["pressure"]) == set("ABCDEF") and min(data["hits"].values()) > 0
+    assert data["encounters"] > 0 and data["momentum_residual"] <= 1e-9
+    walls = read_table(out / "CE0.05_CI0.7_seed1" / "walls.csv")
+    # DESIGN.md 2 along z: I_F - I_E = -(Pz(t) - Pz(0)); walls are faces of area L^2
+    lhs = walls["I_F"] - walls["I_E"]
+    assert np.max(np.abs(lhs + walls["pz"] - walls["pz"][0])) <= 1e-9 * np.max(walls["I_F"])
+    assert walls["P_E"][-1] == pytest.approx(walls["I_E"][-1] / (100 * 2.0), rel=1e-14)
+    assert data["delta_p_theory"] == pytest.approx(125 * 0.05 / 20 / 100, rel=1e-12)
