@@ -143,6 +143,11 @@ def test_dump_has_the_window_frames_with_their_time(smoke_out):
     assert steps == list(range(2500, 5001, 500))
     assert times == pytest.approx([s * 1e-4 for s in steps], rel=1e-12)
     assert text.count("ITEM: ATOMS id type x y z vx vy vz v_contacts") == 6
+    # floats at %.17g (doc/output_format.md): the doubles come back exactly
+    first_atom = text[text.index("ITEM: ATOMS id type x y z vx vy vz v_contacts") + 1].split()
+    x, vx = first_atom[2], first_atom[5]
+    assert float(repr(float(x))) == float(x) and len(x.replace(".", "").lstrip("0")) >= 16
+    assert abs(float(vx)) != 1.0 and len(vx.replace("-", "").replace(".", "").lstrip("0")) >= 16
 
 
 def test_summary_csv_has_one_sorted_row_per_case(smoke_out):
