@@ -31,7 +31,9 @@ $(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
 # `make run` (or one after an interruption) computes only the missing cases
 run: setup
 	$(PY) -m workflow run scenes/paper.toml --preset fast --out $(OUT)
-	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, dump.lammpstrj) and $(OUT)/summary.csv"
+	$(PY) -m analysis report $(OUT)
+	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, dump.lammpstrj), $(OUT)/summary.csv"
+	@echo "report:  $(OUT)/report.md, $(OUT)/report.html, figures $(OUT)/fig2_pressure.png ... fig5_delta_p.png"
 
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS)

@@ -272,8 +272,14 @@ def format_table(results: list[Measurement]) -> str:
     return "\n".join(lines)
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    def error(self, message):  # one line and exit 2, as the rest of the CLI
+        print(f"error: workflow bench: {message} (see python -m workflow bench --help)", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="workflow bench", description=__doc__.split("\n\n")[0])
+    parser = _OneLineParser(prog="python -m workflow bench", description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("OUT/bench"), help="output folder (OUT/bench)")
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure, median taken (3)")
     parser.add_argument("--sizes", default="400,4000,40000", help="N values among 400, 4000, 40000")
@@ -287,11 +293,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         sizes = []
     if not sizes or any(n not in SIZES for n in sizes):
-        print(f"workflow bench: --sizes must be a comma list of {', '.join(map(str, SIZES))}, got {args.sizes!r}",
-              file=sys.stderr)
+        print(f"error: workflow bench: --sizes must be a comma list of {', '.join(map(str, SIZES))}, "
+              f"got {args.sizes!r}", file=sys.stderr)
         return 2
     if args.repeats < 1 or args.ranks < 1 or args.skin <= 0:
-        print("workflow bench: --repeats and --ranks must be >= 1 and --skin > 0", file=sys.stderr)
+        print("error: workflow bench: --repeats and --ranks must be >= 1 and --skin > 0", file=sys.stderr)
         return 2
     print(f"benchmark: dt = {DT}, K = {K:g}, N in {sizes}, {args.repeats} repeats, skin {args.skin}")
     results = measure(sizes, list(VARIANTS), args.repeats, args.ranks, args.skin)

@@ -57,6 +57,10 @@ def _parser() -> argparse.ArgumentParser:
     scene_args(lst)
 
     sub.add_parser("schema", help="every scene field with unit, range and description")
+
+    bench = sub.add_parser("bench", add_help=False,
+                           help="steps/s of our styles against LAMMPS's own (python -m workflow bench --help)")
+    bench.add_argument("bench_args", nargs=argparse.REMAINDER)
     return parser
 
 
@@ -120,6 +124,11 @@ def cmd_run(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["bench"]:  # its own options, which argparse would not pass on
+        from .bench import main as bench_main
+
+        return bench_main(argv[1:])
     try:
         args = _parser().parse_args(argv)
         if args.command == "schema":
