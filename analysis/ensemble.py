@@ -74,11 +74,11 @@ class Group:
         return self.first.value("delta_p_theory") if np.isfinite(
             self.first.value("delta_p_theory")) else self.first.pressure.delta_p_theory
 
-    def interacting_fraction(self) -> Interval:
-        """Encounters drawn to interact / encounters begun, pooled over seeds (Wilson 95%)."""
+    def interacting_fraction(self, level: float = 0.95) -> Interval:
+        """Encounters drawn to interact / encounters begun, pooled over seeds (Wilson)."""
         succ = np.nansum(self.values("interacting_encounters"))
         trials = np.nansum(self.values("encounters"))
-        return wilson_interval(int(succ), int(trials))
+        return wilson_interval(int(succ), int(trials), level=level)
 
     def has_velocity(self) -> bool:
         return all(c.velocity is not None for c in self.cases)

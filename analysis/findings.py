@@ -637,19 +637,23 @@ def finding_collision_probability(groups: list[Group]) -> Finding:
     f = Finding("collision_probability", "p = C_I^2 of the encounters interact (paper: '49 % "
                 "... collided on average when C_I = 0.7')", "p = C_I^2 (0.49 at C_I = 0.7)",
                 rule="encounters drawn to interact / encounters begun, pooled over seeds, Wilson "
-                     "95% interval: holds C_I^2 -> reproduced, excludes it -> not reproduced, "
-                     "fewer than 30 encounters -> not resolved")
+                     "interval at the family-wise 95% level (Bonferroni over the m cases tested: "
+                     "each at 1 - 0.05/m, so that one case in twenty outside a 95% interval by "
+                     "chance does not fail the finding): holds C_I^2 -> reproduced, excludes it "
+                     "-> not reproduced, fewer than 30 encounters -> not resolved")
     verdicts = []
-    for g in (g for g in groups if g.C_I > 0):
-        ci = g.interacting_fraction()
+    tested = [g for g in groups if g.C_I > 0]
+    level = 1.0 - 0.05 / max(1, len(tested))
+    for g in tested:
+        ci = g.interacting_fraction(level)
         p = g.C_I ** 2
         if ci.n < 30:
             v = NOT_RESOLVED
         else:
             v = REPRODUCED if ci.contains(p) else NOT_REPRODUCED
         verdicts.append(v)
-        f.ours.append(f"{g.label}: {ci_text(ci, '.4f')} of {ci.n} encounters, C_I^2 = {p:.4g}"
-                      f" -> {v}")
+        f.ours.append(f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.2f}% of {ci.n} encounters,"
+                      f" C_I^2 = {p:.4g} -> {v}")
     if not verdicts:
         f.ours.append("no case with C_I > 0")
     f.verdict = combine(verdicts)
