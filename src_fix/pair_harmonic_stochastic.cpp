@@ -111,6 +111,9 @@ void PairHarmonicStochastic::compute(int eflag, int vflag)
   ev_init(eflag, vflag);
 
   if (!state_mapped || mapped_build != neighbor->lastcall) unpack_state();
+  for (int n = 0; n < nextra; n++) pvector[n] = fix_encounters->count[n];
+  // a rank may own no atoms (then atom->x may not be allocated yet)
+  if (list->inum == 0 || atom->nmax == 0) return;
 
   // contiguous view of x, as LAMMPS's OPT styles use
   const auto *_noalias const x = (dbl3_t *) atom->x[0];
@@ -162,7 +165,6 @@ void PairHarmonicStochastic::compute(int eflag, int vflag)
       f[i].z += fi[2];
     }
   }
-
   for (int n = 0; n < nextra; n++) pvector[n] = fix_encounters->count[n];
 }
 
