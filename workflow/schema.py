@@ -20,6 +20,7 @@ import copy
 import dataclasses
 import itertools
 import math
+import re
 import tomllib
 import types
 import typing
@@ -81,6 +82,11 @@ def _f(default, unit: str, doc: str, **kw):
 
 
 POSITIVE = Range(0.0, None, lo_open=True)
+
+# the data file is written from Python, one line per particle: 1e7 is about a GB
+MAX_PARTICLES = 10_000_000
+# LAMMPS's limit on the N of `run N` (MAXSMALLINT, src/run.cpp)
+MAX_STEPS = 2**31 - 1
 
 # ---------------------------------------------------------------------------
 # the sections
@@ -287,7 +293,11 @@ def _scalar(value, tp, meta: dict, path: str, name: str):
                                      + _allowed(meta, name))
                 value = int(value)
         else:
-            value = float(value)
+            try:
+                value = float(value)
+            except OverflowError:  # an integer beyond the largest double
+                raise SceneError(f"{path} = {value!r} is out of range" + _allowed(meta, name)) \
+                    from None
             if not math.isfinite(value):
                 raise SceneError(f"{path} = {value!r}: must be finite" + _allowed(meta, name))
     elif tp is str:
@@ -354,6 +364,8 @@ def _join(path: str, key: str) -> str:
 def _multiple(x: float, of: float) -> int | None:
     """``x / of`` if it is an integer to 1e-9 relative, else None."""
     q = x / of
+    if not math.isfinite(q):
+        return None
     n = round(q)
     return n if n >= 1 and abs(q - n) <= 1e-9 * max(1.0, abs(q)) else None
 
@@ -364,6 +376,9 @@ def check_scene(scene: Scene) -> None:
     grid = scene.particles.grid
     if len(grid) != dim:
         raise SceneError(f"particles.grid = {grid}: must have {dim} elements (box.dimension)")
+    if scene.N > MAX_PARTICLES:
+        raise SceneError(f"particles.grid = {grid}: N = {scene.N} particles: allowed N <= "
+                         f"{MAX_PARTICLES}")
     spacing = min(scene.box.L / n for n in grid)
     diameter = 2 * scene.particles.C_r * scene.box.L
     if spacing <= diameter:
@@ -385,6 +400,13 @@ def check_scene(scene: Scene) -> None:
     if col.delta_max_over_r is not None and col.K is not None:
         raise SceneError("effects.collisions: give delta_max_over_r or K, not both")
     run = scene.run
+    if run.duration < run.dt:
+        raise SceneError(f"run.duration = {run.duration:g} is shorter than run.dt = "
+                         f"{run.dt:g}: allowed run.duration >= run.dt (at least one step)")
+    if run.duration / run.dt > MAX_STEPS + 0.5:
+        raise SceneError(f"run.duration / run.dt = {run.duration:g} / {run.dt:g} = "
+                         f"{run.duration / run.dt:.4g} steps: allowed at most {MAX_STEPS} "
+                         "(LAMMPS's limit on a run)")
     if _multiple(run.duration, run.dt) is None:
         raise SceneError(f"run.duration = {run.duration:g} must be a whole number of "
                          f"run.dt = {run.dt:g}")
@@ -479,7 +501,10 @@ def _apply(data: dict, key: str, value, origin: str) -> None:
         dim = data.get("box", {}).get("dimension", 2) if isinstance(data.get("box"), dict) else 2
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise SceneError(f"{origin}: N = {value!r} must be a positive integer (the number "
-                             "of particles)")
+                             f"of particles): allowed 1 <= N <= {MAX_PARTICLES}")
+        if value > MAX_PARTICLES:  # before value ** (1 / dim): no float overflow
+            raise SceneError(f"{origin}: N = {value} is out of range: allowed 1 <= N <= "
+                             f"{MAX_PARTICLES}")
         n = round(value ** (1.0 / dim)) if dim in (2, 3) else 0
         if n < 1 or n**dim != value:
             raise SceneError(f"{origin}: N = {value} must be a perfect "
@@ -496,7 +521,7 @@ def parse_set_value(text: str):
             continue
         try:
             return tomllib.loads(f"v = {candidate}")["v"]
-        except tomllib.TOMLDecodeError:
+        except ValueError:  # TOMLDecodeError, or an integer of over 4300 digits
             pass
     return text
 
@@ -520,6 +545,9 @@ def _fmt(value) -> str:
     if isinstance(value, list):
         return "x".join(_fmt(v) for v in value)
     return str(value)
+
+
+_FOLDER_NAME = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]{0,199}")
 
 
 def case_id_for(values: dict) -> str:
@@ -560,6 +588,11 @@ class SceneFile:
             values = {"C_E": scene.effects.gravity.C_E, "C_I": scene.effects.collisions.C_I,
                       "seed": scene.particles.seed, **swept}
             cid = case_id_for(values)
+            if not _FOLDER_NAME.fullmatch(cid):
+                # the id is the case's folder in OUT: no "/", "..", spaces or control codes
+                raise SceneError(f"sweep: the case id {cid[:80]!r} made of the swept values "
+                                 "is not a folder name: allowed up to 200 letters, digits and "
+                                 ". _ + -")
             if cid in seen:
                 raise SceneError(f"sweep: two cases have the same id {cid}")
             seen.add(cid)
@@ -596,7 +629,14 @@ def load_scene(path: str | Path, preset: str | None = None,
             raw = tomllib.load(fh)
     except FileNotFoundError:
         raise SceneError(f"scene file not found: {path}") from None
-    except tomllib.TOMLDecodeError as err:
+    except IsADirectoryError:
+        raise SceneError(f"scene file {path} is a folder: allowed a TOML file (e.g. "
+                         "scenes/paper.toml)") from None
+    except OSError as err:
+        raise SceneError(f"scene file {path} cannot be read: {err.strerror}") from None
+    except UnicodeDecodeError:
+        raise SceneError(f"scene file {path} is not UTF-8 text: allowed a TOML file") from None
+    except ValueError as err:  # TOMLDecodeError, or an integer of over 4300 digits
         raise SceneError(f"{path}: invalid TOML: {err}") from None
     for key in raw:
         if key not in TOP_LEVEL:
@@ -610,7 +650,12 @@ def load_scene(path: str | Path, preset: str | None = None,
         if isinstance(values, dict):
             raise SceneError(f"sweep.{key}: use a short name ({', '.join(SHORT_NAMES)}) or a "
                              "quoted dotted path as the key, with a list of values")
-        _check_key(key, f"sweep.{key}")
+        canonical = _check_key(key, f"sweep.{key}")  # the dotted path
+        for other in sweep:
+            if SHORT_NAMES.get(other, other) == canonical:
+                # else the case id would show one value and the case run the other
+                raise SceneError(f"sweep.{key}: the same key as sweep.{other} ({canonical}): "
+                                 "allowed once in a sweep")
         if not isinstance(values, list) or not values:
             raise SceneError(f"sweep.{key} = {values!r}: must be a non-empty list of values")
         sweep[key] = values
@@ -638,7 +683,8 @@ def load_scene(path: str | Path, preset: str | None = None,
         if isinstance(value, list) and key not in ("particles.grid", "effects.walls.faces",
                                                     "outputs.dumps.window"):
             if not value:
-                raise SceneError(f"{origin}: empty list")
+                raise SceneError(f"{origin}: empty list: allowed a value or a non-empty list "
+                                 "(e.g. --set C_I=0.3,0.5)")
             sweep[key] = value
         else:
             _apply(raw, key, value, origin)
