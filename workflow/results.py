@@ -49,6 +49,12 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
     steps = raw["step"]
     if len(steps) == 0 or steps[0] != 0:
         raise ValueError("walls_raw.csv does not start at step 0")
+    # LAMMPS does not check its writes: a full disk shows only as missing rows
+    rows = derived.steps // derived.wall_every + 1
+    if len(steps) != rows or steps[-1] != derived.steps:
+        raise ValueError(f"walls_raw.csv is incomplete: {len(steps)} rows up to step "
+                         f"{int(steps[-1])}, expected {rows} up to step {derived.steps} "
+                         "(a write was lost: is the disk full?)")
     t = steps * case.scene.run.dt
     out: dict[str, np.ndarray] = {"step": steps, "time": t}
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -83,6 +89,33 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
             writer.writerow(row)
     os.replace(tmp, folder / "walls.csv")
     return out
+
+
+def check_dump(path: Path, derived: Derived) -> None:
+    """Raise ValueError unless the dump holds every frame of its window, each whole.
+
+    LAMMPS does not check its writes, so a full disk leaves a short dump
+    behind a run that ended normally.
+    """
+    expected = (derived.dump_last - derived.dump_first) // derived.dump_every + 1
+    frames, whole = 0, 0
+    atom_lines = None  # lines since this frame's ITEM: ATOMS
+    last = b"\n"
+    with path.open("rb") as fh:
+        for last in fh:
+            if last.startswith(b"ITEM: TIMESTEP"):
+                frames += 1
+                atom_lines = None
+            elif atom_lines is not None:
+                atom_lines += 1
+                if atom_lines == derived.N:
+                    whole += 1
+            elif last.startswith(b"ITEM: ATOMS"):
+                atom_lines = 0
+    if frames != expected or whole != expected or not last.endswith(b"\n"):
+        raise ValueError(f"dump.lammpstrj is incomplete: {whole} whole frames of {derived.N} "
+                         f"atoms ({frames} begun), expected {expected} (a write was lost: is "
+                         "the disk full?)")
 
 
 def momentum_residual(walls: dict[str, np.ndarray], case: Case, derived: Derived) -> float:
@@ -121,6 +154,8 @@ def summarize(folder: Path, rendered, run_info: dict) -> dict:
     """The ``summary.json`` of a completed case (doc/output_format.md)."""
     case, derived = rendered.case, rendered.derived
     walls = write_walls(folder, case, derived)
+    if derived.dump_every is not None:
+        check_dump(folder / "dump.lammpstrj", derived)
     t = walls["time"]
     s = case.scene
     if len(t) < 2:

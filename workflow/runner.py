@@ -11,6 +11,12 @@ ranks issue the same commands.
 
 At the end rank 0 writes ``run.json``: wall seconds of the run and steps/s.
 A LAMMPS error is printed to stderr and the exit status is 1.
+
+Started by a sweep (``workflow.execute``, environment ``WORKFLOW_SWEEP`` =
+``host:pid``), every rank ends itself when that process ends: a sweep stops
+its cases through their process groups, but one killed outright (kill -9)
+cannot, and an orphaned case would run on into a folder that the next sweep
+deletes and computes again.
 """
 
 from __future__ import annotations
@@ -18,7 +24,10 @@ from __future__ import annotations
 import json
 import os
 import re
+import select
+import socket
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -28,6 +37,51 @@ PIECES = 200
 MIN_PIECE = 500
 
 _RUN_LINE = re.compile(r"^\s*run\s+(\d+)\s*$")
+
+SWEEP_ENV = "WORKFLOW_SWEEP"
+ORPHANED_STATUS = 3
+
+
+def _orphaned(pid: int) -> None:
+    print(f"error: the sweep that started this case (pid {pid}) has ended; the case stops "
+          "with it", file=sys.stderr, flush=True)
+    os._exit(ORPHANED_STATUS)
+
+
+def watch_sweep(value: str | None) -> threading.Thread | None:
+    """End this process when the sweep process ``host:pid`` ends (daemon thread).
+
+    On another host (a sweep that hands cases to remote workers) the pid means
+    nothing, so nothing is watched.
+    """
+    if not value:
+        return None
+    host, _, pid_text = value.rpartition(":")
+    if host != socket.gethostname() or not pid_text.isdigit():
+        return None
+    pid = int(pid_text)
+    try:
+        fd = os.pidfd_open(pid)  # Linux >= 5.3: readable once the process has exited
+    except ProcessLookupError:
+        _orphaned(pid)
+    except (AttributeError, OSError):
+        fd = None
+
+    def wait_for_exit():
+        if fd is not None:
+            select.select([fd], [], [])
+        else:  # no pidfd: poll (a zombie counts as alive until reaped)
+            while True:
+                try:
+                    os.kill(pid, 0)
+                except ProcessLookupError:
+                    break
+                time.sleep(1.0)
+        _orphaned(pid)
+
+    thread = threading.Thread(target=wait_for_exit, name="watch-sweep", daemon=True)
+    thread.start()
+    return thread
 
 
 def split_final_run(text: str) -> tuple[str, int]:
@@ -105,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     if len(argv) != 1:
         print("usage: python -m workflow.runner CASE_DIR", file=sys.stderr)
         return 2
+    watch_sweep(os.environ.get(SWEEP_ENV))
     try:
         run_case(Path(argv[0]).resolve())
     except Exception as err:  # noqa: BLE001 (LAMMPS raises plain Exception)
