@@ -49,7 +49,7 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
     steps = raw["step"]
     if len(steps) == 0 or steps[0] != 0:
         raise ValueError("walls_raw.csv does not start at step 0")
-    # LAMMPS does not check its writes: a full disk shows only as missing rows
+    # fix print does not check its writes: a full disk shows only as missing rows
     rows = derived.steps // derived.wall_every + 1
     if len(steps) != rows or steps[-1] != derived.steps:
         raise ValueError(f"walls_raw.csv is incomplete: {len(steps)} rows up to step "
@@ -94,8 +94,8 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
 def check_dump(path: Path, derived: Derived) -> None:
     """Raise ValueError unless the dump holds every frame of its window, each whole.
 
-    LAMMPS does not check its writes, so a full disk leaves a short dump
-    behind a run that ended normally.
+    LAMMPS stops with an ERROR when a dump write fails (a full disk, measured
+    on a 200 kB tmpfs); this check holds whatever wrote or cut the file.
     """
     expected = (derived.dump_last - derived.dump_first) // derived.dump_every + 1
     frames, whole = 0, 0
