@@ -50,8 +50,10 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
     if len(steps) == 0 or steps[0] != 0:
         raise ValueError("walls_raw.csv does not start at step 0")
     # fix print does not check its writes: a full disk shows only as missing rows
+    # (an adaptive run's rows go by time, not by a fixed number of steps)
     rows = derived.steps // derived.wall_every + 1
-    if len(steps) != rows or steps[-1] != derived.steps:
+    fixed_dt = not getattr(derived, "adaptive", False)
+    if fixed_dt and (len(steps) != rows or steps[-1] != derived.steps):
         raise ValueError(f"walls_raw.csv is incomplete: {len(steps)} rows up to step "
                          f"{int(steps[-1])}, expected {rows} up to step {derived.steps} "
                          "(a write was lost: is the disk full?)")
@@ -154,7 +156,7 @@ def summarize(folder: Path, rendered, run_info: dict) -> dict:
     """The ``summary.json`` of a completed case (doc/output_format.md)."""
     case, derived = rendered.case, rendered.derived
     walls = write_walls(folder, case, derived)
-    if derived.dump_every is not None:
+    if derived.dump_every is not None and not getattr(derived, "adaptive", False):
         check_dump(folder / "dump.lammpstrj", derived)
     t = walls["time"]
     s = case.scene
