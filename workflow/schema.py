@@ -382,8 +382,10 @@ def check_scene(scene: Scene) -> None:
     spacing = min(scene.box.L / n for n in grid)
     diameter = 2 * scene.particles.C_r * scene.box.L
     if spacing <= diameter:
-        raise SceneError(f"particles.grid = {grid}: spacing L/n = {spacing:g} must exceed the "
-                         f"diameter 2 C_r L = {diameter:g} (particles would overlap)")
+        raise SceneError(f"particles.C_r = {scene.particles.C_r:g} with particles.grid = {grid}: "
+                         f"the diameter 2 C_r L = {diameter:g} must be below the grid spacing "
+                         f"L/n = {spacing:g} (neighbours would overlap): allowed C_r < "
+                         f"{spacing / (2 * scene.box.L):g}")
     faces = scene.effects.walls.faces
     if faces is not None:
         if len(set(faces)) != len(faces):
