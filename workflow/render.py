@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .plugin import REPO_ROOT
-from .schema import WALL_NAMES, Case, Scene
+from .schema import WALL_NAMES, Case, Scene, contact_time, stiffness
 
 TEMPLATE_DIR = REPO_ROOT / "lammps_inputs"
 WORKFLOW_DIR = Path(__file__).resolve().parent
@@ -70,11 +70,20 @@ class Derived:
         Spring constant K = m v_rel^2 / (2 delta_max^2), v_rel = 2 sqrt(2) v0
         (force/length).
     steps : int
-        Number of timesteps.
+        Number of timesteps; with run.adaptive the fewest the run can take,
+        duration / dt_max.
     wall_every : int
         Steps between rows of walls.csv.
     walls : dict
         Wall name (A-F) -> face (xlo ...), in the order of the fix.
+    contact_time : float
+        t_c = pi sqrt(m / (2 K)) (time).
+    adaptive : bool
+        True if the timestep adapts (run.adaptive): rows, snapshots and the
+        end of the run then go by simulated time.
+    max_steps : int
+        The ``run`` command's step count: ``steps``, or with run.adaptive the
+        most the run can take (duration / run.dt and a row), ended by time.
     """
 
     N: int
@@ -88,6 +97,9 @@ class Derived:
     dump_first: int | None
     dump_last: int | None
     dump_every: int | None
+    contact_time: float = math.nan
+    adaptive: bool = False
+    max_steps: int = 0
 
 
 def derive(scene: Scene) -> Derived:
@@ -97,29 +109,29 @@ def derive(scene: Scene) -> Derived:
     col = scene.effects.collisions
     r = _clean(p.C_r * L)
     g = _clean(scene.effects.gravity.C_E * p.v0**2 / (2 * L))
-    # head-on approach of two particles with components +-v0: |v_rel| = 2 sqrt(2) v0,
-    # reduced mass m/2; kinetic energy (m/2) v_rel^2 / 2 = K delta_max^2 / 2
-    v_rel_sq = 8.0 * p.v0**2
-    if col.K is not None:
-        K = col.K
-        delta_max = _clean(math.sqrt(p.mass * v_rel_sq / (2 * K)))
-    else:
-        ratio = 0.01 if col.delta_max_over_r is None else col.delta_max_over_r
-        delta_max = _clean(ratio * r)
-        K = _clean(p.mass * v_rel_sq / (2 * delta_max**2))
+    # head-on approach of two particles with components +-v0 (schema.stiffness)
+    K, delta_max = stiffness(scene)
+    K = col.K if col.K is not None else _clean(K)
+    delta_max = _clean(delta_max)
     run = scene.run
-    steps = round(run.duration / run.dt)
-    wall_every = round(scene.outputs.wall_interval / run.dt)
+    # an adaptive run counts in steps of dt_max: lower bounds of its steps,
+    # rows and snapshots
+    step = run.dt if run.adaptive is None else run.adaptive.dt_max
+    steps = round(run.duration / step)
+    wall_every = max(1, round(scene.outputs.wall_interval / step))
+    max_steps = steps if run.adaptive is None else math.ceil(run.duration / run.dt) + wall_every
     walls = {WALL_NAMES[f]: f for f in scene.faces}
     dump_first = dump_last = dump_every = None
     if scene.outputs.dumps is not None:
         d = scene.outputs.dumps
         dump_first = round(d.window[0] * steps)
         dump_last = round(d.window[1] * steps)
-        dump_every = round(d.interval / run.dt)
+        dump_every = max(1, round(d.interval / step))
     return Derived(N=scene.N, r=r, g=g, delta_max=delta_max, K=K, steps=steps,
                    wall_every=wall_every, walls=walls, dump_first=dump_first,
-                   dump_last=dump_last, dump_every=dump_every)
+                   dump_last=dump_last, dump_every=dump_every,
+                   contact_time=contact_time(scene), adaptive=run.adaptive is not None,
+                   max_steps=max_steps)
 
 
 def _block(name: str, **values) -> str:
@@ -127,14 +139,14 @@ def _block(name: str, **values) -> str:
     return _Template(text).substitute(values)
 
 
-def wall_columns(walls: dict, dimension: int) -> list[str]:
-    """Columns of walls_raw.csv (walls.csv without Pwin_W), in order."""
+def wall_columns(walls: dict, dimension: int, adaptive: bool = False) -> list[str]:
+    """Columns of walls_raw.csv (walls.csv without Pwin_W), in order; ``dt`` if adaptive."""
     cols = ["step", "time"]
     for w in walls:
         cols += [f"I_{w}", f"hits_{w}", f"P_{w}"]
     cols += ["px", "py"] + (["pz"] if dimension == 3 else [])
     cols += ["ke", "pe", "etotal", "encounters", "interacting"]
-    return cols
+    return cols + (["dt"] if adaptive else [])
 
 
 def render_input(case: Case) -> str:
@@ -165,7 +177,8 @@ def render_input(case: Case) -> str:
                   r=num(d.r), m=num(p.mass), v0=num(p.v0), seed=p.seed,
                   C_E=num(s.effects.gravity.C_E), g=num(d.g), C_I=num(col.C_I),
                   vicinity=num(col.vicinity), K=num(d.K), delta_max=num(d.delta_max),
-                  dt=num(s.run.dt), duration=num(s.run.duration), steps=d.steps)
+                  dt=num(s.run.dt), duration=num(s.run.duration),
+                  steps=d.steps if not d.adaptive else f"adaptive dt up to {num(s.run.adaptive.dt_max)}: {d.steps} or more")
 
     # neighbour skin 1.5 r: rebuilds every ~ 1.5 r / (v0 dt) steps, short lists
     blocks = [_block("base", boundary=boundary, skin=num(_clean(1.5 * d.r)), **common)]
@@ -191,18 +204,36 @@ def render_input(case: Case) -> str:
     row += [f"$(c_momentum[{i + 1}]:%.17g)" for i in range(dim)]
     row += ["$(ke:%.17g)", "$(pe:%.17g)", "$(etotal:%.17g)", "$(v_encounters:%.17g)",
             "$(v_interacting:%.17g)"]
+    if d.adaptive:
+        row.append("$(dt:%.17g)")
     blocks.append(_block(
         "wall_data", wall_every=d.wall_every, wall_interval=num(s.outputs.wall_interval),
         momentum_vars=momentum_vars,
         momentum_args=" ".join(f"v_p{a}_atom" for a in axes),
         thermo_walls=" ".join(thermo_walls), thermo_every=max(1, d.steps // 20),
-        row=",".join(row), header=",".join(wall_columns(d.walls, dim))))
-    if s.outputs.dumps is not None:
+        row=",".join(row), header=",".join(wall_columns(d.walls, dim, d.adaptive))))
+    if s.outputs.penetration and col.C_I > 0:
+        blocks.append(_block("penetration", K=num(d.K)))
+    if s.run.adaptive is not None:
+        ad = s.run.adaptive
+        emax_text = f", nor changes its energy by more than {num(ad.emax)}" if ad.emax else ""
+        blocks.append(_block(
+            "adaptive", dt_min=num(s.run.dt), dt_max=num(ad.dt_max), xmax=num(ad.xmax),
+            emax_text=emax_text, emax_args=f" emax {num(ad.emax)}" if ad.emax else "",
+            wall_every=d.wall_every, duration=num(s.run.duration)))
+    if s.outputs.dumps is not None and not d.adaptive:
         blocks.append(_block(
             "dumps", dump_first=d.dump_first, dump_last=d.dump_last, dump_every=d.dump_every,
             dump_never=d.steps + 1,
             window="-".join(num(x) for x in s.outputs.dumps.window)))
-    blocks.append(_block("run", steps=d.steps))
+    elif s.outputs.dumps is not None:
+        dumps = s.outputs.dumps
+        blocks.append(_block(
+            "dumps_by_time", interval=num(dumps.interval),
+            t_first=num(_clean(dumps.window[0] * s.run.duration)),
+            t_last=num(_clean(dumps.window[1] * s.run.duration)),
+            window="-".join(num(x) for x in dumps.window)))
+    blocks.append(_block("run", steps=d.max_steps))
     return "".join(blocks)
 
 

@@ -11,6 +11,7 @@ pressure ``P_W = I_W / (L_W t)`` recomputed from it, and the windowed pressure
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -19,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .render import Derived, num
-from .schema import Case
+from .schema import Case, longest_step
 
 LOG_TAIL_LINES = 30
 
@@ -57,7 +58,8 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
         raise ValueError(f"walls_raw.csv is incomplete: {len(steps)} rows up to step "
                          f"{int(steps[-1])}, expected {rows} up to step {derived.steps} "
                          "(a write was lost: is the disk full?)")
-    t = steps * case.scene.run.dt
+    # an adaptive run's time is LAMMPS's sum of its steps
+    t = raw["time"] if derived.adaptive else steps * case.scene.run.dt
     out: dict[str, np.ndarray] = {"step": steps, "time": t}
     with np.errstate(divide="ignore", invalid="ignore"):
         for wall in derived.walls:
@@ -70,7 +72,7 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
             pwin = np.full_like(t, math.nan)
             pwin[1:] = np.diff(impulse) / (length * np.diff(t))
             out[f"Pwin_{wall}"] = pwin
-    for name in ("px", "py", "pz", "ke", "pe", "etotal", "encounters", "interacting"):
+    for name in ("px", "py", "pz", "ke", "pe", "etotal", "encounters", "interacting", "dt"):
         if name in raw:
             out[name] = raw[name]
     integer = {"step", "encounters", "interacting"} | {f"hits_{w}" for w in derived.walls}
@@ -188,7 +190,12 @@ def summarize(folder: Path, rendered, run_info: dict) -> dict:
         "wall_seconds": run_info.get("wall_seconds"),
         "steps_per_second": run_info.get("steps_per_second"),
         "ranks": run_info.get("ranks"),
+        "max_penetration": run_info.get("max_penetration"),
     })
+    if derived.adaptive:
+        # the steps an adaptive run took, and the time they added up to
+        summary["steps"] = int(walls["step"][-1])
+        summary["end_time"] = float(t[-1])
     return summary
 
 
@@ -209,6 +216,10 @@ def parameters(case: Case, rendered) -> dict:
             "window": [w * s.run.duration for w in s.outputs.dumps.window],
             "interval": s.outputs.dumps.interval},
         "video": s.outputs.video,
+        "contact_time": d.contact_time,
+        # a contact can begin on the longest step (schema.check_contact_resolution)
+        "steps_per_contact": d.contact_time / longest_step(s),
+        "adaptive": None if s.run.adaptive is None else dataclasses.asdict(s.run.adaptive),
         "swept": dict(case.swept),
         "code_version": rendered.code_version,
     }

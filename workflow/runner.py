@@ -9,7 +9,13 @@ those of the single ``run N`` of ``.venv/bin/lmp -in in.lammps`` (a test
 checks this). The piece size depends only on N, never on timing, so that all
 ranks issue the same commands.
 
-At the end rank 0 writes ``run.json``: wall seconds of the run and steps/s.
+An adaptive input (``run.adaptive``: lammps_inputs/adaptive.lmp) ends by
+time, not by steps: its ``run N`` is an upper bound, ``fix end_of_run`` halts
+it on the first row at or after the duration, and the pieces go on until it
+has (the same steps as ``lmp -in`` alone).
+
+At the end rank 0 writes ``run.json``: wall seconds of the run and steps/s
+(and ``max_penetration`` if the input measures it).
 A LAMMPS error is printed to stderr and the exit status is 1.
 
 Started by a sweep (``workflow.execute``, environment ``WORKFLOW_SWEEP`` =
@@ -21,6 +27,7 @@ deletes and computes again.
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import re
@@ -111,6 +118,23 @@ def piece_ends(steps: int) -> list[int]:
     return ends + [steps]
 
 
+_HALT_LINE = re.compile(r"^\s*fix\s+end_of_run\s+\S+\s+halt\s+(\d+)\s+v_time_left\b", re.M)
+_TIME_LEFT = re.compile(r"^\s*variable\s+time_left\s+equal\s+(\S+)-time\s*$", re.M)
+_DT_RESET = re.compile(r"^\s*fix\s+adapt\s+\S+\s+dt/reset\s+\S+\s+\S+\s+(\S+)", re.M)
+
+
+def adaptive_end(setup: str) -> tuple[int, float, float] | None:
+    """``(row_every, duration, dt_max)`` of an adaptive input (lammps_inputs/adaptive.lmp), or None.
+
+    Such a run ends by ``fix end_of_run ... halt`` at the first row at or after
+    ``duration``; its final ``run N`` is only an upper bound.
+    """
+    halt, left, reset = (rx.search(setup) for rx in (_HALT_LINE, _TIME_LEFT, _DT_RESET))
+    if not (halt and left and reset):
+        return None
+    return int(halt.group(1)), float(left.group(1)), float(reset.group(1))
+
+
 def _write_json(path: Path, data: dict) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(json.dumps(data))
@@ -124,7 +148,8 @@ def run_case(folder: Path) -> dict:
     -------
     dict
         ``steps``, ``wall_seconds`` (s, the run commands only),
-        ``steps_per_second`` (1/s) and ``ranks``.
+        ``steps_per_second`` (1/s) and ``ranks``; ``max_penetration`` (length)
+        if the input measures it (lammps_inputs/penetration.lmp).
     """
     os.chdir(folder)
     setup, steps = split_final_run(Path("in.lammps").read_text())
@@ -133,25 +158,49 @@ def run_case(folder: Path) -> dict:
         rank = lmp.extract_setting("world_rank")
         ranks = lmp.extract_setting("world_size")
         lmp.commands_string(setup)
-        dt = lmp.extract_global("dt")
+        adaptive = adaptive_end(setup)
         start = time.perf_counter()
-        ends = piece_ends(steps)
+        if adaptive is None:
+            ends = piece_ends(steps)
+        else:
+            # pieces of the fewest steps the run can take (duration / dt_max), until
+            # fix end_of_run stops it; ``steps`` is only an upper bound
+            size = piece_ends(max(1, round(adaptive[1] / adaptive[2])))[0]
+            ends = (min(k * size, steps) for k in itertools.count(1))
         for n, end in enumerate(ends):
             pre = "" if n == 0 else " pre no"
             post = "" if end == steps else " post no"
             lmp.command(f"run {end} upto{pre}{post}")
+            step = lmp.extract_global("ntimestep")
             if rank == 0:
                 _write_json(Path("progress.json"), {
-                    "step": end, "steps": steps, "time": end * dt,
+                    "step": step, "steps": steps, "time": lmp.get_thermo("time"),
                     "wall": time.perf_counter() - start})
+            if end == steps or (adaptive is not None and _halted(lmp, adaptive, step, end)):
+                break
         wall = time.perf_counter() - start
+        steps = lmp.extract_global("ntimestep")
+        penetration = None
+        if _MAX_PENETRATION.search(setup):
+            penetration = lmp.extract_variable("max_penetration")
     finally:
         lmp.close()
     result = {"steps": steps, "wall_seconds": wall,
               "steps_per_second": steps / wall if wall > 0 else None, "ranks": ranks}
+    if penetration is not None:
+        result["max_penetration"] = penetration
     if rank == 0:
         _write_json(Path("run.json"), result)
     return result
+
+
+_MAX_PENETRATION = re.compile(r"^\s*variable\s+max_penetration\s+equal\b", re.M)
+
+
+def _halted(lmp, adaptive: tuple[int, float, float], step: int, end: int) -> bool:
+    """Did ``fix end_of_run`` stop the adaptive run? It ends a piece early, or on its last step."""
+    row_every = adaptive[0]
+    return step < end or (step % row_every == 0 and lmp.extract_variable("time_left") <= 0)
 
 
 def main(argv: list[str] | None = None) -> int:

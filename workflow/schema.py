@@ -180,15 +180,49 @@ class Outputs:
     dumps: Dumps | None = _f(None, "-", "snapshots, only if this table is given")
     video: bool = _f(False, "-", "ask the analysis for a video from the snapshots "
                      "(needs outputs.dumps)")
+    penetration: bool = _f(False, "-", "record the largest penetration of an interacting "
+                           "contact (summary.json max_penetration); costs about 15% more "
+                           "per step")
+
+
+@dataclass(frozen=True)
+class Adaptive:
+    """Adaptive timestep (LAMMPS fix dt/reset, recomputed every step; doc/accuracy.md).
+
+    Each step is the longest that moves no particle by more than ``xmax`` and
+    (if ``emax`` > 0) changes no particle's energy by more than ``emax``,
+    between ``run.dt`` and ``dt_max``. The run then ends at the first row of
+    walls.csv at or after ``run.duration``, and rows and snapshots go by
+    simulated time.
+    """
+
+    dt_max: float = _f(2e-4, "time", "longest step (free flight); a contact can begin on "
+                       "such a step, so the contact guard counts steps with it",
+                       range=Range(0.0, 1.0, lo_open=True))
+    xmax: float = _f(2e-4, "length", "largest displacement of any particle in one step "
+                     "(default: delta_max / 10 of the paper's box)", range=POSITIVE)
+    emax: float = _f(0.0, "energy", "largest energy change of a particle in one step, "
+                     "which shortens the steps in contacts; 0: no such bound",
+                     range=Range(0.0, None))
+
+
+#: fewer steps than this per contact time t_c = pi sqrt(m / (2 K)) are refused
+#: unless run.accept_coarse_contacts (DEM practice: 5-50 steps per contact)
+MIN_STEPS_PER_CONTACT = 10
 
 
 @dataclass(frozen=True)
 class Run:
     """Time integration: velocity Verlet (LAMMPS fix nve)."""
 
-    dt: float = _f(1e-5, "time", "timestep (paper: 1e-5)", range=Range(0.0, 1.0, lo_open=True))
+    dt: float = _f(1e-5, "time", "timestep (paper: 1e-5); with run.adaptive the shortest "
+                   "and the first step", range=Range(0.0, 1.0, lo_open=True))
     duration: float = _f(500.0, "time", "simulated time (paper: 500 microseconds)",
                          range=Range(0.0, 1e6, lo_open=True))
+    accept_coarse_contacts: bool = _f(False, "-", "allow a step giving fewer than 10 steps "
+                                      "per contact time pi sqrt(m / (2 K)) (accuracy studies)")
+    adaptive: Adaptive | None = _f(None, "-", "adaptive timestep (fix dt/reset), only if "
+                                   "this table is given")
 
 
 @dataclass(frozen=True)
@@ -409,10 +443,14 @@ def check_scene(scene: Scene) -> None:
         raise SceneError(f"run.duration / run.dt = {run.duration:g} / {run.dt:g} = "
                          f"{run.duration / run.dt:.4g} steps: allowed at most {MAX_STEPS} "
                          "(LAMMPS's limit on a run)")
+    check_contact_resolution(scene)
+    out = scene.outputs
+    if run.adaptive is not None:
+        _check_adaptive(scene)
+        return
     if _multiple(run.duration, run.dt) is None:
         raise SceneError(f"run.duration = {run.duration:g} must be a whole number of "
                          f"run.dt = {run.dt:g}")
-    out = scene.outputs
     if _multiple(out.wall_interval, run.dt) is None:
         raise SceneError(f"outputs.wall_interval = {out.wall_interval:g} must be a whole "
                          f"number of run.dt = {run.dt:g}")
@@ -428,6 +466,80 @@ def check_scene(scene: Scene) -> None:
         if _multiple(out.dumps.interval, run.dt) is None:
             raise SceneError(f"outputs.dumps.interval = {out.dumps.interval:g} must be a "
                              f"whole number of run.dt = {run.dt:g}")
+        if out.dumps.interval > (end - start) * run.duration:
+            raise SceneError(f"outputs.dumps.interval = {out.dumps.interval:g} is longer than "
+                             f"the window ({(end - start) * run.duration:g}): no snapshot")
+    if out.video and out.dumps is None:
+        raise SceneError("outputs.video = true needs an outputs.dumps table (the snapshots "
+                         "the video is made of)")
+
+
+def stiffness(scene: Scene) -> tuple[float, float]:
+    """Spring constant K (force/length) and delta_max (length) of ``scene`` (DESIGN.md 1).
+
+    K = m v_rel^2 / (2 delta_max^2) with v_rel = 2 sqrt(2) v0, the head-on
+    approach of two particles with components +-v0 (reduced mass m/2), and
+    delta_max = (delta_max / r) r; or K given and delta_max from the same formula.
+    """
+    p, col = scene.particles, scene.effects.collisions
+    v_rel_sq = 8.0 * p.v0**2
+    if col.K is not None:
+        return col.K, math.sqrt(p.mass * v_rel_sq / (2 * col.K))
+    ratio = 0.01 if col.delta_max_over_r is None else col.delta_max_over_r
+    delta_max = ratio * p.C_r * scene.box.L
+    return p.mass * v_rel_sq / (2 * delta_max**2), delta_max
+
+
+def contact_time(scene: Scene) -> float:
+    """Duration of a contact, t_c = pi sqrt(m / (2 K)) (time): half a period at reduced mass m/2.
+
+    It does not depend on the approach speed (harmonic contact, DESIGN.md 1).
+    """
+    return math.pi * math.sqrt(scene.particles.mass / (2 * stiffness(scene)[0]))
+
+
+def longest_step(scene: Scene) -> float:
+    """The longest timestep the run can take (time): run.dt, or run.adaptive.dt_max."""
+    return scene.run.dt if scene.run.adaptive is None else scene.run.adaptive.dt_max
+
+
+def check_contact_resolution(scene: Scene) -> None:
+    """Refuse fewer than :data:`MIN_STEPS_PER_CONTACT` steps per contact (with collisions).
+
+    A contact can begin on any step, also on the longest an adaptive run takes.
+    """
+    if scene.effects.collisions.C_I == 0 or scene.run.accept_coarse_contacts:
+        return
+    t_c, dt = contact_time(scene), longest_step(scene)
+    K = stiffness(scene)[0]
+    if t_c / dt < MIN_STEPS_PER_CONTACT:
+        name = "run.dt" if scene.run.adaptive is None else "run.adaptive.dt_max"
+        raise SceneError(
+            f"{name} = {dt:g} gives {t_c / dt:.3g} steps per contact (contact time t_c = pi "
+            f"sqrt(m / (2 K)) = {t_c:.4g} at K = {K:g}): allowed {name} <= "
+            f"{t_c / MIN_STEPS_PER_CONTACT:.3g} ({MIN_STEPS_PER_CONTACT} steps per contact), "
+            "or run.accept_coarse_contacts = true")
+
+
+def _check_adaptive(scene: Scene) -> None:
+    """Rows and snapshots of an adaptive run go by time: they need only fit the run."""
+    run, out = scene.run, scene.outputs
+    ad = run.adaptive
+    if ad.dt_max < run.dt:
+        raise SceneError(f"run.adaptive.dt_max = {ad.dt_max:g} is below run.dt = {run.dt:g} "
+                         "(the shortest step): allowed run.adaptive.dt_max >= run.dt")
+    if out.wall_interval < ad.dt_max:
+        raise SceneError(f"outputs.wall_interval = {out.wall_interval:g} is shorter than "
+                         f"run.adaptive.dt_max = {ad.dt_max:g}: allowed at least one step "
+                         "per row")
+    if out.wall_interval > run.duration:
+        raise SceneError(f"outputs.wall_interval = {out.wall_interval:g} is longer than "
+                         f"run.duration = {run.duration:g}: allowed <= run.duration")
+    if out.dumps is not None:
+        start, end = out.dumps.window
+        if not start < end:
+            raise SceneError(f"outputs.dumps.window = {out.dumps.window}: start must be "
+                             "below end")
         if out.dumps.interval > (end - start) * run.duration:
             raise SceneError(f"outputs.dumps.interval = {out.dumps.interval:g} is longer than "
                              f"the window ({(end - start) * run.duration:g}): no snapshot")
