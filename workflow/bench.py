@@ -13,6 +13,13 @@ sphere gas that (b) and (c) compute. Every figure is the median over repeats,
 the variants interleaved so that a noisy machine slows all of them alike. Each
 run's LAMMPS timing breakdown (Pair, Neigh, Comm, Modify, Other) says where
 the time goes. Output: bench.csv, bench.png and bench.svg, and a table on stdout.
+
+``--scaling`` measures the strong scaling instead (issue 7, doc/scaling.md):
+ours at N = 102400 (a 320 x 320 grid, the paper's density) on 1 and 2 MPI
+ranks, the rank counts interleaved repeat by repeat, and the speed-up
+steps/s(2 ranks) / steps/s(1 rank); its rows are merged into bench.csv
+(column ``speedup``), with LAMMPS's own "% CPU use" of each run and the load
+average of the machine, so that a figure taken on a busy machine says so.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import os
 import re
 import statistics
 import subprocess
@@ -47,7 +55,12 @@ VARIANTS = {
 }
 
 # (grid nx, ny, steps): same density as the paper's box, about a second a run
-SIZES = {400: (20, 20, 100000), 4000: (80, 50, 10000), 40000: (200, 200, 1000)}
+# (the largest, for --scaling, about 3 s on one rank)
+SIZES = {400: (20, 20, 100000), 4000: (80, 50, 10000), 40000: (200, 200, 1000),
+         102400: (320, 320, 1000)}
+SCALING_N = 102400
+#: the issue's target for 2 ranks against 1 at N >= 1e5
+SCALING_TARGET = 1.6
 
 
 @dataclass
@@ -57,7 +70,7 @@ class Measurement:
     ranks: int
     steps: int
     steps_per_second: float
-    breakdown: dict[str, float]  # percent of the loop time
+    breakdown: dict[str, float]  # percent of the loop time; "CPU" = LAMMPS's % CPU use
 
 
 def write_state(path: Path, nx: int, ny: int, seed: int = 1) -> tuple[float, float]:
@@ -119,6 +132,10 @@ def parse_log(text: str) -> tuple[float, dict[str, float]]:
     if not match:
         raise RuntimeError("no 'Performance:' line in the LAMMPS output:\n" + text[-1500:])
     breakdown = {}
+    # below 100% per rank when the machine is shared: the run waited for a core
+    cpu = re.search(r"([0-9.]+)% CPU use with", text)
+    if cpu:
+        breakdown["CPU"] = float(cpu.group(1))
     for name in _SECTIONS:
         row = re.search(rf"^{name}\s*\|.*\|\s*([0-9.]+)\s*$", text, re.M)
         if row:
@@ -164,6 +181,43 @@ def measure(sizes, variants, repeats, ranks_at_largest, skin, progress=print) ->
                 closest = min(samples[variant], key=lambda s: abs(s[0] - median))
                 results.append(Measurement(variant, n, ranks, steps, median, closest[1]))
     return results
+
+
+def measure_scaling(repeats: int, skin: float, ranks: int = 2, variant: str = "ours",
+                    progress=print) -> list[Measurement]:
+    """Strong scaling at N = SCALING_N: 1 and ``ranks`` ranks, interleaved repeat by repeat.
+
+    Interleaving makes a change of the machine's load between repeats slow
+    both rank counts alike; each figure is the median over the repeats.
+    """
+    nx, ny, steps = SIZES[SCALING_N]
+    samples: dict[int, list[tuple[float, dict]]] = {1: [], ranks: []}
+    with tempfile.TemporaryDirectory(prefix="bench-scaling-") as tmp:
+        workdir = Path(tmp)
+        data = workdir / f"box{SCALING_N}.data"
+        write_state(data, nx, ny)
+        for rep in range(repeats):
+            for r in (1, ranks):
+                t0 = time.perf_counter()
+                samples[r].append(run_one(variant, data, steps, r, skin, workdir))
+                rate, b = samples[r][-1]
+                progress(f"  N={SCALING_N} ranks={r} {variant} repeat {rep + 1}/{repeats}: "
+                         f"{rate:10.1f} steps/s, {b.get('CPU', math.nan):.0f}% CPU use "
+                         f"({time.perf_counter() - t0:.1f} s)")
+    results = []
+    for r, runs in samples.items():
+        median = statistics.median(s[0] for s in runs)
+        closest = min(runs, key=lambda s: abs(s[0] - median))
+        results.append(Measurement(variant, SCALING_N, r, steps, median, closest[1]))
+    return results
+
+
+def speedup(results: list[Measurement], m: Measurement) -> float | None:
+    """steps/s of ``m`` over that of the same variant and N on one rank (None on one rank)."""
+    if m.ranks == 1:
+        return None
+    one = [x for x in results if (x.variant, x.n, x.ranks) == (m.variant, m.n, 1)]
+    return m.steps_per_second / one[0].steps_per_second if one else None
 
 
 def ratios(results: list[Measurement]) -> list[dict]:
@@ -220,16 +274,44 @@ def _plugin_dir() -> Path:
     return BUILD_DIR
 
 
-def write_outputs(results: list[Measurement], out: Path) -> None:
+CSV_COLUMNS = (["variant", "styles", "N", "ranks", "steps", "dt", "steps_per_second",
+                "atom_steps_per_second"] + [f"pct_{s.lower()}" for s in _SECTIONS]
+               + ["pct_cpu_use", "speedup", "load_average"])
+
+
+def write_csv(results: list[Measurement], out: Path, merge: bool = False,
+              load: str = "") -> Path:
+    """bench.csv; with ``merge``, rows of an existing bench.csv for other (variant, N, ranks) kept."""
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "bench.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["variant", "styles", "N", "ranks", "steps", "dt", "steps_per_second",
-                         "atom_steps_per_second"] + [f"pct_{s.lower()}" for s in _SECTIONS])
-        for m in results:
-            writer.writerow([m.variant, VARIANTS[m.variant], m.n, m.ranks, m.steps, DT,
-                             f"{m.steps_per_second:.1f}", f"{m.steps_per_second * m.n:.4g}"]
-                            + [m.breakdown.get(s, "") for s in _SECTIONS])
+    path = out / "bench.csv"
+    rows = []
+    for m in results:
+        up = speedup(results, m)
+        rows.append(dict(zip(CSV_COLUMNS, [
+            m.variant, VARIANTS[m.variant], m.n, m.ranks, m.steps, DT,
+            f"{m.steps_per_second:.1f}", f"{m.steps_per_second * m.n:.4g}",
+            *[m.breakdown.get(s, "") for s in _SECTIONS], m.breakdown.get("CPU", ""),
+            "" if up is None else f"{up:.3f}", load])))
+    if merge and path.exists():
+        with path.open(newline="") as fh:
+            new = {(r["variant"], str(r["N"]), str(r["ranks"])) for r in rows}
+            rows = [r for r in csv.DictReader(fh)
+                    if (r.get("variant"), r.get("N"), r.get("ranks")) not in new] + rows
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=CSV_COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def load_average() -> str:
+    """The machine's 1, 5 and 15 minute load averages and its core count, as one cell."""
+    one, five, fifteen = os.getloadavg()
+    return f"{one:.2f} {five:.2f} {fifteen:.2f} on {os.cpu_count()} cores"
+
+
+def write_outputs(results: list[Measurement], out: Path) -> None:
+    write_csv(results, out, load=load_average())
     import matplotlib
 
     matplotlib.use("Agg")
@@ -282,9 +364,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = _OneLineParser(prog="python -m workflow bench", description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("OUT/bench"), help="output folder (OUT/bench)")
     parser.add_argument("--repeats", type=int, default=3, help="runs per figure, median taken (3)")
-    parser.add_argument("--sizes", default="400,4000,40000", help="N values among 400, 4000, 40000")
+    parser.add_argument("--sizes", default="400,4000,40000",
+                        help="N values among 400, 4000, 40000, 102400")
     parser.add_argument("--ranks", type=int, default=2, help="MPI ranks for the largest N (2; 1 = skip)")
     parser.add_argument("--skin", type=float, default=0.1, help="neighbor skin, the same for all (0.1)")
+    parser.add_argument("--scaling", action="store_true",
+                        help=f"only the strong scaling: ours at N = {SCALING_N} on 1 and --ranks "
+                        "ranks, merged into bench.csv")
     parser.add_argument("--instructions", action="store_true",
                         help="also count instructions per step at N = 400 under valgrind's callgrind")
     args = parser.parse_args(argv)
@@ -299,6 +385,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.repeats < 1 or args.ranks < 1 or args.skin <= 0:
         print("error: workflow bench: --repeats and --ranks must be >= 1 and --skin > 0", file=sys.stderr)
         return 2
+    if args.scaling:
+        return scaling_main(args)
     print(f"benchmark: dt = {DT}, K = {K:g}, N in {sizes}, {args.repeats} repeats, skin {args.skin}")
     results = measure(sizes, list(VARIANTS), args.repeats, args.ranks, args.skin)
     write_outputs(results, args.out)
@@ -316,6 +404,29 @@ def main(argv: list[str] | None = None) -> int:
               + ", ".join(f"{other}/ours = {counts[other] / counts['ours']:.2f}"
                           for other in ("granular", "harmonic", "floor")))
     print(f"wrote {args.out / 'bench.csv'} and {args.out / 'bench.png'}")
+    return 0
+
+
+def scaling_main(args) -> int:
+    """``bench --scaling``: measure, print the speed-up and the load, merge into bench.csv."""
+    if args.ranks < 2:
+        print("error: workflow bench: --scaling needs --ranks >= 2", file=sys.stderr)
+        return 2
+    before = load_average()
+    print(f"strong scaling: ours at N = {SCALING_N}, dt = {DT}, {SIZES[SCALING_N][2]} steps, "
+          f"1 and {args.ranks} ranks, {args.repeats} repeats, skin {args.skin}; "
+          f"load average before: {before}")
+    results = measure_scaling(args.repeats, args.skin, args.ranks)
+    after = load_average()
+    path = write_csv(results, args.out, merge=True, load=f"{before} / {after}")
+    one, many = results
+    up = speedup(results, many)
+    print(f"N = {SCALING_N}: {one.steps_per_second:.1f} steps/s on 1 rank "
+          f"({one.breakdown.get('CPU', math.nan):.0f}% CPU use), {many.steps_per_second:.1f} on "
+          f"{args.ranks} ({many.breakdown.get('CPU', math.nan):.0f}% CPU use): speed-up "
+          f"{up:.2f}x (target {SCALING_TARGET}x: {'met' if up >= SCALING_TARGET else 'not met'})")
+    print(f"load average after: {after}")
+    print(f"wrote {path}")
     return 0
 
 
