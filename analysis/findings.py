@@ -210,21 +210,35 @@ def judge_r2_at_least(g: Group, threshold: float) -> tuple[str, str]:
 # the findings
 
 
+def is_3d(g: Group) -> bool:
+    return int(g.first.summary.get("dimension", 2)) == 3
+
+
 def finding_identity(groups: list[Group]) -> Finding:
+    three_d = any(is_3d(g) for g in groups)
     f = Finding("identity", "Exact momentum balance of the walls, any t (DESIGN.md 2): "
-                "I_B - I_A = N m g t - (Px(t) - Px(0)), I_D - I_C = -(Py(t) - Py(0))",
+                "I_B - I_A = N m g t - (Px(t) - Px(0)), I_D - I_C = -(Py(t) - Py(0))"
+                + (", in 3D also I_F - I_E = -(Pz(t) - Pz(0))" if three_d else ""),
                 "exact (round-off)",
-                rule=f"max relative residual over rows <= {IDENTITY_TOLERANCE:g} in every case")
+                rule=f"max relative residual over rows <= {IDENTITY_TOLERANCE:g} in every case"
+                     + (" and, in 3D, along every axis (analysis.identity_axes)"
+                        if three_d else ""))
     verdicts = []
     for g in groups:
         worst = float(np.nanmax(g.values("analysis.momentum_residual")))
-        hits = min(min(c.pressure.hits.get(w, 0) for w in ("A", "B")) for c in g.cases)
+        walls = ("A", "B")
+        if is_3d(g):
+            # the z identity from walls.csv (analysis/report.py); the x, y ones again with it
+            axes = [g.values(f"analysis.identity_axes.{a}") for a in "xyz"]
+            worst = float(np.nanmax([worst, *np.concatenate(axes)]))
+            walls = ("A", "B", "E", "F")
+        hits = min(min(c.pressure.hits.get(w, 0) for w in walls) for c in g.cases)
         if hits == 0 or not np.isfinite(worst):
             verdicts.append(NOT_RESOLVED)
-            f.ours.append(f"{g.label}: no hits on wall A or B")
+            f.ours.append(f"{g.label}: no hits on wall {' or '.join(walls)}")
             continue
         verdicts.append(REPRODUCED if worst <= IDENTITY_TOLERANCE else NOT_REPRODUCED)
-        f.ours.append(f"{g.label}: residual {fmt(worst, '.2e')}")
+        f.ours.append(f"{g.label}{' (3D)' if is_3d(g) else ''}: residual {fmt(worst, '.2e')}")
     f.verdict = combine(verdicts)
     return f
 
@@ -255,7 +269,8 @@ def judge_delta_p(g: Group) -> tuple[str, str]:
     """P_B - P_A = N m g / L in one group."""
     ci = g.delta_p()
     th = g.delta_p_theory()
-    text = f"{g.label}: P_B - P_A = {ci_text(ci)}, theory N m g / L = {fmt(th)}"
+    law = "N m g / L^2" if is_3d(g) else "N m g / L"
+    text = f"{g.label}: P_B - P_A = {ci_text(ci)}, theory {law} = {fmt(th)}"
     if not ci.defined:
         return NOT_RESOLVED, text
     ok, why = steady_enough(g)
@@ -282,16 +297,22 @@ def finding_delta_p(groups: list[Group]) -> list[Finding]:
     for ce in sorted({g.C_E for g in groups}):
         members = [g for g in groups if g.C_E == ce]
         th = members[0].delta_p_theory()
+        # in 3D the walls are faces of area L^2 and V = L^3 (the paper's 3D forms)
+        dims = {3 if is_3d(g) else 2 for g in members}
+        per = {2: "N m g / L", 3: "N m g / L^2"}
+        law = " (2D), ".join(per[d] for d in sorted(dims)) + (" (3D)" if dims == {2, 3} else "")
+        eos = {2: "P_B L^2 = N kT + N m g L", 3: "P_B L^3 = N kT + N m g L"}
         if ce == 0.0:
             claim = ("Without gravity (C_E = 0) P_B - P_A = 0: the walls A and B see the same "
                      "pressure (Figure 2 A-E)")
         else:
             claim = (f"(a) Under weak gravity, C_E = {ce:g}, the pressure on the downstream "
-                     "wall B exceeds that on A: P_B - P_A = N m g / L in steady state "
-                     "(momentum balance; the modified equation of state P_B L^2 = N kT + "
-                     "N m g L)")
+                     f"wall B exceeds that on A: P_B - P_A = {law} in steady state "
+                     "(momentum balance; the modified equation of state "
+                     f"{', '.join(eos[d] for d in sorted(dims))})")
         f = Finding(f"delta_p_CE{ce:g}", claim,
-                    f"N m g / L = {fmt(th)}; shown without error bars",
+                    f"{per[max(dims)] if len(dims) == 1 else 'N m g / L_W'} = {fmt(th)}; "
+                    "shown without error bars",
                     rule="per case, if the steady window starts >= one free-flight round trip "
                          "2 (L - 2r) / v0 after t = 0 and lasts as long (else not resolved): "
                          "the 95% interval (t over seeds, or one run's momentum-fluctuation "

@@ -13,13 +13,14 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import theory
 from .case import CaseResult, analyse_case
 from .document import to_html, to_markdown
 from .ensemble import Group, make_groups
 from .findings import (NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, ci_text, fmt,
                        r2_interval)
-from .io import case_folders, read_summary, write_json_atomic, write_summary_csv, \
-    write_text_atomic
+from .io import case_folders, read_summary, read_walls, write_json_atomic, \
+    write_summary_csv, write_text_atomic
 from .maxwell import DEFAULT_BINS
 
 
@@ -119,6 +120,8 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
     if not cases:
         raise ReportError(f"OUT '{out}' holds no completed case ({len(failed)} failed)")
     for c in cases:
+        if is_3d_case(c):
+            c.summary["analysis"]["identity_axes"] = identity_axes(c)
         write_json_atomic(c.folder / "summary.json", c.summary)
     files = [write_summary_csv(out)]
     groups = make_groups(cases, n_null=n_null)
@@ -145,6 +148,31 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
     write_text_atomic(out / "report.html", to_html(blocks, f"Report: {out.name}"))
     report.files += [out / "report.md", out / "report.html"]
     return report
+
+
+def is_3d_case(c: CaseResult) -> bool:
+    return int(c.summary.get("dimension", 2)) == 3
+
+
+def identity_axes(c: CaseResult) -> dict:
+    """Residual of the momentum identity of DESIGN.md 2 on each walled axis, from walls.csv.
+
+    Returns
+    -------
+    dict
+        ``{"x": ..., "y": ..., "z": ...}`` (-), an axis only if both its walls
+        are there (A, B; C, D; E, F).
+    """
+    s = c.summary
+    walls = read_walls(c.folder / "walls.csv", int(s.get("dimension", 2)))
+    total_mass = int(s["N"]) * float(s["m"])
+    axes = {}
+    for axis, lo, hi, p, g in (("x", "A", "B", "px", float(s["g"])), ("y", "C", "D", "py", 0.0),
+                               ("z", "E", "F", "pz", 0.0)):
+        if f"I_{lo}" in walls and f"I_{hi}" in walls and p in walls:
+            axes[axis] = theory.identity_residual(walls["time"], walls[f"I_{lo}"],
+                                                  walls[f"I_{hi}"], walls[p], total_mass, g)
+    return axes
 
 
 # --------------------------------------------------------------------------
@@ -199,6 +227,28 @@ def group_row(g: Group) -> list:
     ]
 
 
+def three_d_row(c: CaseResult) -> list:
+    s = c.summary
+    p = c.pressure
+    dp = p.delta_p_ci
+    eos = s.get("eos", {})
+    axes = s.get("analysis", {}).get("identity_axes", {})
+    extra = theory.many_body_fraction(int(s["N"]), float(s["r"]), float(s["L"]), c.C_I, 3)
+    return [
+        c.case_id, str(s["N"]),
+        " / ".join(str(p.hits.get(w, 0)) for w in "EF"),
+        " / ".join(_num(axes.get(a), ".1e") for a in "xyz"),
+        f"{_num(dp.value)} [{_num(dp.lo)}, {_num(dp.hi)}]", _num(p.delta_p_theory),
+        _num(p.steady.get("B", math.nan)), _num(eos.get("P_B_modified_eos")),
+        _num(eos.get("P_B_over_eos"), ".4f"), _num(extra, ".3g"),
+    ]
+
+
+THREE_D_HEADER = ["case", "N", "hits E / F", "identity residual x / y / z",
+                  "P_B - P_A [95% CI]", "N m g / L^2", "P_B", "(N kT + N m g L) / L^3",
+                  "P_B V / (N kT + N m g L)", "many-body term C_I^2 B2 n"]
+
+
 GROUP_HEADER = ["C_E", "C_I", "seeds", "P_B - P_A mean [95%]", "N m g / L",
                 "R^2 mean [95% t]", "R^2 pooled", "kT (fit) [95% t]", "periodic memory",
                 "running-pressure range", "interacting / encounters [95%]"]
@@ -247,6 +297,19 @@ def report_blocks(report: Report, out: Path, video_paths: list) -> list:
         b.append(("p", "One seed per (C_E, C_I): the intervals are those of single runs. "
                        "Sweep over seed for Student-t intervals."))
     b.append(("table", GROUP_HEADER, [group_row(g) for g in groups]))
+    three_d = [c for c in cases if is_3d_case(c)]
+    if three_d:
+        b.append(("h", 2, "3D cases: the paper's 3D forms"))
+        b.append(("p", "A cube of side L with six walls (A, B = xlo, xhi; C, D = ylo, yhi; "
+                       "E, F = zlo, zhi), walls of area L^2, V = L^3. The momentum identity of "
+                       "DESIGN.md 2 on each axis (I_F - I_E = -(Pz(t) - Pz(0)) along z), "
+                       "recomputed here from walls.csv; in steady state P_B - P_A = N m g / L^2; "
+                       "the paper's modified equation of state P_B V = N kT + N m g L with kT "
+                       "from the v_x fit (kinetic energy at C_I = 0). That form leaves out the "
+                       "many-body (virial) term, of relative size C_I^2 B2 n to first order (B2 "
+                       "= 2 pi (2r)^3 / 3, the hard-sphere second virial coefficient; n = N / "
+                       "V): the ratio is expected above 1 by about that much."))
+        b.append(("table", THREE_D_HEADER, [three_d_row(c) for c in three_d]))
     b.append(("h", 2, "Figures"))
     captions = {
         "fig2_pressure": "Figure 2: running pressure on walls A and B; dashed the theory's "

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 
 def wall_extent(L: float, dimension: int = 2) -> float:
     """Length (2D) or area (3D) of one wall of the cubic box.
@@ -33,10 +35,11 @@ def box_volume(L: float, dimension: int = 2) -> float:
 
 
 def delta_p_theory(N: int, m: float, g: float, L: float, dimension: int = 2) -> float:
-    """Steady-state pressure difference P_B - P_A = N m g / L (DESIGN.md 2).
+    """Steady-state pressure difference P_B - P_A = N m g / L (2D), N m g / L^2 (3D) (DESIGN.md 2).
 
     Momentum balance of the whole gas: the walls A and B must together hold
-    the gas's weight N m g; per unit wall length (2D) that is N m g / L.
+    the gas's weight N m g; per unit wall length (2D) that is N m g / L, per
+    unit wall area (3D) N m g / L^2.
 
     Returns
     -------
@@ -51,8 +54,9 @@ def modified_eos_pressure_b(N: int, kT: float, m: float, g: float, L: float,
     """Pressure on the downstream wall B from the paper's modified equation of state.
 
     The paper's eq. (modifEoS) with the ideal-gas term ``N kT``:
-    ``P_B V = N kT + N m g L`` (in 2D ``V = L^2``). The many-body (virial)
-    term of eq. (modifiedLocPFin) is not included.
+    ``P_B V = N kT + N m g L`` (in 2D ``V = L^2``, in 3D ``V = L^3``). The
+    many-body (virial) term of eq. (modifiedLocPFin) is not included; see
+    :func:`many_body_fraction` for its size.
 
     Parameters
     ----------
@@ -63,9 +67,62 @@ def modified_eos_pressure_b(N: int, kT: float, m: float, g: float, L: float,
     Returns
     -------
     float
-        Force / length (2D).
+        Force / length (2D), force / area (3D).
     """
     return (N * kT + N * m * g * L) / box_volume(L, dimension)
+
+
+def many_body_fraction(N: int, r: float, L: float, C_I: float, dimension: int = 2) -> float:
+    """Size of the many-body pressure term the modified equation of state leaves out, over N kT / V.
+
+    Second virial coefficient of hard spheres of diameter sigma = 2 r,
+    ``B2 = (pi / 2) sigma^2`` in 2D and ``(2 pi / 3) sigma^3`` in 3D, times
+    the fraction C_I^2 of encounters that interact (the others pass through
+    and carry no collisional momentum): ``P V / (N kT) - 1 = C_I^2 B2 n`` to
+    first order in the density ``n = N / V``.
+
+    Returns
+    -------
+    float
+        Dimensionless; 0 at C_I = 0.
+    """
+    sigma = 2.0 * float(r)
+    b2 = math.pi / 2.0 * sigma**2 if int(dimension) == 2 else 2.0 * math.pi / 3.0 * sigma**3
+    return float(C_I) ** 2 * b2 * N / box_volume(L, dimension)
+
+
+def identity_residual(t, impulse_lo, impulse_hi, momentum, total_mass: float,
+                      g: float = 0.0) -> float:
+    """Max relative residual of the wall-momentum identity along one axis (DESIGN.md 2).
+
+    ``I_hi(t) - I_lo(t) = N m g t - (P(t) - P(0))`` for the two walls
+    normal to the axis (A, B along x with gravity g; C, D along y; E, F along
+    z in 3D, g = 0), divided by the sum of the magnitudes of its terms
+    (doc/output_format.md), max over rows.
+
+    Parameters
+    ----------
+    t, impulse_lo, impulse_hi, momentum : array_like
+        Row times (time), accumulated impulses on the two walls and the gas's
+        total momentum along the axis (mass length / time).
+    total_mass : float
+        N m (mass).
+    g : float
+        Gravity along the axis (length / time^2).
+
+    Returns
+    -------
+    float
+        Dimensionless; exact physics gives round-off (about 1e-12).
+    """
+    t, i_lo, i_hi, p = (np.asarray(a, dtype=float) for a in (t, impulse_lo, impulse_hi,
+                                                               momentum))
+    drift = total_mass * g * t
+    residual = (i_hi - i_lo) - (drift - (p - p[0]))
+    scale = np.abs(i_hi) + np.abs(i_lo) + np.abs(drift) + np.abs(p) + abs(p[0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(scale > 0, np.abs(residual) / scale, 0.0)
+    return float(np.max(rel)) if rel.size else math.nan
 
 
 def ideal_gas_pressure(N: int, kT: float, L: float, dimension: int = 2) -> float:
