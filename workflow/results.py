@@ -111,9 +111,10 @@ def check_dump(path: Path, derived: Derived) -> None:
                 frames += 1
                 atom_lines = None
             elif atom_lines is not None:
-                atom_lines += 1
+                atom_lines += last.endswith(b"\n")  # a line cut short is no atom
                 if atom_lines == derived.N:
                     whole += 1
+                    atom_lines = None
             elif last.startswith(b"ITEM: ATOMS"):
                 atom_lines = 0
     if frames != expected or whole != expected or not last.endswith(b"\n"):
