@@ -8,8 +8,9 @@
     python -m workflow schema
 
 Bad input (unknown key, value out of range, a ``render`` that selects more
-than one case) is one line on stderr and exit status 2, nothing written.
-``run`` exits 1 if a case failed, 130 if interrupted.
+than one case, an OUT that cannot take the sweep) is one line on stderr and
+exit status 2, nothing written. ``run`` exits 1 if a case failed (or
+summary.csv could not be written), 130 if interrupted.
 """
 
 from __future__ import annotations
@@ -95,7 +96,11 @@ def cmd_render(args) -> int:
 
     rendered = prepare(cases[0])
     if args.dir is not None:
-        rendered.write(args.dir)
+        try:
+            rendered.write(args.dir)
+        except OSError as err:
+            raise SceneError(f"--dir {args.dir}: cannot write there ({err.strerror or err}): "
+                             "allowed a folder this user can write") from None
     sys.stdout.write(rendered.input_text)
     return 0
 
@@ -120,6 +125,8 @@ def cmd_run(args) -> int:
     print(f"results: {args.out}/<case_id>/ and {args.out / 'summary.csv'}")
     if report.failed:
         print("failed: " + ", ".join(report.failed), file=sys.stderr)
+    if report.summary_error:
+        print(f"error: {report.summary_error}", file=sys.stderr)
     return report.exit_status
 
 

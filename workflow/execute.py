@@ -8,12 +8,23 @@ folder exists only once it is complete, so an interrupted case is rerun and
 never mistaken for finished. A case whose ``summary.json`` is completed with
 the same ``code_version`` is skipped. ``OUT/summary.csv`` is rebuilt from the
 case folders at the end.
+
+What goes wrong is kept out of the results (doc/guarantees.md): OUT that
+cannot be written, is in use by another sweep, or has too little space for
+even the smallest output of the cases to run is an :class:`OutError` before
+any case starts; a case whose files cannot be written is failed, never half
+written; a sweep killed outright (kill -9) takes its cases with it
+(``workflow.runner`` watches the sweep's process), so the next run of the same
+command computes exactly the cases that have no folder yet.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
+import socket
 import shutil
 import signal
 import subprocess
@@ -26,10 +37,15 @@ from tqdm import tqdm
 
 from . import results
 from .render import Rendered, prepare
-from .schema import Case
+from .runner import SWEEP_ENV
+from .schema import Case, SceneError
 
 POLL_SECONDS = 0.2
 STOP_GRACE_SECONDS = 5.0
+
+
+class OutError(SceneError):
+    """OUT cannot take the sweep: not writable, in use by another sweep, or too small."""
 
 
 def mpiexec() -> Path:
@@ -76,12 +92,91 @@ class Report:
     completed: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
     interrupted: bool = False
+    summary_error: str | None = None  # summary.csv could not be written
 
     @property
     def exit_status(self) -> int:
         if self.interrupted:
             return 130
-        return 1 if self.failed else 0
+        return 1 if self.failed or self.summary_error else 0
+
+
+def open_out(out: Path) -> int:
+    """Create ``out`` if needed, check that it takes files, and lock it for this sweep.
+
+    Returns
+    -------
+    int
+        A descriptor of ``out`` holding an exclusive ``flock``; it ends with
+        the process (also on kill -9), so a killed sweep never blocks the next.
+
+    Raises
+    ------
+    OutError
+        If ``out`` is not a writable folder, or another sweep holds its lock
+        (two sweeps would delete each other's running cases).
+    """
+    probe = out / f".probe-{os.getpid()}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe.write_text("can OUT take files?\n")
+        probe.unlink()
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            probe.unlink()
+        reason = err.strerror or str(err)
+        raise OutError(f"--out {out}: cannot write there ({reason}): allowed a folder this "
+                       "user can write, with free space") from None
+    fd = os.open(out, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise OutError(f"--out {out}: another sweep is writing there: allowed one sweep per "
+                       "OUT at a time (wait for it, or give another --out)") from None
+    except OSError:
+        pass  # a file system without flock (some NFS): no lock, as before
+    return fd
+
+
+def min_bytes(rendered: Rendered) -> int:
+    """A lower bound on the bytes a case writes: its inputs, walls data and dumps.
+
+    Every value in walls_raw.csv, walls.csv and the dump takes at least one
+    character and a separator; the real files are about ten times larger.
+    """
+    d = rendered.derived
+    rows = d.steps // d.wall_every + 1
+    columns = 2 + 3 * len(d.walls) + rendered.case.scene.box.dimension + 5
+    total = len(rendered.input_text) + len(rendered.data_text) + 2 * 2 * rows * columns
+    if d.dump_every is not None:
+        frames = (d.dump_last - d.dump_first) // d.dump_every + 1
+        total += frames * d.N * 2 * 9  # id type x y z vx vy vz contacts
+    return total
+
+
+def _check_space(out: Path, pending: list[Rendered]) -> None:
+    need = sum(min_bytes(r) for r in pending)
+    free = shutil.disk_usage(out).free
+    if need > free:
+        raise OutError(f"--out {out}: the {len(pending)} cases to run write at least "
+                       f"{need / 1e6:.3g} MB, the file system has {free / 1e6:.3g} MB free: "
+                       "allowed a folder with the space (or fewer, shorter cases)")
+
+
+def _recover(out: Path) -> None:
+    """Tidy what a sweep killed between the two renames of :func:`_finalize` left.
+
+    A ``.tmp-<id>`` with a ``summary.json`` is complete (it is written last):
+    it is moved into place, not computed again; ``.old-<id>`` folders were
+    already replaced.
+    """
+    for tmp in out.glob(".tmp-*"):
+        final = out / tmp.name.removeprefix(".tmp-")
+        if (tmp / "summary.json").is_file() and not final.exists():
+            os.replace(tmp, final)
+    for old in out.glob(".old-*"):
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def _finalize(out: Path, folder: Path, case_id: str) -> None:
@@ -104,6 +199,11 @@ def _error_line(stderr_path: Path, returncode: int) -> str:
         return errors[-1]
     if lines:
         return lines[-1]
+    # on a full disk runner.err may stay empty while LAMMPS's log took its ERROR line
+    logged = [ln.strip() for ln in results.log_tail(stderr_path.parent).splitlines()
+              if ln.lstrip().startswith("ERROR")]
+    if logged:
+        return logged[-1]
     return f"the case's process ended with status {returncode}"
 
 
@@ -136,8 +236,23 @@ def run_cases(cases: list[Case], out: Path, jobs: int, ranks: int = 1,
         per finished case.
     log
         Where lines go (default: ``tqdm.write`` to stderr).
+
+    Raises
+    ------
+    OutError
+        Before any case starts, if ``out`` cannot take the sweep (:func:`open_out`,
+        :func:`min_bytes`).
     """
-    out.mkdir(parents=True, exist_ok=True)
+    lock = open_out(out)
+    try:
+        return _run_cases(cases, out, jobs, ranks, bars, log)
+    finally:
+        os.close(lock)
+
+
+def _run_cases(cases: list[Case], out: Path, jobs: int, ranks: int, bars: bool | None,
+               log) -> Report:
+    _recover(out)
     if bars is None:
         bars = sys.stderr.isatty()
     say = log or (lambda text: tqdm.write(text, file=sys.stderr))
@@ -149,6 +264,7 @@ def run_cases(cases: list[Case], out: Path, jobs: int, ranks: int = 1,
             report.cached.append(case.case_id)
         else:
             pending.append(rendered)
+    _check_space(out, pending)
     say(f"{len(cases)} cases: {len(report.cached)} cached, {len(pending)} to run "
         f"({jobs} at a time, {ranks} rank{'s' if ranks > 1 else ''} each) -> {out}")
 
@@ -156,19 +272,26 @@ def run_cases(cases: list[Case], out: Path, jobs: int, ranks: int = 1,
                      position=0, disable=not bars, file=sys.stderr, dynamic_ncols=True)
     running: list[_Running] = []
     free_slots = list(range(1, jobs + 1))
-    env = dict(os.environ, OMP_NUM_THREADS="1")
+    # the cases watch this process: if it is killed outright, they stop too
+    env = dict(os.environ, OMP_NUM_THREADS="1",
+               **{SWEEP_ENV: f"{socket.gethostname()}:{os.getpid()}"})
     try:
         while pending or running:
             while pending and len(running) < jobs:
                 rendered = pending.pop(0)
                 folder = out / f".tmp-{rendered.case.case_id}"
                 shutil.rmtree(folder, ignore_errors=True)
-                rendered.write(folder)
                 stderr_path = folder / "runner.err"
-                with stderr_path.open("w") as err:
-                    proc = subprocess.Popen(child_command(folder, ranks), cwd=folder.resolve(),
-                                            stdout=subprocess.DEVNULL, stderr=err, env=env,
-                                            start_new_session=True)
+                try:
+                    rendered.write(folder)
+                    with stderr_path.open("w") as err:
+                        proc = subprocess.Popen(child_command(folder, ranks),
+                                                cwd=folder.resolve(), stdout=subprocess.DEVNULL,
+                                                stderr=err, env=env, start_new_session=True)
+                except OSError as exc:  # a full disk: this case fails, the others go on
+                    _unstarted(out, rendered, folder, exc, report, say)
+                    sweep_bar.update(1)
+                    continue
                 slot = free_slots.pop(0)
                 bar = None
                 if bars:
@@ -201,7 +324,17 @@ def run_cases(cases: list[Case], out: Path, jobs: int, ranks: int = 1,
             "run the same command again to compute only the missing cases")
     finally:
         sweep_bar.close()
-        results.write_summary_csv(out)
+        try:
+            results.write_summary_csv(out)
+        except OSError as exc:
+            # a stale table would disagree with the case folders: none is better
+            for name in ("summary.csv.tmp", "summary.csv"):
+                with contextlib.suppress(OSError):
+                    (out / name).unlink()
+            report.summary_error = (f"cannot write {out / 'summary.csv'} "
+                                    f"({exc.strerror or exc}); the case folders hold the "
+                                    "results: run the same command again to rebuild it")
+            say(f"ERROR: {report.summary_error}")
     return report
 
 
@@ -246,10 +379,34 @@ def _conclude(out: Path, job: _Running, report: Report, say) -> None:
         say(f"done {case_id}: {rendered.derived.steps} steps in {summary['wall_seconds']:.1f} s "
             f"({summary['steps_per_second']:.3g} steps/s), momentum residual "
             f"{summary['momentum_residual']:.1e}")
-    for name in ("progress.json", "run.json", "runner.err"):
-        path = folder / name
-        if name == "runner.err" and summary["status"] == "failed":
-            continue
-        path.unlink(missing_ok=True)
-    results.write_json(folder / "summary.json", summary)
-    _finalize(out, folder, case_id)
+    try:
+        for name in ("progress.json", "run.json", "runner.err"):
+            path = folder / name
+            if name == "runner.err" and summary["status"] == "failed":
+                continue
+            path.unlink(missing_ok=True)
+        results.write_json(folder / "summary.json", summary)
+        _finalize(out, folder, case_id)
+    except OSError as exc:  # a full disk: no half-written folder may stand as a result
+        shutil.rmtree(folder, ignore_errors=True)
+        if case_id in report.completed:
+            report.completed.remove(case_id)
+        if case_id not in report.failed:
+            report.failed.append(case_id)
+        say(f"FAILED {case_id}: cannot write its results in {out} ({exc.strerror or exc}); "
+            "nothing of it was kept")
+
+
+def _unstarted(out: Path, rendered: Rendered, folder: Path, exc: OSError, report: Report,
+               say) -> None:
+    """A case whose folder could not be written: failed, with a summary if one fits."""
+    case_id = rendered.case.case_id
+    error = f"cannot write the case's files in {out}: {exc.strerror or exc}"
+    report.failed.append(case_id)
+    say(f"FAILED {case_id}: {error}")
+    try:
+        results.write_json(folder / "summary.json",
+                           results.failed_summary(rendered.case, rendered, error, ""))
+        _finalize(out, folder, case_id)
+    except OSError:
+        shutil.rmtree(folder, ignore_errors=True)
