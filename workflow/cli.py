@@ -62,7 +62,30 @@ def _parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", add_help=False,
                            help="steps/s of our styles against LAMMPS's own (python -m workflow bench --help)")
     bench.add_argument("bench_args", nargs=argparse.REMAINDER)
+
+    acc = sub.add_parser("accuracy", help="what accuracy costs in time: dt x stiffness x "
+                         "adaptive against the paper's setting (doc/accuracy.md)")
+    acc.add_argument("scene", type=Path, nargs="?", default=None,
+                     help="a scene whose cases to study (default: scenes/paper.toml at "
+                     "C_E = 0.05, C_I = 0, 0.1, 0.7)")
+    acc.add_argument("--out", type=Path, default=Path("OUT/accuracy"),
+                     help="output folder (OUT/accuracy)")
+    size = acc.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="a minute or two: a test")
+    size.add_argument("--full", action="store_true",
+                      help="every setting at the paper's 500 time units (hours)")
+    acc.add_argument("--jobs", type=int, default=None, help="cases at a time (default: cores)")
+    acc.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                     help="as for run (the study sets dt, duration, seed and the stiffness)")
+    acc.add_argument("--plan", action="store_true", help="say what would run, run nothing")
+    acc.add_argument("--no-bars", action="store_true", help="one line per case, no bars")
     return parser
+
+
+def cmd_accuracy(args) -> int:
+    from .accuracy import main as accuracy_main
+
+    return accuracy_main(args)
 
 
 def _cases(args):
@@ -141,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "schema":
             print(describe_schema())
             return 0
-        return {"run": cmd_run, "render": cmd_render, "list": cmd_list}[args.command](args)
+        return {"run": cmd_run, "render": cmd_render, "list": cmd_list,
+                "accuracy": cmd_accuracy}[args.command](args)
     except SceneError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -1,0 +1,246 @@
+"""Issue 5: the contact guard, adaptive stepping, and ``python -m workflow accuracy --quick``.
+
+The guard and the schema are checked through the CLI (no LAMMPS until a case
+runs); adaptive stepping and the study run the real LAMMPS and plugin. The
+recommendation rule has a unit test on synthetic rows (named so).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workflow.accuracy import COLUMNS, per_setting, recommend
+from workflow.render import prepare
+from workflow.results import read_table
+from workflow.schema import load_scene
+
+REPO = Path(__file__).resolve().parent.parent
+TWO_CASES = REPO / "tests" / "golden" / "two_cases.toml"
+NO_DUMPS = REPO / "tests" / "golden" / "no_dumps.toml"
+# t_c = pi sqrt(m / (2 K)) at the paper's K = 1e6, m = 1 (DESIGN.md 1)
+T_C = math.pi * math.sqrt(1.0 / 2e6)
+
+
+def workflow(*args, timeout=240):
+    return subprocess.run([sys.executable, "-m", "workflow", *map(str, args)], cwd=REPO,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+COARSE = ["--set", "dt=5e-4", "--set", "duration=0.5", "--set", "outputs.wall_interval=0.05",
+          "--set", "outputs.dumps.interval=0.05", "--set", "C_I=0.5"]
+
+
+def test_guard_refuses_a_dt_of_fewer_than_10_steps_per_contact():
+    result = workflow("list", TWO_CASES, *COARSE)
+    assert result.returncode == 2, result.stdout
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    # dt = 5e-4 at K = 1e6: t_c = 2.2214e-3, 4.44 steps per contact
+    assert "run.dt = 0.0005 gives 4.44 steps per contact" in result.stderr
+    assert f"t_c = pi sqrt(m / (2 K)) = {T_C:.4g} at K = 1e+06" in result.stderr
+    assert f"allowed run.dt <= {T_C / 10:.3g}" in result.stderr
+    assert "run.accept_coarse_contacts = true" in result.stderr
+    assert result.stdout == ""
+    # without collisions there is no contact to resolve
+    no_contacts = workflow("list", TWO_CASES, *COARSE[:-2], "--set", "C_I=0")
+    assert no_contacts.returncode == 0, no_contacts.stderr
+    # an adaptive run can begin a contact on its longest step: the guard counts that one
+    adaptive = workflow("list", TWO_CASES, "--set", "C_I=0.5", "--set", "dt=1e-5",
+                        "--set", "run.adaptive.dt_max=5e-4")
+    assert adaptive.returncode == 2
+    assert "run.adaptive.dt_max = 0.0005 gives 4.44 steps per contact" in adaptive.stderr
+
+
+@pytest.mark.lammps
+def test_guard_accepts_the_coarse_dt_with_the_flag_and_the_case_runs(tmp_path):
+    out = tmp_path / "OUT"
+    result = workflow("run", TWO_CASES, *COARSE, "--set", "run.accept_coarse_contacts=true",
+                      "--out", out, "--no-bars")
+    assert result.returncode == 0, result.stdout + result.stderr
+    data = json.loads((out / "CE0.05_CI0.5_seed1" / "summary.json").read_text())
+    assert data["status"] == "completed" and data["steps"] == 1000
+    assert data["contact_time"] == pytest.approx(T_C, rel=1e-12)
+    assert data["steps_per_contact"] == pytest.approx(T_C / 5e-4, rel=1e-12)
+    assert data["momentum_residual"] <= 1e-9 and sum(data["hits"].values()) > 0
+    # contacts happened, each resolved by about 4 steps
+    assert data["interacting_encounters"] > 10
+
+
+def test_adaptive_block_is_rendered_only_when_asked():
+    plain = prepare(load_scene(NO_DUMPS).cases()[0]).input_text
+    assert "dt/reset" not in plain and "halt" not in plain and "every/time" not in plain
+    scene = load_scene(TWO_CASES, "smoke", [("C_I", 0.5), ("dt", 1e-6),
+                                            ("run.adaptive.dt_max", 2e-4),
+                                            ("run.adaptive.emax", 0.05)])
+    text = prepare(scene.cases()[0]).input_text
+    assert "fix             adapt all dt/reset 1 1e-06 0.0002 0.0002 emax 0.05 units box" in text
+    assert "fix             end_of_run all halt 50 v_time_left <= 0.0" in text
+    assert "every/time 0.05 skip v_dump_skip" in text and "every v_dump_next" not in text
+    # the run command is an upper bound: duration / dt_min and one row
+    assert text.rstrip().splitlines()[-1].split() == ["run", str(500_000 + 50)]
+
+
+@pytest.fixture(scope="module")
+def adaptive_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("adaptive") / "OUT"
+    # C_I = 1: every encounter interacts; the energy bound emax shortens the
+    # steps in contacts, dt_max = t_c / 10 bounds those of free flight
+    result = workflow("run", TWO_CASES, "--preset", "smoke", "--set", "C_I=1",
+                      "--set", "C_E=0,0.05", "--set", "dt=1e-6", "--set", "duration=1",
+                      "--set", "run.adaptive.dt_max=2.2e-4", "--set", "run.adaptive.xmax=2e-3",
+                      "--set", "run.adaptive.emax=0.05", "--set", "outputs.dumps.interval=0.05",
+                      "--out", out, "--no-bars", "--jobs", "2")
+    assert result.returncode == 0, result.stdout + result.stderr
+    return out
+
+
+@pytest.mark.lammps
+def test_adaptive_steps_are_shorter_in_contacts_than_in_free_flight(adaptive_out):
+    case = adaptive_out / "CE0_CI1_seed1"
+    walls = read_table(case / "walls.csv")
+    # without gravity pe is the springs' energy only: pe > 0 means a contact is on
+    contact = walls["pe"] > 0
+    free = ~contact
+    assert contact.sum() >= 10 and free.sum() >= 10
+    dt_contact, dt_free = np.median(walls["dt"][contact]), np.median(walls["dt"][free])
+    # free flight: the longest step, dt_max (xmax / v is longer at speeds below 9)
+    assert dt_free == pytest.approx(2.2e-4, rel=1e-12)
+    assert dt_contact < 0.5 * dt_free
+    assert walls["dt"].min() >= 1e-6 and walls["dt"].max() <= 2.2e-4 * (1 + 1e-12)
+    data = json.loads((case / "summary.json").read_text())
+    assert data["interacting_encounters"] == data["encounters"] > 100
+    # the run took more steps than free flight alone would (duration / dt_max)
+    assert data["steps"] > 1.0 / 2.2e-4 and data["end_time"] == walls["time"][-1] >= 1.0
+
+
+@pytest.mark.lammps
+def test_adaptive_walls_times_are_lammps_times_and_agree_with_the_dump(adaptive_out):
+    case = adaptive_out / "CE0.05_CI1_seed1"
+    walls = read_table(case / "walls.csv")
+    raw = read_table(case / "walls_raw.csv")
+    t, steps = walls["time"], walls["step"]
+    assert np.array_equal(t, raw["time"]) and not np.allclose(t, steps * 1e-6)
+    # rows every round(0.01 / dt_max) = 45 steps; the last at or after the duration
+    assert np.all(np.diff(steps) == 45) and 1.0 <= t[-1] < 1.0 + 45 * 2.2e-4
+    # the time between rows is the sum of the steps: between 45 dt_min and 45 dt_max
+    assert np.all(np.diff(t) <= 45 * 2.2e-4 * (1 + 1e-12)) and np.all(np.diff(t) > 0)
+    # the momentum identity of DESIGN.md 2 weighs gravity's impulse N m g t with these
+    # times: a wrong time would break it
+    data = json.loads((case / "summary.json").read_text())
+    assert data["momentum_residual"] <= 1e-9 and walls["hits_A"][-1] > 0
+    lhs = walls["I_B"] - walls["I_A"]
+    rhs = 400 * data["g"] * t - (walls["px"] - walls["px"][0])
+    assert np.max(np.abs(lhs - rhs)) <= 1e-9 * np.max(walls["I_A"] + walls["I_B"])
+    # snapshots on the first step at or after each multiple of 0.05 in [0.5, 1]
+    text = (case / "dump.lammpstrj").read_text().splitlines()
+    frame_t = np.array([float(text[i + 1]) for i, ln in enumerate(text) if ln == "ITEM: TIME"])
+    frame_s = np.array([int(text[i + 1]) for i, ln in enumerate(text) if ln == "ITEM: TIMESTEP"])
+    targets = 0.5 + 0.05 * np.arange(11)
+    assert len(frame_t) == 11
+    assert np.all(frame_t >= targets - 1e-9) and np.all(frame_t - targets < 2.2e-4)
+    # a frame lies between the rows around its step, in step and in time
+    for s, ft in zip(frame_s, frame_t):
+        i = np.searchsorted(steps, s, side="right") - 1
+        assert steps[i] <= s and t[i] <= ft
+        if steps[i] == s:
+            assert ft == pytest.approx(t[i], rel=1e-14)
+        elif i + 1 < len(t):
+            assert ft < t[i + 1]
+            assert (s - steps[i]) * 1e-6 <= ft - t[i] <= (s - steps[i]) * 2.2e-4 * (1 + 1e-9)
+
+
+def test_recommendation_rule_on_synthetic_rows():
+    def row(label, steps, energy, r2_ok=True, dp_ok=True, delta=0.01, tested=True):
+        return {"setting": label, "adaptive": False, "dt": 1.0 / steps, "dt_max": 1.0 / steps,
+                "delta_max_over_r": delta, "K": 1.0, "steps_per_contact": 10.0,
+                "steps_per_time": steps, "wall_seconds_per_time": steps * 1e-5,
+                "energy_rel_error": energy, "max_penetration_over_r": 0.01,
+                "energy_ok": energy <= 1e-4, "r2_ok": r2_ok if tested else None,
+                "delta_p_ok": dp_ok if tested else None, "r2_diff": 0.0}
+    rows = [row("ref", 1e5, 1e-6), row("cheap_bad_energy", 1e3, 1e-3),
+            row("cheap_bad_r2", 2e3, 1e-5, r2_ok=False), row("untested", 3e3, 1e-5, tested=False),
+            row("soft", 5e3, 1e-5, delta=0.1), row("stiff", 5e3, 1e-5, delta=0.01),
+            row("dearer", 1e4, 1e-5)]
+    summary = per_setting(rows)
+    assert [s["setting"] for s in summary][:3] == ["cheap_bad_energy", "cheap_bad_r2", "untested"]
+    # equal cost: the stiffer spring (the paper's contact) first
+    assert recommend(summary)["setting"] == "stiff"
+    assert not any(s["passes"] for s in summary[:3])
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("accuracy") / "acc"
+    result = workflow("accuracy", "--quick", "--out", out, "--no-bars", timeout=600)
+    assert result.returncode == 0, result.stdout + result.stderr[-3000:]
+    with (out / "accuracy.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return out, rows, result.stdout
+
+
+@pytest.mark.lammps
+def test_accuracy_quick_writes_the_table_the_plot_and_a_recommendation(quick):
+    out, rows, stdout = quick
+    assert list(rows[0]) == COLUMNS
+    # 3 dt x 2 stiffnesses + 2 adaptive, each for C_I = 0, 0.1, 0.7 at C_E = 0.05
+    assert len(rows) == 8 * 3
+    assert {(r["C_E"], r["C_I"]) for r in rows} == {("0.05", "0"), ("0.05", "0.1"), ("0.05", "0.7")}
+    for name in ("accuracy.png", "accuracy.svg", "accuracy.md", "accuracy.json"):
+        assert (out / name).stat().st_size > 1000
+    data = json.loads((out / "accuracy.json").read_text())
+    assert data["ran"]["short"]["failed"] == [] and data["ran"]["long"]["failed"] == []
+    chosen = data["chosen"]
+    assert chosen is not None and chosen["passes"] and f"recommended: {chosen['setting']}" in stdout
+    # the rule: no setting with fewer steps per time unit passes
+    cheaper = [s for s in data["settings"] if s["steps_per_time"] < chosen["steps_per_time"]]
+    assert not any(s["passes"] for s in cheaper)
+    assert "| dt1e-05_d0.01 | 0.7 |" in (out / "accuracy.md").read_text()
+
+
+@pytest.mark.lammps
+def test_accuracy_quick_numbers_are_sane(quick):
+    _, rows, _ = quick
+    for r in rows:
+        for k, v in r.items():
+            if k not in ("setting", "adaptive", "energy_ok", "r2_ok", "delta_p_ok"):
+                r[k] = float(v) if v != "" else math.nan
+    by = {(r["setting"], r["C_I"]): r for r in rows}
+    for r in rows:
+        # K from delta_max = (delta_max / r) r, r = 0.2, v_rel = 2 sqrt(2) (DESIGN.md 1)
+        K = 8.0 / (2 * (r["delta_max_over_r"] * 0.2) ** 2)
+        assert r["K"] == pytest.approx(K, rel=1e-5)
+        t_c = math.pi * math.sqrt(1.0 / (2 * K))
+        assert r["contact_time"] == pytest.approx(t_c, rel=1e-5)
+        assert r["steps_per_contact"] == pytest.approx(t_c / r["dt_max"], rel=1e-5)
+        assert r["momentum_residual"] <= 1e-9
+        if r["adaptive"] == "false":
+            assert r["steps_per_time"] == pytest.approx(1.0 / r["dt"], rel=1e-9)
+            assert r["steps_per_contact_mean"] == pytest.approx(r["steps_per_contact"], rel=1e-9)
+        else:
+            # some steps are shorter than the longest
+            assert r["steps_per_time"] >= 1.0 / r["dt_max"] * (1 - 1e-9)
+        if r["C_I"] == 0.7:
+            # an encounter interacts with probability C_I^2 = 0.49 (4 sigma binomial bound)
+            n = r["encounters"]
+            assert n > 200 and abs(r["interacting_fraction"] - 0.49) <= 4 * math.sqrt(0.25 / n)
+            # head-on contacts at the initial speeds reach delta_max; coarse steps overshoot
+            assert 0.5 <= r["max_penetration_over_delta_max"] <= 1.5
+    # the energy error grows with dt at each stiffness (Verlet: about dt^2)
+    for delta in ("0.01", "0.1"):
+        errors = [by[(f"dt{dt}_d{delta}", 0.7)]["energy_rel_error"] for dt in ("1e-05", "0.0001", "0.0005")]
+        assert errors[0] < errors[1] < errors[2], (delta, errors)
+        assert errors[2] / errors[1] > 5  # 25 for dt^2
+    # the same dt resolves a softer contact better: t_c grows as 1 / sqrt(K)
+    assert by[("dt0.0001_d0.1", 0.7)]["energy_rel_error"] < \
+        by[("dt0.0001_d0.01", 0.7)]["energy_rel_error"] / 10
+    ref = by[("dt1e-05_d0.01", 0.7)]
+    assert ref["r2_diff"] == 0 and ref["kT_rel_diff"] == 0 and ref["energy_ok"] == "true"
+    assert ref["long_seeds"] == 2 and np.isfinite(ref["r2"]) and np.isfinite(ref["kT"])
+    assert ref["delta_p_ci_lo"] <= ref["delta_p"] <= ref["delta_p_ci_hi"]

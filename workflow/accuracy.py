@@ -1,0 +1,812 @@
+"""``python -m workflow accuracy``: what accuracy costs in time (issue 5, doc/accuracy.md).
+
+The study runs the reference cases (the paper's box at C_E = 0.05 with C_I = 0,
+0.1 and 0.7, or the cases of a given scene) at every timestep dt of
+:data:`DTS` and every stiffness delta_max / r of :data:`DELTAS` (K from
+delta_max, DESIGN.md 1), plus adaptive stepping (``run.adaptive``, LAMMPS
+``fix dt/reset``) at each stiffness, and compares each setting with the
+reference setting dt = 1e-5, delta_max / r = 0.01 (the paper's).
+
+It has two tiers, because what a setting costs in accuracy shows on two time
+scales:
+
+- **short** (every setting; a few time units, several seeds): the largest
+  relative total-energy error, the momentum-balance residual, the fraction of
+  interacting encounters, the largest penetration of a contact
+  (``outputs.penetration``), steps per contact t_c / dt with
+  t_c = pi sqrt(m / (2 K)), and the cost: steps and wall seconds per
+  simulated time unit (a run's cost is proportional to its duration, so these
+  extrapolate to any duration).
+- **long** (the reference, the cheapest settings that pass the energy
+  tolerance in the short tier, and the coarsest dt of each stiffness for
+  contrast; longer runs, several seeds): P_B - P_A over the second half of
+  the run against N m g / L, with a Student-t interval over seeds, and the
+  Maxwell-Boltzmann fit of v_x over the same window (R^2 and kT,
+  :func:`analysis.maxwell.fit_maxwell_boltzmann`), against the reference's.
+
+A setting passes when, for every case, the energy error is at most
+:data:`ENERGY_TOLERANCE` (in both tiers), the R^2 difference from the
+reference is consistent with at most :data:`R2_TOLERANCE` (its 95% interval
+over seeds reaches into [-0.002, 0.002]), and its mean P_B - P_A lies inside
+the reference's 95% seed interval. The recommendation is the passing setting
+with the fewest steps per simulated time unit (cost per step is the same for
+all settings within the noise of a shared machine; ties go to the stiffer
+spring, the paper's contact).
+
+Runs go through :func:`workflow.execute.run_cases` (parallel, cached: a
+second run computes only what is missing) into ``OUT/short/`` and
+``OUT/long/``; the study writes ``accuracy.csv``, ``accuracy.json``,
+``accuracy.md`` and the plot ``accuracy.png``/``.svg`` into ``OUT``.
+
+::
+
+    python -m workflow accuracy [SCENE] [--out DIR] [--quick | --full] [--jobs N]
+                                [--set KEY=VALUE ...] [--plan] [--no-bars]
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .plugin import REPO_ROOT
+from .schema import Case, SceneError, SceneFile, contact_time, load_scene, parse_sets, stiffness
+
+#: the issue's tolerances
+ENERGY_TOLERANCE = 1e-4
+R2_TOLERANCE = 0.002
+
+#: the grid of the study (issue 5)
+DTS = (1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4)
+DELTAS = (0.01, 0.03, 0.1)
+REFERENCE_DT, REFERENCE_DELTA = 1e-5, 0.01
+
+#: the reference cases: the paper's box at C_E = 0.05 (DESIGN.md 2)
+DEFAULT_SCENE = REPO_ROOT / "scenes" / "paper.toml"
+DEFAULT_SETS = [("C_E", 0.05), ("C_I", [0.0, 0.1, 0.7])]
+
+
+@dataclass(frozen=True)
+class Setting:
+    """How a case is integrated: a fixed dt, or adaptive steps, at a stiffness.
+
+    Attributes
+    ----------
+    dt : float
+        The timestep (time); with ``adaptive`` the shortest step.
+    delta_max_over_r : float
+        Allowed penetration at the head-on approach speed over r (-): sets K.
+    adaptive : tuple or None
+        ``(name, dt_max, xmax, emax)`` of ``run.adaptive`` (time, length, energy).
+    """
+
+    dt: float
+    delta_max_over_r: float
+    adaptive: tuple | None = None
+
+    @property
+    def label(self) -> str:
+        """Folder-safe name, e.g. ``dt1e-05_d0.01`` or ``adaptive-x_d0.01``."""
+        if self.adaptive is None:
+            return f"dt{self.dt:g}_d{self.delta_max_over_r:g}"
+        return f"{self.adaptive[0]}_d{self.delta_max_over_r:g}"
+
+    @property
+    def longest_step(self) -> float:
+        return self.dt if self.adaptive is None else self.adaptive[1]
+
+    @property
+    def is_reference(self) -> bool:
+        return self.adaptive is None and self.dt == REFERENCE_DT and \
+            self.delta_max_over_r == REFERENCE_DELTA
+
+
+REFERENCE = Setting(REFERENCE_DT, REFERENCE_DELTA)
+
+
+@dataclass(frozen=True)
+class Tier:
+    """One tier of the study: duration, seeds, what is recorded.
+
+    Attributes
+    ----------
+    name : str
+        ``"short"`` or ``"long"``.
+    duration : float
+        Simulated time of each run (time).
+    seeds : tuple of int
+        ``particles.seed`` values: initial signs and encounter draws.
+    wall_interval : float
+        Time between rows of walls.csv (time).
+    dump_interval : float or None
+        Time between snapshots over the second half of the run; None: none.
+    penetration : bool
+        Record the largest penetration (about 15% more per step).
+    """
+
+    name: str
+    duration: float
+    seeds: tuple
+    wall_interval: float
+    dump_interval: float | None = None
+    penetration: bool = False
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a study runs. See :data:`PLANS`."""
+
+    mode: str
+    dts: tuple
+    deltas: tuple
+    adaptive: tuple  # names of the adaptive variants (ADAPTIVE_VARIANTS)
+    short: Tier
+    long: Tier
+    candidates: int  # cheapest settings passing the short energy test that get a long run
+    contrast: bool  # also the coarsest dt of each stiffness in the long tier
+    long_all: bool = False  # every setting gets a long run (the full study)
+
+
+PLANS = {
+    # a test of the machinery: 1-2 minutes on 2 cores
+    "quick": Plan("quick", dts=(1e-5, 1e-4, 5e-4), deltas=(0.01, 0.1), adaptive=("adaptive-x",),
+                  short=Tier("short", 0.5, (1,), 0.01, penetration=True),
+                  long=Tier("long", 1.0, (1, 2), 0.01, dump_interval=0.05),
+                  candidates=1, contrast=False),
+    # the default: about 10-15 minutes on 2 shared cores (doc/accuracy.md)
+    "default": Plan("default", dts=DTS, deltas=DELTAS, adaptive=("adaptive-x", "adaptive-xe"),
+                    short=Tier("short", 5.0, (1, 2), 0.05, penetration=True),
+                    long=Tier("long", 40.0, (1, 2, 3), 0.1, dump_interval=0.5),
+                    candidates=4, contrast=True),
+    # the paper's duration and window for every setting: about 10 core-hours
+    "full": Plan("full", dts=DTS, deltas=DELTAS, adaptive=("adaptive-x", "adaptive-xe"),
+                 short=Tier("short", 20.0, (1, 2, 3), 0.1, penetration=True),
+                 long=Tier("long", 500.0, (1, 2, 3, 4, 5), 0.1, dump_interval=1.0),
+                 candidates=0, contrast=False, long_all=True),
+}
+
+#: adaptive variants, per stiffness (t_c the contact time, delta_max the allowed
+#: penetration, m v0^2 the energy scale): the longest step gives 10 steps per
+#: contact (the guard's limit); "x" bounds the displacement per step only,
+#: "xe" also the energy change of a particle per step, so that contacts
+#: take short steps and free flight long ones
+ADAPTIVE_VARIANTS = {
+    "adaptive-x": {"dt_max": "t_c/10", "xmax": "delta_max/10", "emax": "0"},
+    "adaptive-xe": {"dt_max": "t_c/10", "xmax": "delta_max/4", "emax": "m v0^2/20"},
+}
+
+
+def adaptive_setting(name: str, delta: float, scene) -> Setting:
+    """The adaptive variant ``name`` at stiffness ``delta`` for the particles of ``scene``."""
+    s = copy.deepcopy(scene)
+    col = dataclasses.replace(s.effects.collisions, delta_max_over_r=delta, K=None)
+    s = dataclasses.replace(s, effects=dataclasses.replace(s.effects, collisions=col))
+    t_c = contact_time(s)
+    delta_max = stiffness(s)[1]
+    dt_max = float(f"{t_c / 10:.3g}")
+    energy = s.particles.mass * s.particles.v0**2
+    if name == "adaptive-x":
+        xmax, emax = delta_max / 10, 0.0
+    elif name == "adaptive-xe":
+        xmax, emax = delta_max / 4, energy / 20
+    else:
+        raise ValueError(name)
+    return Setting(float(f"{dt_max / 100:.3g}"), delta,
+                   (name, dt_max, float(f"{xmax:.6g}"), float(f"{emax:.6g}")))
+
+
+def settings_of(plan: Plan, scene) -> list[Setting]:
+    """Every setting of the plan: the dt x stiffness grid, then the adaptive variants."""
+    out = [Setting(dt, d) for d in plan.deltas for dt in plan.dts]
+    out += [adaptive_setting(a, d, scene) for d in plan.deltas for a in plan.adaptive]
+    return out
+
+
+# ---------------------------------------------------------------------------
+# cases
+
+
+def _scene_file(scene: Path | None, sets: list) -> SceneFile:
+    if scene is None:
+        return load_scene(DEFAULT_SCENE, None, DEFAULT_SETS + list(sets))
+    return load_scene(scene, None, list(sets))
+
+
+STUDY_KEYS = {"dt", "run.dt", "duration", "run.duration", "seed", "particles.seed"}
+
+
+def cases_for(scene_file: SceneFile, setting: Setting, tier: Tier) -> list[Case]:
+    """The cases of ``scene_file`` integrated with ``setting`` for ``tier`` (one per seed).
+
+    The study sets dt, the duration, the seeds, the stiffness (a scene's K is
+    replaced by delta_max / r), the rows, the snapshots and the penetration
+    probe; it accepts coarse contacts (it measures them). Case ids are the
+    scene's, prefixed by the setting's label.
+    """
+    base = copy.deepcopy(scene_file.base)
+    effects = base.setdefault("effects", {})
+    col = effects.setdefault("collisions", {})
+    col.pop("K", None)
+    col["delta_max_over_r"] = setting.delta_max_over_r
+    run = base.setdefault("run", {})
+    run.pop("adaptive", None)
+    run.update(dt=setting.dt, duration=tier.duration, accept_coarse_contacts=True)
+    if setting.adaptive is not None:
+        _, dt_max, xmax, emax = setting.adaptive
+        run["adaptive"] = {"dt_max": dt_max, "xmax": xmax, "emax": emax}
+    outputs = base.setdefault("outputs", {})
+    outputs.update(wall_interval=tier.wall_interval, penetration=tier.penetration, video=False)
+    outputs.pop("dumps", None)
+    if tier.dump_interval is not None:
+        outputs["dumps"] = {"window": [0.5, 1.0], "interval": tier.dump_interval}
+    sweep = {k: v for k, v in scene_file.sweep.items() if k not in STUDY_KEYS}
+    sweep["seed"] = list(tier.seeds)
+    study = SceneFile(name=scene_file.name, preset=f"accuracy-{tier.name}", base=base,
+                      sweep=sweep)
+    return [dataclasses.replace(c, case_id=f"{setting.label}_{c.case_id}")
+            for c in study.cases()]
+
+
+def _shares_run(setting: Setting, case: Case) -> Setting | None:
+    """At C_I = 0 no spring acts: a fixed-dt case runs once, at the reference stiffness."""
+    if case.scene.effects.collisions.C_I == 0 and setting.adaptive is None and \
+            setting.delta_max_over_r != REFERENCE_DELTA:
+        return Setting(setting.dt, REFERENCE_DELTA)
+    return None
+
+
+def tier_cases(scene_file: SceneFile, settings: list[Setting], tier: Tier):
+    """``(to_run, table)``: cases to run, and (setting, case, case folder id) for every row."""
+    to_run: dict[str, Case] = {}
+    table = []
+    for setting in settings:
+        for case in cases_for(scene_file, setting, tier):
+            shared = _shares_run(setting, case)
+            if shared is None:
+                to_run[case.case_id] = case
+                table.append((setting, case, case.case_id))
+            else:
+                prefix = f"{setting.label}_"
+                run_id = f"{shared.label}_{case.case_id.removeprefix(prefix)}"
+                table.append((setting, case, run_id))
+                if run_id not in to_run:
+                    to_run[run_id] = [c for c in cases_for(scene_file, shared, tier)
+                                      if c.case_id == run_id][0]
+    # the longest first: the sweep ends sooner on few cores
+    ordered = sorted(to_run.values(), key=lambda c: -estimate_steps(c))
+    return ordered, table
+
+
+def estimate_steps(case: Case) -> float:
+    """Steps a case takes (an adaptive one: as at its longest step; a lower bound)."""
+    run = case.scene.run
+    step = run.dt if run.adaptive is None else run.adaptive.dt_max
+    return run.duration / step
+
+
+# ---------------------------------------------------------------------------
+# metrics
+
+
+def _summary(folder: Path) -> dict | None:
+    try:
+        data = json.loads((folder / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    return data if data.get("status") == "completed" else None
+
+
+def velocity_fit(folder: Path, summary: dict) -> dict:
+    """R^2 and kT of the Maxwell-Boltzmann fit of v_x over the second half (cached)."""
+    cache = folder / "accuracy_fit.json"
+    try:
+        cached = json.loads(cache.read_text())
+        if cached.get("code_version") == summary["code_version"]:
+            return cached
+    except (OSError, json.JSONDecodeError):
+        pass
+    from analysis.case import analyse_case
+
+    window = (0.5 * summary["duration"], summary.get("end_time", summary["duration"]))
+    result = analyse_case(folder, window=window, n_null=0, write=False)
+    fit = {"code_version": summary["code_version"], "window": list(window),
+           "r2": math.nan, "kT": math.nan, "frames": 0}
+    if result.velocity is not None:
+        fit.update(r2=float(result.velocity.vx.r2), kT=float(result.velocity.vx.kT),
+                   frames=int(result.velocity.n_frames))
+    cache.write_text(json.dumps(fit))
+    return fit
+
+
+def _t(values) -> tuple[float, float, float]:
+    from analysis.stats import t_interval
+
+    iv = t_interval(values)
+    return iv.value, iv.lo, iv.hi
+
+
+def _welch(a: list, b: list) -> tuple[float, float, float]:
+    """Difference of means a - b with its 95% Welch interval."""
+    from scipy import stats
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    if a.size == 0 or b.size == 0:
+        return math.nan, math.nan, math.nan
+    diff = float(a.mean() - b.mean())
+    if a.size < 2 or b.size < 2:
+        return diff, math.nan, math.nan
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    se = math.sqrt(va + vb)
+    if se == 0:
+        return diff, diff, diff
+    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    q = float(stats.t.ppf(0.975, df))
+    return diff, diff - q * se, diff + q * se
+
+
+def _max(values) -> float:
+    x = [v for v in values if v is not None and np.isfinite(v)]
+    return max(x) if x else math.nan
+
+
+COLUMNS = [
+    "setting", "adaptive", "dt", "dt_max", "xmax", "emax", "delta_max_over_r", "K",
+    "contact_time", "steps_per_contact", "steps_per_contact_mean", "C_E", "C_I",
+    "short_duration", "short_seeds", "energy_rel_error", "momentum_residual", "encounters",
+    "interacting_fraction", "max_penetration_over_r", "max_penetration_over_delta_max",
+    "steps_per_time", "wall_seconds_per_time", "steps_per_second",
+    "long_duration", "long_window_start", "long_window_end", "long_seeds",
+    "energy_rel_error_long", "delta_p", "delta_p_ci_lo", "delta_p_ci_hi", "delta_p_theory",
+    "r2", "r2_diff", "r2_diff_ci_lo", "r2_diff_ci_hi", "kT", "kT_rel_diff",
+    "energy_ok", "r2_ok", "delta_p_ok",
+]
+
+
+def _group(table, folder: Path):
+    """(setting label, C_E, C_I) -> (setting, [summary per seed], [folder per seed], scene).
+
+    The scene is the setting's own (a C_I = 0 run can be shared by stiffnesses).
+    """
+    groups: dict = {}
+    for setting, case, run_id in table:
+        s = case.scene
+        key = (setting.label, s.effects.gravity.C_E, s.effects.collisions.C_I)
+        entry = groups.setdefault(key, (setting, [], [], s))
+        summary = _summary(folder / run_id)
+        if summary is not None:
+            entry[1].append(summary)
+            entry[2].append(folder / run_id)
+    return groups
+
+
+def short_metrics(summaries: list[dict], scene) -> dict:
+    """Metrics of the short tier over the seeds of one setting and case."""
+    first = summaries[0]
+    r = first["r"]
+    t_c, delta_max = contact_time(scene), stiffness(scene)[1]
+    end = [s.get("end_time", s["duration"]) for s in summaries]
+    steps = [s["steps"] for s in summaries]
+    encounters = sum(s["encounters"] for s in summaries)
+    interacting = sum(s["interacting_encounters"] for s in summaries)
+    pen = _max(s.get("max_penetration") for s in summaries)
+    mean_step = sum(end) / sum(steps)
+    return {
+        "short_duration": first["duration"], "short_seeds": len(summaries),
+        "energy_rel_error": _max(s["energy_rel_error"] for s in summaries),
+        "momentum_residual": _max(s["momentum_residual"] for s in summaries),
+        "encounters": encounters,
+        "interacting_fraction": interacting / encounters if encounters else math.nan,
+        "max_penetration_over_r": pen / r if np.isfinite(pen) else math.nan,
+        "max_penetration_over_delta_max": pen / delta_max if np.isfinite(pen) else math.nan,
+        "steps_per_contact_mean": t_c / mean_step,
+        "steps_per_time": float(np.mean([n / t for n, t in zip(steps, end)])),
+        "wall_seconds_per_time": float(np.mean([s["wall_seconds"] / t
+                                                for s, t in zip(summaries, end)])),
+        "steps_per_second": float(np.mean([s["steps_per_second"] for s in summaries])),
+    }
+
+
+def long_metrics(summaries: list[dict], folders: list[Path]) -> dict:
+    """Metrics of the long tier over the seeds of one setting and case (values per seed too)."""
+    fits = [velocity_fit(f, s) for f, s in zip(folders, summaries)]
+    delta_p = [s["delta_p"] for s in summaries if s.get("delta_p") is not None]
+    dp, lo, hi = _t(delta_p)
+    return {
+        "long_duration": summaries[0]["duration"],
+        "long_window_start": fits[0]["window"][0], "long_window_end": fits[0]["window"][1],
+        "long_seeds": len(summaries),
+        "energy_rel_error_long": _max(s["energy_rel_error"] for s in summaries),
+        "delta_p": dp, "delta_p_ci_lo": lo, "delta_p_ci_hi": hi,
+        "delta_p_theory": summaries[0]["delta_p_theory"],
+        "r2": float(np.nanmean([f["r2"] for f in fits])),
+        "kT": float(np.nanmean([f["kT"] for f in fits])),
+        "_r2_values": [f["r2"] for f in fits], "_delta_p_values": delta_p,
+    }
+
+
+def build_rows(short_table, long_table, out: Path) -> list[dict]:
+    """One row per (setting, C_E, C_I): the short tier's metrics, the long tier's if run."""
+    short = _group(short_table, out / "short")
+    long = _group(long_table, out / "long")
+    rows = []
+    for key, (setting, summaries, _folders, scene) in short.items():
+        if not summaries:
+            continue
+        ad = setting.adaptive
+        t_c = contact_time(scene)
+        row = {"setting": setting.label, "adaptive": ad is not None, "dt": setting.dt,
+               "dt_max": ad[1] if ad else setting.dt, "xmax": ad[2] if ad else math.nan,
+               "emax": ad[3] if ad else math.nan,
+               "delta_max_over_r": setting.delta_max_over_r, "K": stiffness(scene)[0],
+               "contact_time": t_c, "steps_per_contact": t_c / setting.longest_step,
+               "C_E": key[1], "C_I": key[2]}
+        row.update(short_metrics(summaries, scene))
+        if key in long and long[key][1]:
+            row.update(long_metrics(long[key][1], long[key][2]))
+        rows.append(row)
+    _compare(rows)
+    return rows
+
+
+def _compare(rows: list[dict]) -> None:
+    """Differences from the reference of the same case, and the pass/fail per tolerance."""
+    ref = {(r["C_E"], r["C_I"]): r for r in rows if r["setting"] == REFERENCE.label}
+    for row in rows:
+        row["energy_ok"] = bool(
+            row["energy_rel_error"] <= ENERGY_TOLERANCE
+            and not (row.get("energy_rel_error_long", 0.0) > ENERGY_TOLERANCE))
+        base = ref.get((row["C_E"], row["C_I"]))
+        if base is None or "r2" not in row or "r2" not in base:
+            row["r2_ok"] = row["delta_p_ok"] = None
+            continue
+        d, lo, hi = _welch(row["_r2_values"], base["_r2_values"])
+        row.update(r2_diff=d, r2_diff_ci_lo=lo, r2_diff_ci_hi=hi)
+        row["kT_rel_diff"] = row["kT"] / base["kT"] - 1.0 if base["kT"] else math.nan
+        if np.isfinite(lo):
+            row["r2_ok"] = bool(lo <= R2_TOLERANCE and hi >= -R2_TOLERANCE)
+        else:
+            row["r2_ok"] = bool(abs(d) <= R2_TOLERANCE)
+        if row is base:
+            row["delta_p_ok"] = True
+        elif np.isfinite(base["delta_p_ci_lo"]):
+            row["delta_p_ok"] = bool(base["delta_p_ci_lo"] <= row["delta_p"] <=
+                                     base["delta_p_ci_hi"])
+        else:
+            row["delta_p_ok"] = None
+
+
+def per_setting(rows: list[dict]) -> list[dict]:
+    """Each setting over its cases: cost, worst errors, passes; cheapest first."""
+    out = []
+    for label in dict.fromkeys(r["setting"] for r in rows):
+        rs = [r for r in rows if r["setting"] == label]
+        tested = all(r.get("r2_ok") is not None for r in rs)
+        passes = tested and all(r["energy_ok"] and r["r2_ok"] and r["delta_p_ok"] for r in rs)
+        out.append({
+            "setting": label, "adaptive": rs[0]["adaptive"], "dt": rs[0]["dt"],
+            "dt_max": rs[0]["dt_max"], "delta_max_over_r": rs[0]["delta_max_over_r"],
+            "K": rs[0]["K"], "steps_per_contact": rs[0]["steps_per_contact"],
+            "steps_per_time": float(np.mean([r["steps_per_time"] for r in rs])),
+            "wall_seconds_per_time": float(np.mean([r["wall_seconds_per_time"] for r in rs])),
+            "energy_rel_error": _max(r["energy_rel_error"] for r in rs),
+            "energy_rel_error_long": _max(r.get("energy_rel_error_long") for r in rs),
+            "max_abs_r2_diff": _max(abs(r["r2_diff"]) for r in rs if "r2_diff" in r),
+            "max_penetration_over_r": _max(r["max_penetration_over_r"] for r in rs),
+            "energy_ok": all(r["energy_ok"] for r in rs), "long_tested": tested,
+            "passes": passes,
+        })
+    out.sort(key=lambda s: (s["steps_per_time"], s["delta_max_over_r"]))
+    return out
+
+
+def recommend(settings: list[dict]) -> dict | None:
+    """The cheapest setting that passes every tolerance (:func:`per_setting` order)."""
+    for s in settings:
+        if s["passes"]:
+            return s
+    return None
+
+
+def long_settings(plan: Plan, settings: list[Setting], rows: list[dict]) -> list[Setting]:
+    """Settings of the long tier: the reference, the cheapest passing the short energy
+    test, and (contrast) the coarsest dt of each stiffness; all of them in the full study."""
+    if plan.long_all:
+        return list(settings)
+    summary = per_setting(rows)
+    by_label = {s.label: s for s in settings}
+    chosen = [REFERENCE]
+    for s in summary:
+        if len(chosen) > plan.candidates:
+            break
+        if s["energy_ok"] and s["setting"] != REFERENCE.label:
+            chosen.append(by_label[s["setting"]])
+    if plan.contrast:
+        for d in plan.deltas:
+            coarse = Setting(max(plan.dts), d)
+            if coarse not in chosen:
+                chosen.append(coarse)
+    return chosen
+
+
+# ---------------------------------------------------------------------------
+# outputs
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.6g}"
+    return str(v)
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(COLUMNS)
+        for row in rows:
+            writer.writerow([_cell(row.get(c)) for c in COLUMNS])
+
+
+def _fmt(v, spec=".2g") -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    return f"{v:{spec}}"
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """accuracy.csv as a Markdown table, the key columns, one row per setting and case."""
+    head = ["setting", "C_I", "steps/contact", "energy err (short)", "energy err (long)",
+            "momentum res.", "interacting", "max pen./r", "wall s per time", "P_B-P_A",
+            "R^2", "R^2 - ref [95%]", "kT/ref - 1", "pass E/R2/dP"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        r2d = "-"
+        if "r2_diff" in r:
+            r2d = f"{r['r2_diff']:+.4f} [{_fmt(r.get('r2_diff_ci_lo'), '+.4f')}, " \
+                  f"{_fmt(r.get('r2_diff_ci_hi'), '+.4f')}]"
+        dp = "-"
+        if "delta_p" in r:
+            dp = f"{r['delta_p']:.4f} [{_fmt(r['delta_p_ci_lo'], '.4f')}, " \
+                 f"{_fmt(r['delta_p_ci_hi'], '.4f')}]"
+        passes = "/".join(_fmt(r.get(k)) for k in ("energy_ok", "r2_ok", "delta_p_ok"))
+        cells = [r["setting"], f"{r['C_I']:g}", f"{r['steps_per_contact']:.3g}",
+                 _fmt(r["energy_rel_error"]), _fmt(r.get("energy_rel_error_long")),
+                 _fmt(r["momentum_residual"]), _fmt(r["interacting_fraction"], ".3f"),
+                 _fmt(r["max_penetration_over_r"], ".3f"), _fmt(r["wall_seconds_per_time"], ".3g"),
+                 dp, _fmt(r.get("r2"), ".4f"), r2d, _fmt(r.get("kT_rel_diff"), "+.3f"), passes]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path) -> list[Path]:
+    """Energy error and R^2 difference against wall seconds per time unit, PNG and SVG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.3))
+    colors = dict(zip(sorted({s["delta_max_over_r"] for s in settings}),
+                      ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]))
+    for delta, color in colors.items():
+        fixed = sorted((s for s in settings if not s["adaptive"] and
+                        s["delta_max_over_r"] == delta), key=lambda s: s["wall_seconds_per_time"])
+        x = [s["wall_seconds_per_time"] for s in fixed]
+        left.plot(x, [s["energy_rel_error"] for s in fixed], "o-", color=color,
+                  label=f"delta_max/r = {delta:g} (K = {fixed[0]['K']:.3g})" if fixed else None)
+        for s in fixed:
+            left.annotate(f"{s['dt']:g}", (s["wall_seconds_per_time"], s["energy_rel_error"]),
+                          fontsize=6, xytext=(3, 3), textcoords="offset points")
+        for s in settings:
+            if s["adaptive"] and s["delta_max_over_r"] == delta:
+                left.plot(s["wall_seconds_per_time"], s["energy_rel_error"], "*", ms=11,
+                          color=color, mec="k", mew=0.5)
+                left.annotate(s["setting"].split("_")[0], (s["wall_seconds_per_time"],
+                              s["energy_rel_error"]), fontsize=6, xytext=(4, -8),
+                              textcoords="offset points")
+        tested = [s for s in settings if s["delta_max_over_r"] == delta and
+                  np.isfinite(s["max_abs_r2_diff"])]
+        for s in tested:
+            right.plot(s["wall_seconds_per_time"], s["max_abs_r2_diff"],
+                       "*" if s["adaptive"] else "o", color=color, ms=10 if s["adaptive"] else 6,
+                       mec="k" if s["adaptive"] else color, mew=0.5)
+            right.annotate(f"{s['dt']:g}" if not s["adaptive"] else s["setting"].split("_")[0],
+                           (s["wall_seconds_per_time"], s["max_abs_r2_diff"]), fontsize=6,
+                           xytext=(3, 3), textcoords="offset points")
+    left.plot([], [], "*", color="gray", mec="k", ms=11, label="adaptive (fix dt/reset)")
+    left.axhline(ENERGY_TOLERANCE, color="k", ls="--", lw=0.8, label="tolerance 1e-4")
+    right.axhline(R2_TOLERANCE, color="k", ls="--", lw=0.8, label="tolerance 0.002")
+    if chosen is not None:
+        left.plot(chosen["wall_seconds_per_time"], chosen["energy_rel_error"], "o", ms=16,
+                  mfc="none", mec="k", mew=1.5, label=f"chosen: {chosen['setting']}")
+        if np.isfinite(chosen["max_abs_r2_diff"]):
+            right.plot(chosen["wall_seconds_per_time"], chosen["max_abs_r2_diff"], "o", ms=16,
+                       mfc="none", mec="k", mew=1.5)
+    left.set(xscale="log", yscale="log", xlabel="wall seconds per simulated time unit (one case)",
+             ylabel="max relative energy error (short runs)",
+             title="energy error against cost (labels: dt)")
+    right.set(xscale="log", yscale="symlog", xlabel="wall seconds per simulated time unit",
+              ylabel="max |R^2 - R^2_ref| over cases (long runs)",
+              title="velocity distribution against cost")
+    right.set_yscale("symlog", linthresh=1e-3)
+    left.legend(fontsize=6.5)
+    right.legend(fontsize=6.5)
+    fig.tight_layout()
+    paths = [out / "accuracy.png", out / "accuracy.svg"]
+    fig.savefig(paths[0], dpi=130)
+    fig.savefig(paths[1])
+    plt.close(fig)
+    return paths
+
+
+def _json_safe(obj):
+    if isinstance(obj, float):
+        return None if not math.isfinite(obj) else obj
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items() if not str(k).startswith("_")}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+# ---------------------------------------------------------------------------
+# the study
+
+
+@dataclass
+class Study:
+    """A study's plan, its cases, and (after :meth:`run`) its results.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per setting and case (the columns of accuracy.csv, :data:`COLUMNS`).
+    settings : list of dict
+        One per setting (:func:`per_setting`), cheapest first.
+    chosen : dict or None
+        The recommendation (:func:`recommend`).
+    """
+
+    plan: Plan
+    scene_file: SceneFile
+    out: Path
+    jobs: int
+    bars: bool | None = None
+    rows: list = field(default_factory=list)
+    settings: list = field(default_factory=list)
+    chosen: dict | None = None
+    ran: dict = field(default_factory=dict)
+
+    def all_settings(self) -> list[Setting]:
+        scene = cases_for(self.scene_file, REFERENCE, self.plan.short)[0].scene
+        return settings_of(self.plan, scene)
+
+    def _run(self, tier: Tier, settings: list[Setting], say) -> list:
+        from .execute import run_cases
+
+        to_run, table = tier_cases(self.scene_file, settings, tier)
+        start = time.perf_counter()
+        report = run_cases(to_run, self.out / tier.name, jobs=self.jobs, bars=self.bars, log=say)
+        self.ran[tier.name] = {
+            "duration": tier.duration, "seeds": list(tier.seeds),
+            "wall_interval": tier.wall_interval, "dump_interval": tier.dump_interval,
+            "window": [0.5 * tier.duration, tier.duration] if tier.dump_interval else None,
+            "settings": [s.label for s in settings], "cases": len(to_run),
+            "cached": len(report.cached), "completed": len(report.completed),
+            "failed": report.failed, "wall_seconds": time.perf_counter() - start,
+            "steps": sum(round(estimate_steps(c)) for c in to_run)}
+        if report.interrupted:
+            raise KeyboardInterrupt
+        return table
+
+    def run(self, say=print) -> None:
+        settings = self.all_settings()
+        short_table = self._run(self.plan.short, settings, say)
+        rows = build_rows(short_table, [], self.out)
+        chosen = long_settings(self.plan, settings, rows)
+        long_table = self._run(self.plan.long, chosen, say)
+        self.rows = build_rows(short_table, long_table, self.out)
+        self.settings = per_setting(self.rows)
+        self.chosen = recommend(self.settings)
+
+    def write(self) -> list[Path]:
+        out = self.out
+        write_csv(self.rows, out / "accuracy.csv")
+        (out / "accuracy.md").write_text(markdown_table(self.rows))
+        paths = plot(self.rows, self.settings, self.chosen, out)
+        data = {"plan": dataclasses.asdict(self.plan), "adaptive_variants": ADAPTIVE_VARIANTS,
+                "tolerances": {"energy_rel_error": ENERGY_TOLERANCE, "r2_diff": R2_TOLERANCE,
+                               "delta_p": "inside the reference's 95% seed interval"},
+                "ran": self.ran, "settings": self.settings, "chosen": self.chosen,
+                "rows": self.rows}
+        (out / "accuracy.json").write_text(json.dumps(_json_safe(data), indent=1) + "\n")
+        return [out / "accuracy.csv", out / "accuracy.md", out / "accuracy.json", *paths]
+
+    def report(self) -> str:
+        lines = [f"{'setting':22s} {'steps/time':>10s} {'wall s/time':>11s} {'E short':>8s} "
+                 f"{'E long':>8s} {'|dR2|':>7s} {'pen/r':>6s} {'steps/c':>7s}  pass"]
+        for s in self.settings:
+            lines.append(
+                f"{s['setting']:22s} {s['steps_per_time']:10.4g} "
+                f"{s['wall_seconds_per_time']:11.3g} {_fmt(s['energy_rel_error']):>8s} "
+                f"{_fmt(s['energy_rel_error_long']):>8s} {_fmt(s['max_abs_r2_diff'], '.4f'):>7s} "
+                f"{_fmt(s['max_penetration_over_r'], '.3f'):>6s} {s['steps_per_contact']:7.3g}  "
+                + ("yes" if s["passes"] else "no" if s["long_tested"] else
+                   "no (energy)" if not s["energy_ok"] else "not long-tested"))
+        if self.chosen is None:
+            lines.append("no setting passes every tolerance")
+        else:
+            c = self.chosen
+            ref = next(s for s in self.settings if s["setting"] == REFERENCE.label)
+            lines.append(
+                f"recommended: {c['setting']} (dt = {c['dt']:g}, delta_max/r = "
+                f"{c['delta_max_over_r']:g}, K = {c['K']:.4g}, {c['steps_per_contact']:.3g} "
+                f"steps per contact): {ref['steps_per_time'] / c['steps_per_time']:.3g}x fewer "
+                f"steps per time unit than the reference")
+        return "\n".join(lines)
+
+
+def plan_text(plan: Plan, scene_file: SceneFile) -> str:
+    """What the plan runs: tiers, settings, cases and steps."""
+    study = Study(plan, scene_file, Path("."), 1)
+    settings = study.all_settings()
+    to_run, _ = tier_cases(scene_file, settings, plan.short)
+    steps = sum(estimate_steps(c) for c in to_run)
+    ids = sorted({(c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
+                  for c in to_run})
+    ids = [f"(C_E {ce:g}, C_I {ci:g})" for ce, ci in ids]
+    lines = [f"accuracy study ({plan.mode}): {len(settings)} settings "
+             f"({len(plan.dts)} dt x {len(plan.deltas)} stiffness + "
+             f"{len(plan.adaptive) * len(plan.deltas)} adaptive), cases {', '.join(ids)}",
+             f"  short tier: {plan.short.duration:g} time units, seeds "
+             f"{list(plan.short.seeds)}, {len(to_run)} runs, {steps:.3g} steps",
+             f"  long tier: {plan.long.duration:g} time units (window "
+             f"{plan.long.duration / 2:g}-{plan.long.duration:g}), seeds {list(plan.long.seeds)}, "
+             + ("every setting" if plan.long_all else
+                f"the reference, the {plan.candidates} cheapest passing the energy test"
+                + (", the coarsest dt of each stiffness" if plan.contrast else ""))]
+    return "\n".join(lines)
+
+
+def main(args) -> int:
+    """The ``accuracy`` subcommand (arguments parsed by :mod:`workflow.cli`)."""
+    mode = "quick" if args.quick else "full" if args.full else "default"
+    plan = PLANS[mode]
+    scene_file = _scene_file(args.scene, parse_sets(args.sets))
+    if args.jobs is not None and args.jobs < 1:
+        raise SceneError(f"--jobs {args.jobs}: allowed >= 1")
+    jobs = args.jobs or os.cpu_count() or 1
+    # every case must be valid before anything runs
+    study = Study(plan, scene_file, args.out, jobs, bars=False if args.no_bars else None)
+    for tier in (plan.short, plan.long):
+        tier_cases(scene_file, study.all_settings(), tier)
+    print(plan_text(plan, scene_file))
+    if args.plan:
+        return 0
+    start = time.perf_counter()
+    study.run(say=lambda text: print(text, file=sys.stderr, flush=True))
+    paths = study.write()
+    print(study.report())
+    print(f"study wall time {time.perf_counter() - start:.0f} s; wrote "
+          + ", ".join(str(p) for p in paths))
+    failed = [c for t in study.ran.values() for c in t["failed"]]
+    if failed:
+        print("failed: " + ", ".join(failed), file=sys.stderr)
+        return 1
+    return 0
