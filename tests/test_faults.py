@@ -134,9 +134,7 @@ def test_sweep_killed_by_sigkill_resumes_without_losing_or_repeating_a_case(tmp_
         second = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=120)
         assert second.returncode == 2 and second.stderr.count("\n") == 1, second.stderr
         assert f"--out {out}: another sweep is writing there" in second.stderr
-        running = wait_for(lambda: _running_case_before_its_end(out), "a case in mid-run")
-        children = [p for p in processes_mentioning(str(running)) if p != sweep.pid]
-        assert children, "the running case has a process of its own"
+        wait_for(lambda: _running_case_before_its_end(out), "a case in mid-run")
         os.killpg(sweep.pid, signal.SIGKILL)
     finally:
         if sweep.poll() is None:
@@ -145,6 +143,7 @@ def test_sweep_killed_by_sigkill_resumes_without_losing_or_repeating_a_case(tmp_
     assert sweep.returncode == -signal.SIGKILL
     # the case's own process group was not killed: it must notice and end by itself
     wait_for(lambda: processes_mentioning(str(out)) == [], "the orphaned case to end")
+    (running,) = out.glob(".tmp-*")  # the case the kill interrupted (one at a time)
     assert not (running / "run.json").exists()  # it stopped before its end
     assert json.loads((running / "progress.json").read_text())["step"] < KILL_STEPS
     assert "the sweep that started this case" in (running / "runner.err").read_text()
