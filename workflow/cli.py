@@ -3,6 +3,7 @@
 ::
 
     python -m workflow run SCENE [--preset P] [--out DIR] [--jobs N] [--ranks K] [--set key=value ...]
+                               [--executor local|dask] [--scheduler ADDRESS]
     python -m workflow render SCENE [--preset P] [--set key=value ...] [--dir DIR]
     python -m workflow list SCENE [--preset P] [--set key=value ...]
     python -m workflow schema
@@ -48,6 +49,12 @@ def _parser() -> argparse.ArgumentParser:
                      help="cases at a time (default: cores / ranks)")
     run.add_argument("--ranks", type=int, default=1, help="MPI ranks per case (1)")
     run.add_argument("--no-bars", action="store_true", help="one line per case, no bars")
+    run.add_argument("--executor", choices=["local", "dask"], default="local",
+                     help="local: child processes of this one (default); dask: one "
+                     "dask.distributed task per case (doc/scaling.md)")
+    run.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="with --executor dask: tcp://host:port of a running dask scheduler, "
+                     "or its scheduler file (.json); default: a LocalCluster of --jobs workers")
 
     render = sub.add_parser("render", help="print the LAMMPS input of one case")
     scene_args(render)
@@ -133,14 +140,26 @@ def cmd_run(args) -> int:
         raise SceneError(f"--ranks {args.ranks}: allowed >= 1")
     if args.jobs is not None and args.jobs < 1:
         raise SceneError(f"--jobs {args.jobs}: allowed >= 1")
+    if args.scheduler is not None and args.executor != "dask":
+        raise SceneError(f"--scheduler {args.scheduler}: needs --executor dask")
+    if args.scheduler is not None and args.jobs is not None:
+        raise SceneError(f"--jobs {args.jobs} with --scheduler: the cluster's workers decide "
+                         "how many cases run at a time; allowed --jobs without --scheduler")
     jobs = args.jobs or max(1, (os.cpu_count() or 1) // args.ranks)
     _, cases = _cases(args)
-    from .execute import run_cases
 
     # a plain kill stops the children too, as Ctrl-C does
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    report = run_cases(cases, args.out, jobs=jobs, ranks=args.ranks,
-                       bars=False if args.no_bars else None, log=None)
+    if args.executor == "dask":
+        from .dask_executor import run_cases_dask
+
+        report = run_cases_dask(cases, args.out, ranks=args.ranks, scheduler=args.scheduler,
+                                workers=jobs, bars=False if args.no_bars else None, log=None)
+    else:
+        from .execute import run_cases
+
+        report = run_cases(cases, args.out, jobs=jobs, ranks=args.ranks,
+                           bars=False if args.no_bars else None, log=None)
     done = len(report.completed) + len(report.cached)
     print(f"{done} of {len(cases)} cases completed ({len(report.cached)} cached, "
           f"{len(report.completed)} run), {len(report.failed)} failed"

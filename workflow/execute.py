@@ -324,18 +324,23 @@ def _run_cases(cases: list[Case], out: Path, jobs: int, ranks: int, bars: bool |
             "run the same command again to compute only the missing cases")
     finally:
         sweep_bar.close()
-        try:
-            results.write_summary_csv(out)
-        except OSError as exc:
-            # a stale table would disagree with the case folders: none is better
-            for name in ("summary.csv.tmp", "summary.csv"):
-                with contextlib.suppress(OSError):
-                    (out / name).unlink()
-            report.summary_error = (f"cannot write {out / 'summary.csv'} "
-                                    f"({exc.strerror or exc}); the case folders hold the "
-                                    "results: run the same command again to rebuild it")
-            say(f"ERROR: {report.summary_error}")
+        write_summary(out, report, say)
     return report
+
+
+def write_summary(out: Path, report: Report, say) -> None:
+    """Rebuild ``out/summary.csv``; if it cannot be written, none stays and the report says so."""
+    try:
+        results.write_summary_csv(out)
+    except OSError as exc:
+        # a stale table would disagree with the case folders: none is better
+        for name in ("summary.csv.tmp", "summary.csv"):
+            with contextlib.suppress(OSError):
+                (out / name).unlink()
+        report.summary_error = (f"cannot write {out / 'summary.csv'} "
+                                f"({exc.strerror or exc}); the case folders hold the "
+                                "results: run the same command again to rebuild it")
+        say(f"ERROR: {report.summary_error}")
 
 
 def _update_bar(job: _Running) -> None:
@@ -354,31 +359,47 @@ def _update_bar(job: _Running) -> None:
 
 
 def _conclude(out: Path, job: _Running, report: Report, say) -> None:
-    """Write the case's summary.json (completed or failed) and move it into place."""
-    rendered, folder = job.rendered, job.folder
+    """Conclude a finished child of the local executor and report it."""
+    summary, message = conclude_case(out, job.rendered, job.folder, job.proc.returncode,
+                                     job.stderr_path)
+    outcome = report.failed if summary["status"] == "failed" else report.completed
+    outcome.append(job.rendered.case.case_id)
+    say(message)
+
+
+def conclude_case(out: Path, rendered: Rendered, folder: Path, returncode: int,
+                  stderr_path: Path) -> tuple[dict, str]:
+    """Write a finished case's summary.json (completed or failed) and move it into place.
+
+    Shared by the local and the Dask executor (:mod:`workflow.dask_executor`),
+    so that both leave the same case folder and say the same line about it.
+
+    Returns
+    -------
+    (dict, str)
+        The summary written, and the line(s) to report (``done ...`` or
+        ``FAILED ...`` with the log tail).
+    """
     case_id = rendered.case.case_id
-    rc = job.proc.returncode
     summary = None
     error = None
-    if rc == 0:
+    if returncode == 0:
         try:
             run_info = json.loads((folder / "run.json").read_text())
             summary = results.summarize(folder, rendered, run_info)
         except (OSError, ValueError, KeyError) as err:
             error = f"post-processing failed: {err}"
     else:
-        error = _error_line(job.stderr_path, rc)
+        error = _error_line(stderr_path, returncode)
     if summary is None:
         tail = results.log_tail(folder)
         summary = results.failed_summary(rendered.case, rendered, error, tail)
-        report.failed.append(case_id)
-        say(f"FAILED {case_id}: {error}\n  last lines of {out / case_id / 'log.lammps'}:\n"
-            + "\n".join("    " + ln for ln in tail.splitlines()[-10:]))
+        message = (f"FAILED {case_id}: {error}\n  last lines of {out / case_id / 'log.lammps'}:\n"
+                   + "\n".join("    " + ln for ln in tail.splitlines()[-10:]))
     else:
-        report.completed.append(case_id)
-        say(f"done {case_id}: {rendered.derived.steps} steps in {summary['wall_seconds']:.1f} s "
-            f"({summary['steps_per_second']:.3g} steps/s), momentum residual "
-            f"{summary['momentum_residual']:.1e}")
+        message = (f"done {case_id}: {rendered.derived.steps} steps in "
+                   f"{summary['wall_seconds']:.1f} s ({summary['steps_per_second']:.3g} steps/s), "
+                   f"momentum residual {summary['momentum_residual']:.1e}")
     try:
         for name in ("progress.json", "run.json", "runner.err"):
             path = folder / name
@@ -389,12 +410,11 @@ def _conclude(out: Path, job: _Running, report: Report, say) -> None:
         _finalize(out, folder, case_id)
     except OSError as exc:  # a full disk: no half-written folder may stand as a result
         shutil.rmtree(folder, ignore_errors=True)
-        if case_id in report.completed:
-            report.completed.remove(case_id)
-        if case_id not in report.failed:
-            report.failed.append(case_id)
-        say(f"FAILED {case_id}: cannot write its results in {out} ({exc.strerror or exc}); "
-            "nothing of it was kept")
+        error = (f"cannot write its results in {out} ({exc.strerror or exc}); nothing of it "
+                 "was kept")
+        summary = results.failed_summary(rendered.case, rendered, error, "")
+        message = f"FAILED {case_id}: {error}"
+    return summary, message
 
 
 def _unstarted(out: Path, rendered: Rendered, folder: Path, exc: OSError, report: Report,

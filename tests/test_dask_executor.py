@@ -1,0 +1,261 @@
+"""The Dask executor on a real dask.distributed LocalCluster: the local executor's results.
+
+A ``LocalCluster(n_workers=2, threads_per_worker=1, processes=True)`` on
+127.0.0.1 is started in this process; ``python -m workflow run ... --executor
+dask --scheduler ADDRESS`` runs the two smoke cases of tests/golden/two_cases.toml
+(5000 steps each, the real LAMMPS and plugin) as tasks on its workers. The
+tests check that the case folders, walls.csv and summary.csv are those of the
+local executor, that the tasks ran on the cluster's workers, that a second run
+is cached (no task submitted), that a lost case is rerun alone, that a failed
+case is reported as the local executor reports it, that an interrupted sweep
+leaves no case behind and resumes, that a client killed outright (kill -9)
+takes its running case with it, and that bad executor options are one line
+with exit status 2.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.lammps
+
+REPO = Path(__file__).resolve().parent.parent
+SCENE = REPO / "tests" / "golden" / "two_cases.toml"
+CASES = ["CE0.05_CI0.5_seed1", "CE0.05_CI0_seed1"]
+# what differs from run to run: the cost of the run
+TIMING = {"wall_seconds", "steps_per_second"}
+
+
+def workflow(*args, timeout=240, env=None):
+    return subprocess.run([sys.executable, "-m", "workflow", *map(str, args)], cwd=REPO,
+                          capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def smoke(out: Path, *extra, **kw):
+    return workflow("run", SCENE, "--preset", "smoke", "--out", out, "--no-bars", *extra, **kw)
+
+
+def summary(out: Path, case_id: str) -> dict:
+    return json.loads((out / case_id / "summary.json").read_text())
+
+
+def summary_rows(out: Path) -> list[dict]:
+    with (out / "summary.csv").open(newline="") as fh:
+        return [{k: v for k, v in row.items() if k not in TIMING} for row in csv.DictReader(fh)]
+
+
+def case_tasks(cluster) -> int:
+    """Case tasks the scheduler has seen go to memory (finished) so far."""
+    return sum(tp.state_counts.get("memory", 0)
+               for name, tp in cluster.scheduler.task_prefixes.items()
+               if name.startswith("rarefied-case"))
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def both(cluster, tmp_path_factory):
+    where = tmp_path_factory.mktemp("executors")
+    local = smoke(where / "local", "--jobs", "2")
+    assert local.returncode == 0, local.stdout + local.stderr
+    before = case_tasks(cluster)
+    dask = smoke(where / "dask", "--executor", "dask", "--scheduler", cluster.scheduler_address)
+    assert dask.returncode == 0, dask.stdout + dask.stderr
+    assert case_tasks(cluster) - before == 2
+    return where / "local", where / "dask", dask
+
+
+def test_dask_cases_give_the_local_executors_results(both, cluster):
+    local, out, result = both
+    assert "2 of 2 cases completed (0 cached, 2 run), 0 failed" in result.stdout
+    assert sorted(p.name for p in out.iterdir()) == sorted(CASES + ["summary.csv"])
+    for case_id in CASES:
+        a, b = summary(local, case_id), summary(out, case_id)
+        assert a["status"] == b["status"] == "completed"
+        assert b["steps"] == 5000 and min(b["hits"].values()) > 0
+        assert {k: v for k, v in a.items() if k not in TIMING} == \
+            {k: v for k, v in b.items() if k not in TIMING}
+        for name in ("in.lammps", "data.lammps", "walls.csv", "walls_raw.csv",
+                     "dump.lammpstrj"):
+            assert (local / case_id / name).read_bytes() == (out / case_id / name).read_bytes()
+    assert summary(out, "CE0.05_CI0.5_seed1")["encounters"] > 100
+    assert summary_rows(local) == summary_rows(out) and len(summary_rows(out)) == 2
+    # each case ran in a worker process of this cluster ("done ... [worker host:pid]")
+    pids = {str(w.pid) for w in cluster.scheduler.workers.values()}
+    for case_id in CASES:
+        line = next(ln for ln in result.stderr.splitlines() if ln.startswith(f"done {case_id}:"))
+        host, _, pid = line.rsplit("[worker ", 1)[1].rstrip("]").rpartition(":")
+        assert host == socket.gethostname() and pid in pids
+    assert not list(out.glob(".*"))  # no temporary folder, no session marker left
+
+
+def test_second_dask_run_is_cached_and_a_lost_case_is_rerun_alone(both, cluster, tmp_path):
+    out = tmp_path / "OUT"
+    shutil.copytree(both[1], out)
+    stamps = {p: p.stat().st_mtime_ns for p in out.glob("*/*")}
+    tasks = case_tasks(cluster)
+    again = smoke(out, "--executor", "dask", "--scheduler", cluster.scheduler_address)
+    assert again.returncode == 0, again.stderr
+    assert "2 of 2 cases completed (2 cached, 0 run)" in again.stdout
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*/*")} == stamps
+    assert case_tasks(cluster) == tasks
+
+    # a sweep killed during a case leaves only its temporary folder, never a result
+    shutil.rmtree(out / "CE0.05_CI0.5_seed1")
+    stale = out / ".tmp-CE0.05_CI0.5_seed1"
+    stale.mkdir()
+    (stale / "walls_raw.csv").write_text("step,time\n0,0\n")
+    resumed = smoke(out, "--executor", "dask", "--scheduler", cluster.scheduler_address)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "2 of 2 cases completed (1 cached, 1 run)" in resumed.stdout
+    assert case_tasks(cluster) == tasks + 1
+    assert not stale.exists()
+    kept = [p for p in stamps if p.parent.name == "CE0.05_CI0_seed1"]
+    assert all(p.stat().st_mtime_ns == stamps[p] for p in kept)
+    assert summary(out, "CE0.05_CI0.5_seed1") == {**summary(both[0], "CE0.05_CI0.5_seed1"),
+                                                 **{k: summary(out, "CE0.05_CI0.5_seed1")[k]
+                                                    for k in TIMING}}
+
+
+def test_failed_case_is_reported_as_by_the_local_executor(cluster, tmp_path):
+    # v0 = 1e6: atoms cross the box in one step and LAMMPS stops with "Lost atoms"
+    sets = ["--set", "C_I=0", "--set", "particles.v0=1,1e6"]
+    local = smoke(tmp_path / "local", *sets)
+    dask = smoke(tmp_path / "dask", *sets, "--executor", "dask", "--scheduler",
+                 cluster.scheduler_address)
+    failed_id = "CE0.05_CI0_seed1_v01e+06"
+    for result, out in ((local, tmp_path / "local"), (dask, tmp_path / "dask")):
+        assert result.returncode == 1
+        assert "1 of 2 cases completed (0 cached, 1 run), 1 failed" in result.stdout
+        assert f"FAILED {failed_id}: ERROR: Lost atoms" in result.stderr
+        assert f"failed: {failed_id}" in result.stderr
+        assert [r["status"] for r in summary_rows(out)] == ["completed", "failed"]
+    a, b = summary(tmp_path / "local", failed_id), summary(tmp_path / "dask", failed_id)
+    assert b["status"] == "failed" and "Lost atoms" in b["error"]
+    assert "ERROR: Lost atoms" in b["log_tail"]
+    assert {k: v for k, v in a.items() if k != "log_tail"} == \
+        {k: v for k, v in b.items() if k != "log_tail"}
+    assert a["log_tail"].splitlines()[-1] == b["log_tail"].splitlines()[-1]
+    assert summary(tmp_path / "dask", "CE0.05_CI0_seed1_v01")["status"] == "completed"
+
+
+def _processes_mentioning(text: str) -> list[int]:
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                if text.encode() in (proc / "cmdline").read_bytes():
+                    pids.append(int(proc.name))
+            except OSError:
+                pass
+    return pids
+
+
+def test_interrupted_dask_sweep_stops_its_case_and_the_rerun_computes_only_it(cluster,
+                                                                                 tmp_path):
+    out = tmp_path / "OUT"
+    args = [sys.executable, "-m", "workflow", "run", str(SCENE), "--preset", "smoke", "--out",
+            str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=0.5,20",
+            "--executor", "dask", "--scheduler", cluster.scheduler_address]
+    parent = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+    long_tmp = out / ".tmp-CE0.05_CI0_seed1_T20"
+    deadline = time.monotonic() + 120
+    while not (long_tmp / "progress.json").exists():
+        assert parent.poll() is None, parent.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.02)
+    parent.send_signal(signal.SIGINT)  # what Ctrl-C sends
+    stdout, stderr = parent.communicate(timeout=60)
+    assert parent.returncode == 130, stdout + stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    assert not (out / "CE0.05_CI0_seed1_T20").exists() and not long_tmp.exists()
+    # the worker stopped the case's child: no process runs in its folder
+    assert _processes_mentioning(str(long_tmp)) == []
+    short = out / "CE0.05_CI0_seed1_T0.5" / "summary.json"
+    stamp = short.stat().st_mtime_ns if short.exists() else None
+
+    rerun = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=240)
+    assert rerun.returncode == 0, rerun.stderr
+    assert summary(out, "CE0.05_CI0_seed1_T20")["steps"] == 200_000
+    if stamp is not None:  # the short case had finished before the interrupt: kept
+        assert "2 of 2 cases completed (1 cached, 1 run)" in rerun.stdout
+        assert short.stat().st_mtime_ns == stamp
+
+
+def test_client_killed_outright_takes_its_running_case_with_it(cluster, tmp_path):
+    out = tmp_path / "OUT"
+    args = [sys.executable, "-m", "workflow", "run", str(SCENE), "--preset", "smoke", "--out",
+            str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=20",
+            "--executor", "dask", "--scheduler", cluster.scheduler_address]
+    client = subprocess.Popen(args, cwd=REPO, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    tmp = out / ".tmp-CE0.05_CI0_seed1"
+    deadline = time.monotonic() + 120
+    while not (tmp / "progress.json").exists():
+        assert client.poll() is None and time.monotonic() < deadline
+        time.sleep(0.02)
+    assert _processes_mentioning(str(tmp))  # the case's child runs on the worker
+    client.kill()  # kill -9: no chance to stop anything itself
+    client.wait()
+    # the scheduler cancels the lost client's task; the worker stops the child
+    deadline = time.monotonic() + 30
+    while _processes_mentioning(str(tmp)):
+        assert time.monotonic() < deadline, "the case ran on after its client was killed"
+        time.sleep(0.1)
+    assert not tmp.exists() and not (out / "CE0.05_CI0_seed1").exists()
+
+
+def test_dask_without_scheduler_starts_a_local_cluster(tmp_path):
+    out = tmp_path / "OUT"
+    result = smoke(out, "--set", "C_I=0", "--executor", "dask", "--jobs", "1")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "on a local dask cluster of 1 workers" in result.stderr
+    assert "1 of 1 cases completed (0 cached, 1 run), 0 failed" in result.stdout
+    data = summary(out, "CE0.05_CI0_seed1")
+    assert data["status"] == "completed" and data["momentum_residual"] <= 1e-9
+    assert min(data["hits"].values()) > 0
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("extra, expected", [
+    (["--scheduler", "tcp://127.0.0.1:8786"], "--scheduler tcp://127.0.0.1:8786: needs "
+     "--executor dask"),
+    (["--executor", "dask", "--scheduler", "tcp://127.0.0.1:8786", "--jobs", "2"],
+     "--jobs 2 with --scheduler: the cluster's workers decide"),
+    (["--executor", "spark"], "argument --executor: invalid choice: 'spark'"),
+    (["--executor", "dask", "--scheduler", "nowhere/scheduler.json"],
+     "--scheduler nowhere/scheduler.json: no such scheduler file"),
+    (["--executor", "dask", "--scheduler", "PORT"], "cannot connect"),
+])
+def test_bad_executor_options_are_one_line_exit_2(tmp_path, extra, expected):
+    extra = [f"tcp://127.0.0.1:{_free_port()}" if e == "PORT" else e for e in extra]
+    out = tmp_path / "OUT"
+    env = dict(__import__("os").environ, DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="1s")
+    result = smoke(out, *extra, env=env, timeout=60)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.count("\n") == 1 and result.stderr.startswith("error: ")
+    assert expected in result.stderr and "Traceback" not in result.stderr
+    assert not out.exists()
