@@ -5,7 +5,8 @@ A ``LocalCluster(n_workers=2, threads_per_worker=1, processes=True)`` on
 dask --scheduler ADDRESS`` runs the two smoke cases of tests/golden/two_cases.toml
 (5000 steps each, the real LAMMPS and plugin) as tasks on its workers. The
 tests check that the case folders, walls.csv and summary.csv are those of the
-local executor, that the tasks ran on the cluster's workers, that a second run
+local executor, that the tasks ran on the cluster's workers (one of them on 2
+MPI ranks), that a second run
 is cached (no task submitted), that a lost case is rerun alone, that a failed
 case is reported as the local executor reports it, that an interrupted sweep
 leaves no case behind and resumes, that a client killed outright (kill -9)
@@ -132,6 +133,23 @@ def test_second_dask_run_is_cached_and_a_lost_case_is_rerun_alone(both, cluster,
     assert summary(out, "CE0.05_CI0.5_seed1") == {**summary(both[0], "CE0.05_CI0.5_seed1"),
                                                  **{k: summary(out, "CE0.05_CI0.5_seed1")[k]
                                                     for k in TIMING}}
+
+
+@pytest.mark.mpi
+def test_a_task_runs_its_case_on_two_mpi_ranks(both, cluster, tmp_path):
+    out = tmp_path / "OUT"
+    result = smoke(out, "--set", "C_I=0.5", "--ranks", "2", "--executor", "dask",
+                   "--scheduler", cluster.scheduler_address)
+    assert result.returncode == 0, result.stdout + result.stderr
+    case_id = "CE0.05_CI0.5_seed1"
+    assert "2 by 1 by 1 MPI processor grid" in (out / case_id / "log.lammps").read_text()
+    two, one = summary(out, case_id), summary(both[0], case_id)
+    assert two["ranks"] == 2 and one["ranks"] == 1
+    assert two["code_version"] == one["code_version"]
+    assert two["momentum_residual"] <= 1e-9
+    assert two["encounters"] == one["encounters"] > 100
+    assert two["interacting_encounters"] == one["interacting_encounters"]
+    assert two["hits"] == one["hits"]
 
 
 def test_failed_case_is_reported_as_by_the_local_executor(cluster, tmp_path):
