@@ -221,7 +221,7 @@ def test_interrupted_dask_sweep_stops_its_case_and_the_rerun_computes_only_it(cl
 def test_client_killed_outright_takes_its_running_case_with_it(cluster, tmp_path):
     out = tmp_path / "OUT"
     args = [sys.executable, "-m", "workflow", "run", str(SCENE), "--preset", "smoke", "--out",
-            str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=20",
+            str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=50",
             "--executor", "dask", "--scheduler", cluster.scheduler_address]
     client = subprocess.Popen(args, cwd=REPO, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
@@ -233,12 +233,13 @@ def test_client_killed_outright_takes_its_running_case_with_it(cluster, tmp_path
     assert _processes_mentioning(str(tmp))  # the case's child runs on the worker
     client.kill()  # kill -9: no chance to stop anything itself
     client.wait()
-    # the scheduler cancels the lost client's task; the worker stops the child
+    # the scheduler cancels the lost client's task; the worker stops the child and
+    # removes its folder (50 time units would take seconds more)
     deadline = time.monotonic() + 30
-    while _processes_mentioning(str(tmp)):
+    while _processes_mentioning(str(tmp)) or tmp.exists():
         assert time.monotonic() < deadline, "the case ran on after its client was killed"
         time.sleep(0.1)
-    assert not tmp.exists() and not (out / "CE0.05_CI0_seed1").exists()
+    assert not (out / "CE0.05_CI0_seed1").exists()
 
 
 def test_dask_without_scheduler_starts_a_local_cluster(tmp_path):
