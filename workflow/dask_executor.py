@@ -414,9 +414,12 @@ def _update_bar(case_bars: dict, out: Path, rendered: Rendered) -> None:
         return
     bar = case_bars.get(case_id)
     if bar is None:
+        taken = {b.slot for b in case_bars.values()}
+        slot = next(p for p in range(1, len(case_bars) + 2) if p not in taken)
         bar = case_bars[case_id] = tqdm(total=rendered.derived.steps, desc=case_id, unit="step",
-                                        unit_scale=True, position=len(case_bars) + 1,
-                                        leave=False, file=sys.stderr, dynamic_ncols=True)
+                                        unit_scale=True, position=slot, leave=False,
+                                        file=sys.stderr, dynamic_ncols=True)
+        bar.slot = slot
     step = int(progress["step"])
     if step > bar.n:
         duration = rendered.case.scene.run.duration
