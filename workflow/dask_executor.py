@@ -211,7 +211,7 @@ def connect(scheduler: str | None, workers: int):
                 client = Client(scheduler, timeout=timeout)
     except ExecutorError:
         raise
-    except (OSError, TimeoutError, ValueError) as err:
+    except Exception as err:  # noqa: BLE001 (dask raises many kinds for a bad address)
         if cluster is not None:
             cluster.close()
         what = "a local dask cluster" if scheduler is None else f"--scheduler {scheduler}"
