@@ -307,11 +307,15 @@ def _summary(folder: Path) -> dict | None:
 
 
 def velocity_fit(folder: Path, summary: dict) -> dict:
-    """R^2 and kT of the Maxwell-Boltzmann fit of v_x over the second half (cached)."""
+    """R^2 and kT of the Maxwell-Boltzmann fit of v_x over the second half (cached).
+
+    ``kT_moment`` is m <v_x^2> over the same samples: the kinetic temperature,
+    far less noisy than the fitted kT.
+    """
     cache = folder / "accuracy_fit.json"
     try:
         cached = json.loads(cache.read_text())
-        if cached.get("code_version") == summary["code_version"]:
+        if cached.get("code_version") == summary["code_version"] and "kT_moment" in cached:
             return cached
     except (OSError, json.JSONDecodeError):
         pass
@@ -320,9 +324,10 @@ def velocity_fit(folder: Path, summary: dict) -> dict:
     window = (0.5 * summary["duration"], summary.get("end_time", summary["duration"]))
     result = analyse_case(folder, window=window, n_null=0, write=False)
     fit = {"code_version": summary["code_version"], "window": list(window),
-           "r2": math.nan, "kT": math.nan, "frames": 0}
+           "r2": math.nan, "kT": math.nan, "kT_moment": math.nan, "frames": 0}
     if result.velocity is not None:
-        fit.update(r2=float(result.velocity.vx.r2), kT=float(result.velocity.vx.kT),
+        vx = result.velocity.vx
+        fit.update(r2=float(vx.r2), kT=float(vx.kT), kT_moment=float(vx.kT_moment),
                    frames=int(result.velocity.n_frames))
     cache.write_text(json.dumps(fit))
     return fit
@@ -368,7 +373,8 @@ COLUMNS = [
     "steps_per_time", "wall_seconds_per_time", "steps_per_second",
     "long_duration", "long_window_start", "long_window_end", "long_seeds",
     "energy_rel_error_long", "delta_p", "delta_p_ci_lo", "delta_p_ci_hi", "delta_p_theory",
-    "r2", "r2_diff", "r2_diff_ci_lo", "r2_diff_ci_hi", "kT", "kT_rel_diff",
+    "r2", "r2_diff", "r2_diff_ci_lo", "r2_diff_ci_hi", "kT", "kT_rel_diff", "kT_moment",
+    "kT_moment_rel_diff",
     "energy_ok", "r2_ok", "delta_p_ok",
 ]
 
@@ -431,6 +437,7 @@ def long_metrics(summaries: list[dict], folders: list[Path]) -> dict:
         "delta_p_theory": summaries[0]["delta_p_theory"],
         "r2": float(np.nanmean([f["r2"] for f in fits])),
         "kT": float(np.nanmean([f["kT"] for f in fits])),
+        "kT_moment": float(np.nanmean([f["kT_moment"] for f in fits])),
         "_r2_values": [f["r2"] for f in fits], "_delta_p_values": delta_p,
     }
 
@@ -473,6 +480,8 @@ def _compare(rows: list[dict]) -> None:
         d, lo, hi = _welch(row["_r2_values"], base["_r2_values"])
         row.update(r2_diff=d, r2_diff_ci_lo=lo, r2_diff_ci_hi=hi)
         row["kT_rel_diff"] = row["kT"] / base["kT"] - 1.0 if base["kT"] else math.nan
+        row["kT_moment_rel_diff"] = row["kT_moment"] / base["kT_moment"] - 1.0 \
+            if base["kT_moment"] else math.nan
         if np.isfinite(lo):
             row["r2_ok"] = bool(lo <= R2_TOLERANCE and hi >= -R2_TOLERANCE)
         else:
@@ -573,7 +582,7 @@ def markdown_table(rows: list[dict]) -> str:
     """accuracy.csv as a Markdown table, the key columns, one row per setting and case."""
     head = ["setting", "C_I", "steps/contact", "energy err (short)", "energy err (long)",
             "momentum res.", "interacting", "max pen./r", "wall s per time", "P_B-P_A",
-            "R^2", "R^2 - ref [95%]", "kT/ref - 1", "pass E/R2/dP"]
+            "R^2", "R^2 - ref [95%]", "kT/ref - 1 (fit; m<v_x^2>)", "pass E/R2/dP"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         r2d = "-"
@@ -589,7 +598,9 @@ def markdown_table(rows: list[dict]) -> str:
                  _fmt(r["energy_rel_error"]), _fmt(r.get("energy_rel_error_long")),
                  _fmt(r["momentum_residual"]), _fmt(r["interacting_fraction"], ".3f"),
                  _fmt(r["max_penetration_over_r"], ".3f"), _fmt(r["wall_seconds_per_time"], ".3g"),
-                 dp, _fmt(r.get("r2"), ".4f"), r2d, _fmt(r.get("kT_rel_diff"), "+.3f"), passes]
+                 dp, _fmt(r.get("r2"), ".4f"), r2d,
+                 f"{_fmt(r.get('kT_rel_diff'), '+.3f')}; {_fmt(r.get('kT_moment_rel_diff'), '+.3f')}",
+                 passes]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
