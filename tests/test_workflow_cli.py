@@ -87,4 +87,4 @@ def test_list_shows_the_cases_and_set_fixes_or_sweeps_a_key():
     assert lines[0].startswith("scene paper (preset fast): 8 cases, C_E (4) x seed (2)")
     ids = [ln.split()[0] for ln in lines[1:]]
     assert ids[:2] == ["CE0_CI0.5_seed1", "CE0_CI0.5_seed2"] and len(ids) == 8
-    assert all("steps=3000000" in ln for ln in lines[1:])  # fast: dt 1e-4, 300 time units
+    assert all("steps=2500000" in ln for ln in lines[1:])  # fast: dt 2e-4, 500 time units

@@ -1,4 +1,4 @@
-"""``python -m workflow run|render|list|schema``.
+"""``python -m workflow run|render|list|schema|accuracy``.
 
 ::
 
@@ -7,6 +7,7 @@
     python -m workflow render SCENE [--preset P] [--set key=value ...] [--dir DIR]
     python -m workflow list SCENE [--preset P] [--set key=value ...]
     python -m workflow schema
+    python -m workflow accuracy [SCENE] [--out DIR] [--quick | --full] [--plan]   (doc/accuracy.md)
 
 Bad input (unknown key, value out of range, a ``render`` that selects more
 than one case, an OUT that cannot take the sweep) is one line on stderr and

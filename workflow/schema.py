@@ -278,12 +278,16 @@ PRESETS: dict[str, dict[str, object]] = {
     # the paper's settings (DESIGN.md 1)
     "paper": {"run.dt": 1e-5, "run.duration": 500.0, "outputs.wall_interval": 0.1,
               "outputs.dumps.interval": 1.0},
-    # provisional until the accuracy study (issue 5): dt = 1e-4, about 22 steps
-    # per contact at K = 1e6. Measured with two cases at a time on 2 cores:
-    # 8e4 steps/s per case at C_I = 0.1-0.7 and 1.3e5 at C_I = 0 on a quiet
-    # machine, half that while others' tests ran; the paper's 500 time units
-    # then took 14.5 minutes for the 20 cases, so 300: about 6-9 minutes
-    "fast": {"run.dt": 1e-4, "run.duration": 300.0, "outputs.wall_interval": 0.1,
+    # the accuracy study (doc/accuracy.md, python -m workflow accuracy): the cheapest
+    # setting within the tolerances is dt = 2e-4 with delta_max / r = 0.1 (K = 1e4,
+    # t_c = 0.0222, 111 steps per contact): energy error 1.1e-5 over 5 time units and
+    # 8.3e-5 over 40 (paper's setting 2.6e-6, 3.6e-5, both mostly from wall hits
+    # during contacts), R^2 - R^2_ref = -0.003 [-0.009, +0.003] at C_I = 0.7, P_B - P_A
+    # inside the reference's seed interval; 5000 steps per time unit, 20x fewer than
+    # the paper's. dt = 2e-4 at the paper's K = 1e6 (11 steps per contact) gives 7e-4
+    # in 5 units. A scene that gives K keeps it (and the contact guard judges dt)
+    "fast": {"run.dt": 2e-4, "effects.collisions.delta_max_over_r": 0.1,
+             "run.duration": 500.0, "outputs.wall_interval": 0.1,
              "outputs.dumps.interval": 1.0},
     # seconds per case, for tests: 5000 steps
     "smoke": {"run.dt": 1e-4, "run.duration": 0.5, "outputs.wall_interval": 0.01,
@@ -786,6 +790,9 @@ def load_scene(path: str | Path, preset: str | None = None,
             parent = dotted.rsplit(".", 1)[0]
             if parent == "outputs.dumps" and not _has_path(raw, parent):
                 continue
+            if dotted == "effects.collisions.delta_max_over_r" and \
+                    _has_path(raw, "effects.collisions.K"):
+                continue  # a scene that gives K keeps its stiffness
             _set_path(raw, dotted, value)
 
     for key, value in sets or []:
