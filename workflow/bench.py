@@ -91,15 +91,28 @@ def write_state(path: Path, nx: int, ny: int, seed: int = 1) -> tuple[float, flo
     return lx, ly
 
 
+def _box(data: Path) -> tuple[float, float]:
+    """``(lx, ly)`` of a data file written by :func:`write_state` (the box starts at 0)."""
+    sizes = {}
+    for line in data.read_text().splitlines()[:20]:
+        parts = line.split()
+        if len(parts) == 4 and parts[2] in ("xlo", "ylo"):
+            sizes[parts[2][0]] = float(parts[1]) - float(parts[0])
+    return sizes["x"], sizes["y"]
+
+
 def input_text(variant: str, data: Path, steps: int, skin: float) -> str:
     head = [
         "units lj", "dimension 2", "atom_style sphere", "boundary f f p",
         f"read_data {data}", f"set group all mass {MASS!r}",
         f"neighbor {skin} bin", "neigh_modify every 1 delay 0 check yes", f"timestep {DT!r}",
-        f"variable wlo_x equal xlo+{RADIUS!r}", f"variable whi_x equal xhi-{RADIUS!r}",
-        f"variable wlo_y equal ylo+{RADIUS!r}", f"variable whi_y equal yhi-{RADIUS!r}",
     ]
-    reflect = "fix walls all wall/reflect xlo v_wlo_x xhi v_whi_x ylo v_wlo_y yhi v_whi_y"
+    # the centre reflects a radius inside the box, where the surface meets the face; plain
+    # numbers: fix wall/reflect evaluates a variable coordinate every step, which cost the
+    # floor and gran/hooke about a quarter of their speed at N = 400
+    lx, ly = _box(data)
+    reflect = (f"fix walls all wall/reflect xlo {RADIUS!r} xhi {lx - RADIUS!r} "
+               f"ylo {RADIUS!r} yhi {ly - RADIUS!r}")
     body = {
         "ours": [
             "pair_style harmonic/stochastic 1.0 12345", f"pair_coeff * * {K!r}",
