@@ -605,25 +605,54 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def markdown_settings(settings: list[dict]) -> str:
+    """One row per setting over its cases, cheapest first (:func:`per_setting`)."""
+    head = ["setting", "dt (max)", "delta_max/r", "K", "steps/contact", "steps per time",
+            "wall s per time", "energy err short", "energy err long", "max abs R^2 diff",
+            "max pen./r", "passes"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for s in settings:
+        verdict = "yes" if s["passes"] else ("no" if s["long_tested"] else
+                                             "no (energy)" if not s["energy_ok"] else "not run long")
+        cells = [s["setting"], f"{s['dt_max']:g}", f"{s['delta_max_over_r']:g}", f"{s['K']:.4g}",
+                 f"{s['steps_per_contact']:.3g}", f"{s['steps_per_time']:.4g}",
+                 f"{s['wall_seconds_per_time']:.3g}", _fmt(s["energy_rel_error"]),
+                 _fmt(s["energy_rel_error_long"]), _fmt(s["max_abs_r2_diff"], ".4f"),
+                 _fmt(s["max_penetration_over_r"], ".3f"), verdict]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path) -> list[Path]:
-    """Energy error and R^2 difference against wall seconds per time unit, PNG and SVG."""
+    """Energy error and R^2 difference against wall seconds per time unit, PNG and SVG.
+
+    Left: the largest energy error over the cases, a curve per stiffness
+    through the dt values (filled: short runs; open: long runs), adaptive
+    settings as stars. Right: R^2 - R^2_ref at the largest C_I with its 95%
+    Welch interval over seeds, for the settings with long runs.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.3))
-    colors = dict(zip(sorted({s["delta_max_over_r"] for s in settings}),
-                      ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.6))
+    deltas = sorted({s["delta_max_over_r"] for s in settings})
+    colors = dict(zip(deltas, ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]))
+    top_ci = max(r["C_I"] for r in rows)
     for delta, color in colors.items():
         fixed = sorted((s for s in settings if not s["adaptive"] and
-                        s["delta_max_over_r"] == delta), key=lambda s: s["wall_seconds_per_time"])
-        x = [s["wall_seconds_per_time"] for s in fixed]
-        left.plot(x, [s["energy_rel_error"] for s in fixed], "o-", color=color,
-                  label=f"delta_max/r = {delta:g} (K = {fixed[0]['K']:.3g})" if fixed else None)
+                        s["delta_max_over_r"] == delta), key=lambda s: s["dt"], reverse=True)
+        if fixed:
+            left.plot([s["wall_seconds_per_time"] for s in fixed],
+                      [s["energy_rel_error"] for s in fixed], "o-", color=color,
+                      label=f"delta_max/r = {delta:g} (K = {fixed[0]['K']:.3g})")
         for s in fixed:
             left.annotate(f"{s['dt']:g}", (s["wall_seconds_per_time"], s["energy_rel_error"]),
                           fontsize=6, xytext=(3, 3), textcoords="offset points")
+            if np.isfinite(s["energy_rel_error_long"]):
+                left.plot(s["wall_seconds_per_time"], s["energy_rel_error_long"], "o",
+                          mfc="none", mec=color, ms=7)
         for s in settings:
             if s["adaptive"] and s["delta_max_over_r"] == delta:
                 left.plot(s["wall_seconds_per_time"], s["energy_rel_error"], "*", ms=11,
@@ -631,31 +660,34 @@ def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path)
                 left.annotate(s["setting"].split("_")[0], (s["wall_seconds_per_time"],
                               s["energy_rel_error"]), fontsize=6, xytext=(4, -8),
                               textcoords="offset points")
-        tested = [s for s in settings if s["delta_max_over_r"] == delta and
-                  np.isfinite(s["max_abs_r2_diff"])]
-        for s in tested:
-            right.plot(s["wall_seconds_per_time"], s["max_abs_r2_diff"],
-                       "*" if s["adaptive"] else "o", color=color, ms=10 if s["adaptive"] else 6,
-                       mec="k" if s["adaptive"] else color, mew=0.5)
-            right.annotate(f"{s['dt']:g}" if not s["adaptive"] else s["setting"].split("_")[0],
-                           (s["wall_seconds_per_time"], s["max_abs_r2_diff"]), fontsize=6,
-                           xytext=(3, 3), textcoords="offset points")
+        for r in rows:
+            if r["delta_max_over_r"] != delta or r["C_I"] != top_ci or "r2_diff" not in r:
+                continue
+            lo, hi = r.get("r2_diff_ci_lo", math.nan), r.get("r2_diff_ci_hi", math.nan)
+            err = [[r["r2_diff"] - lo], [hi - r["r2_diff"]]] if np.isfinite(lo) else None
+            right.errorbar(r["wall_seconds_per_time"], r["r2_diff"], yerr=err,
+                           fmt="*" if r["adaptive"] else "o", color=color, capsize=3, ms=6)
+            right.annotate(f"{r['dt']:g}" if not r["adaptive"] else r["setting"].split("_")[0],
+                           (r["wall_seconds_per_time"], r["r2_diff"]), fontsize=6,
+                           xytext=(4, 2), textcoords="offset points")
+    left.plot([], [], "o", mfc="none", mec="gray", label="same, long runs")
     left.plot([], [], "*", color="gray", mec="k", ms=11, label="adaptive (fix dt/reset)")
     left.axhline(ENERGY_TOLERANCE, color="k", ls="--", lw=0.8, label="tolerance 1e-4")
-    right.axhline(R2_TOLERANCE, color="k", ls="--", lw=0.8, label="tolerance 0.002")
+    right.axhspan(-R2_TOLERANCE, R2_TOLERANCE, color="0.85", label="tolerance +-0.002")
+    right.axhline(0.0, color="k", lw=0.6)
     if chosen is not None:
         left.plot(chosen["wall_seconds_per_time"], chosen["energy_rel_error"], "o", ms=16,
                   mfc="none", mec="k", mew=1.5, label=f"chosen: {chosen['setting']}")
-        if np.isfinite(chosen["max_abs_r2_diff"]):
-            right.plot(chosen["wall_seconds_per_time"], chosen["max_abs_r2_diff"], "o", ms=16,
-                       mfc="none", mec="k", mew=1.5)
+        for r in rows:
+            if r["setting"] == chosen["setting"] and r["C_I"] == top_ci and "r2_diff" in r:
+                right.plot(r["wall_seconds_per_time"], r["r2_diff"], "o", ms=16, mfc="none",
+                           mec="k", mew=1.5, label=f"chosen: {chosen['setting']}")
     left.set(xscale="log", yscale="log", xlabel="wall seconds per simulated time unit (one case)",
-             ylabel="max relative energy error (short runs)",
+             ylabel="max relative energy error over the cases",
              title="energy error against cost (labels: dt)")
-    right.set(xscale="log", yscale="symlog", xlabel="wall seconds per simulated time unit",
-              ylabel="max |R^2 - R^2_ref| over cases (long runs)",
-              title="velocity distribution against cost")
-    right.set_yscale("symlog", linthresh=1e-3)
+    right.set(xscale="log", xlabel="wall seconds per simulated time unit (one case)",
+              ylabel=f"R^2 - R^2_ref of v_x at C_I = {top_ci:g} (95% over seeds)",
+              title="velocity distribution against cost (long runs)")
     left.legend(fontsize=6.5)
     right.legend(fontsize=6.5)
     fig.tight_layout()
@@ -739,7 +771,11 @@ class Study:
     def write(self) -> list[Path]:
         out = self.out
         write_csv(self.rows, out / "accuracy.csv")
-        (out / "accuracy.md").write_text(markdown_table(self.rows))
+        (out / "accuracy.md").write_text(
+            "Per setting, worst over the cases, cheapest first:\n\n"
+            + markdown_settings(self.settings)
+            + "\nPer setting and case (C_E = 0.05 unless the scene says otherwise):\n\n"
+            + markdown_table(self.rows))
         paths = plot(self.rows, self.settings, self.chosen, out)
         data = {"plan": dataclasses.asdict(self.plan), "adaptive_variants": ADAPTIVE_VARIANTS,
                 "tolerances": {"energy_rel_error": ENERGY_TOLERANCE, "r2_diff": R2_TOLERANCE,
