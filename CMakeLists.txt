@@ -47,6 +47,10 @@ add_library(rarefiedplugin MODULE
   src_fix/fix_stochastic_encounters.cpp
   src_fix/fix_wall_impulse.cpp)
 set_target_properties(rarefiedplugin PROPERTIES PREFIX "" SUFFIX ".so")
+# only lammpsplugin_init is exported: calls inside the plugin then bind directly
+# instead of through the PLT (measured: a few percent of a step)
+set_target_properties(rarefiedplugin PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                                VISIBILITY_INLINES_HIDDEN ON)
 # the wheel's liblammps is built with these sizes of tagint/bigint
 target_compile_definitions(rarefiedplugin PRIVATE LAMMPS_SMALLBIG)
 target_include_directories(rarefiedplugin PRIVATE src_fix "${LAMMPS_INCLUDE_DIR}"

@@ -32,7 +32,9 @@ typedef struct {
 
 typedef void (*lammpsplugin_regfunc)(lammpsplugin_t *, void *);
 
-void lammpsplugin_init(void *lmp, void *handle, void *regfunc);
+// the one symbol LAMMPS looks up; the plugin is built with hidden visibility
+__attribute__((visibility("default"))) void lammpsplugin_init(void *lmp, void *handle,
+                                                              void *regfunc);
 
 #ifdef __cplusplus
 }
