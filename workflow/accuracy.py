@@ -168,7 +168,8 @@ PLANS = {
                     short=Tier("short", 5.0, (1, 2), 0.05, penetration=True),
                     long=Tier("long", 40.0, (1, 2, 3), 0.1, dump_interval=0.5),
                     candidates=4, contrast=True),
-    # the paper's duration and window for every setting: about 10 core-hours
+    # the paper's duration and window for every setting: 3.4e9 steps or more (the
+    # adaptive runs count at dt_max), about 10 core-hours at 1e5 steps/s
     "full": Plan("full", dts=DTS, deltas=DELTAS, adaptive=("adaptive-x", "adaptive-xe"),
                  short=Tier("short", 20.0, (1, 2, 3), 0.1, penetration=True),
                  long=Tier("long", 500.0, (1, 2, 3, 4, 5), 0.1, dump_interval=1.0),
@@ -222,7 +223,10 @@ def _scene_file(scene: Path | None, sets: list) -> SceneFile:
     return load_scene(scene, None, list(sets))
 
 
-STUDY_KEYS = {"dt", "run.dt", "duration", "run.duration", "seed", "particles.seed"}
+#: sweep keys the study sets itself (a scene's sweep over them is dropped)
+STUDY_KEYS = {"dt", "run.dt", "duration", "run.duration", "seed", "particles.seed",
+              "effects.collisions.delta_max_over_r", "effects.collisions.K",
+              "outputs.wall_interval", "outputs.dumps.interval"}
 
 
 def cases_for(scene_file: SceneFile, setting: Setting, tier: Tier) -> list[Case]:
@@ -828,6 +832,10 @@ def plan_text(plan: Plan, scene_file: SceneFile) -> str:
              + ("every setting" if plan.long_all else
                 f"the reference, the {plan.candidates} cheapest passing the energy test"
                 + (", the coarsest dt of each stiffness" if plan.contrast else ""))]
+    if plan.long_all:
+        long_runs, _ = tier_cases(scene_file, settings, plan.long)
+        lines[-1] += (f": {len(long_runs)} runs, at least "
+                      f"{sum(estimate_steps(c) for c in long_runs):.3g} steps")
     return "\n".join(lines)
 
 
