@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 import pytest
+from process_support import processes_mentioning, wait_for_progress
 
 pytestmark = pytest.mark.lammps
 
@@ -174,16 +175,6 @@ def test_failed_case_is_reported_as_by_the_local_executor(cluster, tmp_path):
     assert summary(tmp_path / "dask", "CE0.05_CI0_seed1_v01")["status"] == "completed"
 
 
-def _processes_mentioning(text: str) -> list[int]:
-    pids = []
-    for proc in Path("/proc").iterdir():
-        if proc.name.isdigit():
-            try:
-                if text.encode() in (proc / "cmdline").read_bytes():
-                    pids.append(int(proc.name))
-            except OSError:
-                pass
-    return pids
 
 
 def test_interrupted_dask_sweep_stops_its_case_and_the_rerun_computes_only_it(cluster,
@@ -195,18 +186,14 @@ def test_interrupted_dask_sweep_stops_its_case_and_the_rerun_computes_only_it(cl
     parent = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True)
     long_tmp = out / ".tmp-CE0.05_CI0_seed1_T20"
-    deadline = time.monotonic() + 120
-    while not (long_tmp / "progress.json").exists():
-        assert parent.poll() is None, parent.communicate()
-        assert time.monotonic() < deadline
-        time.sleep(0.02)
+    wait_for_progress(parent, long_tmp)
     parent.send_signal(signal.SIGINT)  # what Ctrl-C sends
     stdout, stderr = parent.communicate(timeout=60)
     assert parent.returncode == 130, stdout + stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     assert not (out / "CE0.05_CI0_seed1_T20").exists() and not long_tmp.exists()
     # the worker stopped the case's child: no process runs in its folder
-    assert _processes_mentioning(str(long_tmp)) == []
+    assert processes_mentioning(str(long_tmp)) == []
     short = out / "CE0.05_CI0_seed1_T0.5" / "summary.json"
     stamp = short.stat().st_mtime_ns if short.exists() else None
 
@@ -230,13 +217,13 @@ def test_client_killed_outright_takes_its_running_case_with_it(cluster, tmp_path
     while not (tmp / "progress.json").exists():
         assert client.poll() is None and time.monotonic() < deadline
         time.sleep(0.02)
-    assert _processes_mentioning(str(tmp))  # the case's child runs on the worker
+    assert processes_mentioning(str(tmp))  # the case's child runs on the worker
     client.kill()  # kill -9: no chance to stop anything itself
     client.wait()
     # the scheduler cancels the lost client's task; the worker stops the child and
     # removes its folder (50 time units would take seconds more)
     deadline = time.monotonic() + 30
-    while _processes_mentioning(str(tmp)) or tmp.exists():
+    while processes_mentioning(str(tmp)) or tmp.exists():
         assert time.monotonic() < deadline, "the case ran on after its client was killed"
         time.sleep(0.1)
     assert not (out / "CE0.05_CI0_seed1").exists()

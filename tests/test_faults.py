@@ -28,6 +28,7 @@ import pytest
 from workflow.render import prepare
 from workflow.results import LOG_TAIL_LINES, summarize
 from workflow.schema import load_scene, parse_sets
+from process_support import processes_mentioning
 
 pytestmark = pytest.mark.lammps
 
@@ -80,16 +81,6 @@ def assert_summary_csv_agrees_with_the_folders(out: Path) -> list[dict]:
     return rows
 
 
-def processes_mentioning(text: str) -> list[int]:
-    pids = []
-    for proc in Path("/proc").iterdir():
-        if proc.name.isdigit():
-            try:
-                if text.encode() in (proc / "cmdline").read_bytes():
-                    pids.append(int(proc.name))
-            except OSError:
-                pass
-    return pids
 
 
 def wait_for(condition, what: str):

@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from workflow.results import read_table
+from process_support import processes_mentioning, wait_for_progress
 
 pytestmark = pytest.mark.lammps
 
@@ -211,17 +212,6 @@ def test_second_run_recomputes_nothing_and_a_lost_case_is_rerun_alone(smoke_out,
     assert summary(out, "CE0.05_CI0.5_seed1")["status"] == "completed"
 
 
-def _processes_mentioning(text: str) -> list[int]:
-    pids = []
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            if text.encode() in (proc / "cmdline").read_bytes():
-                pids.append(int(proc.name))
-        except OSError:
-            pass
-    return pids
 
 
 def test_interrupt_stops_the_case_cleanly_and_the_rerun_computes_only_it(tmp_path):
@@ -231,18 +221,14 @@ def test_interrupt_stops_the_case_cleanly_and_the_rerun_computes_only_it(tmp_pat
     parent = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True)
     long_tmp = out / ".tmp-CE0.05_CI0_seed1_T5"
-    deadline = time.monotonic() + 120
-    while not (long_tmp / "progress.json").exists():
-        assert parent.poll() is None, parent.communicate()
-        assert time.monotonic() < deadline
-        time.sleep(0.02)
+    wait_for_progress(parent, long_tmp)
     parent.send_signal(signal.SIGINT)  # what Ctrl-C sends
     stdout, stderr = parent.communicate(timeout=60)
     assert parent.returncode == 130, stdout + stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     assert summary(out, "CE0.05_CI0_seed1_T0.5")["status"] == "completed"
     assert not (out / "CE0.05_CI0_seed1_T5").exists() and not long_tmp.exists()
-    assert _processes_mentioning(str(long_tmp)) == []
+    assert processes_mentioning(str(long_tmp)) == []
 
     stamp = (out / "CE0.05_CI0_seed1_T0.5" / "summary.json").stat().st_mtime_ns
     rerun = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=240)
