@@ -447,17 +447,7 @@ def finding_periodic(groups: list[Group]) -> Finding:
                      "trip later (walls A, B): interval above 3 x the no-memory spread "
                      "1/sqrt(pairs) -> reproduced; below it -> not reproduced; window under "
                      "three round trips -> not resolved")
-    verdicts = []
-    for g in (g for g in groups if g.C_I == 0.0):
-        ci = memory_interval(g)
-        noise = g.first.value("periodic_memory_noise")
-        v = above(ci, 3 * noise) if np.isfinite(noise) else NOT_RESOLVED
-        verdicts.append(v)
-        f.ours.append(f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread {fmt(3 * noise, '.3f')}"
-                      f" -> {v}")
-    if not verdicts:
-        f.ours.append("no case at C_I = 0")
-    f.verdict = combine(verdicts)
+    _judge_memory(f, [g for g in groups if g.C_I == 0.0], above, "no case at C_I = 0")
     return f
 
 
@@ -466,18 +456,24 @@ def finding_steady(groups: list[Group]) -> Finding:
                 "periodic oscillation)", "steady (Figure 2 D, E, ...)",
                 rule="periodic memory interval below 3 x the no-memory spread -> reproduced; "
                      "above -> not reproduced; window under three round trips -> not resolved")
+    _judge_memory(f, [g for g in groups if g.C_I in (0.5, 0.7)], below,
+                  "no case at C_I = 0.5 or 0.7")
+    return f
+
+
+def _judge_memory(f: Finding, selected: list[Group], judge, none_text: str) -> None:
+    """Periodic memory of each group against 3 x its no-memory spread, by `judge` (above/below)."""
     verdicts = []
-    for g in (g for g in groups if g.C_I in (0.5, 0.7)):
+    for g in selected:
         ci = memory_interval(g)
         noise = g.first.value("periodic_memory_noise")
-        v = below(ci, 3 * noise) if np.isfinite(noise) else NOT_RESOLVED
+        v = judge(ci, 3 * noise) if np.isfinite(noise) else NOT_RESOLVED
         verdicts.append(v)
         f.ours.append(f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread {fmt(3 * noise, '.3f')}"
                       f" -> {v}")
     if not verdicts:
-        f.ours.append("no case at C_I = 0.5 or 0.7")
+        f.ours.append(none_text)
     f.verdict = combine(verdicts)
-    return f
 
 
 def finding_r2_high(groups: list[Group]) -> Finding:

@@ -102,13 +102,7 @@ int FixWallImpulse::setmask()
 
 void FixWallImpulse::init()
 {
-  // face length (2d) or area (3d): the box extent along the other dimensions
-  for (auto &face : faces) {
-    double area = 1.0;
-    for (int d = 0; d < domain->dimension; d++)
-      if (d != face.dim) area *= domain->prd[d];
-    face.area = area;
-  }
+  for (auto &face : faces) face.area = face_area(face.dim);
 }
 
 /* ----------------------------------------------------------------------
@@ -181,6 +175,18 @@ void FixWallImpulse::post_integrate()
   total_step = -1;
 }
 
+/* ----------------------------------------------------------------------
+   face length (2d) or area (3d): the box extent along the other dimensions
+------------------------------------------------------------------------- */
+
+double FixWallImpulse::face_area(int dim) const
+{
+  double area = 1.0;
+  for (int d = 0; d < domain->dimension; d++)
+    if (d != dim) area *= domain->prd[d];
+  return area;
+}
+
 /* ---------------------------------------------------------------------- */
 
 double FixWallImpulse::elapsed_time() const
@@ -214,12 +220,8 @@ double FixWallImpulse::compute_vector(int n)
   if (which == 0) return total[2 * w];
   if (which == 1) return total[2 * w + 1];
 
-  double area = faces[w].area;
-  if (area <= 0.0) {
-    area = 1.0;
-    for (int d = 0; d < domain->dimension; d++)
-      if (d != faces[w].dim) area *= domain->prd[d];
-  }
+  // before the first run init() has not set the area yet
+  const double area = faces[w].area > 0.0 ? faces[w].area : face_area(faces[w].dim);
   const double duration = elapsed_time() - time_origin;
   if (duration <= 0.0) return 0.0;
   return total[2 * w] / (area * duration);

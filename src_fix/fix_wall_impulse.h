@@ -45,6 +45,7 @@ class FixWallImpulse : public Fix {
   double time_origin;             // simulated time when the fix was defined
 
   double elapsed_time() const;
+  double face_area(int dim) const;
   void sum_over_ranks();
 };
 
