@@ -210,10 +210,18 @@ class Adaptive:
 #: unless run.accept_coarse_contacts (DEM practice: 5-50 steps per contact)
 MIN_STEPS_PER_CONTACT = 10
 
+#: with run.integrator = "subcycle" no particle is expected faster than this many v0:
+#: a generous cap (the initial speed is sqrt(dim) v0 and a Maxwellian at that
+#: energy almost never reaches 8 v0) for the encounter-detection guard
+SUBCYCLE_SPEED_CAP = 8.0
+
+INTEGRATORS = ("verlet", "subcycle")
+
 
 @dataclass(frozen=True)
 class Run:
-    """Time integration: velocity Verlet (LAMMPS fix nve)."""
+    """Time integration: velocity Verlet (LAMMPS fix nve), or exact free flight with
+    sub-stepped contacts (the plugin's fix nve/subcycle)."""
 
     dt: float = _f(1e-5, "time", "timestep (paper: 1e-5); with run.adaptive the shortest "
                    "and the first step", range=Range(0.0, 1.0, lo_open=True))
@@ -223,6 +231,15 @@ class Run:
                                       "per contact time pi sqrt(m / (2 K)) (accuracy studies)")
     adaptive: Adaptive | None = _f(None, "-", "adaptive timestep (fix dt/reset), only if "
                                    "this table is given")
+    integrator: str = _f("verlet", "-", "verlet: velocity Verlet (fix nve), a contact "
+                         "resolved by the steps; subcycle: exact free flight over dt, walls "
+                         "hit at the exact time, each contact in run.substeps RK4 sub-steps "
+                         "(fix nve/subcycle), so dt need only see every encounter begin: "
+                         "dt <= (vicinity - 1) 2 r / (2 x 8 v0), 8 v0 a generous speed cap",
+                         choices=INTEGRATORS)
+    substeps: int = _f(200, "-", "with run.integrator = subcycle: RK4 sub-steps per contact "
+                       "time t_c = pi sqrt(m / (2 K)), each t_c / substeps",
+                       range=Range(20, 5000))
 
 
 @dataclass(frozen=True)
@@ -262,12 +279,14 @@ SHORT_NAMES = {
     "dt": "run.dt",
     "duration": "run.duration",
     "N": "particles.grid",
+    "integrator": "run.integrator",
 }
 """Short name -> dotted path. ``N`` is the total particle count, a perfect
 square in 2D (cube in 3D): it sets ``particles.grid`` to ``[n, n]`` with
 ``n = sqrt(N)``."""
 
-CASE_ID_LABELS = {"C_E": "CE", "C_I": "CI", "seed": "seed", "dt": "dt", "duration": "T", "N": "N"}
+CASE_ID_LABELS = {"C_E": "CE", "C_I": "CI", "seed": "seed", "dt": "dt", "duration": "T", "N": "N",
+                  "integrator": ""}
 
 # ---------------------------------------------------------------------------
 # presets: values for dotted paths, applied over the scene's own values but
@@ -289,6 +308,13 @@ PRESETS: dict[str, dict[str, object]] = {
     "fast": {"run.dt": 2e-4, "effects.collisions.delta_max_over_r": 0.1,
              "run.duration": 500.0, "outputs.wall_interval": 0.1,
              "outputs.dumps.interval": 1.0},
+    # the paper's springs (K = 1e6, t_c = 2.2e-3) and 500 time units, integrated by
+    # fix nve/subcycle: exact free flight in steps of 0.01 (4.5 contact times; the
+    # encounter-detection limit is (2 - 1) 0.4 / 16 = 0.025), each contact in 200 RK4
+    # sub-steps of t_c / 200; 50000 steps, rows every 10, snapshots every 100
+    "exact": {"run.integrator": "subcycle", "run.substeps": 200, "run.dt": 0.01,
+              "effects.collisions.delta_max_over_r": 0.01, "run.duration": 500.0,
+              "outputs.wall_interval": 0.1, "outputs.dumps.interval": 1.0},
     # seconds per case, for tests: 5000 steps
     "smoke": {"run.dt": 1e-4, "run.duration": 0.5, "outputs.wall_interval": 0.01,
               "outputs.dumps.interval": 0.05},
@@ -447,7 +473,15 @@ def check_scene(scene: Scene) -> None:
         raise SceneError(f"run.duration / run.dt = {run.duration:g} / {run.dt:g} = "
                          f"{run.duration / run.dt:.4g} steps: allowed at most {MAX_STEPS} "
                          "(LAMMPS's limit on a run)")
-    check_contact_resolution(scene)
+    if run.integrator == "subcycle":
+        if run.adaptive is not None:
+            raise SceneError("run.integrator = 'subcycle' with a run.adaptive table: fix "
+                             "nve/subcycle steps a fixed dt (its contacts are sub-stepped): "
+                             "allowed run.integrator = 'verlet' with run.adaptive, or no "
+                             "run.adaptive")
+        check_encounter_detection(scene)
+    else:
+        check_contact_resolution(scene)
     out = scene.outputs
     if run.adaptive is not None:
         _check_adaptive(scene)
@@ -523,6 +557,40 @@ def check_contact_resolution(scene: Scene) -> None:
             f"sqrt(m / (2 K)) = {t_c:.4g} at K = {K:g}): allowed {name} <= "
             f"{t_c / MIN_STEPS_PER_CONTACT:.3g} ({MIN_STEPS_PER_CONTACT} steps per contact), "
             "or run.accept_coarse_contacts = true")
+
+
+def encounter_detection_limit(scene: Scene) -> float:
+    """Longest dt at which fix nve/subcycle sees every encounter begin (time).
+
+    In one step two approaching particles close their distance by at most
+    2 v_max dt; that must stay below the width (vicinity - 1)(r_i + r_j) of the
+    vicinity shell, or a pair could pass from outside it to contact unseen. With
+    v_max = :data:`SUBCYCLE_SPEED_CAP` v0: (vicinity - 1) 2 r / (2 x 8 v0). The
+    fix checks the same at run time with the actual speeds (and gravity's
+    g dt^2 / 2, negligible here).
+    """
+    r = scene.particles.C_r * scene.box.L
+    return (scene.effects.collisions.vicinity - 1) * 2 * r / (
+        2 * SUBCYCLE_SPEED_CAP * scene.particles.v0)
+
+
+def check_encounter_detection(scene: Scene) -> None:
+    """With run.integrator = "subcycle", refuse a dt too long to see every encounter begin.
+
+    The contacts are sub-stepped, so the contact guard does not apply; without
+    collisions (C_I = 0, no pair style) there is no limit.
+    """
+    if scene.effects.collisions.C_I == 0:
+        return
+    limit = encounter_detection_limit(scene)
+    dt = scene.run.dt
+    if dt > limit:
+        raise SceneError(
+            f"run.dt = {dt:g} is too long for run.integrator = 'subcycle' to see every "
+            f"encounter begin: allowed run.dt <= {limit:.4g} = (vicinity - 1) 2 r / (2 x "
+            f"{SUBCYCLE_SPEED_CAP:g} v0) at vicinity {scene.effects.collisions.vicinity:g}, "
+            f"r = {scene.particles.C_r * scene.box.L:g}, v0 = {scene.particles.v0:g} "
+            f"({SUBCYCLE_SPEED_CAP:g} v0 a generous speed cap)")
 
 
 def _check_adaptive(scene: Scene) -> None:
@@ -632,8 +700,15 @@ def _apply(data: dict, key: str, value, origin: str) -> None:
     _set_path(data, _check_key(key, origin), value)
 
 
+_BARE_WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
 def parse_set_value(text: str):
-    """A ``--set`` value: TOML syntax (``0.5``, ``[1, 2]``, ``true``); commas make a list."""
+    """A ``--set`` value: TOML syntax (``0.5``, ``[1, 2]``, ``true``); commas make a list.
+
+    A word that is no TOML value is a string (``integrator=subcycle``), also in
+    a comma list (``integrator=verlet,subcycle``).
+    """
     for candidate in (text, f"[{text}]" if "," in text and not text.startswith("[") else None):
         if candidate is None:
             continue
@@ -641,6 +716,10 @@ def parse_set_value(text: str):
             return tomllib.loads(f"v = {candidate}")["v"]
         except ValueError:  # TOMLDecodeError, or an integer of over 4300 digits
             pass
+    if "," in text and not text.startswith("["):
+        parts = [part.strip() for part in text.split(",")]
+        if all(_BARE_WORD.fullmatch(part) for part in parts):
+            return [parse_set_value(part) for part in parts]
     return text
 
 
@@ -843,6 +922,6 @@ def describe_schema() -> str:
         f"{k} = {v}" for k, v in SHORT_NAMES.items()) + " (N: the particle count, a perfect "
         "square in 2D, cube in 3D)")
     lines.append("presets: " + "; ".join(
-        f"{p}: " + ", ".join(f"{k} = {v:g}" for k, v in vals.items())
+        f"{p}: " + ", ".join(f"{k} = {_fmt(v)}" for k, v in vals.items())
         for p, vals in PRESETS.items()))
     return "\n".join(lines)
