@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from .plugin import REPO_ROOT
-from .schema import WALL_NAMES, Case, Scene, contact_time, stiffness
+from .schema import (SUBCYCLE_SPEED_CAP, WALL_NAMES, Case, Scene, contact_time,
+                     encounter_detection_limit, stiffness)
 
 TEMPLATE_DIR = REPO_ROOT / "lammps_inputs"
 WORKFLOW_DIR = Path(__file__).resolve().parent
@@ -84,6 +85,9 @@ class Derived:
     max_steps : int
         The ``run`` command's step count: ``steps``, or with run.adaptive the
         most the run can take (duration / run.dt and a row), ended by time.
+    subcycle : bool
+        True if fix nve/subcycle integrates (run.integrator = "subcycle"):
+        walls_raw.csv then has its counts too (:func:`wall_columns`).
     """
 
     N: int
@@ -100,6 +104,7 @@ class Derived:
     contact_time: float = math.nan
     adaptive: bool = False
     max_steps: int = 0
+    subcycle: bool = False
 
 
 def derive(scene: Scene) -> Derived:
@@ -131,7 +136,7 @@ def derive(scene: Scene) -> Derived:
                    wall_every=wall_every, walls=walls, dump_first=dump_first,
                    dump_last=dump_last, dump_every=dump_every,
                    contact_time=contact_time(scene), adaptive=run.adaptive is not None,
-                   max_steps=max_steps)
+                   max_steps=max_steps, subcycle=run.integrator == "subcycle")
 
 
 def _block(name: str, **values) -> str:
@@ -139,13 +144,21 @@ def _block(name: str, **values) -> str:
     return _Template(text).substitute(values)
 
 
-def wall_columns(walls: dict, dimension: int, adaptive: bool = False) -> list[str]:
-    """Columns of walls_raw.csv (walls.csv without Pwin_W), in order; ``dt`` if adaptive."""
+#: walls_raw.csv columns of fix nve/subcycle's global vector (run.integrator =
+#: "subcycle"): column -> element, counts since the start of the run
+SUBCYCLE_COLUMNS = {"contacts_resolved": 1, "rk4_substeps": 2, "wall_hits_resolved": 5}
+
+
+def wall_columns(walls: dict, dimension: int, adaptive: bool = False,
+                 subcycle: bool = False) -> list[str]:
+    """Columns of walls_raw.csv (walls.csv without Pwin_W), in order; ``dt`` if adaptive,
+    the counts of fix nve/subcycle (:data:`SUBCYCLE_COLUMNS`) if it integrates."""
     cols = ["step", "time"]
     for w in walls:
         cols += [f"I_{w}", f"hits_{w}", f"P_{w}"]
     cols += ["px", "py"] + (["pz"] if dimension == 3 else [])
     cols += ["ke", "pe", "etotal", "encounters", "interacting"]
+    cols += list(SUBCYCLE_COLUMNS) if subcycle else []
     return cols + (["dt"] if adaptive else [])
 
 
@@ -170,7 +183,16 @@ def render_input(case: Case) -> str:
                            f"v0, delta_max = {num(d.delta_max)})")
     else:
         collisions_text = "off (C_I = 0)"
-    common = dict(gravity_text=gravity_text, collisions_text=collisions_text, case_id=case.case_id, scene=case.scene_name, preset=case.preset,
+    if d.subcycle and col.C_I == 0:
+        integrator_text = "\n#              integrator subcycle: exact free flight (no contacts)"
+    elif d.subcycle:
+        integrator_text = (f"\n#              integrator subcycle: exact free flight, each "
+                           f"contact in {s.run.substeps} RK4\n#              sub-steps of "
+                           f"t_c / {s.run.substeps}, t_c = pi sqrt(m / (2 K)) = "
+                           f"{d.contact_time:.4g}")
+    else:
+        integrator_text = ""
+    common = dict(integrator_text=integrator_text, gravity_text=gravity_text, collisions_text=collisions_text, case_id=case.case_id, scene=case.scene_name, preset=case.preset,
                   L=num(s.box.L), dimension=dim, N=d.N,
                   grid_text=" x ".join(str(n) for n in p.grid),
                   walls=", ".join(f"{w} {f}" for w, f in d.walls.items()) or "none",
@@ -190,7 +212,19 @@ def render_input(case: Case) -> str:
         blocks.append(_block("no_collisions"))
     if s.effects.gravity.C_E > 0:
         blocks.append(_block("gravity", g=num(d.g)))
-    blocks.append(_block("integrate"))
+    if d.subcycle:
+        if col.C_I > 0:
+            detection_text = (
+                f"dt = {num(s.run.dt)} is at most\n# (vicinity - 1) 2 r / (2 x "
+                f"{SUBCYCLE_SPEED_CAP:g} v0) = {num(_clean(encounter_detection_limit(s)))} "
+                f"({SUBCYCLE_SPEED_CAP:g} v0 a generous speed cap), and the fix\n# stops if "
+                "2 (v_max dt + |a| dt^2/2) reaches (vicinity - 1)(r_i + r_j)")
+        else:
+            detection_text = "with C_I = 0 there is no pair style,\n# no contact, no limit on dt"
+        blocks.append(_block("integrate_subcycle", substeps=s.run.substeps,
+                             detection_text=detection_text))
+    else:
+        blocks.append(_block("integrate"))
     if dim == 2:
         blocks.append(_block("flat"))
 
@@ -204,6 +238,8 @@ def render_input(case: Case) -> str:
     row += [f"$(c_momentum[{i + 1}]:%.17g)" for i in range(dim)]
     row += ["$(ke:%.17g)", "$(pe:%.17g)", "$(etotal:%.17g)", "$(v_encounters:%.17g)",
             "$(v_interacting:%.17g)"]
+    if d.subcycle:
+        row += [f"$(f_integrate[{k}]:%.17g)" for k in SUBCYCLE_COLUMNS.values()]
     if d.adaptive:
         row.append("$(dt:%.17g)")
     blocks.append(_block(
@@ -211,9 +247,12 @@ def render_input(case: Case) -> str:
         momentum_vars=momentum_vars,
         momentum_args=" ".join(f"v_p{a}_atom" for a in axes),
         thermo_walls=" ".join(thermo_walls), thermo_every=max(1, d.steps // 20),
-        row=",".join(row), header=",".join(wall_columns(d.walls, dim, d.adaptive))))
+        row=",".join(row), header=",".join(wall_columns(d.walls, dim, d.adaptive, d.subcycle))))
     if s.outputs.penetration and col.C_I > 0:
-        blocks.append(_block("penetration", K=num(d.K)))
+        if d.subcycle:
+            blocks.append(_block("penetration_subcycle"))
+        else:
+            blocks.append(_block("penetration", K=num(d.K)))
     if s.run.adaptive is not None:
         ad = s.run.adaptive
         emax_text = f", nor changes its energy by more than {num(ad.emax)}" if ad.emax else ""
