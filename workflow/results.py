@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .render import Derived, num
+from .render import SUBCYCLE_COLUMNS, Derived, num
 from .schema import Case, longest_step
 
 LOG_TAIL_LINES = 30
@@ -72,10 +72,13 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
             pwin = np.full_like(t, math.nan)
             pwin[1:] = np.diff(impulse) / (length * np.diff(t))
             out[f"Pwin_{wall}"] = pwin
-    for name in ("px", "py", "pz", "ke", "pe", "etotal", "encounters", "interacting", "dt"):
+    # the counts of fix nve/subcycle only if it integrated (render.wall_columns)
+    for name in ("px", "py", "pz", "ke", "pe", "etotal", "encounters", "interacting",
+                 *SUBCYCLE_COLUMNS, "dt"):
         if name in raw:
             out[name] = raw[name]
-    integer = {"step", "encounters", "interacting"} | {f"hits_{w}" for w in derived.walls}
+    integer = {"step", "encounters", "interacting", *SUBCYCLE_COLUMNS} | \
+        {f"hits_{w}" for w in derived.walls}
     tmp = folder / "walls.csv.tmp"
     with tmp.open("w", newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
@@ -193,6 +196,11 @@ def summarize(folder: Path, rendered, run_info: dict) -> dict:
         "ranks": run_info.get("ranks"),
         "max_penetration": run_info.get("max_penetration"),
     })
+    if getattr(derived, "subcycle", False):
+        # fix nve/subcycle's final counts, and its largest step-safety ratio (below 1:
+        # no encounter can have begun unseen within a step)
+        summary["subcycle"] = {name: int(walls[name][-1]) for name in SUBCYCLE_COLUMNS}
+        summary["subcycle"]["max_step_safety"] = run_info.get("max_step_safety")
     if derived.adaptive:
         # the steps an adaptive run took, and the time they added up to
         summary["steps"] = int(walls["step"][-1])
@@ -218,8 +226,12 @@ def parameters(case: Case, rendered) -> dict:
             "interval": s.outputs.dumps.interval},
         "video": s.outputs.video,
         "contact_time": d.contact_time,
-        # a contact can begin on the longest step (schema.check_contact_resolution)
-        "steps_per_contact": d.contact_time / longest_step(s),
+        # a contact can begin on the longest step (schema.check_contact_resolution);
+        # fix nve/subcycle integrates each contact in run.substeps RK4 sub-steps
+        "steps_per_contact": s.run.substeps if s.run.integrator == "subcycle"
+        else d.contact_time / longest_step(s),
+        "integrator": s.run.integrator,
+        "substeps": s.run.substeps if s.run.integrator == "subcycle" else None,
         "adaptive": None if s.run.adaptive is None else dataclasses.asdict(s.run.adaptive),
         "swept": dict(case.swept),
         "code_version": rendered.code_version,

@@ -15,7 +15,7 @@ it on the first row at or after the duration, and the pieces go on until it
 has (the same steps as ``lmp -in`` alone).
 
 At the end rank 0 writes ``run.json``: wall seconds of the run and steps/s
-(and ``max_penetration`` if the input measures it).
+(and ``max_penetration``, ``max_step_safety`` if the input measures them).
 A LAMMPS error is printed to stderr and the exit status is 1.
 
 Started by a sweep (``workflow.execute``, environment ``WORKFLOW_SWEEP`` =
@@ -149,7 +149,8 @@ def run_case(folder: Path) -> dict:
     dict
         ``steps``, ``wall_seconds`` (s, the run commands only),
         ``steps_per_second`` (1/s) and ``ranks``; ``max_penetration`` (length)
-        if the input measures it (lammps_inputs/penetration.lmp).
+        if the input measures it (lammps_inputs/penetration*.lmp), ``max_step_safety``
+        (-) if fix nve/subcycle integrates (lammps_inputs/integrate_subcycle.lmp).
     """
     os.chdir(folder)
     setup, steps = split_final_run(Path("in.lammps").read_text())
@@ -180,21 +181,22 @@ def run_case(folder: Path) -> dict:
                 break
         wall = time.perf_counter() - start
         steps = lmp.extract_global("ntimestep")
-        penetration = None
-        if _MAX_PENETRATION.search(setup):
-            penetration = lmp.extract_variable("max_penetration")
+        # end-of-run values the input defines (lammps_inputs/penetration*.lmp,
+        # integrate_subcycle.lmp)
+        measured = {name: lmp.extract_variable(name) for name, line in _END_VARIABLES.items()
+                    if line.search(setup)}
     finally:
         lmp.close()
     result = {"steps": steps, "wall_seconds": wall,
               "steps_per_second": steps / wall if wall > 0 else None, "ranks": ranks}
-    if penetration is not None:
-        result["max_penetration"] = penetration
+    result.update({k: v for k, v in measured.items() if v is not None})
     if rank == 0:
         _write_json(Path("run.json"), result)
     return result
 
 
-_MAX_PENETRATION = re.compile(r"^\s*variable\s+max_penetration\s+equal\b", re.M)
+_END_VARIABLES = {name: re.compile(rf"^\s*variable\s+{name}\s+equal\b", re.M)
+                  for name in ("max_penetration", "max_step_safety")}
 
 
 def _halted(lmp, adaptive: tuple[int, float, float], step: int, end: int) -> bool:
