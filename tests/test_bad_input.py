@@ -96,6 +96,10 @@ SCENE_CASES = {
         ["run.duration / run.dt = 10000 / 1e-06 = 1e+10 steps", "allowed at most 2147483647"]),
     "video without snapshots": ("[outputs]\nvideo = true\n", [],
                                 ["outputs.video = true needs an outputs.dumps table"]),
+    "subcycle with an adaptive timestep": (
+        "[run]\nintegrator = \"subcycle\"\n[run.adaptive]\ndt_max = 2e-4\n", [],
+        ["run.integrator = 'subcycle' with a run.adaptive table",
+         "allowed run.integrator = 'verlet' with run.adaptive, or no run.adaptive"]),
     "invalid TOML": ("[box\nL = 3\n", [], ["invalid TOML"]),
     "an integer of 5000 digits": ("[run]\ndt = 1" + "0" * 4999 + "\n", [], ["invalid TOML"]),
 }
@@ -122,6 +126,18 @@ CLI_CASES = {
                                  ["--set C_I: empty list: allowed a value or a non-empty list"]),
     "--set of a subnormal dt": (["--set", "dt=5e-324"],
                                 ["steps: allowed at most 2147483647"]),
+    "unknown integrator": (["--set", "integrator=rk4"],
+                           ["run.integrator = 'rk4' is not allowed",
+                            "allowed 'verlet', 'subcycle'"]),
+    "substeps below 20": (["--set", "integrator=subcycle", "--set", "run.substeps=10"],
+                          ["run.substeps = 10 is out of range",
+                           "allowed 20 <= substeps <= 5000"]),
+    # exact preset at K = 1e6, r = 0.2, vicinity 2: the limit is 1 x 0.4 / 16 = 0.025
+    "subcycle dt too long to see every encounter begin": (
+        ["--preset", "exact", "--set", "C_I=0.5", "--set", "dt=0.05"],
+        ["run.dt = 0.05 is too long for run.integrator = 'subcycle' to see every encounter",
+         "allowed run.dt <= 0.025 = (vicinity - 1) 2 r / (2 x 8 v0)",
+         "8 v0 a generous speed cap"]),
     "--jobs 0": (["--jobs", "0"], ["--jobs 0: allowed >= 1"]),
     "--jobs not a number": (["--jobs", "two"], ["argument --jobs: invalid int value: 'two'"]),
     "--ranks 0": (["--ranks", "0"], ["--ranks 0: allowed >= 1"]),
@@ -229,7 +245,8 @@ SCALARS = st.one_of(
 # values a scene could well hold: the fuzz should get past the first check too
 PLAUSIBLE = st.sampled_from([20.0, 3, 2, [20, 20], [4, 4], [3, 3, 3], 0.01, 0.05, 1.0, 1, 0.3,
                              ["xlo", "xhi"], ["xlo", "xhi", "ylo", "yhi"], 0.1, [0.5, 1.0],
-                             [0.0, 0.8], True, 1e-4, 0.5, [0.0, 0.5], [1, 2]])
+                             [0.0, 0.8], True, 1e-4, 0.5, [0.0, 0.5], [1, 2], "subcycle",
+                             "verlet", 200, 0.01])
 VALUES = st.one_of(PLAUSIBLE, SCALARS, st.lists(SCALARS, max_size=4),
                    st.dictionaries(st.text(max_size=4), SCALARS, max_size=2))
 
@@ -284,7 +301,7 @@ FUZZ = settings(max_examples=60, derandomize=True, database=None, deadline=None,
 
 @FUZZ
 @given(entries=st.lists(st.tuples(KEYS, VALUES), max_size=6),
-       preset=st.sampled_from([None, "smoke", "fast", "paper"]))
+       preset=st.sampled_from([None, "smoke", "fast", "paper", "exact"]))
 def test_fuzz_random_scenes_load_or_give_a_scene_error(tmp_path, entries, preset):
     # dotted keys at the top of a TOML file, none the prefix of another (TOML's own error)
     kept: dict[str, object] = {}
@@ -300,7 +317,8 @@ def test_fuzz_random_scenes_load_or_give_a_scene_error(tmp_path, entries, preset
 SET_KEYS = st.sampled_from(list(SHORT_NAMES) + LEAVES + ["", "C_X", "box", "run..dt"])
 SET_TEXT = st.one_of(st.text(max_size=8),
                      st.sampled_from(["0.5", "0,0.3", "[]", "[1, 2]", "1e-4", "nan", "-1",
-                                      "true", "[0, 1]", "400", "1" + "0" * 5000]))
+                                      "true", "[0, 1]", "400", "1" + "0" * 5000,
+                                      "subcycle", "verlet,subcycle", "a,true"]))
 
 
 @settings(max_examples=40, derandomize=True, database=None, deadline=None,

@@ -1,7 +1,8 @@
 """Rendered LAMMPS inputs against golden files, and what a scene derives (no LAMMPS).
 
 The golden files in tests/golden/ are the inputs the templates must render for:
-C_I = 0 (no pair style), C_E = 0 (no gravity fix), both on, and no dumps. After a
+C_I = 0 (no pair style), C_E = 0 (no gravity fix), both on, no dumps, and the
+``exact`` preset (fix nve/subcycle instead of fix nve). After a
 deliberate change of the templates, regenerate them with
 ``WORKFLOW_UPDATE_GOLDEN=1 .venv/bin/python -m pytest tests/test_workflow_render.py``
 and review the diff.
@@ -17,9 +18,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workflow.render import derive, initial_state, prepare, render_data
+from workflow.render import SUBCYCLE_COLUMNS, derive, initial_state, prepare, render_data, \
+    wall_columns
 from workflow.runner import piece_ends, split_final_run
-from workflow.schema import load_scene
+from workflow.schema import PRESETS, SceneError, describe_schema, load_scene, parse_sets
 
 REPO = Path(__file__).resolve().parent.parent
 GOLDEN = Path(__file__).resolve().parent / "golden"
@@ -31,6 +33,7 @@ GOLDEN_CASES = {
     "paper_CE0_CI0.5": (PAPER, "paper", [("C_E", 0.0), ("C_I", 0.5)]),
     "paper_CE0.05_CI0.5": (PAPER, "paper", [("C_E", 0.05), ("C_I", 0.5)]),
     "no_dumps_CE0.05_CI0.5": (GOLDEN / "no_dumps.toml", None, []),
+    "paper_CE0.05_CI0.5_exact": (PAPER, "exact", [("C_E", 0.05), ("C_I", 0.5)]),
 }
 
 
@@ -143,3 +146,125 @@ def test_run_is_split_into_pieces_that_end_at_the_run_end():
     assert piece_ends(5000) == list(range(500, 5001, 500))
     with pytest.raises(ValueError, match="not 'run N'"):
         split_final_run(text + "print done\n")
+
+
+# ---------------------------------------------------------------------------
+# run.integrator = "subcycle" (fix nve/subcycle, issue 10)
+
+
+def _words(text: str) -> list[str]:
+    """The commands of an input, each with single spaces between its words."""
+    return [" ".join(c.split()) for c in _commands(text)]
+
+
+def test_exact_preset_is_the_papers_springs_and_time_in_steps_of_0_01():
+    case = _one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])
+    s, d = case.scene, derive(case.scene)
+    assert (s.run.integrator, s.run.substeps, s.run.dt) == ("subcycle", 200, 0.01)
+    assert d.K == pytest.approx(1e6, rel=1e-12) and d.delta_max == pytest.approx(0.002)
+    assert d.subcycle and not d.adaptive
+    # 500 time units in 50000 steps; rows every 0.1 and snapshots every 1.0 are whole steps
+    assert (d.steps, d.wall_every) == (50_000, 10)
+    assert (d.dump_first, d.dump_last, d.dump_every) == (25_000, 50_000, 100)
+    assert d.wall_every * s.run.dt == pytest.approx(s.outputs.wall_interval, rel=1e-12)
+    assert d.dump_every * s.run.dt == pytest.approx(s.outputs.dumps.interval, rel=1e-12)
+    # a contact lasts t_c = pi sqrt(m / (2 K)) = 2.22e-3, under half a step: the Verlet
+    # contact guard would refuse this dt; the encounter guard allows up to 0.025
+    assert d.contact_time / s.run.dt == pytest.approx(0.2221, rel=1e-3)
+    assert "run.integrator = subcycle" in describe_schema()
+    assert "exact: run.integrator = subcycle, run.substeps = 200, run.dt = 0.01" in \
+        describe_schema()
+
+
+def test_subcycle_changes_only_the_integrator_and_adds_its_counts_to_the_rows():
+    """The exact input against the same case under fix nve: the same commands but for
+    the integrate block (its reason and the step-safety variable) and three columns."""
+    exact = prepare(_one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])).input_text
+    verlet = prepare(_one_case(PAPER, "exact", [
+        ("C_E", 0.05), ("C_I", 0.5), ("integrator", "verlet"),
+        ("run.accept_coarse_contacts", True)])).input_text
+    sub, ver = _words(exact), _words(verlet)
+    assert "fix integrate all nve/subcycle substeps 200" in sub
+    assert "fix integrate all nve" in ver and "fix integrate all nve" not in sub
+    assert not any("nve/subcycle" in c for c in ver)
+    extra_cols = ",".join(SUBCYCLE_COLUMNS)
+    extra_row = ",".join(f"$(f_integrate[{k}]:%.17g)" for k in (1, 2, 5))
+
+    def as_verlet(cmd: str) -> str:
+        if cmd.startswith("fix wall_data"):
+            return cmd.replace("," + extra_row, "").replace("," + extra_cols, "")
+        return cmd.replace("nve/subcycle substeps 200", "nve")
+
+    expected = [c for c in ver]
+    got = [as_verlet(c) for c in sub if not c.startswith("variable max_step_safety")]
+    assert got == expected
+    assert "variable max_step_safety equal f_integrate[8]" in sub
+    # the block stands where fix nve stood: after the force fixes, before enforce2d
+    i = sub.index("fix integrate all nve/subcycle substeps 200")
+    assert sub[i - 1].startswith("fix_modify gravity") and sub[i + 2] == "fix flat all enforce2d"
+    # the block says why, with the encounter-detection limit of this case
+    assert "only see\n# every encounter begin: dt = 0.01 is at most\n# (vicinity - 1) 2 r / " \
+        "(2 x 8 v0) = 0.025" in exact
+
+
+def test_subcycle_wall_columns_only_when_it_integrates():
+    walls = {"A": "xlo", "B": "xhi", "C": "ylo", "D": "yhi"}
+    plain = wall_columns(walls, 2)
+    assert plain[-2:] == ["encounters", "interacting"]  # walls.csv of Verlet cases unchanged
+    assert wall_columns(walls, 2, subcycle=True) == plain + [
+        "contacts_resolved", "rk4_substeps", "wall_hits_resolved"]
+    exact = prepare(_one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])).input_text
+    header = re.search(r'title "([^"]+)"', exact).group(1).split(",")
+    assert header == wall_columns(walls, 2, subcycle=True)
+    row = re.search(r'fix +wall_data all print \d+ "([^"]+)"', exact).group(1).split(",")
+    assert len(row) == len(header)
+
+
+def test_subcycle_without_collisions_has_no_pair_style_and_no_dt_limit():
+    # C_I = 0: no contact, so no encounter-detection limit (dt = 0.05 is twice it)
+    case = _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.0), ("dt", 0.05)])
+    cmds = _words(prepare(case).input_text)
+    assert not any(c.startswith("pair_") for c in cmds)
+    assert "fix integrate all nve/subcycle substeps 200" in cmds
+    assert derive(case.scene).steps == 10_000
+    with pytest.raises(SceneError, match=r"run.dt = 0.05 is too long .* allowed run.dt <= 0.025"):
+        _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1), ("dt", 0.05)])
+    # the limit follows vicinity, r and v0: (3 - 1) 2 (0.2) / (2 x 8 x 2) = 0.025
+    wider = [("C_E", 0.0), ("C_I", 0.1), ("effects.collisions.vicinity", 3.0),
+             ("particles.v0", 2.0)]
+    assert _one_case(PAPER, "exact", wider + [("dt", 0.025)]).scene.run.dt == 0.025
+    with pytest.raises(SceneError, match=r"allowed run.dt <= 0.025 .* at vicinity 3, r = 0.2, "
+                                         r"v0 = 2"):
+        _one_case(PAPER, "exact", wider + [("dt", 0.05)])
+
+
+def test_subcycle_substeps_and_a_sweep_over_the_integrator():
+    case = _one_case(PAPER, "exact", [("C_E", 0.0), ("C_I", 0.7), ("run.substeps", 400)])
+    assert "fix integrate all nve/subcycle substeps 400" in _words(prepare(case).input_text)
+    # --set integrator=verlet,subcycle sweeps; the case id ends in the integrator
+    sweep = load_scene(PAPER, "paper", [("C_E", 0.05), ("C_I", 0.5)]
+                       + parse_sets(["integrator=verlet,subcycle"])).cases()
+    assert [c.case_id for c in sweep] == ["CE0.05_CI0.5_seed1_verlet",
+                                          "CE0.05_CI0.5_seed1_subcycle"]
+    assert [c.scene.run.integrator for c in sweep] == ["verlet", "subcycle"]
+    # the paper's dt under subcycle: 1e-5 is far below the detection limit
+    assert "nve/subcycle" in prepare(sweep[1]).input_text
+    assert "nve/subcycle" not in prepare(sweep[0]).input_text
+
+
+def test_subcycle_penetration_comes_from_the_fix_not_from_step_ends():
+    case = _one_case(PAPER, "exact", [("C_E", 0.0), ("C_I", 0.5), ("outputs.penetration", True)])
+    cmds = _words(prepare(case).input_text)
+    assert "variable max_penetration equal f_integrate[7]" in cmds
+    assert not any("pe/atom" in c for c in cmds)
+    verlet = _one_case(PAPER, "paper", [("C_E", 0.0), ("C_I", 0.5), ("outputs.penetration", True)])
+    assert any("pe/atom" in c for c in _words(prepare(verlet).input_text))
+
+
+def test_the_verlet_contact_guard_does_not_apply_to_subcycle():
+    # dt = 0.01 at K = 1e6 is 0.22 steps per contact: refused under Verlet
+    with pytest.raises(SceneError, match="steps per contact"):
+        _one_case(PAPER, "exact", [("C_E", 0.0), ("C_I", 0.5), ("integrator", "verlet")])
+    case = _one_case(PAPER, "exact", [("C_E", 0.0), ("C_I", 0.5)])
+    assert case.scene.run.integrator == "subcycle"
+    assert PRESETS["exact"]["run.integrator"] == "subcycle"
