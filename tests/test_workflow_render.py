@@ -268,3 +268,33 @@ def test_the_verlet_contact_guard_does_not_apply_to_subcycle():
     case = _one_case(PAPER, "exact", [("C_E", 0.0), ("C_I", 0.5)])
     assert case.scene.run.integrator == "subcycle"
     assert PRESETS["exact"]["run.integrator"] == "subcycle"
+
+
+def test_subcycle_counts_reach_walls_csv_and_summary_synthetic(tmp_path):
+    """walls_raw.csv as the exact input would write it (synthetic numbers, no LAMMPS):
+    walls.csv keeps the three counts as integers, summary.json their final values."""
+    from workflow.results import read_table, summarize
+
+    case = _one_case(GOLDEN / "no_dumps.toml", "exact", [("duration", 0.2)])
+    rendered = prepare(case)
+    d = rendered.derived
+    assert d.subcycle and d.steps == 20 and d.wall_every == 10
+    cols = wall_columns(d.walls, 2, subcycle=True)
+    rows = []
+    for k, step in enumerate((0, 10, 20)):
+        values = {c: 0.0 for c in cols}
+        values.update(step=step, time=step * 0.01, ke=400.0, etotal=400.0, encounters=3 * k,
+                      interacting=k, contacts_resolved=k, rk4_substeps=200 * k,
+                      wall_hits_resolved=7 * k, I_A=2.0 * k, hits_A=k)
+        rows.append(",".join(repr(float(values[c])) for c in cols))
+    (tmp_path / "walls_raw.csv").write_text(",".join(cols) + "\n" + "\n".join(rows) + "\n")
+    summary = summarize(tmp_path, rendered, {"wall_seconds": 1.0, "max_step_safety": 0.31})
+    header = (tmp_path / "walls.csv").read_text().splitlines()[0].split(",")
+    assert header[-3:] == ["contacts_resolved", "rk4_substeps", "wall_hits_resolved"]
+    last = (tmp_path / "walls.csv").read_text().splitlines()[-1].split(",")
+    assert last[-3:] == ["2", "400", "14"]
+    assert read_table(tmp_path / "walls.csv")["rk4_substeps"].tolist() == [0, 200, 400]
+    assert summary["subcycle"] == {"contacts_resolved": 2, "rk4_substeps": 400,
+                                   "wall_hits_resolved": 14, "max_step_safety": 0.31}
+    assert (summary["integrator"], summary["substeps"], summary["steps_per_contact"]) == \
+        ("subcycle", 200, 200)
