@@ -8,6 +8,7 @@
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "modify.h"
 #include "update.h"
 
 #include <cmath>
@@ -24,7 +25,7 @@ static const char *const FACE_NAMES[6] = {"xlo", "xhi", "ylo", "yhi", "zlo", "zh
 ------------------------------------------------------------------------- */
 
 FixWallImpulse::FixWallImpulse(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), total_step(-1), time_origin(0.0)
+    Fix(lmp, narg, arg), delegated(0), total_step(-1), time_origin(0.0)
 {
   if (narg < 4)
     error->all(FLERR,
@@ -102,6 +103,8 @@ int FixWallImpulse::setmask()
 
 void FixWallImpulse::init()
 {
+  // fix nve/subcycle hits the walls itself, at the exact crossing times
+  delegated = modify->get_fix_by_style("^nve/subcycle$").empty() ? 0 : 1;
   for (auto &face : faces) face.area = face_area(face.dim);
 }
 
@@ -113,6 +116,7 @@ void FixWallImpulse::init()
 
 void FixWallImpulse::post_integrate()
 {
+  if (delegated) return;
   double **x = atom->x;
   double **v = atom->v;
   double *radius = atom->radius;

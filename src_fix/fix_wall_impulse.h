@@ -30,6 +30,24 @@ class FixWallImpulse : public Fix {
   void write_restart(FILE *) override;
   void restart(char *) override;
 
+  // for fix nve/subcycle, which hits the walls at their exact crossing times
+  // inside the step: the faces, and the record of one hit on face w
+  int face_count() const { return (int) faces.size(); }
+  void face_geometry(int w, int &dim, int &side, double &coord) const
+  {
+    dim = faces[w].dim;
+    side = faces[w].side;
+    coord = faces[w].coord;
+  }
+  void record_hit(int w, double impulse_given)
+  {
+    impulse[w] += impulse_given;
+    hits[w] += 1.0;
+    total_step = -1;
+  }
+  // 1 while an integrator resolves the hits itself: post_integrate() is idle
+  int delegated;
+
  protected:
   struct Face {
     int dim;         // 0, 1, 2 for x, y, z

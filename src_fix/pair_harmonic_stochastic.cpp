@@ -56,7 +56,7 @@ Encounter *find_encounter(std::vector<Encounter> &list, tagint partner)
 /* ---------------------------------------------------------------------- */
 
 PairHarmonicStochastic::PairHarmonicStochastic(LAMMPS *lmp) :
-    Pair(lmp), ci(0.0), seed(0), vicinity(2.0), k(nullptr), maxrad(nullptr),
+    Pair(lmp), subcycled(0), ci(0.0), seed(0), vicinity(2.0), k(nullptr), maxrad(nullptr),
     fix_id("HARMONIC_STOCHASTIC_ENCOUNTERS"), fix_encounters(nullptr), state_mapped(0),
     mapped_build(-1)
 {
@@ -215,24 +215,26 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
   const double kij = k[atom->type[i]][atom->type[j]];
   const double fpair = kij * (radsum - r) / r;
 
-  fi[0] += delx * fpair;
-  fi[1] += dely * fpair;
-  fi[2] += delz * fpair;
   double *contacts = fix_encounters->contacts;
   contacts[i] += 1.0;
-  if (j < nlocal) {
-    double **f = atom->f;
-    f[j][0] -= delx * fpair;
-    f[j][1] -= dely * fpair;
-    f[j][2] -= delz * fpair;
-    contacts[j] += 1.0;
+  if (j < nlocal) contacts[j] += 1.0;
+  if (!subcycled) {
+    fi[0] += delx * fpair;
+    fi[1] += dely * fpair;
+    fi[2] += delz * fpair;
+    if (j < nlocal) {
+      double **f = atom->f;
+      f[j][0] -= delx * fpair;
+      f[j][1] -= dely * fpair;
+      f[j][2] -= delz * fpair;
+    }
   }
 
   if (evflag) {
     const double evdwl = eflag ? 0.5 * kij * (radsum - r) * (radsum - r) : 0.0;
     ev_tally(i, j, nlocal, 0, evdwl, 0.0, fpair, delx, dely, delz);
   }
-  return true;
+  return !subcycled;
 }
 
 /* ----------------------------------------------------------------------
@@ -428,6 +430,9 @@ void PairHarmonicStochastic::init_style()
     error->all(FLERR, "Pair style harmonic/stochastic requires atom IDs (atom_modify id yes)");
 
   neighbor->add_request(this, NeighConst::REQ_NEWTON_OFF);
+
+  // fix nve/subcycle resolves the contacts inside the step: no force here
+  subcycled = modify->get_fix_by_style("^nve/subcycle$").empty() ? 0 : 1;
 
   ensure_encounter_fix();
 

@@ -53,6 +53,14 @@ class PairHarmonicStochastic : public Pair {
   void unpack_state();
   void invalidate_mapping() { state_mapped = 0; }
 
+  // set by fix nve/subcycle, which resolves every contact inside the step
+  // itself: compute() then keeps the encounters, counts, energy and virial
+  // of the contacts at the step boundary, but adds no force
+  int subcycled;
+  FixStochasticEncounters *encounter_fix() const { return fix_encounters; }
+  double vicinity_factor() const { return vicinity; }
+  double stiffness(int itype, int jtype) const { return k[itype][jtype]; }
+
  protected:
   double ci;          // each atom's draw probability C_I
   int seed;           // positive integer seeding the draws

@@ -1,7 +1,7 @@
 /* ----------------------------------------------------------------------
    Registration of the styles of the rarefied-gas plugin with LAMMPS:
    pair harmonic/stochastic (with its internal fix STOCHASTIC_ENCOUNTERS)
-   and fix wall/impulse. Loaded by `plugin load`, or automatically from a
+   fix wall/impulse and fix nve/subcycle. Loaded by `plugin load`, or automatically from a
    folder in LAMMPS_PLUGIN_PATH (file name ends in plugin.so).
 ------------------------------------------------------------------------- */
 
@@ -10,6 +10,7 @@
 #include "lammps.h"
 
 #include "fix_stochastic_encounters.h"
+#include "fix_nve_subcycle.h"
 #include "fix_wall_impulse.h"
 #include "pair_harmonic_stochastic.h"
 
@@ -23,6 +24,11 @@ static Pair *harmonic_stochastic_creator(LAMMPS *lmp)
 static Fix *stochastic_encounters_creator(LAMMPS *lmp, int argc, char **argv)
 {
   return new FixStochasticEncounters(lmp, argc, argv);
+}
+
+static Fix *nve_subcycle_creator(LAMMPS *lmp, int argc, char **argv)
+{
+  return new FixNVESubcycle(lmp, argc, argv);
 }
 
 static Fix *wall_impulse_creator(LAMMPS *lmp, int argc, char **argv)
@@ -56,5 +62,11 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.name = "wall/impulse";
   plugin.info = "wall/impulse: elastic walls counting impulse, hits and pressure";
   plugin.creator.v2 = (lammpsplugin_factory2 *) &wall_impulse_creator;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "fix";
+  plugin.name = "nve/subcycle";
+  plugin.info = "nve/subcycle: large steps, every contact resolved inside the step";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &nve_subcycle_creator;
   (*register_plugin)(&plugin, lmp);
 }

@@ -1,0 +1,927 @@
+/* ----------------------------------------------------------------------
+   Fix nve/subcycle. See fix_nve_subcycle.h and doc/fix_nve_subcycle.md.
+
+   One step dt, for every atom:
+   1. Atoms in no contact move on their exact parabola under the constant
+      acceleration f/m of the step start (fix gravity); a wall is hit at the
+      exact root of a quadratic and the velocity reflected there.
+   2. Atoms that may touch during the step are grouped into clusters: a pair
+      of an interacting encounter joins a cluster if its free-flight distance
+      can come below r_i + r_j plus what each atom may deviate from free
+      flight (bounded from the cluster's energy), repeated until no pair
+      joins. A cluster jumps analytically from event to event (contact entry,
+      wall) while no pair overlaps, and takes RK4 sub-steps of t_c / N while
+      one does, each exit, entry and wall time located on the RK4 step.
+   Pairs outside the vicinity at the step start cannot touch within it: the
+   fix checks every step that 2 x (largest path of an atom) stays below the
+   encounter margin (F - 1)(r_i + r_j), so the pair style always draws the
+   decision before the contact.
+------------------------------------------------------------------------- */
+
+#include "fix_nve_subcycle.h"
+
+#include "fix_stochastic_encounters.h"
+#include "fix_wall_impulse.h"
+#include "pair_harmonic_stochastic.h"
+
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "modify.h"
+#include "neighbor.h"
+#include "update.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+// interacting encounters one atom may have at once (sizes the ghost exchange)
+static constexpr int MAXPARTNER = 16;
+// forward communication per ghost: velocity, acceleration, count, partner IDs
+static constexpr int FORWARD = 7 + MAXPARTNER;
+
+namespace {
+
+inline double dot3(const double *a, const double *b)
+{
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* first time s in [0, T] at which c + b s + q s^2 (c >= 0 at s = 0) reaches
+   zero while decreasing: a sphere's gap to a wall plane on its parabola.
+   Roots from the cancellation-safe form of the quadratic formula. */
+double first_descent(double c, double b, double q, double T)
+{
+  if (c < 0.0) c = 0.0;
+  double best = INFINITY;
+  if (q == 0.0) {
+    if (b < 0.0) best = -c / b;
+  } else if (c == 0.0 && b == 0.0) {
+    if (q < 0.0) best = 0.0;
+  } else {
+    const double disc = b * b - 4.0 * q * c;
+    if (disc >= 0.0) {
+      const double sq = sqrt(disc);
+      const double big = -0.5 * (b + (b >= 0.0 ? sq : -sq));
+      const double roots[2] = {big / q, big != 0.0 ? c / big : INFINITY};
+      for (double s : roots) {
+        if (!(s >= 0.0)) continue;
+        // a crossing downward; a root where the gap rises (just reflected) is not a hit
+        if (b + 2.0 * q * s < 0.0 && s < best) best = s;
+      }
+    }
+  }
+  return best <= T ? best : INFINITY;
+}
+
+/* first time s in [0, T] at which |p + u s| = R, approaching from outside */
+double contact_entry(const double *p, const double *u, double R, double T)
+{
+  const double B = dot3(p, u);
+  if (B >= 0.0) return INFINITY;
+  const double C = dot3(p, p) - R * R;
+  if (C <= 0.0) return 0.0;
+  const double A = dot3(u, u);
+  const double disc = B * B - A * C;
+  if (disc < 0.0) return INFINITY;
+  const double s = C / (-B + sqrt(disc));
+  return s <= T ? s : INFINITY;
+}
+
+}    // namespace
+
+/* per-cluster arrays of fix nve/subcycle */
+struct FixNVESubcycle::Member {
+  int index;    // atom index (local or ghost)
+  double m, radius;
+  int walled;    // in the group of fix wall/impulse
+};
+
+struct FixNVESubcycle::Link {
+  int a, b;    // member indices, tag of a < tag of b
+  double R, k;
+  int active;    // 1 while the pair overlaps (force on)
+};
+
+/* ----------------------------------------------------------------------
+   fix ID group nve/subcycle [substeps N]
+------------------------------------------------------------------------- */
+
+FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
+    Fix(lmp, narg, arg), substeps(200), pair(nullptr), walls(nullptr), vicinity(2.0),
+    min_radius(0.0), total_step(-1)
+{
+  if (!atom->radius_flag || !atom->rmass_flag)
+    error->all(FLERR,
+               "Fix nve/subcycle requires atom attributes radius and rmass (atom_style sphere)");
+  if (igroup != 0) error->all(FLERR, "Fix nve/subcycle must be applied to group all, got {}", arg[1]);
+
+  int iarg = 3;
+  while (iarg < narg) {
+    if (strcmp(arg[iarg], "substeps") == 0) {
+      if (iarg + 2 > narg) utils::missing_cmd_args(FLERR, "fix nve/subcycle substeps", error);
+      substeps = utils::inumeric(FLERR, arg[iarg + 1], false, lmp);
+      if (substeps < 4 || substeps > 1000000)
+        error->all(FLERR, "Fix nve/subcycle substeps must be in [4, 1000000], got {}",
+                   arg[iarg + 1]);
+      iarg += 2;
+    } else {
+      error->all(FLERR, "Unknown fix nve/subcycle keyword: {} (allowed: substeps)", arg[iarg]);
+    }
+  }
+
+  time_integrate = 1;
+  vector_flag = 1;
+  size_vector = NSTAT;
+  global_freq = 1;
+  extvector = 0;
+  restart_global = 1;
+  comm_forward = FORWARD;
+  for (int n = 0; n < NSTAT; n++) stat[n] = total[n] = 0.0;
+
+  // clusters are found by atom ID
+  if (atom->map_style == Atom::MAP_NONE) {
+    atom->map_user = Atom::MAP_YES;
+    atom->map_init();
+    atom->map_set();
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+// the pair style and the walls look for this fix in their own init(): after
+// unfix they act by themselves again
+FixNVESubcycle::~FixNVESubcycle() = default;
+
+/* ---------------------------------------------------------------------- */
+
+int FixNVESubcycle::setmask()
+{
+  return INITIAL_INTEGRATE;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixNVESubcycle::init()
+{
+  for (auto *other : modify->get_fix_list())
+    if (other != this && other->time_integrate)
+      error->all(FLERR,
+                 "Fix nve/subcycle cannot be combined with fix {} ({}), which also integrates "
+                 "the atoms: remove one of them",
+                 other->id, other->style);
+
+  pair = nullptr;
+  if (force->pair) {
+    pair = dynamic_cast<PairHarmonicStochastic *>(force->pair);
+    if (!pair)
+      error->all(FLERR,
+                 "Fix nve/subcycle requires pair_style harmonic/stochastic (or no pair style), "
+                 "got pair_style {}: its forces would be ignored inside the step",
+                 force->pair_style);
+    if (!pair->encounter_fix())
+      error->all(FLERR, "Fix nve/subcycle requires pair_coeff for pair_style harmonic/stochastic");
+    pair->subcycled = 1;    // also set by the pair style's init_style()
+    vicinity = pair->vicinity_factor();
+    if (neighbor->every != 1 || neighbor->delay != 0 || !neighbor->dist_check)
+      error->all(FLERR,
+                 "Fix nve/subcycle requires neigh_modify every 1 delay 0 check yes, got every {} "
+                 "delay {} check {}: an encounter must be seen on the step it begins",
+                 neighbor->every, neighbor->delay, neighbor->dist_check ? "yes" : "no");
+    // a cluster that reaches into the ghost region needs the partners of its
+    // ghost members too: two interaction ranges of ghosts
+    const double need = 2.0 * (pair->cutforce + neighbor->skin);
+    if (comm->cutghostuser < need) comm->cutghostuser = need;
+  }
+
+  walls = nullptr;
+  const auto wall_fixes = modify->get_fix_by_style("^wall/impulse$");
+  if (wall_fixes.size() > 1)
+    error->all(FLERR, "Fix nve/subcycle supports one fix wall/impulse, found {}",
+               wall_fixes.size());
+  for (int d = 0; d < 3; d++) {
+    lo[d] = -INFINITY;
+    hi[d] = INFINITY;
+    lo_face[d] = hi_face[d] = -1;
+  }
+  if (!wall_fixes.empty()) {
+    walls = dynamic_cast<FixWallImpulse *>(wall_fixes[0]);
+    walls->delegated = 1;
+    for (int w = 0; w < walls->face_count(); w++) {
+      int dim, side;
+      double coord;
+      walls->face_geometry(w, dim, side, coord);
+      if (side < 0) {
+        lo[dim] = coord;
+        lo_face[dim] = w;
+      } else {
+        hi[dim] = coord;
+        hi_face[dim] = w;
+      }
+    }
+  }
+
+  double rmin = INFINITY;
+  for (int i = 0; i < atom->nlocal; i++) rmin = std::min(rmin, atom->radius[i]);
+  MPI_Allreduce(&rmin, &min_radius, 1, MPI_DOUBLE, MPI_MIN, world);
+  if (pair && !(min_radius > 0.0))
+    error->all(FLERR, "Fix nve/subcycle requires atoms of positive radius with pair style "
+                      "harmonic/stochastic");
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixNVESubcycle::find(int i)
+{
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
+  }
+  return i;
+}
+
+void FixNVESubcycle::unite(int i, int j)
+{
+  i = find(i);
+  j = find(j);
+  if (i == j) return;
+  // the root is the atom of smaller ID, whatever the rank
+  if (atom->tag[j] < atom->tag[i]) std::swap(i, j);
+  parent[j] = i;
+}
+
+/* ----------------------------------------------------------------------
+   smallest distance of atoms i and j over [0, T] in free flight (the
+   relative motion is a line; a relative acceleration is bounded away)
+------------------------------------------------------------------------- */
+
+double FixNVESubcycle::min_free_distance(int i, int j, double T) const
+{
+  double **x = atom->x;
+  double p[3], u[3], w[3];
+  for (int d = 0; d < 3; d++) {
+    p[d] = x[i][d] - x[j][d];
+    u[d] = vel[3 * i + d] - vel[3 * j + d];
+    w[d] = acc[3 * i + d] - acc[3 * j + d];
+  }
+  const double A = dot3(u, u);
+  double s = 0.0;
+  if (A > 0.0) s = std::min(T, std::max(0.0, -dot3(p, u) / A));
+  double q[3];
+  for (int d = 0; d < 3; d++) q[d] = p[d] + u[d] * s;
+  return sqrt(dot3(q, q)) - 0.5 * sqrt(dot3(w, w)) * T * T;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixNVESubcycle::initial_integrate(int)
+{
+  const double dt = update->dt;
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  double *rmass = atom->rmass;
+  double *radius = atom->radius;
+  int *mask = atom->mask;
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int ndim = domain->dimension;
+  const int wallbit = walls ? walls->groupbit : 0;
+
+  vel.resize(3 * (std::size_t) nall);
+  acc.resize(3 * (std::size_t) nall);
+  partner_tags.resize(nall);
+  for (int i = 0; i < nlocal; i++) {
+    for (int d = 0; d < 3; d++) {
+      vel[3 * i + d] = v[i][d];
+      acc[3 * i + d] = f[i][d] / rmass[i];
+    }
+    partner_tags[i].clear();
+    if (pair) {
+      for (const auto &e : pair->encounter_fix()->encounters[i])
+        if (e.decision == ENCOUNTER_INTERACT) partner_tags[i].push_back(e.partner);
+      if ((int) partner_tags[i].size() > MAXPARTNER)
+        error->one(FLERR, "Fix nve/subcycle: atom {} has {} interacting encounters, more than {}",
+                   tag[i], partner_tags[i].size(), MAXPARTNER);
+    }
+  }
+  // a sphere placed beyond a wall plane is mirrored back as fix wall/impulse
+  // does, with the signed impulse that keeps the momentum balance exact
+  if (walls) {
+    for (int i = 0; i < nlocal; i++) {
+      if (!(mask[i] & wallbit)) continue;
+      for (int d = 0; d < ndim; d++) {
+        const double plo = lo[d] + radius[i], phi = hi[d] - radius[i];
+        if (x[i][d] < plo) {
+          x[i][d] = plo + (plo - x[i][d]);
+          walls->record_hit(lo_face[d], -2.0 * rmass[i] * vel[3 * i + d]);
+          vel[3 * i + d] = -vel[3 * i + d];
+        } else if (x[i][d] > phi) {
+          x[i][d] = phi - (x[i][d] - phi);
+          walls->record_hit(hi_face[d], 2.0 * rmass[i] * vel[3 * i + d]);
+          vel[3 * i + d] = -vel[3 * i + d];
+        }
+      }
+    }
+  }
+
+  comm->forward_comm(this);
+
+  // path bound and deviation from free flight of each atom over the step
+  reach.assign(nall, 0.0);
+  deviation.assign(nall, 0.0);
+  parent.resize(nall);
+  for (int i = 0; i < nall; i++) {
+    parent[i] = i;
+    const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
+    const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
+    reach[i] = speed * dt + 0.5 * a * dt * dt;
+    if (walls && (mask[i] & wallbit)) {
+      for (int d = 0; d < ndim; d++) {
+        const double gap = std::min(x[i][d] - (lo[d] + radius[i]), (hi[d] - radius[i]) - x[i][d]);
+        // a reflection moves the sphere off its parabola by at most 2 |v_n| over the step
+        if (gap <= reach[i]) deviation[i] = 2.0 * (speed + a * dt) * dt;
+      }
+    }
+  }
+
+  std::vector<std::vector<int>> clusters;
+  std::vector<int> partner_index;    // MAXPARTNER slots per atom, -1 if absent
+  std::vector<char> missing;
+  if (pair) {
+    partner_index.assign((std::size_t) nall * MAXPARTNER, -1);
+    missing.assign(nall, 0);
+    for (int i = 0; i < nall; i++) {
+      const auto &ptags = partner_tags[i];
+      for (std::size_t k = 0; k < ptags.size(); k++) {
+        int j = atom->map(ptags[k]);
+        if (j >= 0) j = domain->closest_image(i, j);
+        if (j < 0) missing[i] = 1;
+        partner_index[(std::size_t) i * MAXPARTNER + k] = j;
+      }
+    }
+
+    // clusters: the least set of joined pairs that is closed under "may touch"
+    std::vector<int> root_of(nall);
+    for (int pass = 0; pass < 1000; pass++) {
+      bool changed = false;
+      for (int i = 0; i < nall; i++) {
+        const auto &ptags = partner_tags[i];
+        for (std::size_t k = 0; k < ptags.size(); k++) {
+          const int j = partner_index[(std::size_t) i * MAXPARTNER + k];
+          if (j < 0 || tag[j] < tag[i]) continue;
+          if (find(i) == find(j)) continue;
+          const double R = radius[i] + radius[j];
+          if (min_free_distance(i, j, dt) < R + deviation[i] + deviation[j]) {
+            unite(i, j);
+            changed = true;
+          }
+        }
+      }
+      // the deviation of a cluster member, from the cluster's energy
+      clusters.clear();
+      std::vector<int> slot(nall, -1);
+      for (int i = 0; i < nall; i++) {
+        const int r = find(i);
+        root_of[i] = r;
+        if (r == i) continue;
+        if (slot[r] < 0) {
+          slot[r] = clusters.size();
+          clusters.push_back({r});
+        }
+        clusters[slot[r]].push_back(i);
+      }
+      for (auto &members : clusters) {
+        std::sort(members.begin(), members.end(),
+                  [&](int p, int q) { return tag[p] < tag[q]; });
+        double energy = 0.0;
+        for (int i : members) energy += 0.5 * rmass[i] * dot3(&vel[3 * i], &vel[3 * i]);
+        for (int i : members) {
+          const auto &ptags = partner_tags[i];
+          for (std::size_t k = 0; k < ptags.size(); k++) {
+            const int j = partner_index[(std::size_t) i * MAXPARTNER + k];
+            if (j < 0 || tag[j] < tag[i] || root_of[j] != root_of[i]) continue;
+            double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+            const double overlap = radius[i] + radius[j] - sqrt(dot3(del, del));
+            if (overlap > 0.0)
+              energy += 0.5 * pair->stiffness(atom->type[i], atom->type[j]) * overlap * overlap;
+          }
+        }
+        // work of the external forces over the step, bounded with a speed cap
+        double work = 0.0;
+        for (int i : members) {
+          const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
+          const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
+          work += rmass[i] * a * dt * (speed + sqrt(2.0 * energy / rmass[i]) + a * dt);
+        }
+        energy += 2.0 * work;
+        for (int i : members) {
+          const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
+          const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
+          const double cap = sqrt(2.0 * energy / rmass[i]);
+          const double bound = (cap + speed + a * dt) * dt * (1.0 + 1e-9);
+          if (bound > deviation[i]) {
+            deviation[i] = bound;
+            changed = true;
+          }
+          reach[i] = std::max(reach[i], (cap + a * dt) * dt);
+        }
+      }
+      if (!changed) break;
+      if (pass == 999) error->one(FLERR, "Fix nve/subcycle: the contact clusters did not settle");
+    }
+
+    // no pair outside the vicinity at the step start may touch within it
+    double local_reach = 0.0;
+    for (int i = 0; i < nlocal; i++) local_reach = std::max(local_reach, reach[i]);
+    double largest = 0.0;
+    MPI_Allreduce(&local_reach, &largest, 1, MPI_DOUBLE, MPI_MAX, world);
+    const double margin = (vicinity - 1.0) * 2.0 * min_radius;
+    const double ratio = 2.0 * largest / margin;
+    stat[SAFETY] = std::max(stat[SAFETY], ratio);
+    if (ratio >= 1.0)
+      error->all(FLERR,
+                 "Fix nve/subcycle: timestep {} too large for encounter detection: an atom may "
+                 "move {:.6g} in one step, more than half the encounter margin (F - 1)(r_i + r_j) "
+                 "= {:.6g}; use a timestep below {:.6g}",
+                 dt, largest, margin, dt / ratio);
+  }
+
+  // integrate the clusters this rank owns a member of, then the free atoms
+  std::vector<char> in_cluster(nall, 0);
+  for (auto &members : clusters) {
+    bool owned = false;
+    for (int i : members) {
+      in_cluster[i] = 1;
+      if (i < nlocal) owned = true;
+    }
+    if (!owned) continue;
+    for (int i : members)
+      if (missing[i])
+        error->one(FLERR,
+                   "Fix nve/subcycle: a contact cluster with atom {} reaches beyond the ghost "
+                   "atoms of this rank; enlarge comm_modify cutoff",
+                   tag[i]);
+    integrate_cluster(members);
+  }
+  for (int i = 0; i < nlocal; i++)
+    if (!in_cluster[i]) integrate_free(i, dt);
+}
+
+/* ----------------------------------------------------------------------
+   exact free flight of local atom i over T, with its wall hits
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::integrate_free(int i, double T)
+{
+  double *x = atom->x[i];
+  double *v = atom->v[i];
+  double *u = &vel[3 * i];
+  const double *a = &acc[3 * i];
+  const double rad = atom->radius[i];
+  const double m = atom->rmass[i];
+  const int ndim = domain->dimension;
+  const bool walled = walls && (atom->mask[i] & walls->groupbit);
+
+  double t = 0.0;
+  for (int hit = 0;; hit++) {
+    const double rest = T - t;
+    double s = INFINITY;
+    int dim = -1, side = 0;
+    if (walled) {
+      for (int d = 0; d < ndim; d++) {
+        if (lo_face[d] >= 0) {
+          const double sl = first_descent(x[d] - (lo[d] + rad), u[d], 0.5 * a[d], rest);
+          if (sl < s) s = sl, dim = d, side = -1;
+        }
+        if (hi_face[d] >= 0) {
+          const double sh = first_descent((hi[d] - rad) - x[d], -u[d], -0.5 * a[d], rest);
+          if (sh < s) s = sh, dim = d, side = 1;
+        }
+      }
+    }
+    const double step = (dim < 0) ? rest : s;
+    for (int d = 0; d < 3; d++) {
+      x[d] += (u[d] + 0.5 * a[d] * step) * step;
+      u[d] += a[d] * step;
+    }
+    if (dim < 0) break;
+    x[dim] = (side < 0) ? lo[dim] + rad : hi[dim] - rad;
+    walls->record_hit(side < 0 ? lo_face[dim] : hi_face[dim], 2.0 * m * fabs(u[dim]));
+    u[dim] = -u[dim];
+    stat[WALL_HITS] += 1.0;
+    t += s;
+    if (hit > 100000) error->one(FLERR, "Fix nve/subcycle: atom {} hit walls without end", atom->tag[i]);
+  }
+  for (int d = 0; d < 3; d++) v[d] = u[d];
+}
+
+/* ----------------------------------------------------------------------
+   one cluster over the whole step: analytic jumps between events while no
+   pair overlaps, RK4 sub-steps of t_c / substeps while one does; members
+   sorted by ID, so every rank that integrates it gets the same numbers
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
+{
+  const double T = update->dt;
+  const int nlocal = atom->nlocal;
+  const int ndim = domain->dimension;
+  tagint *tag = atom->tag;
+  const int n = atoms.size();
+
+  std::vector<Member> mem(n);
+  std::vector<double> X(3 * n), V(3 * n), A(3 * n);
+  std::vector<int> slot_of;    // atom index -> member, through a small search
+  for (int p = 0; p < n; p++) {
+    const int i = atoms[p];
+    mem[p] = {i, atom->rmass[i], atom->radius[i],
+              walls && (atom->mask[i] & walls->groupbit) ? 1 : 0};
+    for (int d = 0; d < 3; d++) {
+      X[3 * p + d] = atom->x[i][d];
+      V[3 * p + d] = vel[3 * i + d];
+      A[3 * p + d] = acc[3 * i + d];
+    }
+  }
+  auto member_of = [&](int i) {
+    for (int p = 0; p < n; p++)
+      if (atoms[p] == i) return p;
+    return -1;
+  };
+
+  // the interacting pairs among the members
+  std::vector<Link> links;
+  double hsub = INFINITY;
+  bool linear = true;
+  for (int p = 0; p < n; p++) {
+    const int i = atoms[p];
+    for (tagint ptag : partner_tags[i]) {
+      if (ptag < tag[i]) continue;
+      int j = atom->map(ptag);
+      if (j >= 0) j = domain->closest_image(i, j);
+      const int q = j >= 0 ? member_of(j) : -1;
+      if (q < 0) continue;
+      Link l;
+      l.a = p;
+      l.b = q;
+      l.R = mem[p].radius + mem[q].radius;
+      l.k = pair->stiffness(atom->type[i], atom->type[j]);
+      double del[3];
+      for (int d = 0; d < 3; d++) del[d] = X[3 * p + d] - X[3 * q + d];
+      l.active = dot3(del, del) < l.R * l.R ? 1 : 0;
+      links.push_back(l);
+      const double mu = mem[p].m * mem[q].m / (mem[p].m + mem[q].m);
+      hsub = std::min(hsub, M_PI * sqrt(mu / l.k) / substeps);
+      double w[3];
+      for (int d = 0; d < 3; d++) w[d] = A[3 * p + d] - A[3 * q + d];
+      if (0.5 * sqrt(dot3(w, w)) * T * T > 1e-13 * l.R) linear = false;
+    }
+  }
+  const int nlink = links.size();
+  const bool owner = atoms[0] < nlocal;
+  if (owner) {
+    stat[CLUSTERS] += 1.0;
+    stat[LARGEST_CLUSTER] = std::max(stat[LARGEST_CLUSTER], (double) n);
+  }
+
+  // accelerations of the members at positions Y (forces of the active links)
+  std::vector<double> F(3 * n);
+  auto accel = [&](const double *Y, double *out) {
+    for (int c = 0; c < 3 * n; c++) out[c] = A[c];
+    for (const auto &l : links) {
+      if (!l.active) continue;
+      double del[3];
+      for (int d = 0; d < 3; d++) del[d] = Y[3 * l.a + d] - Y[3 * l.b + d];
+      const double r = sqrt(dot3(del, del));
+      if (r == 0.0) continue;
+      // the spring of the contact (paper, eq. springfrommd), continued smoothly
+      // past r_i + r_j until the exit is located
+      const double fpair = l.k * (l.R - r) / r;
+      for (int d = 0; d < 3; d++) {
+        out[3 * l.a + d] += fpair * del[d] / mem[l.a].m;
+        out[3 * l.b + d] -= fpair * del[d] / mem[l.b].m;
+      }
+    }
+  };
+  std::vector<double> k1(3 * n), k2(3 * n), k3(3 * n), k4(3 * n), Y(3 * n), W(3 * n);
+  auto rk4 = [&](const double *X0, const double *V0, double h, double *X1, double *V1) {
+    accel(X0, k1.data());
+    for (int c = 0; c < 3 * n; c++) Y[c] = X0[c] + 0.5 * h * V0[c];
+    accel(Y.data(), k2.data());
+    for (int c = 0; c < 3 * n; c++) Y[c] = X0[c] + 0.5 * h * V0[c] + 0.25 * h * h * k1[c];
+    accel(Y.data(), k3.data());
+    for (int c = 0; c < 3 * n; c++) Y[c] = X0[c] + h * V0[c] + 0.5 * h * h * k2[c];
+    accel(Y.data(), k4.data());
+    for (int c = 0; c < 3 * n; c++) {
+      X1[c] = X0[c] + h * V0[c] + h * h / 6.0 * (k1[c] + k2[c] + k3[c]);
+      V1[c] = V0[c] + h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+    }
+  };
+
+  // events: link l (entry or exit), or wall (member p, dim d, side)
+  struct Event {
+    int kind;    // 0 none, 1 link, 2 wall
+    int id, dim, side;
+  };
+  auto gap = [&](const Event &e, const double *P) {
+    if (e.kind == 1) {
+      const auto &l = links[e.id];
+      double del[3];
+      for (int d = 0; d < 3; d++) del[d] = P[3 * l.a + d] - P[3 * l.b + d];
+      const double g = sqrt(dot3(del, del)) - l.R;
+      return l.active ? -g : g;    // > 0 before the event, <= 0 once it happened
+    }
+    const double plane = e.side < 0 ? lo[e.dim] + mem[e.id].radius : hi[e.dim] - mem[e.id].radius;
+    return e.side < 0 ? P[3 * e.id + e.dim] - plane : plane - P[3 * e.id + e.dim];
+  };
+  std::vector<Event> candidates;
+  auto collect = [&]() {
+    candidates.clear();
+    for (int l = 0; l < nlink; l++) candidates.push_back({1, l, 0, 0});
+    for (int p = 0; p < n; p++) {
+      if (!mem[p].walled) continue;
+      for (int d = 0; d < ndim; d++) {
+        if (lo_face[d] >= 0) candidates.push_back({2, p, d, -1});
+        if (hi_face[d] >= 0) candidates.push_back({2, p, d, 1});
+      }
+    }
+  };
+  collect();
+
+  auto apply = [&](const Event &e, double t) {
+    if (e.kind == 1) {
+      auto &l = links[e.id];
+      l.active = !l.active;
+      if (l.active && atoms[l.a] < nlocal) stat[CONTACTS] += 1.0;
+      (void) t;
+    } else if (e.kind == 2) {
+      const int p = e.id, d = e.dim;
+      X[3 * p + d] = e.side < 0 ? lo[d] + mem[p].radius : hi[d] - mem[p].radius;
+      if (atoms[p] < nlocal) {
+        walls->record_hit(e.side < 0 ? lo_face[d] : hi_face[d],
+                          2.0 * mem[p].m * fabs(V[3 * p + d]));
+        stat[WALL_HITS] += 1.0;
+      }
+      V[3 * p + d] = -V[3 * p + d];
+    }
+  };
+
+  // penetration: the smallest centre distance of an active link over a
+  // sub-step, from the cubic Hermite interpolant of r(t) and dr/dt
+  auto track_penetration = [&](const double *X0, const double *V0, const double *X1,
+                               const double *V1, double h) {
+    for (const auto &l : links) {
+      if (!l.active || atoms[l.a] >= nlocal) continue;
+      double p0[3], u0[3], p1[3], u1[3];
+      for (int d = 0; d < 3; d++) {
+        p0[d] = X0[3 * l.a + d] - X0[3 * l.b + d];
+        u0[d] = V0[3 * l.a + d] - V0[3 * l.b + d];
+        p1[d] = X1[3 * l.a + d] - X1[3 * l.b + d];
+        u1[d] = V1[3 * l.a + d] - V1[3 * l.b + d];
+      }
+      const double r0 = sqrt(dot3(p0, p0)), r1 = sqrt(dot3(p1, p1));
+      double rmin = std::min(r0, r1);
+      if (r0 > 0.0 && r1 > 0.0) {
+        const double d0 = dot3(p0, u0) / r0 * h, d1 = dot3(p1, u1) / r1 * h;
+        if (d0 < 0.0 && d1 > 0.0) {
+          // p'(s) = qa s^2 + qb s + qc on s in [0, 1]
+          const double qa = 6.0 * r0 + 3.0 * d0 - 6.0 * r1 + 3.0 * d1;
+          const double qb = -6.0 * r0 - 4.0 * d0 + 6.0 * r1 - 2.0 * d1;
+          const double qc = d0;
+          double s = -1.0;
+          if (fabs(qa) < 1e-300) {
+            if (qb != 0.0) s = -qc / qb;
+          } else {
+            const double disc = qb * qb - 4.0 * qa * qc;
+            if (disc >= 0.0) {
+              const double sq = sqrt(disc);
+              const double big = -0.5 * (qb + (qb >= 0.0 ? sq : -sq));
+              const double c1 = big / qa, c2 = big != 0.0 ? qc / big : -1.0;
+              s = (c1 >= 0.0 && c1 <= 1.0) ? c1 : c2;
+            }
+          }
+          if (s >= 0.0 && s <= 1.0) {
+            const double s2 = s * s, s3 = s2 * s;
+            const double r = (2 * s3 - 3 * s2 + 1) * r0 + (s3 - 2 * s2 + s) * d0 +
+                (-2 * s3 + 3 * s2) * r1 + (s3 - s2) * d1;
+            rmin = std::min(rmin, r);
+          }
+        }
+      }
+      stat[PENETRATION] = std::max(stat[PENETRATION], l.R - rmin);
+    }
+  };
+
+  std::vector<double> X1(3 * n), V1(3 * n), Xa(3 * n), Va(3 * n);
+  double t = 0.0;
+  long iterations = 0;
+  while (t < T) {
+    if (++iterations > 100000000L)
+      error->one(FLERR, "Fix nve/subcycle: a contact cluster of atom {} did not finish its step",
+                 tag[atoms[0]]);
+    const double rest = T - t;
+    bool any_active = false;
+    for (const auto &l : links) any_active |= (l.active != 0);
+
+    if (!any_active && linear) {
+      // exact free flight to the next entry or wall
+      double s = rest;
+      Event next{0, 0, 0, 0};
+      for (int li = 0; li < nlink; li++) {
+        const auto &l = links[li];
+        double p[3], u[3];
+        for (int d = 0; d < 3; d++) {
+          p[d] = X[3 * l.a + d] - X[3 * l.b + d];
+          u[d] = V[3 * l.a + d] - V[3 * l.b + d];
+        }
+        const double se = contact_entry(p, u, l.R, rest);
+        if (se < s) s = se, next = {1, li, 0, 0};
+      }
+      for (int p = 0; p < n; p++) {
+        if (!mem[p].walled) continue;
+        for (int d = 0; d < ndim; d++) {
+          if (lo_face[d] >= 0) {
+            const double sl = first_descent(X[3 * p + d] - (lo[d] + mem[p].radius), V[3 * p + d],
+                                            0.5 * A[3 * p + d], rest);
+            if (sl < s) s = sl, next = {2, p, d, -1};
+          }
+          if (hi_face[d] >= 0) {
+            const double sh = first_descent((hi[d] - mem[p].radius) - X[3 * p + d],
+                                            -V[3 * p + d], -0.5 * A[3 * p + d], rest);
+            if (sh < s) s = sh, next = {2, p, d, 1};
+          }
+        }
+      }
+      for (int c = 0; c < 3 * n; c++) {
+        X[c] += (V[c] + 0.5 * A[c] * s) * s;
+        V[c] += A[c] * s;
+      }
+      t = (next.kind == 0) ? T : t + s;
+      apply(next, t);
+      continue;
+    }
+
+    // an RK4 sub-step, cut at the first event inside it
+    const double htrial = std::min(hsub, rest);
+    double h = htrial;
+    rk4(X.data(), V.data(), htrial, X1.data(), V1.data());
+    Event first{0, 0, 0, 0};
+    for (const auto &e : candidates) {
+      const double g1 = gap(e, X1.data());
+      if (!(g1 <= 0.0)) continue;
+      // [ha, hb] brackets the event: gap > 0 at ha, <= 0 at hb. Just after an
+      // entry the gap starts at 0: halve until it is positive (a graze
+      // shorter than the sub-step ends inside it)
+      double ha = 0.0, ga = gap(e, X.data()), hb = htrial, gb = g1;
+      for (int halve = 0; !(ga > 0.0) && halve < 60; halve++) {
+        const double hm = 0.5 * hb;
+        rk4(X.data(), V.data(), hm, Xa.data(), Va.data());
+        const double gm = gap(e, Xa.data());
+        if (gm > 0.0) {
+          ha = hm;
+          ga = gm;
+        } else {
+          hb = hm;
+          gb = gm;
+        }
+      }
+      if (!(ga > 0.0)) ha = 0.0;
+      // Illinois iteration on the sub-step length
+      int kept = 0;
+      for (int it = 0; it < 200 && ga > 0.0 && hb - ha > 1e-15 * htrial; it++) {
+        double hc = (ga - gb != 0.0) ? hb - gb * (hb - ha) / (gb - ga) : 0.5 * (ha + hb);
+        if (!(hc > ha && hc < hb)) hc = 0.5 * (ha + hb);
+        rk4(X.data(), V.data(), hc, Xa.data(), Va.data());
+        const double gc = gap(e, Xa.data());
+        if (gc <= 0.0) {
+          hb = hc;
+          gb = gc;
+          if (kept == -1) ga *= 0.5;
+          kept = -1;
+        } else {
+          ha = hc;
+          ga = gc;
+          if (kept == 1) gb *= 0.5;
+          kept = 1;
+        }
+      }
+      if (first.kind == 0 || hb < h) {
+        h = hb;
+        first = e;
+      }
+    }
+    if (first.kind != 0) rk4(X.data(), V.data(), h, X1.data(), V1.data());
+    track_penetration(X.data(), V.data(), X1.data(), V1.data(), h);
+    for (const auto &l : links)
+      if (l.active && atoms[l.a] < nlocal) stat[CONTACT_TIME] += h;
+    if (owner) stat[SUBSTEPS] += 1.0;
+    X.swap(X1);
+    V.swap(V1);
+    t = (first.kind == 0 && htrial >= rest) ? T : t + h;
+    apply(first, t);
+  }
+
+  for (int p = 0; p < n; p++) {
+    const int i = atoms[p];
+    if (i >= nlocal) continue;
+    for (int d = 0; d < 3; d++) {
+      atom->x[i][d] = X[3 * p + d];
+      atom->v[i][d] = V[3 * p + d];
+    }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int, int *)
+{
+  int m = 0;
+  for (int k = 0; k < n; k++) {
+    const int j = list[k];
+    for (int d = 0; d < 3; d++) buf[m++] = vel[3 * j + d];
+    for (int d = 0; d < 3; d++) buf[m++] = acc[3 * j + d];
+    const auto &ptags = partner_tags[j];
+    buf[m++] = (double) ptags.size();
+    for (int p = 0; p < MAXPARTNER; p++) buf[m++] = p < (int) ptags.size() ? (double) ptags[p] : 0.0;
+  }
+  return m;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixNVESubcycle::unpack_forward_comm(int n, int first, double *buf)
+{
+  int m = 0;
+  for (int j = first; j < first + n; j++) {
+    for (int d = 0; d < 3; d++) vel[3 * j + d] = buf[m++];
+    for (int d = 0; d < 3; d++) acc[3 * j + d] = buf[m++];
+    const int count = (int) buf[m++];
+    auto &ptags = partner_tags[j];
+    ptags.clear();
+    for (int p = 0; p < MAXPARTNER; p++) {
+      if (p < count) ptags.push_back((tagint) buf[m]);
+      m++;
+    }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixNVESubcycle::sum_stats()
+{
+  double sums[NSTAT], maxima[NSTAT];
+  MPI_Allreduce(stat, sums, NSTAT, MPI_DOUBLE, MPI_SUM, world);
+  MPI_Allreduce(stat, maxima, NSTAT, MPI_DOUBLE, MPI_MAX, world);
+  for (int n = 0; n < NSTAT; n++)
+    total[n] = (n == LARGEST_CLUSTER || n == PENETRATION || n == SAFETY) ? maxima[n] : sums[n];
+  total_step = update->ntimestep;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixNVESubcycle::compute_vector(int n)
+{
+  if (total_step != update->ntimestep) sum_stats();
+  return total[n];
+}
+
+/* ----------------------------------------------------------------------
+   the counts survive a restart (kept on rank 0, so that their sum stays right)
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::write_restart(FILE *fp)
+{
+  sum_stats();
+  if (comm->me == 0) {
+    int size = NSTAT * sizeof(double);
+    fwrite(&size, sizeof(int), 1, fp);
+    fwrite(total, sizeof(double), NSTAT, fp);
+  }
+}
+
+void FixNVESubcycle::restart(char *buf)
+{
+  auto *list = (double *) buf;
+  for (int n = 0; n < NSTAT; n++) {
+    const bool maximum = (n == LARGEST_CLUSTER || n == PENETRATION || n == SAFETY);
+    stat[n] = (maximum || comm->me == 0) ? list[n] : 0.0;
+  }
+  total_step = -1;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixNVESubcycle::memory_usage()
+{
+  double bytes = (double) (vel.capacity() + acc.capacity() + deviation.capacity() +
+                           reach.capacity()) * sizeof(double);
+  bytes += (double) parent.capacity() * sizeof(int);
+  for (const auto &p : partner_tags) bytes += (double) p.capacity() * sizeof(tagint);
+  return bytes;
+}
