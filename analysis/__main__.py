@@ -34,11 +34,37 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--no-videos", dest="videos", action="store_false",
                    help="no videos, even where the scene asks")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
+    c = sub.add_parser("compare", help="two analysed OUT folders of the same settings, compared "
+                                       "over seeds (Welch's t-test per quantity)")
+    c.add_argument("out_a", metavar="OUT_A", help="analysed folder (python -m analysis report)")
+    c.add_argument("out_b", metavar="OUT_B", help="analysed folder of the same settings")
+    c.add_argument("--csv", metavar="FILE", help="also write the comparison as CSV")
     return p
+
+
+def _compare(args) -> int:
+    from .compare import CompareError, compare, family_agrees, table, write_csv  # noqa: PLC0415
+
+    try:
+        rows = compare(args.out_a, args.out_b)
+    except CompareError as exc:
+        print(f"analysis compare: {exc}", file=sys.stderr)
+        return 2
+    print(table(rows, args.out_a, args.out_b))
+    if args.csv:
+        try:
+            write_csv(rows, args.csv)
+        except OSError as exc:
+            print(f"analysis compare: --csv {args.csv}: cannot write ({exc.strerror})",
+                  file=sys.stderr)
+            return 2
+    return 0 if family_agrees(rows) else 1
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "compare":
+        return _compare(args)
     if args.window is not None and not (0 <= args.window[0] < args.window[1]):
         print(f"analysis: --window {args.window[0]:g} {args.window[1]:g}: need 0 <= T0 < T1",
               file=sys.stderr)
