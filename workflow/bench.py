@@ -20,12 +20,25 @@ ranks, the rank counts interleaved repeat by repeat, and the speed-up
 steps/s(2 ranks) / steps/s(1 rank); its rows are merged into bench.csv
 (column ``speedup``), with LAMMPS's own "% CPU use" of each run and the load
 average of the machine, so that a figure taken on a busy machine says so.
+
+``--presets`` compares the project's presets on the paper's case (issue 10,
+doc/accuracy.md): scenes/paper.toml at (C_E, C_I) = (0.05, 0.7), seed 1, run
+through the workflow's executor as ``python -m workflow run`` would, one at a
+time and interleaved repeat by repeat: ``exact`` (fix nve/subcycle, dt 0.01,
+K = 1e6) and ``fast`` (Verlet, dt 2e-4, K = 1e4) over the paper's 500 time
+units, and ``paper`` (Verlet, dt 1e-5, K = 1e6) over a shorter run whose wall
+time is extrapolated (a run's cost is proportional to its duration; the
+factor is printed). It prints steps and wall time side by side and the ratios
+against exact: steps of dt = 1e-5 / steps of exact, wall time fast / exact,
+wall time paper / exact, with the issue's targets (100, 30, 300); its rows
+(``preset-exact``, ``preset-fast``, ``preset-paper``) are merged into bench.csv.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 import os
 import re
@@ -289,12 +302,18 @@ def _plugin_dir() -> Path:
 
 CSV_COLUMNS = (["variant", "styles", "N", "ranks", "steps", "dt", "steps_per_second",
                 "atom_steps_per_second"] + [f"pct_{s.lower()}" for s in _SECTIONS]
-               + ["pct_cpu_use", "speedup", "load_average"])
+               + ["pct_cpu_use", "speedup", "load_average"]
+               # --presets rows (preset_rows)
+               + ["integrator", "K", "duration", "wall_seconds", "measured_duration",
+                  "measured_wall_seconds", "extrapolation_factor", "energy_rel_error",
+                  "momentum_residual", "rk4_substeps", "paper_steps_over_steps",
+                  "fast_wall_over_wall", "paper_wall_over_wall"])
 
 
 def write_csv(results: list[Measurement], out: Path, merge: bool = False,
-              load: str = "") -> Path:
-    """bench.csv; with ``merge``, rows of an existing bench.csv for other (variant, N, ranks) kept."""
+              load: str = "", extra_rows: list[dict] = ()) -> Path:
+    """bench.csv; with ``merge``, rows of an existing bench.csv for other (variant, N, ranks)
+    kept. ``extra_rows`` are rows already made (``--presets``: :func:`preset_rows`)."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / "bench.csv"
     rows = []
@@ -305,6 +324,7 @@ def write_csv(results: list[Measurement], out: Path, merge: bool = False,
             f"{m.steps_per_second:.1f}", f"{m.steps_per_second * m.n:.4g}",
             *[m.breakdown.get(s, "") for s in _SECTIONS], m.breakdown.get("CPU", ""),
             "" if up is None else f"{up:.3f}", load])))
+    rows += list(extra_rows)
     if merge and path.exists():
         with path.open(newline="") as fh:
             new = {(r["variant"], str(r["N"]), str(r["ranks"])) for r in rows}
@@ -384,6 +404,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scaling", action="store_true",
                         help=f"only the strong scaling: ours at N = {SCALING_N} on 1 and --ranks "
                         "ranks, merged into bench.csv")
+    parser.add_argument("--presets", action="store_true",
+                        help="only the presets side by side at (C_E, C_I) = (0.05, 0.7): exact "
+                        "(fix nve/subcycle) and fast over --duration, paper over "
+                        "--paper-duration extrapolated to --duration, merged into bench.csv")
+    parser.add_argument("--duration", type=float, default=500.0,
+                        help="with --presets: time units of exact and fast (500, the paper's)")
+    parser.add_argument("--paper-duration", type=float, default=5.0,
+                        help="with --presets: time units the paper preset runs, extrapolated "
+                        "to --duration (5)")
     parser.add_argument("--instructions", action="store_true",
                         help="also count instructions per step at N = 400 under valgrind's callgrind")
     args = parser.parse_args(argv)
@@ -398,8 +427,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.repeats < 1 or args.ranks < 1 or args.skin <= 0:
         print("error: workflow bench: --repeats and --ranks must be >= 1 and --skin > 0", file=sys.stderr)
         return 2
+    if args.scaling and args.presets:
+        print("error: workflow bench: --scaling and --presets are separate runs", file=sys.stderr)
+        return 2
     if args.scaling:
         return scaling_main(args)
+    if args.presets:
+        if not (args.duration > 0 and args.paper_duration > 0):
+            print("error: workflow bench: --duration and --paper-duration must be > 0",
+                  file=sys.stderr)
+            return 2
+        return presets_main(args)
     print(f"benchmark: dt = {DT}, K = {K:g}, N in {sizes}, {args.repeats} repeats, skin {args.skin}")
     results = measure(sizes, list(VARIANTS), args.repeats, args.ranks, args.skin)
     write_outputs(results, args.out)
@@ -438,6 +476,209 @@ def scaling_main(args) -> int:
           f"({one.breakdown.get('CPU', math.nan):.0f}% CPU use), {many.steps_per_second:.1f} on "
           f"{args.ranks} ({many.breakdown.get('CPU', math.nan):.0f}% CPU use): speed-up "
           f"{up:.2f}x (target {SCALING_TARGET}x: {'met' if up >= SCALING_TARGET else 'not met'})")
+    print(f"load average after: {after}")
+    print(f"wrote {path}")
+    return 0
+
+
+# ---------------------------------------------------------------------------
+# --presets: the project's presets on the paper's case (issue 10)
+
+#: the case the presets are compared on (scenes/paper.toml, seed 1)
+PRESET_CASE = {"C_E": 0.05, "C_I": 0.7}
+PRESET_STYLES = {
+    "exact": "scenes/paper.toml --preset exact: harmonic/stochastic + wall/impulse + "
+             "nve/subcycle (dt 0.01, K 1e6, 200 RK4 sub-steps per contact)",
+    "fast": "scenes/paper.toml --preset fast: harmonic/stochastic + wall/impulse + nve "
+            "(dt 2e-4, K 1e4)",
+    "paper": "scenes/paper.toml --preset paper: harmonic/stochastic + wall/impulse + nve "
+             "(dt 1e-5, K 1e6)",
+}
+#: the issue's targets, against exact: steps of dt = 1e-5, wall time of fast, of paper
+PRESET_TARGETS = {"paper_steps_over_steps": 100.0, "fast_wall_over_wall": 30.0,
+                  "paper_wall_over_wall": 300.0}
+
+
+@dataclass
+class PresetRun:
+    """One preset on the paper's case: measured over ``measured_duration``, figures for
+    ``duration`` (``factor`` = duration / measured_duration; 1 when run in full).
+
+    ``wall_seconds`` is the median over repeats of the LAMMPS run commands' wall
+    time (summary.json ``wall_seconds``: no start-up, no set-up), times ``factor``.
+    """
+
+    preset: str
+    integrator: str
+    dt: float
+    K: float
+    duration: float
+    measured_duration: float
+    measured_steps: int
+    measured_wall_seconds: list
+    energy_rel_error: float | None
+    momentum_residual: float | None
+    rk4_substeps: int | None = None
+
+    @property
+    def factor(self) -> float:
+        return self.duration / self.measured_duration
+
+    @property
+    def extrapolated(self) -> bool:
+        return self.factor != 1.0
+
+    @property
+    def steps(self) -> int:
+        """Steps over ``duration`` (exact: the run takes duration / dt steps)."""
+        return round(self.measured_steps * self.factor)
+
+    @property
+    def wall_seconds(self) -> float:
+        return statistics.median(self.measured_wall_seconds) * self.factor
+
+
+def preset_case(preset: str, duration: float):
+    """The paper's case at :data:`PRESET_CASE` with ``preset`` over ``duration`` time units.
+
+    The preset's snapshots (every 1.0 over the second half) are kept; a run too short
+    for them takes one every half run instead.
+    """
+    from .schema import PRESETS, load_scene
+
+    sets = [("C_E", PRESET_CASE["C_E"]), ("C_I", PRESET_CASE["C_I"]), ("seed", 1),
+            ("duration", duration)]
+    interval = PRESETS[preset]["outputs.dumps.interval"]
+    if interval > duration / 2:
+        sets.append(("outputs.dumps.interval", duration / 2))
+    cases = load_scene(Path(__file__).resolve().parent.parent / "scenes" / "paper.toml",
+                       preset, sets).cases()
+    assert len(cases) == 1
+    return cases[0]
+
+
+def measure_presets(duration: float, paper_duration: float, repeats: int,
+                    progress=print) -> list[PresetRun]:
+    """exact and fast over ``duration``, paper over ``paper_duration`` (extrapolated to
+    ``duration``), interleaved repeat by repeat, each through the workflow's executor."""
+    from .execute import run_cases
+
+    plan = [("exact", duration), ("fast", duration), ("paper", paper_duration)]
+    cases = {p: preset_case(p, d) for p, d in plan}  # every case valid before any runs
+    runs: dict[str, PresetRun] = {}
+    with tempfile.TemporaryDirectory(prefix="bench-presets-") as tmp:
+        for rep in range(repeats):
+            for preset, measured in plan:
+                case = cases[preset]
+                out = Path(tmp) / f"{preset}-{rep}"
+                report = run_cases([case], out, jobs=1, bars=False, log=lambda _text: None)
+                folder = out / case.case_id
+                try:
+                    data = json.loads((folder / "summary.json").read_text())
+                except (OSError, json.JSONDecodeError):
+                    data = {}
+                if report.failed or data.get("status") != "completed":
+                    raise RuntimeError(f"preset {preset} failed: {data.get('error', '')}\n"
+                                       f"{data.get('log_tail', '')[-1500:]}")
+                s = case.scene
+                run = runs.setdefault(preset, PresetRun(
+                    preset, s.run.integrator, s.run.dt, data["K"], duration, measured,
+                    data["steps"], [], data["energy_rel_error"], data["momentum_residual"],
+                    (data.get("subcycle") or {}).get("rk4_substeps")))
+                run.measured_wall_seconds.append(data["wall_seconds"])
+                progress(f"  {preset:6s} repeat {rep + 1}/{repeats}: {data['steps']} steps over "
+                         f"{measured:g} time units in {data['wall_seconds']:.2f} s")
+    return [runs[p] for p, _ in plan]
+
+
+def preset_ratios(runs: list[PresetRun], base: PresetRun) -> dict[str, float]:
+    """Against ``base``: steps of paper (dt = 1e-5), wall time of fast and of paper."""
+    by = {r.preset: r for r in runs}
+    out = {}
+    if "paper" in by:
+        out["paper_steps_over_steps"] = by["paper"].steps / base.steps
+    if "fast" in by:
+        out["fast_wall_over_wall"] = by["fast"].wall_seconds / base.wall_seconds
+    if "paper" in by:
+        out["paper_wall_over_wall"] = by["paper"].wall_seconds / base.wall_seconds
+    return out
+
+
+def preset_rows(runs: list[PresetRun], load: str) -> list[dict]:
+    """Rows of bench.csv, one per preset (variant ``preset-<name>``); the ratio columns
+    are against that row's preset (on the exact row: the issue's ratios)."""
+    rows = []
+    for r in runs:
+        rate = r.measured_steps / statistics.median(r.measured_wall_seconds)
+        row = {"variant": f"preset-{r.preset}", "styles": PRESET_STYLES[r.preset],
+               "N": 400, "ranks": 1, "steps": r.steps, "dt": r.dt,
+               "steps_per_second": f"{rate:.1f}", "atom_steps_per_second": f"{rate * 400:.4g}",
+               "load_average": load, "integrator": r.integrator, "K": f"{r.K:g}",
+               "duration": f"{r.duration:g}", "wall_seconds": f"{r.wall_seconds:.4g}",
+               "measured_duration": f"{r.measured_duration:g}",
+               "measured_wall_seconds": " ".join(f"{w:.4g}" for w in r.measured_wall_seconds),
+               "extrapolation_factor": f"{r.factor:g}",
+               "energy_rel_error": "" if r.energy_rel_error is None else f"{r.energy_rel_error:.3g}",
+               "momentum_residual": "" if r.momentum_residual is None else f"{r.momentum_residual:.3g}",
+               "rk4_substeps": "" if r.rk4_substeps is None else r.rk4_substeps}
+        row.update({k: f"{v:.4g}" for k, v in preset_ratios(runs, r).items()})
+        rows.append(row)
+    return rows
+
+
+def format_presets(runs: list[PresetRun]) -> str:
+    """The side-by-side table and the issue's ratios against exact."""
+    case = f"(C_E, C_I) = ({PRESET_CASE['C_E']:g}, {PRESET_CASE['C_I']:g})"
+    lines = [f"presets at {case}, scenes/paper.toml, seed 1, over {runs[0].duration:g} time "
+             "units (wall time: the LAMMPS run commands, median over repeats)",
+             f"{'preset':7s} {'integrator':10s} {'dt':>7s} {'K':>7s} {'steps':>12s} "
+             f"{'wall s':>9s} {'steps/s':>9s} {'energy err':>15s}  measured"]
+    for r in runs:
+        how = (f"extrapolated x{r.factor:g} from {r.measured_duration:g} time units "
+               f"({r.measured_steps:,} steps in {statistics.median(r.measured_wall_seconds):.2f} s)"
+               if r.extrapolated else f"in full ({r.duration:g} time units)")
+        err = "-" if r.energy_rel_error is None else f"{r.energy_rel_error:.2g}"
+        if r.extrapolated:  # not extrapolated: the error over the measured run
+            err += f" (over {r.measured_duration:g})"
+        rate = r.measured_steps / statistics.median(r.measured_wall_seconds)
+        lines.append(f"{r.preset:7s} {r.integrator:10s} {r.dt:7g} {r.K:7.0e} {r.steps:12,d} "
+                     f"{r.wall_seconds:9.2f} {rate:9.3g} {err:>15s}  {how}")
+    exact = next(r for r in runs if r.preset == "exact")
+    names = {"paper_steps_over_steps": "steps of dt = 1e-5 / steps of exact",
+             "fast_wall_over_wall": "wall time fast / exact",
+             "paper_wall_over_wall": "wall time paper / exact"}
+    lines.append("ratios against exact:")
+    for key, value in preset_ratios(runs, exact).items():
+        target = PRESET_TARGETS[key]
+        lines.append(f"  {names[key]} = {value:.4g} (target >= {target:g}: "
+                     f"{'met' if value >= target else 'not met'})")
+    return "\n".join(lines)
+
+
+def presets_main(args) -> int:
+    """``bench --presets``: measure, print side by side, merge into bench.csv."""
+    if args.paper_duration > args.duration:
+        print("error: workflow bench: --paper-duration must be at most --duration",
+              file=sys.stderr)
+        return 2
+    from .schema import SceneError
+
+    try:
+        for preset, d in (("exact", args.duration), ("fast", args.duration),
+                          ("paper", args.paper_duration)):
+            preset_case(preset, d)
+    except SceneError as err:
+        print(f"error: workflow bench --presets: {err}", file=sys.stderr)
+        return 2
+    before = load_average()
+    print(f"presets: exact and fast over {args.duration:g} time units, paper over "
+          f"{args.paper_duration:g} (extrapolated to {args.duration:g}), {args.repeats} "
+          f"repeats, one at a time; load average before: {before}")
+    runs = measure_presets(args.duration, args.paper_duration, args.repeats)
+    after = load_average()
+    path = write_csv([], args.out, merge=True, load=f"{before} / {after}",
+                     extra_rows=preset_rows(runs, f"{before} / {after}"))
+    print(format_presets(runs))
     print(f"load average after: {after}")
     print(f"wrote {path}")
     return 0
