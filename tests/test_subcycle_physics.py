@@ -98,3 +98,26 @@ def test_hard_disk_wall_pressure_matches_henderson(tmp_path):
     assert pressure / expected == pytest.approx(1.0, abs=0.01)
     # and clearly not the ideal gas
     assert pressure / (n * kt / (L * (L - 2.0 * RADIUS))) > 1.2
+
+
+def test_example_input_with_subcycle_runs(tmp_path):
+    """examples/in.paper_box_subcycle, shortened to 50 time units, through the venv's lmp."""
+    from plugin_support import REPO, run_lmp
+
+    text = (REPO / "examples" / "in.paper_box_subcycle").read_text()
+    text = text.replace("run             50000", "run 5000").replace("thermo          5000",
+                                                                      "thermo          5000\nthermo_modify   format float %.15g")
+    proc = run_lmp(text, tmp_path)
+    assert proc.returncode == 0, proc.stdout[-2000:]
+    assert "ERROR" not in proc.stdout and "WARNING" not in proc.stdout
+    lines = proc.stdout.splitlines()
+    header = next(i for i, s in enumerate(lines) if s.split()[:2] == ["Step", "Time"])
+    names = lines[header].split()
+    first = dict(zip(names, map(float, lines[header + 1].split())))
+    last = dict(zip(names, map(float, lines[header + 2].split())))
+    assert last["Step"] == 5000
+    # contacts happened and were resolved; walls were hit; the step was safe
+    assert last["f_integrate[1]"] > 1000 and last["c_enc[2]"] > last["f_integrate[1]"]
+    assert last["f_walls[2]"] + last["f_walls[5]"] + last["f_walls[8]"] + last["f_walls[11]"] > 100
+    assert 0.0 < last["f_integrate[8]"] < 1.0
+    assert abs(last["TotEng"] - first["TotEng"]) < 1e-6 * abs(first["TotEng"])
