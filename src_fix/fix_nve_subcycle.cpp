@@ -430,27 +430,12 @@ void FixNVESubcycle::initial_integrate(int)
             deviation[i] = bound;
             changed = true;
           }
-          reach[i] = std::max(reach[i], (cap + a * dt) * dt);
         }
       }
       if (!changed) break;
       if (pass == 999) error->one(FLERR, "Fix nve/subcycle: the contact clusters did not settle");
     }
 
-    // no pair outside the vicinity at the step start may touch within it
-    double local_reach = 0.0;
-    for (int i = 0; i < nlocal; i++) local_reach = std::max(local_reach, reach[i]);
-    double largest = 0.0;
-    MPI_Allreduce(&local_reach, &largest, 1, MPI_DOUBLE, MPI_MAX, world);
-    const double margin = (vicinity - 1.0) * 2.0 * min_radius;
-    const double ratio = 2.0 * largest / margin;
-    stat[SAFETY] = std::max(stat[SAFETY], ratio);
-    if (ratio >= 1.0)
-      error->all(FLERR,
-                 "Fix nve/subcycle: timestep {} too large for encounter detection: an atom may "
-                 "move {:.6g} in one step, more than half the encounter margin (F - 1)(r_i + r_j) "
-                 "= {:.6g}; use a timestep below {:.6g}",
-                 dt, largest, margin, dt / ratio);
   }
 
   // integrate the clusters this rank owns a member of, then the free atoms
@@ -472,6 +457,25 @@ void FixNVESubcycle::initial_integrate(int)
   }
   for (int i = 0; i < nlocal; i++)
     if (!in_cluster[i]) integrate_free(i, dt);
+
+  if (pair) {
+    // no pair outside the vicinity at the step start may have touched within
+    // it: checked on the paths the atoms actually took (reach, set by the
+    // integration), so that the run stops on the step that could miss one
+    double local_reach = 0.0;
+    for (int i = 0; i < nlocal; i++) local_reach = std::max(local_reach, reach[i]);
+    double largest = 0.0;
+    MPI_Allreduce(&local_reach, &largest, 1, MPI_DOUBLE, MPI_MAX, world);
+    const double margin = (vicinity - 1.0) * 2.0 * min_radius;
+    const double ratio = 2.0 * largest / margin;
+    stat[SAFETY] = std::max(stat[SAFETY], ratio);
+    if (ratio >= 1.0)
+      error->all(FLERR,
+                 "Fix nve/subcycle: timestep {} too large for encounter detection: an atom may "
+                 "move {:.6g} in one step, more than half the encounter margin (F - 1)(r_i + r_j) "
+                 "= {:.6g}; use a timestep below {:.6g}",
+                 dt, largest, margin, dt / ratio);
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -719,6 +723,12 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
   };
 
   std::vector<double> X1(3 * n), V1(3 * n), Xa(3 * n), Va(3 * n);
+  // largest speed of each member, sampled at every state it passes
+  std::vector<double> vmax(n, 0.0), dvmax(n, 0.0);
+  auto sample_speeds = [&]() {
+    for (int p = 0; p < n; p++) vmax[p] = std::max(vmax[p], sqrt(dot3(&V[3 * p], &V[3 * p])));
+  };
+  sample_speeds();
   double t = 0.0;
   long iterations = 0;
   while (t < T) {
@@ -764,6 +774,7 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
       }
       t = (next.kind == 0) ? T : t + s;
       apply(next, t);
+      sample_speeds();
       continue;
     }
 
@@ -818,6 +829,11 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
     }
     if (first.kind != 0) rk4(X.data(), V.data(), h, X1.data(), V1.data());
     track_penetration(X.data(), V.data(), X1.data(), V1.data(), h);
+    for (int p = 0; p < n; p++) {
+      double dv[3];
+      for (int d = 0; d < 3; d++) dv[d] = V1[3 * p + d] - V[3 * p + d];
+      dvmax[p] = std::max(dvmax[p], sqrt(dot3(dv, dv)));
+    }
     for (const auto &l : links)
       if (l.active && atoms[l.a] < nlocal) stat[CONTACT_TIME] += h;
     if (owner) stat[SUBSTEPS] += 1.0;
@@ -825,11 +841,16 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
     V.swap(V1);
     t = (first.kind == 0 && htrial >= rest) ? T : t + h;
     apply(first, t);
+    sample_speeds();
   }
 
   for (int p = 0; p < n; p++) {
     const int i = atoms[p];
     if (i >= nlocal) continue;
+    // the path over the step: between two samples the speed exceeds theirs by
+    // at most about the velocity change of a sub-step (the force is smooth
+    // within it), counted twice
+    reach[i] = (vmax[p] + 2.0 * dvmax[p]) * T * (1.0 + 1e-9);
     for (int d = 0; d < 3; d++) {
       atom->x[i][d] = X[3 * p + d];
       atom->v[i][d] = V[3 * p + d];
