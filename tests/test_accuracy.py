@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workflow.accuracy import COLUMNS, per_setting, recommend
+from workflow.accuracy import (COLUMNS, PLANS, REFERENCE, Setting, _scene_file, _whole_multiple,
+                               cases_for, long_settings, per_setting, recommend, tier_cases)
 from workflow.render import prepare
 from workflow.results import read_table
 from workflow.schema import load_scene
@@ -189,8 +190,9 @@ def quick(tmp_path_factory):
 def test_accuracy_quick_writes_the_table_the_plot_and_a_recommendation(quick):
     out, rows, stdout = quick
     assert list(rows[0]) == COLUMNS
-    # 3 dt x 2 stiffnesses + 2 adaptive, each for C_I = 0, 0.1, 0.7 at C_E = 0.05
-    assert len(rows) == 8 * 3
+    # 3 dt x 2 stiffnesses + 2 adaptive + 1 fix nve/subcycle, each for C_I = 0, 0.1, 0.7
+    # at C_E = 0.05
+    assert len(rows) == 9 * 3
     assert {(r["C_E"], r["C_I"]) for r in rows} == {("0.05", "0"), ("0.05", "0.1"), ("0.05", "0.7")}
     for name in ("accuracy.png", "accuracy.svg", "accuracy.md", "accuracy.json"):
         assert (out / name).stat().st_size > 1000
@@ -218,8 +220,17 @@ def test_accuracy_quick_numbers_are_sane(quick):
         assert r["K"] == pytest.approx(K, rel=1e-5)
         t_c = math.pi * math.sqrt(1.0 / (2 * K))
         assert r["contact_time"] == pytest.approx(t_c, rel=1e-5)
-        assert r["steps_per_contact"] == pytest.approx(t_c / r["dt_max"], rel=1e-5)
         assert r["momentum_residual"] <= 1e-9
+        if r["integrator"] == "subcycle":
+            # a contact is resolved in the sub-steps; measured: sub-steps per contact
+            assert r["steps_per_contact"] == r["substeps"] == 200
+            assert r["steps_per_time"] == pytest.approx(1.0 / r["dt"], rel=1e-9)
+            if r["C_I"] > 0:
+                assert 0.8 * 200 <= r["steps_per_contact_mean"] <= 1.5 * 200
+                assert 0 < r["max_step_safety"] < 1 and r["rk4_substeps_per_time"] > 0
+            continue
+        assert r["integrator"] == "verlet" and r["substeps"] == ""
+        assert r["steps_per_contact"] == pytest.approx(t_c / r["dt_max"], rel=1e-5)
         if r["adaptive"] == "false":
             assert r["steps_per_time"] == pytest.approx(1.0 / r["dt"], rel=1e-9)
             assert r["steps_per_contact_mean"] == pytest.approx(r["steps_per_contact"], rel=1e-9)
@@ -244,3 +255,84 @@ def test_accuracy_quick_numbers_are_sane(quick):
     assert ref["r2_diff"] == 0 and ref["kT_rel_diff"] == 0 and ref["energy_ok"] == "true"
     assert ref["long_seeds"] == 2 and np.isfinite(ref["r2"]) and np.isfinite(ref["kT"])
     assert ref["delta_p_ci_lo"] <= ref["delta_p"] <= ref["delta_p_ci_hi"]
+
+
+@pytest.mark.lammps
+def test_accuracy_quick_subcycle_rows_beside_the_verlet_ones(quick):
+    out, rows, stdout = quick
+    sub = [r for r in rows if r["integrator"] == "subcycle"]
+    assert [r["setting"] for r in sub] == ["subcycle200-dt0.01_d0.01"] * 3
+    assert {r["C_I"] for r in sub} == {"0", "0.1", "0.7"}
+    for r in sub:
+        # the paper's springs with contacts resolved inside the step: the energy is kept
+        # to round-off over the run, and each subcycle setting has a long run
+        assert float(r["energy_rel_error"]) < 1e-8 and float(r["energy_rel_error_long"]) < 1e-8
+        assert r["K"] == "1e+06" and r["long_seeds"] == "2" and r["r2_diff"] != ""
+    top = next(r for r in sub if r["C_I"] == "0.7")
+    n = float(top["encounters"])
+    assert abs(float(top["interacting_fraction"]) - 0.49) <= 4 * math.sqrt(0.25 / n)
+    assert 0.5 <= float(top["max_penetration_over_delta_max"]) <= 1.5
+    # the recommendation (the fast preset) is a Verlet setting, and the same as the
+    # study's Verlet rows alone give
+    data = json.loads((out / "accuracy.json").read_text())
+    assert data["chosen"]["integrator"] == "verlet"
+    verlet = [s for s in data["settings"] if s["integrator"] == "verlet"]
+    assert recommend(verlet)["setting"] == data["chosen"]["setting"]
+    assert "fix nve/subcycle (beside the recommendation, not in it): 1 settings" in stdout
+    assert "| subcycle200-dt0.01_d0.01 | 0.7 |" in (out / "accuracy.md").read_text()
+
+
+def test_subcycle_cases_of_the_study():
+    scene_file = _scene_file(None, [])
+    plan = PLANS["default"]
+    for dt, rows_every in ((0.005, 0.05), (0.01, 0.05), (0.02, 0.1)):
+        setting = Setting(dt, 0.01, substeps=400)
+        assert setting.label == f"subcycle400-dt{dt:g}_d0.01" and not setting.is_reference
+        for tier in (plan.short, plan.long):
+            cases = cases_for(scene_file, setting, tier)
+            assert len(cases) == 3 * len(tier.seeds)
+            for c in cases:
+                run = c.scene.run
+                assert (run.integrator, run.substeps, run.dt) == ("subcycle", 400, dt)
+                assert c.scene.effects.collisions.delta_max_over_r == 0.01
+                assert c.case_id.startswith(setting.label + "_")
+        # rows on steps: 0.05 is 2.5 steps of 0.02, so every 0.1 there
+        short = cases_for(scene_file, setting, plan.short)[0].scene
+        assert short.outputs.wall_interval == rows_every
+        assert cases_for(scene_file, setting, plan.long)[0].scene.outputs.dumps.interval == 0.5
+    assert _whole_multiple(0.05, 0.02, 5.0) == 0.1 and _whole_multiple(0.01, 0.01, 0.5) == 0.01
+    assert _whole_multiple(0.05, 0.02, 40.0) == 0.08 and _whole_multiple(0.5, 0.02, 20.0) == 0.5
+    # the Verlet settings render as before: no integrator key, fix nve
+    verlet = cases_for(scene_file, REFERENCE, plan.short)[0].scene.run
+    assert (verlet.integrator, verlet.dt) == ("verlet", 1e-5)
+    # at C_I = 0 the sub-step count plays no part: one run per dt
+    settings = [Setting(0.01, 0.01, substeps=n) for n in (50, 100, 200, 400)]
+    to_run, table = tier_cases(scene_file, settings, plan.short)
+    assert len(table) == 4 * 3 * 2 and len(to_run) == 4 * 2 * 2 + 2
+    assert {c.case_id for c in to_run if c.scene.effects.collisions.C_I == 0} == \
+        {"subcycle200-dt0.01_d0.01_CE0.05_CI0_seed1", "subcycle200-dt0.01_d0.01_CE0.05_CI0_seed2"}
+
+
+def test_subcycle_settings_leave_the_verlet_long_tier_and_recommendation_alone():
+    def row(setting, steps, energy, integrator="verlet"):
+        return {"setting": setting.label, "adaptive": False, "dt": setting.dt,
+                "dt_max": setting.dt, "delta_max_over_r": setting.delta_max_over_r, "K": 1.0,
+                "steps_per_contact": 10.0, "steps_per_time": steps,
+                "wall_seconds_per_time": steps * 1e-5, "energy_rel_error": energy,
+                "max_penetration_over_r": 0.01, "energy_ok": energy <= 1e-4, "r2_ok": True,
+                "delta_p_ok": True, "r2_diff": 0.0, "integrator": integrator,
+                "substeps": setting.substeps}
+    plan = PLANS["default"]
+    verlet = [REFERENCE, Setting(2e-4, 0.1), Setting(1e-4, 0.1), Setting(5e-5, 0.03),
+              Setting(5e-5, 0.1), Setting(2e-5, 0.01)] + [Setting(5e-4, d) for d in plan.deltas]
+    sub = [Setting(dt, 0.01, substeps=n) for n in (50, 200) for dt in (0.01, 0.02)]
+    rows = [row(s, 1.0 / s.dt, 1e-3 if s.dt == 5e-4 else 1e-5) for s in verlet]
+    before = long_settings(plan, verlet, rows)
+    rows_all = rows + [row(s, 1.0 / s.dt, 1e-9, "subcycle") for s in sub]
+    after = long_settings(plan, verlet + sub, rows_all)
+    # the subcycle settings, cheapest in steps and passing, take no candidate's place
+    assert after == before + sub
+    assert before[:5] == verlet[:5]
+    summary = per_setting(rows_all)
+    assert summary[0]["integrator"] == "subcycle" and summary[0]["passes"]
+    assert recommend(summary)["setting"] == "dt0.0002_d0.1"

@@ -71,6 +71,16 @@ DTS = (1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4)
 DELTAS = (0.01, 0.03, 0.1)
 REFERENCE_DT, REFERENCE_DELTA = 1e-5, 0.01
 
+#: contacts resolved inside the step (issue 10): fix nve/subcycle at the paper's
+#: K = 1e6, dt x RK4 sub-steps per contact; beside the Verlet grid, never instead:
+#: they get a long run each, and the recommendation (the ``fast`` preset, a
+#: Verlet setting) is chosen among the Verlet settings only
+SUBCYCLE_DTS = (0.005, 0.01, 0.02)
+SUBCYCLE_SUBSTEPS = (50, 100, 200, 400)
+SUBCYCLE_DELTA = 0.01
+#: at C_I = 0 (no pair style) the sub-steps play no part: one run per dt, at this count
+SUBCYCLE_SHARED_SUBSTEPS = 200
+
 #: the reference cases: the paper's box at C_E = 0.05 (DESIGN.md 2)
 DEFAULT_SCENE = REPO_ROOT / "scenes" / "paper.toml"
 DEFAULT_SETS = [("C_E", 0.05), ("C_I", [0.0, 0.1, 0.7])]
@@ -88,15 +98,30 @@ class Setting:
         Allowed penetration at the head-on approach speed over r (-): sets K.
     adaptive : tuple or None
         ``(name, dt_max, xmax, emax)`` of ``run.adaptive`` (time, length, energy).
+    substeps : int or None
+        RK4 sub-steps per contact time with ``run.integrator = "subcycle"`` (fix
+        nve/subcycle); None: velocity Verlet.
     """
 
     dt: float
     delta_max_over_r: float
     adaptive: tuple | None = None
+    substeps: int | None = None
+
+    @property
+    def subcycle(self) -> bool:
+        return self.substeps is not None
+
+    @property
+    def integrator(self) -> str:
+        return "subcycle" if self.subcycle else "verlet"
 
     @property
     def label(self) -> str:
-        """Folder-safe name, e.g. ``dt1e-05_d0.01`` or ``adaptive-x_d0.01``."""
+        """Folder-safe name, e.g. ``dt1e-05_d0.01``, ``adaptive-x_d0.01`` or
+        ``subcycle200-dt0.01_d0.01``."""
+        if self.subcycle:
+            return f"subcycle{self.substeps}-dt{self.dt:g}_d{self.delta_max_over_r:g}"
         if self.adaptive is None:
             return f"dt{self.dt:g}_d{self.delta_max_over_r:g}"
         return f"{self.adaptive[0]}_d{self.delta_max_over_r:g}"
@@ -107,7 +132,7 @@ class Setting:
 
     @property
     def is_reference(self) -> bool:
-        return self.adaptive is None and self.dt == REFERENCE_DT and \
+        return self.adaptive is None and not self.subcycle and self.dt == REFERENCE_DT and \
             self.delta_max_over_r == REFERENCE_DELTA
 
 
@@ -155,6 +180,9 @@ class Plan:
     candidates: int  # cheapest settings passing the short energy test that get a long run
     contrast: bool  # also the coarsest dt of each stiffness in the long tier
     long_all: bool = False  # every setting gets a long run (the full study)
+    # fix nve/subcycle at SUBCYCLE_DELTA: dt x sub-steps, each also run long
+    subcycle_dts: tuple = ()
+    subcycle_substeps: tuple = ()
 
 
 PLANS = {
@@ -162,18 +190,20 @@ PLANS = {
     "quick": Plan("quick", dts=(1e-5, 1e-4, 5e-4), deltas=(0.01, 0.1), adaptive=("adaptive-x",),
                   short=Tier("short", 0.5, (1,), 0.01, penetration=True),
                   long=Tier("long", 1.0, (1, 2), 0.01, dump_interval=0.05),
-                  candidates=1, contrast=False),
+                  candidates=1, contrast=False, subcycle_dts=(0.01,), subcycle_substeps=(200,)),
     # the default: about 10-15 minutes on 2 shared cores (doc/accuracy.md)
     "default": Plan("default", dts=DTS, deltas=DELTAS, adaptive=("adaptive-x", "adaptive-xe"),
                     short=Tier("short", 5.0, (1, 2), 0.05, penetration=True),
                     long=Tier("long", 40.0, (1, 2, 3), 0.1, dump_interval=0.5),
-                    candidates=4, contrast=True),
+                    candidates=4, contrast=True, subcycle_dts=SUBCYCLE_DTS,
+                    subcycle_substeps=SUBCYCLE_SUBSTEPS),
     # the paper's duration and window for every setting: 3.4e9 steps or more (the
     # adaptive runs count at dt_max), about 10 core-hours at 1e5 steps/s
     "full": Plan("full", dts=DTS, deltas=DELTAS, adaptive=("adaptive-x", "adaptive-xe"),
                  short=Tier("short", 20.0, (1, 2, 3), 0.1, penetration=True),
                  long=Tier("long", 500.0, (1, 2, 3, 4, 5), 0.1, dump_interval=1.0),
-                 candidates=0, contrast=False, long_all=True),
+                 candidates=0, contrast=False, long_all=True, subcycle_dts=SUBCYCLE_DTS,
+                 subcycle_substeps=SUBCYCLE_SUBSTEPS),
 }
 
 #: adaptive variants, per stiffness (t_c the contact time, delta_max the allowed
@@ -206,11 +236,17 @@ def adaptive_setting(name: str, delta: float, scene) -> Setting:
                    (name, dt_max, float(f"{xmax:.6g}"), float(f"{emax:.6g}")))
 
 
-def settings_of(plan: Plan, scene) -> list[Setting]:
-    """Every setting of the plan: the dt x stiffness grid, then the adaptive variants."""
+def settings_of(plan: Plan, scene, only: str | None = None) -> list[Setting]:
+    """Every setting of the plan: the dt x stiffness grid, the adaptive variants, then
+    fix nve/subcycle's dt x sub-steps. ``only = "subcycle"``: the reference and the
+    subcycle settings (the reference is what they are compared with)."""
+    subcycle = [Setting(dt, SUBCYCLE_DELTA, substeps=n) for n in plan.subcycle_substeps
+                for dt in plan.subcycle_dts]
+    if only == "subcycle":
+        return [REFERENCE] + subcycle
     out = [Setting(dt, d) for d in plan.deltas for dt in plan.dts]
     out += [adaptive_setting(a, d, scene) for d in plan.deltas for a in plan.adaptive]
-    return out
+    return out + subcycle
 
 
 # ---------------------------------------------------------------------------
@@ -226,7 +262,18 @@ def _scene_file(scene: Path | None, sets: list) -> SceneFile:
 #: sweep keys the study sets itself (a scene's sweep over them is dropped)
 STUDY_KEYS = {"dt", "run.dt", "duration", "run.duration", "seed", "particles.seed",
               "effects.collisions.delta_max_over_r", "effects.collisions.K",
-              "outputs.wall_interval", "outputs.dumps.interval"}
+              "outputs.wall_interval", "outputs.dumps.interval", "integrator",
+              "run.integrator", "run.substeps"}
+
+
+def _whole_multiple(interval: float, dt: float, duration: float) -> float:
+    """``interval`` if it is a whole number of ``dt``, else the shortest longer one that is
+    and divides ``duration`` (rows every 0.05 at dt = 0.02: every 0.1)."""
+    k = max(1, math.ceil(interval / dt - 1e-9))
+    while abs(duration / (k * dt) - round(duration / (k * dt))) > 1e-9 * duration / (k * dt) \
+            and k * dt < duration:
+        k += 1
+    return float(f"{k * dt:.12g}")
 
 
 def cases_for(scene_file: SceneFile, setting: Setting, tier: Tier) -> list[Case]:
@@ -243,16 +290,24 @@ def cases_for(scene_file: SceneFile, setting: Setting, tier: Tier) -> list[Case]
     col.pop("K", None)
     col["delta_max_over_r"] = setting.delta_max_over_r
     run = base.setdefault("run", {})
-    run.pop("adaptive", None)
+    for key in ("adaptive", "integrator", "substeps"):
+        run.pop(key, None)
     run.update(dt=setting.dt, duration=tier.duration, accept_coarse_contacts=True)
     if setting.adaptive is not None:
         _, dt_max, xmax, emax = setting.adaptive
         run["adaptive"] = {"dt_max": dt_max, "xmax": xmax, "emax": emax}
+    wall_interval, dump_interval = tier.wall_interval, tier.dump_interval
+    if setting.subcycle:
+        run.update(integrator="subcycle", substeps=setting.substeps)
+        # rows and snapshots come on steps: a whole number of the (long) dt
+        wall_interval = _whole_multiple(wall_interval, setting.dt, tier.duration)
+        if dump_interval is not None:
+            dump_interval = _whole_multiple(dump_interval, setting.dt, tier.duration / 2)
     outputs = base.setdefault("outputs", {})
-    outputs.update(wall_interval=tier.wall_interval, penetration=tier.penetration, video=False)
+    outputs.update(wall_interval=wall_interval, penetration=tier.penetration, video=False)
     outputs.pop("dumps", None)
-    if tier.dump_interval is not None:
-        outputs["dumps"] = {"window": [0.5, 1.0], "interval": tier.dump_interval}
+    if dump_interval is not None:
+        outputs["dumps"] = {"window": [0.5, 1.0], "interval": dump_interval}
     sweep = {k: v for k, v in scene_file.sweep.items() if k not in STUDY_KEYS}
     sweep["seed"] = list(tier.seeds)
     study = SceneFile(name=scene_file.name, preset=f"accuracy-{tier.name}", base=base,
@@ -262,7 +317,14 @@ def cases_for(scene_file: SceneFile, setting: Setting, tier: Tier) -> list[Case]
 
 
 def _shares_run(setting: Setting, case: Case) -> Setting | None:
-    """At C_I = 0 no spring acts: a fixed-dt case runs once, at the reference stiffness."""
+    """At C_I = 0 no spring acts: a fixed-dt case runs once, at the reference stiffness
+    (with fix nve/subcycle: once per dt, at :data:`SUBCYCLE_SHARED_SUBSTEPS`)."""
+    if setting.subcycle:
+        if case.scene.effects.collisions.C_I == 0 and \
+                setting.substeps != SUBCYCLE_SHARED_SUBSTEPS:
+            return Setting(setting.dt, setting.delta_max_over_r,
+                           substeps=SUBCYCLE_SHARED_SUBSTEPS)
+        return None
     if case.scene.effects.collisions.C_I == 0 and setting.adaptive is None and \
             setting.delta_max_over_r != REFERENCE_DELTA:
         return Setting(setting.dt, REFERENCE_DELTA)
@@ -380,6 +442,9 @@ COLUMNS = [
     "r2", "r2_diff", "r2_diff_ci_lo", "r2_diff_ci_hi", "kT", "kT_rel_diff", "kT_moment",
     "kT_moment_rel_diff",
     "energy_ok", "r2_ok", "delta_p_ok",
+    # fix nve/subcycle (issue 10): the integrator, its sub-steps per contact, the RK4
+    # sub-steps it took per time unit, its largest step-safety ratio (below 1)
+    "integrator", "substeps", "rk4_substeps_per_time", "max_step_safety",
 ]
 
 
@@ -411,6 +476,17 @@ def short_metrics(summaries: list[dict], scene) -> dict:
     interacting = sum(s["interacting_encounters"] for s in summaries)
     pen = _max(s.get("max_penetration") for s in summaries)
     mean_step = sum(end) / sum(steps)
+    sub = [s.get("subcycle") for s in summaries]
+    subcycle = {}
+    if all(sub):
+        # inside the step a contact takes about ``substeps`` RK4 sub-steps; measured:
+        # sub-steps taken / contacts resolved (a cluster of 3 counts once per sub-step)
+        contacts = sum(x["contacts_resolved"] for x in sub)
+        rk4 = sum(x["rk4_substeps"] for x in sub)
+        subcycle = {"steps_per_contact_mean": rk4 / contacts if contacts else math.nan,
+                    "rk4_substeps_per_time": float(np.mean(
+                        [x["rk4_substeps"] / t for x, t in zip(sub, end)])),
+                    "max_step_safety": _max(x.get("max_step_safety") for x in sub)}
     return {
         "short_duration": first["duration"], "short_seeds": len(summaries),
         "energy_rel_error": _max(s["energy_rel_error"] for s in summaries),
@@ -424,6 +500,7 @@ def short_metrics(summaries: list[dict], scene) -> dict:
         "wall_seconds_per_time": float(np.mean([s["wall_seconds"] / t
                                                 for s, t in zip(summaries, end)])),
         "steps_per_second": float(np.mean([s["steps_per_second"] for s in summaries])),
+        **subcycle,
     }
 
 
@@ -460,8 +537,12 @@ def build_rows(short_table, long_table, out: Path) -> list[dict]:
                "dt_max": ad[1] if ad else setting.dt, "xmax": ad[2] if ad else math.nan,
                "emax": ad[3] if ad else math.nan,
                "delta_max_over_r": setting.delta_max_over_r, "K": stiffness(scene)[0],
-               "contact_time": t_c, "steps_per_contact": t_c / setting.longest_step,
-               "C_E": key[1], "C_I": key[2]}
+               "contact_time": t_c,
+               # fix nve/subcycle resolves a contact in its sub-steps, not in the steps
+               "steps_per_contact": float(setting.substeps) if setting.subcycle
+               else t_c / setting.longest_step,
+               "C_E": key[1], "C_I": key[2], "integrator": setting.integrator,
+               "substeps": setting.substeps}
         row.update(short_metrics(summaries, scene))
         if key in long and long[key][1]:
             row.update(long_metrics(long[key][1], long[key][2]))
@@ -508,6 +589,7 @@ def per_setting(rows: list[dict]) -> list[dict]:
         passes = tested and all(r["energy_ok"] and r["r2_ok"] and r["delta_p_ok"] for r in rs)
         out.append({
             "setting": label, "adaptive": rs[0]["adaptive"], "dt": rs[0]["dt"],
+            "integrator": rs[0].get("integrator", "verlet"), "substeps": rs[0].get("substeps"),
             "dt_max": rs[0]["dt_max"], "delta_max_over_r": rs[0]["delta_max_over_r"],
             "K": rs[0]["K"], "steps_per_contact": rs[0]["steps_per_contact"],
             "steps_per_time": float(np.mean([r["steps_per_time"] for r in rs])),
@@ -524,9 +606,13 @@ def per_setting(rows: list[dict]) -> list[dict]:
 
 
 def recommend(settings: list[dict]) -> dict | None:
-    """The cheapest setting that passes every tolerance (:func:`per_setting` order)."""
+    """The cheapest Verlet setting that passes every tolerance (:func:`per_setting` order).
+
+    It is the ``fast`` preset (velocity Verlet); fix nve/subcycle's settings are
+    measured beside it, never chosen (its own preset is ``exact``).
+    """
     for s in settings:
-        if s["passes"]:
+        if s["passes"] and s.get("integrator", "verlet") != "subcycle":
             return s
     return None
 
@@ -536,9 +622,12 @@ def long_settings(plan: Plan, settings: list[Setting], rows: list[dict]) -> list
     test, and (contrast) the coarsest dt of each stiffness; all of them in the full study."""
     if plan.long_all:
         return list(settings)
-    summary = per_setting(rows)
+    # the Verlet candidates are chosen among the Verlet settings alone, so that the
+    # subcycle settings (each run long, after them) leave the Verlet study as it was
+    summary = per_setting([r for r in rows if r.get("integrator", "verlet") != "subcycle"])
     by_label = {s.label: s for s in settings}
     chosen = [REFERENCE]
+    verlet = {s.label for s in settings if not s.subcycle}
     for s in summary:
         if len(chosen) > plan.candidates:
             break
@@ -547,9 +636,9 @@ def long_settings(plan: Plan, settings: list[Setting], rows: list[dict]) -> list
     if plan.contrast:
         for d in plan.deltas:
             coarse = Setting(max(plan.dts), d)
-            if coarse not in chosen:
+            if coarse not in chosen and coarse.label in verlet:
                 chosen.append(coarse)
-    return chosen
+    return chosen + [s for s in settings if s.subcycle]
 
 
 # ---------------------------------------------------------------------------
@@ -632,7 +721,8 @@ def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path)
 
     Left: the largest energy error over the cases, a curve per stiffness
     through the dt values (filled: short runs; open: long runs), adaptive
-    settings as stars. Right: R^2 - R^2_ref at the largest C_I with its 95%
+    settings as stars, fix nve/subcycle as diamonds (a curve per sub-step count
+    through its dt values). Right: R^2 - R^2_ref at the largest C_I with its 95%
     Welch interval over seeds, for the settings with long runs.
     """
     import matplotlib
@@ -644,8 +734,12 @@ def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path)
     deltas = sorted({s["delta_max_over_r"] for s in settings})
     colors = dict(zip(deltas, ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple"]))
     top_ci = max(r["C_I"] for r in rows)
+
+    def is_subcycle(x):
+        return x.get("integrator", "verlet") == "subcycle"
+
     for delta, color in colors.items():
-        fixed = sorted((s for s in settings if not s["adaptive"] and
+        fixed = sorted((s for s in settings if not s["adaptive"] and not is_subcycle(s) and
                         s["delta_max_over_r"] == delta), key=lambda s: s["dt"], reverse=True)
         if fixed:
             left.plot([s["wall_seconds_per_time"] for s in fixed],
@@ -665,7 +759,8 @@ def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path)
                               s["energy_rel_error"]), fontsize=6, xytext=(4, -8),
                               textcoords="offset points")
         for r in rows:
-            if r["delta_max_over_r"] != delta or r["C_I"] != top_ci or "r2_diff" not in r:
+            if r["delta_max_over_r"] != delta or r["C_I"] != top_ci or "r2_diff" not in r \
+                    or is_subcycle(r):
                 continue
             lo, hi = r.get("r2_diff_ci_lo", math.nan), r.get("r2_diff_ci_hi", math.nan)
             err = [[r["r2_diff"] - lo], [hi - r["r2_diff"]]] if np.isfinite(lo) else None
@@ -674,6 +769,34 @@ def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path)
             right.annotate(f"{r['dt']:g}" if not r["adaptive"] else r["setting"].split("_")[0],
                            (r["wall_seconds_per_time"], r["r2_diff"]), fontsize=6,
                            xytext=(4, 2), textcoords="offset points")
+    # fix nve/subcycle (K = 1e6): a curve per sub-step count through its dt values
+    counts = sorted({s["substeps"] for s in settings if is_subcycle(s)})
+    shades = dict(zip(counts, plt.cm.copper(np.linspace(0.0, 0.8, max(1, len(counts))))))
+    for n in counts:
+        sub = sorted((s for s in settings if is_subcycle(s) and s["substeps"] == n),
+                     key=lambda s: s["dt"], reverse=True)
+        color = shades[n]
+        left.plot([s["wall_seconds_per_time"] for s in sub], [s["energy_rel_error"] for s in sub],
+                  "D-", color=color, ms=5, lw=0.9,
+                  label=f"nve/subcycle, {n} RK4 sub-steps/contact (K = {sub[0]['K']:.3g})")
+        for s in sub:
+            left.annotate(f"{s['dt']:g}", (s["wall_seconds_per_time"], s["energy_rel_error"]),
+                          fontsize=6, xytext=(3, -8), textcoords="offset points")
+            if np.isfinite(s["energy_rel_error_long"]):
+                left.plot(s["wall_seconds_per_time"], s["energy_rel_error_long"], "D",
+                          mfc="none", mec=color, ms=7)
+        for r in rows:
+            if not is_subcycle(r) or r["substeps"] != n or r["C_I"] != top_ci or \
+                    "r2_diff" not in r:
+                continue
+            lo, hi = r.get("r2_diff_ci_lo", math.nan), r.get("r2_diff_ci_hi", math.nan)
+            err = [[r["r2_diff"] - lo], [hi - r["r2_diff"]]] if np.isfinite(lo) else None
+            right.errorbar(r["wall_seconds_per_time"], r["r2_diff"], yerr=err, fmt="D",
+                           color=color, capsize=3, ms=5,
+                           label=f"nve/subcycle {n}" if r["dt"] == max(
+                               x["dt"] for x in sub) else None)
+            right.annotate(f"{r['dt']:g}", (r["wall_seconds_per_time"], r["r2_diff"]),
+                           fontsize=6, xytext=(4, 2), textcoords="offset points")
     left.plot([], [], "o", mfc="none", mec="gray", label="same, long runs")
     left.plot([], [], "*", color="gray", mec="k", ms=11, label="adaptive (fix dt/reset)")
     left.axhline(ENERGY_TOLERANCE, color="k", ls="--", lw=0.8, label="tolerance 1e-4")
@@ -688,7 +811,7 @@ def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path)
                            mec="k", mew=1.5, label=f"chosen: {chosen['setting']}")
     left.set(xscale="log", yscale="log", xlabel="wall seconds per simulated time unit (one case)",
              ylabel="max relative energy error over the cases",
-             title="energy error against cost (labels: dt)")
+             title="energy error against cost (labels: dt; diamonds: fix nve/subcycle)")
     right.set(xscale="log", xlabel="wall seconds per simulated time unit (one case)",
               ylabel=f"R^2 - R^2_ref of v_x at C_I = {top_ci:g} (95% over seeds)",
               title="velocity distribution against cost (long runs)")
@@ -735,6 +858,7 @@ class Study:
     out: Path
     jobs: int
     bars: bool | None = None
+    only: str | None = None  # "subcycle": the reference and fix nve/subcycle's settings
     rows: list = field(default_factory=list)
     settings: list = field(default_factory=list)
     chosen: dict | None = None
@@ -742,7 +866,7 @@ class Study:
 
     def all_settings(self) -> list[Setting]:
         scene = cases_for(self.scene_file, REFERENCE, self.plan.short)[0].scene
-        return settings_of(self.plan, scene)
+        return settings_of(self.plan, scene, self.only)
 
     def _run(self, tier: Tier, settings: list[Setting], say) -> list:
         from .execute import run_cases
@@ -790,16 +914,26 @@ class Study:
         return [out / "accuracy.csv", out / "accuracy.md", out / "accuracy.json", *paths]
 
     def report(self) -> str:
-        lines = [f"{'setting':22s} {'steps/time':>10s} {'wall s/time':>11s} {'E short':>8s} "
+        lines = [f"{'setting':26s} {'steps/time':>10s} {'wall s/time':>11s} {'E short':>8s} "
                  f"{'E long':>8s} {'|dR2|':>7s} {'pen/r':>6s} {'steps/c':>7s}  pass"]
         for s in self.settings:
             lines.append(
-                f"{s['setting']:22s} {s['steps_per_time']:10.4g} "
+                f"{s['setting']:26s} {s['steps_per_time']:10.4g} "
                 f"{s['wall_seconds_per_time']:11.3g} {_fmt(s['energy_rel_error']):>8s} "
                 f"{_fmt(s['energy_rel_error_long']):>8s} {_fmt(s['max_abs_r2_diff'], '.4f'):>7s} "
                 f"{_fmt(s['max_penetration_over_r'], '.3f'):>6s} {s['steps_per_contact']:7.3g}  "
                 + ("yes" if s["passes"] else "no" if s["long_tested"] else
                    "no (energy)" if not s["energy_ok"] else "not long-tested"))
+        sub = [s for s in self.settings if s.get("integrator") == "subcycle"]
+        if sub:
+            ok = [s["setting"] for s in sub if s["passes"]]
+            lines.append(
+                f"fix nve/subcycle (beside the recommendation, not in it): {len(sub)} settings, "
+                f"energy error {min(s['energy_rel_error'] for s in sub):.2g} to "
+                f"{max(s['energy_rel_error'] for s in sub):.2g} (short), "
+                f"{min(s['wall_seconds_per_time'] for s in sub):.3g} to "
+                f"{max(s['wall_seconds_per_time'] for s in sub):.3g} wall s per time unit; "
+                f"passing every tolerance: {', '.join(ok) if ok else 'none'}")
         if self.chosen is None:
             lines.append("no setting passes every tolerance")
         else:
@@ -813,25 +947,37 @@ class Study:
         return "\n".join(lines)
 
 
-def plan_text(plan: Plan, scene_file: SceneFile) -> str:
+def plan_text(plan: Plan, scene_file: SceneFile, only: str | None = None) -> str:
     """What the plan runs: tiers, settings, cases and steps."""
-    study = Study(plan, scene_file, Path("."), 1)
+    study = Study(plan, scene_file, Path("."), 1, only=only)
     settings = study.all_settings()
     to_run, _ = tier_cases(scene_file, settings, plan.short)
     steps = sum(estimate_steps(c) for c in to_run)
     ids = sorted({(c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
                   for c in to_run})
     ids = [f"(C_E {ce:g}, C_I {ci:g})" for ce, ci in ids]
-    lines = [f"accuracy study ({plan.mode}): {len(settings)} settings "
-             f"({len(plan.dts)} dt x {len(plan.deltas)} stiffness + "
-             f"{len(plan.adaptive) * len(plan.deltas)} adaptive), cases {', '.join(ids)}",
+    n_sub = len(plan.subcycle_dts) * len(plan.subcycle_substeps)
+    subcycle = (f"{len(plan.subcycle_dts)} dt x {len(plan.subcycle_substeps)} sub-step counts "
+                f"of fix nve/subcycle at delta_max/r = {SUBCYCLE_DELTA:g} (dt "
+                f"{', '.join(f'{d:g}' for d in plan.subcycle_dts)}; sub-steps "
+                f"{', '.join(map(str, plan.subcycle_substeps))})") if n_sub else ""
+    if only == "subcycle":
+        what = f"the reference + {subcycle}"
+    else:
+        what = (f"{len(plan.dts)} dt x {len(plan.deltas)} stiffness + "
+                f"{len(plan.adaptive) * len(plan.deltas)} adaptive"
+                + (f" + {subcycle}" if n_sub else ""))
+    lines = [f"accuracy study ({plan.mode}{', subcycle only' if only else ''}): "
+             f"{len(settings)} settings ({what}), cases {', '.join(ids)}",
              f"  short tier: {plan.short.duration:g} time units, seeds "
              f"{list(plan.short.seeds)}, {len(to_run)} runs, {steps:.3g} steps",
              f"  long tier: {plan.long.duration:g} time units (window "
              f"{plan.long.duration / 2:g}-{plan.long.duration:g}), seeds {list(plan.long.seeds)}, "
              + ("every setting" if plan.long_all else
+                "the reference and every fix nve/subcycle setting" if only == "subcycle" else
                 f"the reference, the {plan.candidates} cheapest passing the energy test"
-                + (", the coarsest dt of each stiffness" if plan.contrast else ""))]
+                + (", the coarsest dt of each stiffness" if plan.contrast else "")
+                + (", every fix nve/subcycle setting" if n_sub else ""))]
     if plan.long_all:
         long_runs, _ = tier_cases(scene_file, settings, plan.long)
         lines[-1] += (f": {len(long_runs)} runs, at least "
@@ -848,10 +994,14 @@ def main(args) -> int:
         raise SceneError(f"--jobs {args.jobs}: allowed >= 1")
     jobs = args.jobs or os.cpu_count() or 1
     # every case must be valid before anything runs
-    study = Study(plan, scene_file, args.out, jobs, bars=False if args.no_bars else None)
+    only = "subcycle" if getattr(args, "subcycle_only", False) else None
+    if only and not plan.subcycle_dts:
+        raise SceneError(f"--subcycle-only: the {mode} plan has no fix nve/subcycle settings")
+    study = Study(plan, scene_file, args.out, jobs, bars=False if args.no_bars else None,
+                  only=only)
     for tier in (plan.short, plan.long):
         tier_cases(scene_file, study.all_settings(), tier)
-    print(plan_text(plan, scene_file))
+    print(plan_text(plan, scene_file, only))
     if args.plan:
         return 0
     start = time.perf_counter()

@@ -7,7 +7,7 @@
     python -m workflow render SCENE [--preset P] [--set key=value ...] [--dir DIR]
     python -m workflow list SCENE [--preset P] [--set key=value ...]
     python -m workflow schema
-    python -m workflow accuracy [SCENE] [--out DIR] [--quick | --full] [--plan]   (doc/accuracy.md)
+    python -m workflow accuracy [SCENE] [--out DIR] [--quick | --full] [--subcycle-only] [--plan]   (doc/accuracy.md)
 
 Bad input (unknown key, value out of range, a ``render`` that selects more
 than one case, an OUT that cannot take the sweep) is one line on stderr and
@@ -85,6 +85,9 @@ def _parser() -> argparse.ArgumentParser:
     acc.add_argument("--jobs", type=int, default=None, help="cases at a time (default: cores)")
     acc.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                      help="as for run (the study sets dt, duration, seed and the stiffness)")
+    acc.add_argument("--subcycle-only", action="store_true",
+                     help="only the reference and the fix nve/subcycle settings (their rows "
+                     "in a shorter study; the cached runs of a whole study are reused)")
     acc.add_argument("--plan", action="store_true", help="say what would run, run nothing")
     acc.add_argument("--no-bars", action="store_true", help="one line per case, no bars")
     return parser
