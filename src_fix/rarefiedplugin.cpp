@@ -1,8 +1,9 @@
 /* ----------------------------------------------------------------------
    Registration of the styles of the rarefied-gas plugin with LAMMPS:
-   pair harmonic/stochastic (with its internal fix STOCHASTIC_ENCOUNTERS)
-   fix wall/impulse and fix nve/subcycle. Loaded by `plugin load`, or automatically from a
-   folder in LAMMPS_PLUGIN_PATH (file name ends in plugin.so).
+   pair harmonic/stochastic (with its internal fix STOCHASTIC_ENCOUNTERS),
+   fix wall/impulse and fix nve/subcycle. Loaded by `plugin load`, or
+   automatically from a folder in LAMMPS_PLUGIN_PATH (file name ends in
+   plugin.so).
 
    Licensed under the GNU General Public License, version 2 or later (see
    LICENSE), as a plugin linked into LAMMPS (GPL-2.0) must be.
