@@ -88,3 +88,26 @@ def test_list_shows_the_cases_and_set_fixes_or_sweeps_a_key():
     ids = [ln.split()[0] for ln in lines[1:]]
     assert ids[:2] == ["CE0_CI0.5_seed1", "CE0_CI0.5_seed2"] and len(ids) == 8
     assert all("steps=2500000" in ln for ln in lines[1:])  # fast: dt 2e-4, 500 time units
+
+
+def test_list_into_a_closed_pipe_prints_nothing_on_stderr():
+    """`python -m workflow list ... | head -1`: the reader closes the pipe early."""
+    proc = subprocess.run(
+        f"'{sys.executable}' -m workflow list scenes/paper.toml --set seed=1,2,3,4,5,6,7,8 | head -1",
+        shell=True, cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert proc.stdout.startswith("scene paper")
+    assert len(proc.stdout.splitlines()) == 1
+    assert proc.stderr == ""
+
+
+def test_interrupt_while_loading_a_scene_is_one_line(monkeypatch, capsys):
+    """Ctrl-C while the scene loads (simulated: load_scene raises KeyboardInterrupt)."""
+    import workflow.cli as cli
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "load_scene", interrupted)
+    assert cli.main(["list", "scenes/paper.toml"]) == 130
+    err = capsys.readouterr().err
+    assert err == "interrupted\n"

@@ -192,3 +192,12 @@ def main(argv: list[str] | None = None) -> int:
     except SceneError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # the reader closed the pipe (`... | head`): what it wanted was printed;
+        # stdout goes to devnull so that Python's exit flush raises nothing
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except KeyboardInterrupt:
+        # an interrupt before or after a sweep's own handling (loading a scene)
+        print("interrupted", file=sys.stderr)
+        return 130
