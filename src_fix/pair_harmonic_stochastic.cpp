@@ -57,7 +57,7 @@ Encounter *find_encounter(std::vector<Encounter> &list, tagint partner)
 
 PairHarmonicStochastic::PairHarmonicStochastic(LAMMPS *lmp) :
     Pair(lmp), subcycled(0), ci(0.0), seed(0), vicinity(2.0), k(nullptr), maxrad(nullptr),
-    fix_id("HARMONIC_STOCHASTIC_ENCOUNTERS"), fix_encounters(nullptr), state_mapped(0),
+    fix_id(), fix_encounters(nullptr), state_mapped(0),
     mapped_build(-1)
 {
   single_enable = 0;
@@ -78,7 +78,7 @@ PairHarmonicStochastic::PairHarmonicStochastic(LAMMPS *lmp) :
 PairHarmonicStochastic::~PairHarmonicStochastic()
 {
   delete[] pvector;
-  if (modify->nfix && modify->get_fix_by_id(fix_id)) modify->delete_fix(fix_id);
+  if (!fix_id.empty() && modify->nfix && modify->get_fix_by_id(fix_id)) modify->delete_fix(fix_id);
 
   if (allocated) {
     memory->destroy(setflag);
@@ -449,10 +449,30 @@ void PairHarmonicStochastic::init_style()
 
 void PairHarmonicStochastic::ensure_encounter_fix()
 {
-  fix_encounters = dynamic_cast<FixStochasticEncounters *>(modify->get_fix_by_id(fix_id));
-  if (!fix_encounters)
-    fix_encounters = dynamic_cast<FixStochasticEncounters *>(
-        modify->add_fix(fix_id + " all STOCHASTIC_ENCOUNTERS"));
+  // the first instance of the style keeps its state in HARMONIC_STOCHASTIC_ENCOUNTERS, a
+  // second one (pair hybrid) in HARMONIC_STOCHASTIC_ENCOUNTERS_2, ...: an ID per
+  // instance, as LAMMPS names its NEIGH_HISTORY fixes, so that two never share state
+  if (fix_encounters && modify->get_fix_by_id(fix_id) != (Fix *) fix_encounters)
+    fix_encounters = nullptr;    // deleted by unfix: make a new one
+  if (!fix_encounters) {
+    const std::string base = "HARMONIC_STOCHASTIC_ENCOUNTERS";
+    for (int n = 1;; n++) {
+      const std::string id = (n == 1) ? base : base + "_" + std::to_string(n);
+      auto *found = modify->get_fix_by_id(id);
+      if (!found) {
+        fix_id = id;
+        fix_encounters =
+            dynamic_cast<FixStochasticEncounters *>(modify->add_fix(id + " all STOCHASTIC_ENCOUNTERS"));
+        break;
+      }
+      auto *mine = dynamic_cast<FixStochasticEncounters *>(found);
+      if (mine && (mine->pair == nullptr || mine->pair == this)) {
+        fix_id = id;
+        fix_encounters = mine;
+        break;
+      }
+    }
+  }
   if (!fix_encounters)
     error->all(FLERR, "Pair style harmonic/stochastic could not create its encounter fix");
   fix_encounters->pair = this;

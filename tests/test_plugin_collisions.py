@@ -232,3 +232,38 @@ def test_newton_on_and_off_give_the_same_trajectory(tmp_path):
     np.testing.assert_array_equal(results[0][2], results[1][2])
     np.testing.assert_allclose(results[0][0], results[1][0], rtol=0, atol=1e-10)
     np.testing.assert_allclose(results[0][1], results[1][1], rtol=0, atol=1e-10)
+
+
+def test_two_instances_under_pair_hybrid_keep_their_own_encounters(tmp_path):
+    """pair hybrid with two harmonic/stochastic sub-styles: each instance has its own
+    encounter fix (HARMONIC_STOCHASTIC_ENCOUNTERS, then ..._2), so neither sees the
+    other's encounters; each counts its one head-on collision, and both collide."""
+    x = np.array([[8.0, 10.0, 0.0], [12.0, 10.0, 0.0], [8.0, 5.0, 0.0], [12.0, 5.0, 0.0]])
+    v = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    data = write_data(tmp_path / "four.data", x, v)
+    text = data.read_text().replace("1 atom types", "2 atom types")
+    lines = text.splitlines()
+    start = lines.index("Atoms # sphere") + 2
+    for k in (2, 3):  # atoms 3 and 4 are type 2
+        fields = lines[start + k].split()
+        fields[1] = "2"
+        lines[start + k] = " ".join(fields)
+    data.write_text("\n".join(lines) + "\n")
+    dt = contact_time(K_PAPER) / 50
+    with lammps_instance("-screen", "none") as lmp:
+        lmp.commands_list(box_commands(data, dt, skin=0.1)[:-1] + [
+            "set type 2 mass 1.0",
+            "pair_style hybrid harmonic/stochastic 1.0 7 harmonic/stochastic 1.0 9",
+            f"pair_coeff 1 1 harmonic/stochastic 1 {K_PAPER!r}",
+            f"pair_coeff 2 2 harmonic/stochastic 2 {K_PAPER!r}",
+            "pair_coeff 1 2 none",
+            "fix integrate all nve",
+            "fix flat all enforce2d",
+            f"run {int(math.ceil((1.6 + 0.7) / dt))}",
+        ])
+        first = [lmp.extract_fix("HARMONIC_STOCHASTIC_ENCOUNTERS", 0, 1, i) for i in range(3)]
+        second = [lmp.extract_fix("HARMONIC_STOCHASTIC_ENCOUNTERS_2", 0, 1, i) for i in range(3)]
+        vx = atoms_by_id(lmp, "v")[:, 0]
+    assert first == [1.0, 1.0, 0.0]
+    assert second == [1.0, 1.0, 0.0]
+    assert vx == pytest.approx([-1.0, 1.0, -1.0, 1.0], rel=1e-4)
