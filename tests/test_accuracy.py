@@ -200,8 +200,10 @@ def test_accuracy_quick_writes_the_table_the_plot_and_a_recommendation(quick):
     assert data["ran"]["short"]["failed"] == [] and data["ran"]["long"]["failed"] == []
     chosen = data["chosen"]
     assert chosen is not None and chosen["passes"] and f"recommended: {chosen['setting']}" in stdout
-    # the rule: no setting with fewer steps per time unit passes
-    cheaper = [s for s in data["settings"] if s["steps_per_time"] < chosen["steps_per_time"]]
+    # the rule: no Verlet setting with fewer steps per time unit passes (fix
+    # nve/subcycle's settings are measured beside it: test_..._subcycle_rows_...)
+    cheaper = [s for s in data["settings"] if s["steps_per_time"] < chosen["steps_per_time"]
+               and s["integrator"] == "verlet"]
     assert not any(s["passes"] for s in cheaper)
     assert "| dt1e-05_d0.01 | 0.7 |" in (out / "accuracy.md").read_text()
 
@@ -209,9 +211,10 @@ def test_accuracy_quick_writes_the_table_the_plot_and_a_recommendation(quick):
 @pytest.mark.lammps
 def test_accuracy_quick_numbers_are_sane(quick):
     _, rows, _ = quick
+    rows = [dict(r) for r in rows]  # the fixture's rows stay strings for the other tests
     for r in rows:
         for k, v in r.items():
-            if k not in ("setting", "adaptive", "energy_ok", "r2_ok", "delta_p_ok"):
+            if k not in ("setting", "adaptive", "energy_ok", "r2_ok", "delta_p_ok", "integrator"):
                 r[k] = float(v) if v != "" else math.nan
     by = {(r["setting"], r["C_I"]): r for r in rows}
     for r in rows:
@@ -225,11 +228,12 @@ def test_accuracy_quick_numbers_are_sane(quick):
             # a contact is resolved in the sub-steps; measured: sub-steps per contact
             assert r["steps_per_contact"] == r["substeps"] == 200
             assert r["steps_per_time"] == pytest.approx(1.0 / r["dt"], rel=1e-9)
-            if r["C_I"] > 0:
+            assert r["max_step_safety"] < 1
+            if r["C_I"] == 0.7:  # (at C_I = 0.1 no contact in half a time unit)
                 assert 0.8 * 200 <= r["steps_per_contact_mean"] <= 1.5 * 200
-                assert 0 < r["max_step_safety"] < 1 and r["rk4_substeps_per_time"] > 0
+                assert 0 < r["max_step_safety"] and r["rk4_substeps_per_time"] > 0
             continue
-        assert r["integrator"] == "verlet" and r["substeps"] == ""
+        assert r["integrator"] == "verlet" and math.isnan(r["substeps"])
         assert r["steps_per_contact"] == pytest.approx(t_c / r["dt_max"], rel=1e-5)
         if r["adaptive"] == "false":
             assert r["steps_per_time"] == pytest.approx(1.0 / r["dt"], rel=1e-9)
