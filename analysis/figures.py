@@ -98,7 +98,7 @@ def figure_pressure(groups: list[Group], out: Path) -> list[Path]:
             if lo is not None:
                 ax.fill_between(t, lo, hi, color=colour, alpha=0.25, lw=0)
         if "A" in means:
-            # the running P_B - P_A tends to N m g / L as 1/t (DESIGN.md 2 identity)
+            # the running P_B - P_A tends to N m g / L as 1/t (doc/model.md 2 identity)
             means["theory"] = means["A"] + th
             ax.plot(t, means["theory"], color="k", ls="--", lw=0.8, label="P_A + N m g / L")
         late = t >= 0.1 * t[-1]

@@ -1,4 +1,4 @@
-"""The paper's findings (DESIGN.md 2) checked against a run: reproduced, not reproduced, not resolved.
+"""The paper's findings (doc/model.md 2) checked against a run: reproduced, not reproduced, not resolved.
 
 Each check states the paper's claim, the numbers of this run that decide
 it with their uncertainty, and a verdict by a fixed rule (the ``rule`` text
@@ -152,7 +152,7 @@ def r2_null_p05(g: Group) -> float:
 
 
 def relaxed(g: Group) -> tuple[bool, str]:
-    """Whether the velocity window starts after a few mean free times (DESIGN.md 2 estimate)."""
+    """Whether the velocity window starts after a few mean free times (doc/model.md 2 estimate)."""
     c = g.first
     s = c.summary
     if c.velocity_window is None:
@@ -216,7 +216,7 @@ def is_3d(g: Group) -> bool:
 
 def finding_identity(groups: list[Group]) -> Finding:
     three_d = any(is_3d(g) for g in groups)
-    f = Finding("identity", "Exact momentum balance of the walls, any t (DESIGN.md 2): "
+    f = Finding("identity", "Exact momentum balance of the walls, any t (doc/model.md 2): "
                 "I_B - I_A = N m g t - (Px(t) - Px(0)), I_D - I_C = -(Py(t) - Py(0))"
                 + (", in 3D also I_F - I_E = -(Pz(t) - Pz(0))" if three_d else ""),
                 "exact (round-off)",
@@ -684,7 +684,7 @@ ALL_FINDINGS = (finding_delta_p, finding_delta_p_slope, finding_periodic, findin
 
 
 def all_findings(groups: list[Group]) -> list[Finding]:
-    """Every finding of DESIGN.md 2 judged on these case groups."""
+    """Every finding of doc/model.md 2 judged on these case groups."""
     out: list[Finding] = []
     for fn in ALL_FINDINGS:
         got = fn(groups)

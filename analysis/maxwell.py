@@ -1,4 +1,4 @@
-"""Least-squares Maxwell-Boltzmann fits of velocity histograms, and their R^2 (DESIGN.md 1).
+"""Least-squares Maxwell-Boltzmann fits of velocity histograms, and their R^2 (doc/model.md 1).
 
 The paper fits the normalised histogram (PDF) of v_x over the snapshots
 between 250 and 500 time units with the 1D Maxwell-Boltzmann

@@ -1,6 +1,6 @@
 """Wall pressure from ``walls.csv``: the paper's running average, windowed averages, P_B - P_A.
 
-Uncertainty of P_B - P_A from one run (DESIGN.md 2): for impulse-counting
+Uncertainty of P_B - P_A from one run (doc/model.md 2): for impulse-counting
 walls, exactly,
 
     I_B(t) - I_A(t) = N m g t - [Px(t) - Px(0)],
@@ -132,7 +132,7 @@ class WallPressure(SeriesAnalysisBase):
         row = self._row
         t = row["time"]
         worst = 0.0
-        # DESIGN.md 2: I_B - I_A = N m g t - (Px - Px0), I_D - I_C = -(Py - Py0)
+        # doc/model.md 2: I_B - I_A = N m g t - (Px - Px0), I_D - I_C = -(Py - Py0)
         for lo, hi, drift, p, p0 in (("A", "B", self.N * self.m * self.g * t, "px", self._px0),
                                      ("C", "D", 0.0, "py", self._py0)):
             if lo not in self.wall_names or hi not in self.wall_names:

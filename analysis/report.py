@@ -155,7 +155,7 @@ def is_3d_case(c: CaseResult) -> bool:
 
 
 def identity_axes(c: CaseResult) -> dict:
-    """Residual of the momentum identity of DESIGN.md 2 on each walled axis, from walls.csv.
+    """Residual of the momentum identity of doc/model.md 2 on each walled axis, from walls.csv.
 
     Returns
     -------
@@ -302,7 +302,7 @@ def report_blocks(report: Report, out: Path, video_paths: list) -> list:
         b.append(("h", 2, "3D cases: the paper's 3D forms"))
         b.append(("p", "A cube of side L with six walls (A, B = xlo, xhi; C, D = ylo, yhi; "
                        "E, F = zlo, zhi), walls of area L^2, V = L^3. The momentum identity of "
-                       "DESIGN.md 2 on each axis (I_F - I_E = -(Pz(t) - Pz(0)) along z), "
+                       "doc/model.md 2 on each axis (I_F - I_E = -(Pz(t) - Pz(0)) along z), "
                        "recomputed here from walls.csv; in steady state P_B - P_A = N m g / L^2; "
                        "the paper's modified equation of state P_B V = N kT + N m g L with kT "
                        "from the v_x fit (kinetic energy at C_I = 0). That form leaves out the "

@@ -102,7 +102,7 @@ def wilson_interval(successes: int, trials: int, level: float = 0.95) -> Interva
     """Wilson score interval of a binomial proportion.
 
     Used for the fraction of encounters drawn to interact, which the model
-    makes C_I^2 per encounter (DESIGN.md 1).
+    makes C_I^2 per encounter (doc/model.md 1).
     """
     if trials <= 0:
         return Interval(math.nan, math.nan, math.nan, 0, "wilson")

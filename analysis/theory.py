@@ -35,7 +35,7 @@ def box_volume(L: float, dimension: int = 2) -> float:
 
 
 def delta_p_theory(N: int, m: float, g: float, L: float, dimension: int = 2) -> float:
-    """Steady-state pressure difference P_B - P_A = N m g / L (2D), N m g / L^2 (3D) (DESIGN.md 2).
+    """Steady-state pressure difference P_B - P_A = N m g / L (2D), N m g / L^2 (3D) (doc/model.md 2).
 
     Momentum balance of the whole gas: the walls A and B must together hold
     the gas's weight N m g; per unit wall length (2D) that is N m g / L, per
@@ -93,7 +93,7 @@ def many_body_fraction(N: int, r: float, L: float, C_I: float, dimension: int = 
 
 def identity_residual(t, impulse_lo, impulse_hi, momentum, total_mass: float,
                       g: float = 0.0) -> float:
-    """Max relative residual of the wall-momentum identity along one axis (DESIGN.md 2).
+    """Max relative residual of the wall-momentum identity along one axis (doc/model.md 2).
 
     ``I_hi(t) - I_lo(t) = N m g t - (P(t) - P(0))`` for the two walls
     normal to the axis (A, B along x with gravity g; C, D along y; E, F along
@@ -149,7 +149,7 @@ def mean_free_path(N: int, r: float, L: float, dimension: int = 2) -> float:
 
 
 def knudsen_number(N: int, r: float, L: float, C_I: float, dimension: int = 2) -> float:
-    """Kn = l / (p L) with p = C_I^2, the collision probability per encounter (DESIGN.md 2).
+    """Kn = l / (p L) with p = C_I^2, the collision probability per encounter (doc/model.md 2).
 
     Returns
     -------
@@ -163,7 +163,7 @@ def knudsen_number(N: int, r: float, L: float, C_I: float, dimension: int = 2) -
 
 
 def round_trip_time(L: float, r: float, v0: float) -> float:
-    """Time of a free flight A -> B -> A at speed ``v0`` (DESIGN.md 2, C_I = 0).
+    """Time of a free flight A -> B -> A at speed ``v0`` (doc/model.md 2, C_I = 0).
 
     The particle's surface touches the walls, so its centre travels
     ``L - 2 r`` each way; at C_I = 0 every wall sees the same particles

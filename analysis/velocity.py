@@ -1,4 +1,4 @@
-"""Velocity distributions of a dump over a time window, with Maxwell-Boltzmann fits (DESIGN.md 1)."""
+"""Velocity distributions of a dump over a time window, with Maxwell-Boltzmann fits (doc/model.md 1)."""
 
 from __future__ import annotations
 

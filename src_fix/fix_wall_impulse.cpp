@@ -111,7 +111,7 @@ void FixWallImpulse::init()
 /* ----------------------------------------------------------------------
    reflect like fix wall/reflect, but at the face offset by the radius, and
    count the impulse: the half-step velocity of velocity Verlet is reversed,
-   so momentum balance holds exactly (DESIGN.md section 2)
+   so momentum balance holds exactly (doc/model.md section 2)
 ------------------------------------------------------------------------- */
 
 void FixWallImpulse::post_integrate()

@@ -2,7 +2,7 @@
 
 Every test builds its system from a data file written here, so that the
 initial state is the same whichever style, rank count or restart path runs it.
-Values are the paper's (DESIGN.md section 1) unless a test says otherwise.
+Values are the paper's (doc/model.md section 1) unless a test says otherwise.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ WALLS = ("A", "B", "C", "D")
 
 
 def stiffness(mass: float = MASS, v0: float = V0, radius: float = RADIUS, delta_over_r: float = 0.01):
-    """K from the allowed penetration at the largest approach speed (DESIGN.md 1).
+    """K from the allowed penetration at the largest approach speed (doc/model.md 1).
 
     Head-on, v_rel = 2 sqrt(2) v0, reduced mass m/2: K = m v_rel^2 / (2 delta_max^2).
     """
@@ -112,7 +112,7 @@ def box_commands(datafile: Path, dt: float, dimension: int = 2, skin: float = 0.
 
 
 def gravity_of(c_e: float, v0: float = V0, box: float = L) -> float:
-    """g = C_E v0^2 / (2 L) (DESIGN.md 1)."""
+    """g = C_E v0^2 / (2 L) (doc/model.md 1)."""
     return c_e * v0**2 / (2.0 * box)
 
 

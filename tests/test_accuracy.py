@@ -26,7 +26,7 @@ from workflow.schema import load_scene
 REPO = Path(__file__).resolve().parent.parent
 TWO_CASES = REPO / "tests" / "golden" / "two_cases.toml"
 NO_DUMPS = REPO / "tests" / "golden" / "no_dumps.toml"
-# t_c = pi sqrt(m / (2 K)) at the paper's K = 1e6, m = 1 (DESIGN.md 1)
+# t_c = pi sqrt(m / (2 K)) at the paper's K = 1e6, m = 1 (doc/model.md 1)
 T_C = math.pi * math.sqrt(1.0 / 2e6)
 
 
@@ -132,7 +132,7 @@ def test_adaptive_walls_times_are_lammps_times_and_agree_with_the_dump(adaptive_
     assert np.all(np.diff(steps) == 45) and 1.0 <= t[-1] < 1.0 + 45 * 2.2e-4
     # the time between rows is the sum of the steps: between 45 dt_min and 45 dt_max
     assert np.all(np.diff(t) <= 45 * 2.2e-4 * (1 + 1e-12)) and np.all(np.diff(t) > 0)
-    # the momentum identity of DESIGN.md 2 weighs gravity's impulse N m g t with these
+    # the momentum identity of doc/model.md 2 weighs gravity's impulse N m g t with these
     # times: a wrong time would break it
     data = json.loads((case / "summary.json").read_text())
     assert data["momentum_residual"] <= 1e-9 and walls["hits_A"][-1] > 0
@@ -218,7 +218,7 @@ def test_accuracy_quick_numbers_are_sane(quick):
                 r[k] = float(v) if v != "" else math.nan
     by = {(r["setting"], r["C_I"]): r for r in rows}
     for r in rows:
-        # K from delta_max = (delta_max / r) r, r = 0.2, v_rel = 2 sqrt(2) (DESIGN.md 1)
+        # K from delta_max = (delta_max / r) r, r = 0.2, v_rel = 2 sqrt(2) (doc/model.md 1)
         K = 8.0 / (2 * (r["delta_max_over_r"] * 0.2) ** 2)
         assert r["K"] == pytest.approx(K, rel=1e-5)
         t_c = math.pi * math.sqrt(1.0 / (2 * K))

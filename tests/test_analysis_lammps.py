@@ -257,7 +257,7 @@ def test_wall_pressure_on_real_walls(tiny_case):
     t0, t1 = res.steady_window
     i0, i1 = np.searchsorted(walls["time"], [t0, t1])
     dpx = walls["px"][i1] - walls["px"][i0]
-    # DESIGN.md 2: the whole deviation from N m g / L is the gas's momentum change
+    # doc/model.md 2: the whole deviation from N m g / L is the gas's momentum change
     assert res.delta_p_theory - res.delta_p == pytest.approx(dpx / (params["L"] * (t1 - t0)),
                                                              rel=1e-8)
     assert res.delta_p_err > 0

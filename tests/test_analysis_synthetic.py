@@ -138,7 +138,7 @@ def test_integrated_autocorrelation_synthetic_ar1():
 
 def synthetic_walls(seed, N=400, m=1.0, g=0.00125, L=20.0, duration=100.0, row=0.2,
                     tau_p=1.0, sigma_p=20.0, rate=8.0, periodic=False):
-    """A walls table that obeys the momentum identity of DESIGN.md 2 exactly.
+    """A walls table that obeys the momentum identity of doc/model.md 2 exactly.
 
     Px is an Ornstein-Uhlenbeck process (correlation time ``tau_p``, standard
     deviation ``sigma_p``); wall A gets random impulses (``rate`` hits per unit

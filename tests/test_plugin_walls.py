@@ -2,7 +2,7 @@
 
 Issue 2, tests 3 and 4: the walls move atoms exactly as fix wall/reflect placed
 at r from each edge, and the impulses satisfy the exact momentum balance of
-DESIGN.md section 2 to round-off.
+doc/model.md section 2 to round-off.
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def test_impulse_per_hit_is_twice_the_normal_momentum(tmp_path):
 
 
 def test_momentum_balance_with_gravity_and_collisions(tmp_path):
-    """I_B - I_A = N m g t - dPx and I_D - I_C = -dPy, to round-off (DESIGN.md 2)."""
+    """I_B - I_A = N m g t - dPx and I_D - I_C = -dPy, to round-off (doc/model.md 2)."""
     c_e, dt, steps = 0.05, 2e-5, 60000
     g = gravity_of(c_e)
     x, v = paper_state(seed=9)

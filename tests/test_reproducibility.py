@@ -69,5 +69,5 @@ def test_different_seed_gives_different_numbers(outs):
         assert one["pressure"][wall] != two["pressure"][wall]
     assert one["hits"] != two["hits"] and one["encounters"] != two["encounters"]
     assert one["energy_rel_error"] != two["energy_rel_error"]
-    # both obey the momentum identity of DESIGN.md 2 all the same
+    # both obey the momentum identity of doc/model.md 2 all the same
     assert max(one["momentum_residual"], two["momentum_residual"]) <= 1e-9

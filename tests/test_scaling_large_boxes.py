@@ -9,7 +9,7 @@ load their springs (t = 0.3) and every wall is hit (t = 0.3 to 0.425). About
 1e5 atom-steps x 500 per run, a few seconds each.
 
 The physics must not depend on the decomposition: the momentum identity of
-DESIGN.md 2 on every walled axis to 1e-9, the total energy inside velocity
+doc/model.md 2 on every walled axis to 1e-9, the total energy inside velocity
 Verlet's bound, the fraction of interacting encounters C_I^2, and the same
 encounters, decisions and wall hits row by row on 1 and 2 ranks.
 """
@@ -89,7 +89,7 @@ def test_momentum_identity_on_every_walled_axis(runs, ranks):
     run = by_ranks[ranks]
     s, w = run["summary"], run["walls"]
     assert s["momentum_residual"] <= 1e-9
-    # DESIGN.md 2, recomputed here: I_hi - I_lo = N m g_axis t - (P(t) - P(0))
+    # doc/model.md 2, recomputed here: I_hi - I_lo = N m g_axis t - (P(t) - P(0))
     t, total_mass = w["time"], s["N"] * s["m"]
     axes = [("A", "B", "px", s["g"]), ("C", "D", "py", 0.0)]
     if s["dimension"] == 3:

@@ -86,7 +86,7 @@ def test_paper_scene_has_the_20_cases_of_figure_2_in_panel_order():
     cases = load_scene(PAPER, "paper").cases()
     assert len(cases) == 20
     pairs = [(c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I) for c in cases]
-    # panels run down the columns: A-E are C_E = 0 with C_I rising (DESIGN.md 1)
+    # panels run down the columns: A-E are C_E = 0 with C_I rising (doc/model.md 1)
     assert pairs[:5] == [(0.0, ci) for ci in (0.0, 0.1, 0.3, 0.5, 0.7)]
     assert pairs == [(ce, ci) for ce in (0.0, 0.01, 0.03, 0.05) for ci in (0.0, 0.1, 0.3, 0.5, 0.7)]
     assert cases[18].case_id == "CE0.05_CI0.5_seed1"
@@ -99,7 +99,7 @@ def test_derived_values_are_the_papers():
     assert d.N == 400
     assert d.r == 0.2
     assert d.g == pytest.approx(0.05 / 40, rel=1e-15)  # g = C_E v0^2 / (2 L)
-    assert d.K == pytest.approx(1e6, rel=1e-12)  # DESIGN.md 1
+    assert d.K == pytest.approx(1e6, rel=1e-12)  # doc/model.md 1
     assert d.delta_max == pytest.approx(0.002, rel=1e-12)
     assert d.steps == 50_000_000
     assert d.wall_every == 10_000

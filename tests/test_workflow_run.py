@@ -3,7 +3,7 @@
 Two smoke cases of the paper's box (tests/golden/two_cases.toml, 5000 steps
 each, gravity C_E = 0.05, C_I = 0 and 0.5) run once through the CLI; the tests
 check the output folder against doc/output_format.md, the momentum identity of
-DESIGN.md 2, that the rendered input alone (``lmp -in``) gives the same wall
+doc/model.md 2, that the rendered input alone (``lmp -in``) gives the same wall
 data, that a second run recomputes nothing, that an interrupted sweep resumes
 with only the missing case, that a failing case is reported while the other
 goes on, and that ``--ranks 2`` gives the 1-rank results.
@@ -87,7 +87,7 @@ def test_case_folders_hold_the_contract_files(smoke_out):
 @pytest.mark.parametrize("case_id", CASES)
 def test_momentum_identity_holds_and_walls_were_hit(smoke_out, case_id):
     data = summary(smoke_out, case_id)
-    # DESIGN.md 2: exact up to round-off
+    # doc/model.md 2: exact up to round-off
     assert data["momentum_residual"] <= 1e-9
     walls = read_table(smoke_out / case_id / "walls.csv")
     for w in "ABCD":
@@ -285,7 +285,7 @@ def test_cube_in_3d_has_six_walls_and_the_momentum_identity_on_each_axis(tmp_pat
     assert set(data["pressure"]) == set("ABCDEF") and min(data["hits"].values()) > 0
     assert data["encounters"] > 0 and data["momentum_residual"] <= 1e-9
     walls = read_table(out / "CE0.05_CI0.7_seed1" / "walls.csv")
-    # DESIGN.md 2 along z: I_F - I_E = -(Pz(t) - Pz(0)); walls are faces of area L^2
+    # doc/model.md 2 along z: I_F - I_E = -(Pz(t) - Pz(0)); walls are faces of area L^2
     lhs = walls["I_F"] - walls["I_E"]
     assert np.max(np.abs(lhs + walls["pz"] - walls["pz"][0])) <= 1e-9 * np.max(walls["I_F"])
     assert walls["P_E"][-1] == pytest.approx(walls["I_E"][-1] / (100 * 2.0), rel=1e-14)

@@ -2,7 +2,7 @@
 
 - :mod:`workflow.schema`: the typed scene schema (TOML), sweeps, presets, ``--set``.
 - :mod:`workflow.render`: a case -> ``in.lammps`` (from ``lammps_inputs/``) and
-  ``data.lammps``; derived values (DESIGN.md 1); the code version hash.
+  ``data.lammps``; derived values (doc/model.md 1); the code version hash.
 - :mod:`workflow.runner`: one case folder run by the LAMMPS Python module
   (a child process, possibly under ``mpiexec``), with progress.
 - :mod:`workflow.execute`: the cases of a sweep in parallel, cached, resumable.

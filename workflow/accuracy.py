@@ -3,7 +3,7 @@
 The study runs the reference cases (the paper's box at C_E = 0.05 with C_I = 0,
 0.1 and 0.7, or the cases of a given scene) at every timestep dt of
 :data:`DTS` and every stiffness delta_max / r of :data:`DELTAS` (K from
-delta_max, DESIGN.md 1), plus adaptive stepping (``run.adaptive``, LAMMPS
+delta_max, doc/model.md 1), plus adaptive stepping (``run.adaptive``, LAMMPS
 ``fix dt/reset``) at each stiffness, and compares each setting with the
 reference setting dt = 1e-5, delta_max / r = 0.01 (the paper's).
 
@@ -81,7 +81,7 @@ SUBCYCLE_DELTA = 0.01
 #: at C_I = 0 (no pair style) the sub-steps play no part: one run per dt, at this count
 SUBCYCLE_SHARED_SUBSTEPS = 200
 
-#: the reference cases: the paper's box at C_E = 0.05 (DESIGN.md 2)
+#: the reference cases: the paper's box at C_E = 0.05 (doc/model.md 2)
 DEFAULT_SCENE = REPO_ROOT / "scenes" / "paper.toml"
 DEFAULT_SETS = [("C_E", 0.05), ("C_I", [0.0, 0.1, 0.7])]
 

@@ -54,7 +54,7 @@ import numpy as np
 
 VENV_BIN = Path(sys.prefix) / "bin"
 
-# the paper's values (DESIGN.md 1)
+# the paper's values (doc/model.md 1)
 RADIUS, MASS, V0, SPACING = 0.2, 1.0, 1.0, 1.0
 K = MASS * (2 * math.sqrt(2) * V0) ** 2 / (2 * (RADIUS / 100) ** 2)  # 1e6
 G = 0.05 * V0**2 / (2 * 20.0)  # C_E = 0.05 in the paper's box

@@ -55,7 +55,7 @@ def num(x) -> str:
 
 @dataclass(frozen=True)
 class Derived:
-    """The values a case derives from its scene (DESIGN.md 1).
+    """The values a case derives from its scene (doc/model.md 1).
 
     Attributes
     ----------
@@ -108,7 +108,7 @@ class Derived:
 
 
 def derive(scene: Scene) -> Derived:
-    """Derived values of ``scene`` (DESIGN.md 1)."""
+    """Derived values of ``scene`` (doc/model.md 1)."""
     L = scene.box.L
     p = scene.particles
     col = scene.effects.collisions
@@ -277,7 +277,7 @@ def render_input(case: Case) -> str:
 
 
 def initial_state(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
-    """Grid positions and +-v0 velocities (DESIGN.md 1), ordered by atom ID.
+    """Grid positions and +-v0 velocities (doc/model.md 1), ordered by atom ID.
 
     Returns
     -------

@@ -67,7 +67,7 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
             impulse = raw[f"I_{wall}"]
             out[f"I_{wall}"] = impulse
             out[f"hits_{wall}"] = raw[f"hits_{wall}"]
-            # the paper's running pressure I_W / (L_W t), 0 at t = 0 (DESIGN.md 1)
+            # the paper's running pressure I_W / (L_W t), 0 at t = 0 (doc/model.md 1)
             out[f"P_{wall}"] = np.where(t > 0, impulse / (length * t), 0.0)
             pwin = np.full_like(t, math.nan)
             pwin[1:] = np.diff(impulse) / (length * np.diff(t))
@@ -127,7 +127,7 @@ def check_dump(path: Path, derived: Derived) -> None:
 
 
 def momentum_residual(walls: dict[str, np.ndarray], case: Case, derived: Derived) -> float:
-    """Max relative residual of the momentum identities of DESIGN.md 2.
+    """Max relative residual of the momentum identities of doc/model.md 2.
 
     I_B - I_A = N m g t - (Px(t) - Px(0)) and I_D - I_C = -(Py(t) - Py(0))
     (and I_F - I_E = -(Pz - Pz(0)) in 3D), each residual divided by the sum of
@@ -185,7 +185,7 @@ def summarize(folder: Path, rendered, run_info: dict) -> dict:
         "hits": {w: int(walls[f"hits_{w}"][-1]) for w in derived.walls},
         "steady_window": [float(t[i0]), float(t[i1])],
         "delta_p": delta_p,
-        # momentum balance in steady state, DESIGN.md 2: P_B - P_A = N m g / L (2D)
+        # momentum balance in steady state, doc/model.md 2: P_B - P_A = N m g / L (2D)
         "delta_p_theory": derived.N * s.particles.mass * derived.g / wall_length(case),
         "momentum_residual": momentum_residual(walls, case, derived),
         "energy_rel_error": energy_rel_error,

@@ -9,7 +9,7 @@ key the schema does not know is a :class:`SceneError` whose one-line message
 names the key by its dotted path (``effects.collisions.C_I``) and says what is
 allowed.
 
-Defaults are the paper's values (DESIGN.md 1), so a scene states what differs.
+Defaults are the paper's values (doc/model.md 1), so a scene states what differs.
 Time is in microseconds (the LAMMPS ``units lj`` time unit of the scenes),
 length in the units of ``box.L``, mass in the units of ``particles.mass``.
 """
@@ -294,7 +294,7 @@ CASE_ID_LABELS = {"C_E": "CE", "C_I": "CI", "seed": "seed", "dt": "dt", "duratio
 # never created, by a preset.
 
 PRESETS: dict[str, dict[str, object]] = {
-    # the paper's settings (DESIGN.md 1)
+    # the paper's settings (doc/model.md 1)
     "paper": {"run.dt": 1e-5, "run.duration": 500.0, "outputs.wall_interval": 0.1,
               "outputs.dumps.interval": 1.0},
     # the accuracy study (doc/accuracy.md, python -m workflow accuracy): the cheapest
@@ -513,7 +513,7 @@ def check_scene(scene: Scene) -> None:
 
 
 def stiffness(scene: Scene) -> tuple[float, float]:
-    """Spring constant K (force/length) and delta_max (length) of ``scene`` (DESIGN.md 1).
+    """Spring constant K (force/length) and delta_max (length) of ``scene`` (doc/model.md 1).
 
     K = m v_rel^2 / (2 delta_max^2) with v_rel = 2 sqrt(2) v0, the head-on
     approach of two particles with components +-v0 (reduced mass m/2), and
@@ -531,7 +531,7 @@ def stiffness(scene: Scene) -> tuple[float, float]:
 def contact_time(scene: Scene) -> float:
     """Duration of a contact, t_c = pi sqrt(m / (2 K)) (time): half a period at reduced mass m/2.
 
-    It does not depend on the approach speed (harmonic contact, DESIGN.md 1).
+    It does not depend on the approach speed (harmonic contact, doc/model.md 1).
     """
     return math.pi * math.sqrt(scene.particles.mass / (2 * stiffness(scene)[0]))
 
