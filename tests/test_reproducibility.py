@@ -64,7 +64,9 @@ def test_different_seed_gives_different_numbers(outs):
     same = ("C_E", "C_I", "N", "K", "dt", "steps", "g", "delta_p_theory")
     assert {k: one[k] for k in same} == {k: two[k] for k in same}
     assert one["seed"] == 1 and two["seed"] == 2
-    assert one["code_version"] != two["code_version"]  # its data file differs
+    # one checkout, one code version; the run's identity differs by its data file
+    assert one["code_version"] == two["code_version"]
+    assert one["cache_key"] != two["cache_key"]
     for wall in "ABCD":
         assert one["pressure"][wall] != two["pressure"][wall]
     assert one["hits"] != two["hits"] and one["encounters"] != two["encounters"]

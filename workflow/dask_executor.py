@@ -16,7 +16,7 @@ Requirements of a cluster (doc/scaling.md): the workers run this project's
 venv (``.venv/bin/dask worker`` or dask-jobqueue's ``python=``), and OUT is on
 a file system that the client and every worker see at the same path (an HPC
 cluster's shared home or scratch). The task checks both: a worker that does
-not see the client's OUT, or whose code renders another ``code_version``,
+not see the client's OUT, or whose code renders another ``cache_key``,
 runs nothing and the case is failed with that message. A worker should have
 one thread per case it may run at once (``--nthreads 1`` per K cores with
 ``--ranks K``): a task's cost is its child processes, not its thread.
@@ -41,7 +41,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from . import execute, results
+from . import execute, files, results
 from .render import Rendered, prepare
 from .runner import SWEEP_ENV
 from .schema import Case, SceneError
@@ -66,15 +66,15 @@ def _session_marker(out: Path, token: str) -> Path:
     return out / f".dask-{token}"
 
 
-def run_case_task(case: Case, code_version: str, out: str, ranks: int, token: str) -> dict:
+def run_case_task(case: Case, cache_key: str, out: str, ranks: int, token: str) -> dict:
     """One case on a Dask worker: render, run the child, conclude (workflow.execute).
 
     Parameters
     ----------
     case : Case
         The case, as the client validated it.
-    code_version : str
-        The client's code version of the case; the worker's must be the same.
+    cache_key : str
+        The client's cache key of the case (render.cache_key); the worker's must be the same.
     out : str
         The client's OUT, an absolute path the worker must see.
     ranks : int
@@ -96,11 +96,11 @@ def run_case_task(case: Case, code_version: str, out: str, ranks: int, token: st
                 "error": f"worker {where} does not see the client's OUT {out}: --out must be "
                          "on a file system shared by the client and the workers"}
     rendered = prepare(case)
-    if rendered.code_version != code_version:
+    if rendered.cache_key != cache_key:
         return {"outcome": "not run", "worker": where,
-                "error": f"worker {where} renders code_version {rendered.code_version}, the "
-                         f"client {code_version}: the workers must run the client's checkout "
-                         "and venv"}
+                "error": f"worker {where} renders the case as {rendered.cache_key} (code_version "
+                         f"{rendered.code_version}), the client as {cache_key}: the workers "
+                         "must run the client's checkout and venv"}
     folder = out_path / f".tmp-{case.case_id}"
     shutil.rmtree(folder, ignore_errors=True)
     stderr_path = folder / "runner.err"
@@ -236,7 +236,7 @@ def _fail_on_client(out: Path, rendered: Rendered, error: str) -> str:
     try:
         shutil.rmtree(folder, ignore_errors=True)
         folder.mkdir(parents=True)
-        results.write_json(folder / "summary.json",
+        files.write_json_atomic(folder / "summary.json",
                            results.failed_summary(rendered.case, rendered, error, ""))
         execute._finalize(out, folder, case_id)
     except OSError:  # a full disk: no summary, the case is still reported failed
@@ -334,9 +334,9 @@ def _sweep(client, where, rendered_cases, out, ranks, say, bars) -> execute.Repo
 def _run(client, stop, pending, out, ranks, token, report, say, bars, total) -> None:
     futures = {}
     for rendered in pending:
-        # slim: the worker renders the case itself and compares code versions
+        # slim: the worker renders the case itself and compares cache keys
         slim = replace(rendered, input_text="", data_text="")
-        future = client.submit(run_case_task, slim.case, slim.code_version, str(out), ranks,
+        future = client.submit(run_case_task, slim.case, slim.cache_key, str(out), ranks,
                                token, key=f"rarefied-case-{rendered.case.case_id}-{token}",
                                pure=False)
         futures[future] = rendered

@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
+import math
 import os
 import socket
 import shutil
@@ -35,7 +36,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from . import results
+from . import files, results
 from .render import Rendered, prepare
 from .runner import SWEEP_ENV
 from .schema import Case, SceneError
@@ -46,6 +47,10 @@ STOP_GRACE_SECONDS = 5.0
 
 class OutError(SceneError):
     """OUT cannot take the sweep: not writable, in use by another sweep, or too small."""
+
+
+def _or_nan(x):
+    return math.nan if x is None else x
 
 
 def mpiexec() -> Path:
@@ -62,14 +67,14 @@ def child_command(folder: Path, ranks: int) -> list[str]:
 
 
 def cached(out: Path, rendered: Rendered) -> bool:
-    """True if ``out/<case_id>/summary.json`` is completed with the same code version."""
+    """True if ``out/<case_id>/summary.json`` is completed with the same cache key (the same
+    code version, rendered input and data file)."""
     path = out / rendered.case.case_id / "summary.json"
     try:
         data = json.loads(path.read_text())
     except (OSError, json.JSONDecodeError):
         return False
-    return data.get("status") == "completed" and data.get("code_version") == \
-        rendered.code_version
+    return data.get("status") == "completed" and data.get("cache_key") == rendered.cache_key
 
 
 @dataclass
@@ -399,14 +404,14 @@ def conclude_case(out: Path, rendered: Rendered, folder: Path, returncode: int,
     else:
         message = (f"done {case_id}: {rendered.derived.steps} steps in "
                    f"{summary['wall_seconds']:.1f} s ({summary['steps_per_second']:.3g} steps/s), "
-                   f"momentum residual {summary['momentum_residual']:.1e}")
+                   f"momentum residual {_or_nan(summary['momentum_residual']):.1e}")
     try:
         for name in ("progress.json", "run.json", "runner.err"):
             path = folder / name
             if name == "runner.err" and summary["status"] == "failed":
                 continue
             path.unlink(missing_ok=True)
-        results.write_json(folder / "summary.json", summary)
+        files.write_json_atomic(folder / "summary.json", summary)
         _finalize(out, folder, case_id)
     except OSError as exc:  # a full disk: no half-written folder may stand as a result
         shutil.rmtree(folder, ignore_errors=True)
@@ -425,7 +430,7 @@ def _unstarted(out: Path, rendered: Rendered, folder: Path, exc: OSError, report
     report.failed.append(case_id)
     say(f"FAILED {case_id}: {error}")
     try:
-        results.write_json(folder / "summary.json",
+        files.write_json_atomic(folder / "summary.json",
                            results.failed_summary(rendered.case, rendered, error, ""))
         _finalize(out, folder, case_id)
     except OSError:

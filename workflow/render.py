@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .plugin import REPO_ROOT
+from .files import num  # noqa: F401 (render's numbers, also used by results)
 from .schema import (SUBCYCLE_SPEED_CAP, WALL_NAMES, Case, Scene, contact_time,
                      encounter_detection_limit, stiffness)
 
@@ -40,17 +41,6 @@ def _clean(x: float) -> float:
     999999.9999999999; the physics does not see 1e-12.
     """
     return float(f"{x:.12g}")
-
-
-def num(x) -> str:
-    """A number as LAMMPS and humans read it: shortest round-trip form."""
-    if isinstance(x, bool):
-        raise TypeError(x)
-    if isinstance(x, int):
-        return str(x)
-    if float(x).is_integer() and abs(x) < 1e15:
-        return str(int(x))
-    return repr(float(x))
 
 
 @dataclass(frozen=True)
@@ -327,27 +317,37 @@ def render_data(case: Case) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: the code that determines a case's numbers: the plugin, the templates, the
+#: renderer (schema, presets, derivation), the runner and what turns its output into
+#: summary.json; not the command line, the executors or the studies
+NUMBER_CODE = ("workflow/render.py", "workflow/schema.py", "workflow/files.py",
+               "workflow/runner.py", "workflow/lmp.py", "workflow/results.py",
+               "physics/__init__.py", "physics/quantities.py", "CMakeLists.txt")
+
+
 def _source_files() -> list[Path]:
     files = sorted(PLUGIN_SOURCE_DIR.glob("*"))
     files += sorted(TEMPLATE_DIR.glob("*.lmp"))
-    files += sorted(WORKFLOW_DIR.glob("*.py"))
+    files += [REPO_ROOT / name for name in NUMBER_CODE]
     return [f for f in files if f.is_file()]
 
 
 @functools.lru_cache(maxsize=1)
-def _sources_digest() -> str:
+def code_version() -> str:
+    """Hash of the code that determines a case's numbers (:data:`NUMBER_CODE`, the plugin
+    sources, the templates): one value per checkout."""
     h = hashlib.sha256()
     for path in _source_files():
         h.update(str(path.relative_to(REPO_ROOT)).encode())
         h.update(b"\0")
         h.update(path.read_bytes())
         h.update(b"\0")
-    return h.hexdigest()
+    return h.hexdigest()[:16]
 
 
-def code_version(input_text: str, data_text: str) -> str:
-    """Hash of the rendered input and data, plugin sources, templates and workflow code."""
-    h = hashlib.sha256(_sources_digest().encode())
+def cache_key(input_text: str, data_text: str) -> str:
+    """The identity of one case's run: the code version, its rendered input and data file."""
+    h = hashlib.sha256(code_version().encode())
     for chunk in (input_text, data_text):
         h.update(b"\0")
         h.update(chunk.encode())
@@ -356,13 +356,14 @@ def code_version(input_text: str, data_text: str) -> str:
 
 @dataclass(frozen=True)
 class Rendered:
-    """What a case's folder starts with, and the hash that identifies it."""
+    """What a case's folder starts with, and the hashes that identify it."""
 
     case: Case
     derived: Derived
     input_text: str
     data_text: str
-    code_version: str
+    code_version: str    # of the checkout (render.code_version)
+    cache_key: str       # of this case's run (render.cache_key)
 
     def write(self, folder: Path) -> None:
         folder.mkdir(parents=True, exist_ok=True)
@@ -374,4 +375,4 @@ def prepare(case: Case) -> Rendered:
     """Render ``case`` and hash it."""
     text = render_input(case)
     data = render_data(case)
-    return Rendered(case, derive(case.scene), text, data, code_version(text, data))
+    return Rendered(case, derive(case.scene), text, data, code_version(), cache_key(text, data))

@@ -19,7 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .render import SUBCYCLE_COLUMNS, Derived, num
+import physics
+
+from .files import flatten, num, write_json_atomic, write_table_csv
+from .render import SUBCYCLE_COLUMNS, Derived
 from .schema import Case, longest_step
 
 LOG_TAIL_LINES = 30
@@ -40,8 +43,8 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
 
 
 def wall_length(case: Case) -> float:
-    """Length (2D) or area (3D) L_W of any wall of the square box: L^(dimension - 1)."""
-    return case.scene.box.L ** (case.scene.box.dimension - 1)
+    """Length (2D) or area (3D) L_W of any wall of the square box (physics.wall_extent)."""
+    return physics.wall_extent(case.scene.box.L, case.scene.box.dimension)
 
 
 def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndarray]:
@@ -67,11 +70,10 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
             impulse = raw[f"I_{wall}"]
             out[f"I_{wall}"] = impulse
             out[f"hits_{wall}"] = raw[f"hits_{wall}"]
-            # the paper's running pressure I_W / (L_W t), 0 at t = 0 (doc/model.md 1)
-            out[f"P_{wall}"] = np.where(t > 0, impulse / (length * t), 0.0)
-            pwin = np.full_like(t, math.nan)
-            pwin[1:] = np.diff(impulse) / (length * np.diff(t))
-            out[f"Pwin_{wall}"] = pwin
+            # the paper's running pressure (doc/model.md 1); walls.csv writes 0 at t = 0,
+            # as fix wall/impulse reports it, where it is undefined
+            out[f"P_{wall}"] = np.nan_to_num(physics.running_pressure(t, impulse, length), nan=0.0)
+            out[f"Pwin_{wall}"] = physics.windowed_pressure(t, impulse, length)
     # the counts of fix nve/subcycle only if it integrated (render.wall_columns)
     for name in ("px", "py", "pz", "ke", "pe", "etotal", "encounters", "interacting",
                  *SUBCYCLE_COLUMNS, "dt"):
@@ -126,31 +128,6 @@ def check_dump(path: Path, derived: Derived) -> None:
                          "the disk full?)")
 
 
-def momentum_residual(walls: dict[str, np.ndarray], case: Case, derived: Derived) -> float:
-    """Max relative residual of the momentum identities of doc/model.md 2.
-
-    I_B - I_A = N m g t - (Px(t) - Px(0)) and I_D - I_C = -(Py(t) - Py(0))
-    (and I_F - I_E = -(Pz - Pz(0)) in 3D), each residual divided by the sum of
-    the magnitudes of its terms, |I_B| + |I_A| + N m |g| t + |Px(t)| + |Px(0)|,
-    max over rows and walled axes. Only walled axes have an identity.
-    """
-    t = walls["time"]
-    total_mass = derived.N * case.scene.particles.mass
-    worst = 0.0
-    pairs = [("A", "B", "px", derived.g), ("C", "D", "py", 0.0), ("E", "F", "pz", 0.0)]
-    for lo, hi, p, g in pairs:
-        if f"I_{lo}" not in walls or p not in walls:
-            continue
-        i_lo, i_hi, mom = walls[f"I_{lo}"], walls[f"I_{hi}"], walls[p]
-        drift = total_mass * g * t
-        residual = (i_hi - i_lo) - (drift - (mom - mom[0]))
-        scale = np.abs(i_hi) + np.abs(i_lo) + np.abs(drift) + np.abs(mom) + abs(mom[0])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rel = np.where(scale > 0, np.abs(residual) / scale, 0.0)
-        worst = max(worst, float(np.max(rel)))
-    return worst
-
-
 def steady_window(t: np.ndarray) -> tuple[int, int]:
     """Row indices of the steady window: the second half of the run (as the paper's 250-500)."""
     end = len(t) - 1
@@ -170,14 +147,12 @@ def summarize(folder: Path, rendered, run_info: dict) -> dict:
         raise ValueError("walls_raw.csv has fewer than 2 rows")
     i0, i1 = steady_window(t)
     delta_p = None
+    length = wall_length(case)
     if "I_A" in walls and "I_B" in walls:
-        length = wall_length(case)
-        d_ib = walls["I_B"][i1] - walls["I_B"][i0]
-        d_ia = walls["I_A"][i1] - walls["I_A"][i0]
-        delta_p = float((d_ib - d_ia) / (length * (t[i1] - t[i0])))
-    etot = walls["etotal"]
-    energy_rel_error = float(np.max(np.abs(etot - etot[0])) / abs(etot[0])) \
-        if etot[0] != 0 else None
+        delta_p = (physics.window_pressure(t, walls["I_B"], length, i0, i1)
+                   - physics.window_pressure(t, walls["I_A"], length, i0, i1))
+    energy_rel_error = physics.energy_rel_error(walls["etotal"])
+    total_mass = derived.N * s.particles.mass
     summary = parameters(case, rendered)
     summary.update({
         "status": "completed",
@@ -186,9 +161,11 @@ def summarize(folder: Path, rendered, run_info: dict) -> dict:
         "steady_window": [float(t[i0]), float(t[i1])],
         "delta_p": delta_p,
         # momentum balance in steady state, doc/model.md 2: P_B - P_A = N m g / L (2D)
-        "delta_p_theory": derived.N * s.particles.mass * derived.g / wall_length(case),
-        "momentum_residual": momentum_residual(walls, case, derived),
-        "energy_rel_error": energy_rel_error,
+        "delta_p_theory": physics.delta_p_theory(derived.N, s.particles.mass, derived.g,
+                                                 s.box.L, s.box.dimension),
+        # nan (no walled axis) is written as null
+        "momentum_residual": physics.momentum_residual(walls, total_mass, derived.g),
+        "energy_rel_error": energy_rel_error if np.isfinite(energy_rel_error) else None,
         "encounters": int(walls["encounters"][-1]),
         "interacting_encounters": int(walls["interacting"][-1]),
         "wall_seconds": run_info.get("wall_seconds"),
@@ -235,6 +212,7 @@ def parameters(case: Case, rendered) -> dict:
         "adaptive": None if s.run.adaptive is None else dataclasses.asdict(s.run.adaptive),
         "swept": dict(case.swept),
         "code_version": rendered.code_version,
+        "cache_key": rendered.cache_key,
     }
 
 
@@ -253,30 +231,12 @@ def log_tail(folder: Path, lines: int = LOG_TAIL_LINES) -> str:
     return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
 
 
-def write_json(path: Path, data: dict) -> None:
-    """Write JSON to a temporary name and rename it (readers never see half a file)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
-    os.replace(tmp, path)
-
-
-def _flatten(data: dict, prefix: str = "") -> dict:
-    flat = {}
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(_flatten(value, f"{name}_"))
-        elif isinstance(value, list):
-            for i, v in enumerate(value):
-                if not isinstance(v, (dict, list)):
-                    flat[f"{name}_{i}"] = v
-        else:
-            flat[name] = value
-    return flat
-
-
 def write_summary_csv(out: Path) -> Path:
-    """Rebuild ``out/summary.csv`` from every ``out/*/summary.json``, sorted by case_id."""
+    """Rebuild ``out/summary.csv`` from every ``out/*/summary.json``, sorted by case_id.
+
+    The workflow's record of each case, one row each (the analysis writes its own
+    table, ``analysis.csv``).
+    """
     rows = []
     for path in sorted(out.glob("*/summary.json")):
         if path.parent.name.startswith("."):
@@ -285,22 +245,6 @@ def write_summary_csv(out: Path) -> Path:
             data = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError):
             continue
-        # the log tail is many lines: it stays in summary.json
-        data.pop("log_tail", None)
-        rows.append(_flatten(data))
+        rows.append(flatten(data))
     rows.sort(key=lambda r: str(r.get("case_id", "")))
-    columns: list[str] = []
-    for row in rows:
-        for key in row:
-            if key not in columns:
-                columns.append(key)
-    target = out / "summary.csv"
-    tmp = out / "summary.csv.tmp"
-    with tmp.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=columns, lineterminator="\n")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: ("" if v is None else (num(v) if isinstance(v, float) else v))
-                             for k, v in row.items()})
-    os.replace(tmp, target)
-    return target
+    return write_table_csv(out / "summary.csv", rows)

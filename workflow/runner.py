@@ -28,7 +28,6 @@ deletes and computes again.
 from __future__ import annotations
 
 import itertools
-import json
 import os
 import re
 import select
@@ -38,6 +37,7 @@ import threading
 import time
 from pathlib import Path
 
+from .files import write_json_atomic
 from .lmp import make_lammps
 
 PIECES = 200
@@ -135,12 +135,6 @@ def adaptive_end(setup: str) -> tuple[int, float, float] | None:
     return int(halt.group(1)), float(left.group(1)), float(reset.group(1))
 
 
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data))
-    os.replace(tmp, path)
-
-
 def run_case(folder: Path) -> dict:
     """Run ``folder/in.lammps`` in pieces; return the run's cost (rank 0 writes files).
 
@@ -174,7 +168,7 @@ def run_case(folder: Path) -> dict:
             lmp.command(f"run {end} upto{pre}{post}")
             step = lmp.extract_global("ntimestep")
             if rank == 0:
-                _write_json(Path("progress.json"), {
+                write_json_atomic(Path("progress.json"), {
                     "step": step, "steps": steps, "time": lmp.get_thermo("time"),
                     "wall": time.perf_counter() - start})
             if end == steps or (adaptive is not None and _halted(lmp, adaptive, step, end)):
@@ -191,7 +185,7 @@ def run_case(folder: Path) -> dict:
               "steps_per_second": steps / wall if wall > 0 else None, "ranks": ranks}
     result.update({k: v for k, v in measured.items() if v is not None})
     if rank == 0:
-        _write_json(Path("run.json"), result)
+        write_json_atomic(Path("run.json"), result)
     return result
 
 

@@ -1,0 +1,125 @@
+"""The project's file writers, one per format: JSON, text, and CSV tables of flat rows.
+
+Every writer writes to a temporary name beside the target and renames it, so
+a reader never sees half a file (doc/output_format.md). :mod:`workflow` and
+:mod:`analysis` both write through these.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+
+
+def num(x) -> str:
+    """A number as LAMMPS and humans read it: the shortest round-trip form, integral floats
+    without ``.0``."""
+    if isinstance(x, bool):
+        raise TypeError(x)
+    if isinstance(x, int):
+        return str(x)
+    if float(x).is_integer() and abs(x) < 1e15:
+        return str(int(x))
+    return repr(float(x))
+
+
+def _json_safe(obj):
+    """NumPy scalars and arrays as plain Python; non-finite numbers as None (JSON null)."""
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_json_safe(v) for v in obj.tolist()]
+    if isinstance(obj, (np.floating, float)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def _atomic(path: str | os.PathLike, write) -> Path:
+    # one writer at a time per file (a sweep holds OUT's lock), so the temporary
+    # name can be fixed: <name>.tmp beside the target
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "w", newline="") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.isfile(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_json_atomic(path: str | os.PathLike, data, indent: int = 1) -> Path:
+    """``data`` as JSON (non-finite numbers as null), written atomically."""
+    def write(fh):
+        json.dump(_json_safe(data), fh, indent=indent, allow_nan=False)
+        fh.write("\n")
+    return _atomic(path, write)
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+    """Text, written atomically."""
+    return _atomic(path, lambda fh: fh.write(text))
+
+
+def flatten(data: dict, prefix: str = "") -> dict:
+    """Scalar entries of a nested record, dict keys joined with ``_`` (``pressure_A``, ``mb_r2``).
+
+    List elements that are scalars (``steady_window``) become ``key_0``,
+    ``key_1``, ...; ``log_tail`` (many lines of log) is left out.
+    """
+    flat: dict = {}
+    for key, value in data.items():
+        if key == "log_tail":
+            continue
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{name}_"))
+        elif isinstance(value, (list, tuple)):
+            for i, v in enumerate(value):
+                if not isinstance(v, (dict, list, tuple)):
+                    flat[f"{name}_{i}"] = v
+        else:
+            flat[name] = value
+    return flat
+
+
+def write_table_csv(path: str | os.PathLike, rows: Iterable[dict]) -> Path:
+    """Flat rows as CSV, columns in order of first appearance, written atomically.
+
+    Missing cells, None and non-finite numbers are empty; numbers are written by :func:`num`.
+    """
+    rows = list(rows)
+    columns: list[str] = []
+    for row in rows:
+        for key in row:
+            if key not in columns:
+                columns.append(key)
+
+    def cell(v):
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            return ""
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return num(v)
+        return v
+
+    def write(fh):
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(columns)
+        for row in rows:
+            w.writerow([cell(row.get(c)) for c in columns])
+    return _atomic(path, write)
