@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .plugin import REPO_ROOT
-from .files import num  # noqa: F401 (render's numbers, also used by results)
+from .files import num, write_json_atomic
 from .schema import (SUBCYCLE_SPEED_CAP, WALL_NAMES, Case, Scene, contact_time,
                      encounter_detection_limit, stiffness)
 
@@ -266,6 +266,30 @@ def render_input(case: Case) -> str:
     return "".join(blocks)
 
 
+def run_plan(case: Case) -> dict:
+    """What the runner must know of a rendered case, written beside in.lammps as ``plan.json``
+    (the runner never reads settings back out of the input).
+
+    Returns
+    -------
+    dict
+        ``steps`` (the final ``run N``), ``adaptive`` (``{row_every, duration, dt_max}``
+        when fix end_of_run ends the run, else None) and ``end_variables`` (the
+        equal-style variables the input defines for the end of the run).
+    """
+    s, d = case.scene, derive(case.scene)
+    end = []
+    if s.outputs.penetration and s.effects.collisions.C_I > 0:
+        end.append("max_penetration")
+    if d.subcycle:
+        end.append("max_step_safety")
+    adaptive = None
+    if s.run.adaptive is not None:
+        adaptive = {"row_every": d.wall_every, "duration": s.run.duration,
+                    "dt_max": s.run.adaptive.dt_max}
+    return {"steps": d.max_steps, "adaptive": adaptive, "end_variables": end}
+
+
 def initial_state(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     """Grid positions and +-v0 velocities (doc/model.md 1), ordered by atom ID.
 
@@ -369,6 +393,7 @@ class Rendered:
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "in.lammps").write_text(self.input_text)
         (folder / "data.lammps").write_text(self.data_text)
+        write_json_atomic(folder / "plan.json", run_plan(self.case))
 
 
 def prepare(case: Case) -> Rendered:

@@ -28,6 +28,7 @@ deletes and computes again.
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import re
 import select
@@ -118,23 +119,6 @@ def piece_ends(steps: int) -> list[int]:
     return ends + [steps]
 
 
-_HALT_LINE = re.compile(r"^\s*fix\s+end_of_run\s+\S+\s+halt\s+(\d+)\s+v_time_left\b", re.M)
-_TIME_LEFT = re.compile(r"^\s*variable\s+time_left\s+equal\s+(\S+)-time\s*$", re.M)
-_DT_RESET = re.compile(r"^\s*fix\s+adapt\s+\S+\s+dt/reset\s+\S+\s+\S+\s+(\S+)", re.M)
-
-
-def adaptive_end(setup: str) -> tuple[int, float, float] | None:
-    """``(row_every, duration, dt_max)`` of an adaptive input (lammps_inputs/adaptive.lmp), or None.
-
-    Such a run ends by ``fix end_of_run ... halt`` at the first row at or after
-    ``duration``; its final ``run N`` is only an upper bound.
-    """
-    halt, left, reset = (rx.search(setup) for rx in (_HALT_LINE, _TIME_LEFT, _DT_RESET))
-    if not (halt and left and reset):
-        return None
-    return int(halt.group(1)), float(left.group(1)), float(reset.group(1))
-
-
 def run_case(folder: Path) -> dict:
     """Run ``folder/in.lammps`` in pieces; return the run's cost (rank 0 writes files).
 
@@ -147,20 +131,24 @@ def run_case(folder: Path) -> dict:
         (-) if fix nve/subcycle integrates (lammps_inputs/integrate_subcycle.lmp).
     """
     os.chdir(folder)
+    # what render derived (workflow.render.run_plan); the input's last command is its run
+    plan = json.loads(Path("plan.json").read_text())
     setup, steps = split_final_run(Path("in.lammps").read_text())
+    if steps != plan["steps"]:
+        raise ValueError(f"in.lammps ends with run {steps}, plan.json says {plan['steps']}")
     lmp = make_lammps(["-log", "log.lammps"])
     try:
         rank = lmp.extract_setting("world_rank")
         ranks = lmp.extract_setting("world_size")
         lmp.commands_string(setup)
-        adaptive = adaptive_end(setup)
+        adaptive = plan["adaptive"]
         start = time.perf_counter()
         if adaptive is None:
             ends = piece_ends(steps)
         else:
             # pieces of the fewest steps the run can take (duration / dt_max), until
             # fix end_of_run stops it; ``steps`` is only an upper bound
-            size = piece_ends(max(1, round(adaptive[1] / adaptive[2])))[0]
+            size = piece_ends(max(1, round(adaptive["duration"] / adaptive["dt_max"])))[0]
             ends = (min(k * size, steps) for k in itertools.count(1))
         for n, end in enumerate(ends):
             pre = "" if n == 0 else " pre no"
@@ -177,8 +165,7 @@ def run_case(folder: Path) -> dict:
         steps = lmp.extract_global("ntimestep")
         # end-of-run values the input defines (lammps_inputs/penetration*.lmp,
         # integrate_subcycle.lmp)
-        measured = {name: lmp.extract_variable(name) for name, line in _END_VARIABLES.items()
-                    if line.search(setup)}
+        measured = {name: lmp.extract_variable(name) for name in plan["end_variables"]}
     finally:
         lmp.close()
     result = {"steps": steps, "wall_seconds": wall,
@@ -189,13 +176,9 @@ def run_case(folder: Path) -> dict:
     return result
 
 
-_END_VARIABLES = {name: re.compile(rf"^\s*variable\s+{name}\s+equal\b", re.M)
-                  for name in ("max_penetration", "max_step_safety")}
-
-
-def _halted(lmp, adaptive: tuple[int, float, float], step: int, end: int) -> bool:
+def _halted(lmp, adaptive: dict, step: int, end: int) -> bool:
     """Did ``fix end_of_run`` stop the adaptive run? It ends a piece early, or on its last step."""
-    row_every = adaptive[0]
+    row_every = adaptive["row_every"]
     return step < end or (step % row_every == 0 and lmp.extract_variable("time_left") <= 0)
 
 
