@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -340,3 +341,20 @@ def test_subcycle_settings_leave_the_verlet_long_tier_and_recommendation_alone()
     summary = per_setting(rows_all)
     assert summary[0]["integrator"] == "subcycle" and summary[0]["passes"]
     assert recommend(summary)["setting"] == "dt0.0002_d0.1"
+
+
+@pytest.mark.lammps
+def test_accuracy_subcycle_only_reuses_the_study_runs(quick, tmp_path):
+    out, _, _ = quick
+    sub_out = tmp_path / "acc"
+    for tier in ("short", "long"):
+        shutil.copytree(out / tier, sub_out / tier)
+    result = workflow("accuracy", "--quick", "--subcycle-only", "--out", sub_out, "--no-bars")
+    assert result.returncode == 0, result.stdout + result.stderr[-3000:]
+    data = json.loads((sub_out / "accuracy.json").read_text())
+    # every run cached: the reference and the subcycle setting, nothing else
+    assert data["ran"]["short"]["cases"] == data["ran"]["short"]["cached"] == 6
+    assert data["ran"]["long"]["cached"] == data["ran"]["long"]["cases"] == 12
+    assert {s["setting"] for s in data["settings"]} == {"dt1e-05_d0.01",
+                                                        "subcycle200-dt0.01_d0.01"}
+    assert "recommended:" not in result.stdout and "no recommendation" in result.stdout

@@ -934,7 +934,10 @@ class Study:
                 f"{min(s['wall_seconds_per_time'] for s in sub):.3g} to "
                 f"{max(s['wall_seconds_per_time'] for s in sub):.3g} wall s per time unit; "
                 f"passing every tolerance: {', '.join(ok) if ok else 'none'}")
-        if self.chosen is None:
+        if self.only == "subcycle":
+            lines.append("no recommendation: --subcycle-only runs no Verlet setting but the "
+                         "reference")
+        elif self.chosen is None:
             lines.append("no setting passes every tolerance")
         else:
             c = self.chosen
