@@ -17,13 +17,11 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from scipy import stats as _stats  # noqa: E402
 
 from .ensemble import Group, grid_layout  # noqa: E402
 from .findings import r2_interval  # noqa: E402
 from .maxwell import component_pdf  # noqa: E402
-
-FIGURES = ("fig2_pressure", "fig3_velocity", "fig4_r2", "fig5_delta_p")
+from .stats import t_bounds  # noqa: E402
 
 
 def _title(fig, text: str) -> None:
@@ -74,8 +72,8 @@ def _mean_band(curves: list[np.ndarray]):
         if n < 2:
             return mean, None, None
         sem = np.nanstd(a, axis=0, ddof=1) / math.sqrt(n)
-    q = float(_stats.t.ppf(0.975, n - 1))
-    return mean, mean - q * sem, mean + q * sem
+    lo, hi = t_bounds(mean, sem, n - 1)
+    return mean, lo, hi
 
 
 def figure_pressure(groups: list[Group], out: Path) -> list[Path]:

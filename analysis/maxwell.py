@@ -47,24 +47,16 @@ def component_pdf(v, kT: float, m: float) -> np.ndarray:
     return math.sqrt(m / (2.0 * math.pi * kT)) * np.exp(-m * v * v / (2.0 * kT))
 
 
-def speed_pdf(s, kT: float, m: float, dimension: int = 2) -> np.ndarray:
-    """Maxwell-Boltzmann speed density in ``dimension`` dimensions (1/velocity)."""
-    s = np.maximum(np.asarray(s, dtype=float), 0.0)
-    a = m / kT
-    k = 0.5 * dimension
-    # chi distribution of sqrt(a) s with `dimension` degrees of freedom
-    logc = k * math.log(a / 2.0) + math.log(2.0) - special.gammaln(k)
-    with np.errstate(divide="ignore"):
-        return np.exp(logc + (dimension - 1) * np.log(s) - a * s * s / 2.0)
+def model_cdf(v: np.ndarray, kT: float, m: float, kind: str, dimension: int = 2) -> np.ndarray:
+    """Cumulative distribution of a component (``kind="component"``) or of the speed."""
+    if kind == "component":
+        return component_cdf(v, kT, m)
+    return speed_cdf(v, kT, m, dimension)
 
 
 def bin_model(edges: np.ndarray, kT: float, m: float, kind: str, dimension: int = 2) -> np.ndarray:
     """Bin-averaged model density: (CDF(e_{i+1}) - CDF(e_i)) / width (1/velocity)."""
-    if kind == "component":
-        c = component_cdf(edges, kT, m)
-    else:
-        c = speed_cdf(edges, kT, m, dimension)
-    return np.diff(c) / np.diff(edges)
+    return np.diff(model_cdf(edges, kT, m, kind, dimension)) / np.diff(edges)
 
 
 def histogram_edges(samples: np.ndarray, kind: str, bins: int = DEFAULT_BINS) -> np.ndarray:
@@ -231,11 +223,7 @@ def null_r2_band(fit: MBFit, n_eff: int, n_draws: int = 200, seed: int = 0,
     if not (np.isfinite(fit.kT) and n_eff >= 1):
         return np.full(len(quantiles), math.nan)
     edges = fit.edges
-    if fit.kind == "component":
-        c = component_cdf(edges, fit.kT, fit.m)
-    else:
-        c = speed_cdf(edges, fit.kT, fit.m, fit.dimension)
-    p_in = np.diff(c)
+    p_in = np.diff(model_cdf(edges, fit.kT, fit.m, fit.kind, fit.dimension))
     p = np.append(p_in, max(0.0, 1.0 - float(p_in.sum())))
     p = p / p.sum()
     rng = np.random.default_rng(seed)

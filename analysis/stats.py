@@ -1,6 +1,7 @@
-"""Confidence intervals used by the ensembles and the verdicts of the report.
+"""Confidence intervals used by the ensembles and the verdicts of the report, and their text.
 
-All intervals are two-sided at ``level`` (default 0.95).
+All intervals are two-sided at ``level`` (default 0.95). :func:`fmt` and
+:func:`ci_text` are the one way the analysis writes a number or an interval.
 """
 
 from __future__ import annotations
@@ -51,13 +52,24 @@ class Interval:
     def as_dict(self) -> dict:
         return asdict(self)
 
-    def text(self, fmt: str = ".4g") -> str:
-        """``value [lo, hi]`` for tables; just the value when undefined."""
-        if not np.isfinite(self.value):
-            return "n/a"
-        if not self.defined:
-            return f"{self.value:{fmt}}"
-        return f"{self.value:{fmt}} [{self.lo:{fmt}}, {self.hi:{fmt}}]"
+
+def fmt(x: float | None, spec: str = ".4g") -> str:
+    """A number for the report: ``format(x, spec)``; ``n/a`` for None or nan, ``inf``, ``-inf``."""
+    if x is None or not np.isfinite(x):
+        return "n/a" if x is None or not np.isinf(x) else ("inf" if x > 0 else "-inf")
+    return f"{x:{spec}}"
+
+
+def ci_text(ci: Interval, spec: str = ".4g") -> str:
+    """``value [lo, hi] (method)``; ``value (method)`` when zero-width; ``n/a`` without a value."""
+    if not np.isfinite(ci.value):
+        return "n/a"
+    if not ci.defined:
+        return f"{fmt(ci.value, spec)} (no interval)"
+    if ci.lo == ci.hi:
+        return f"{fmt(ci.value, spec)} ({ci.method})"
+    how = f"t over {ci.n} seeds" if ci.method == "student-t" else ci.method
+    return f"{fmt(ci.value, spec)} [{fmt(ci.lo, spec)}, {fmt(ci.hi, spec)}] ({how})"
 
 
 def t_interval(values, level: float = 0.95) -> Interval:
@@ -85,8 +97,18 @@ def t_interval(values, level: float = 0.95) -> Interval:
     if n < 2:
         return Interval(mean, math.nan, math.nan, n, "student-t")
     sem = float(x.std(ddof=1)) / math.sqrt(n)
-    q = float(_stats.t.ppf(0.5 + level / 2.0, n - 1))
-    return Interval(mean, mean - q * sem, mean + q * sem, n, "student-t")
+    lo, hi = t_bounds(mean, sem, n - 1, level)
+    return Interval(mean, float(lo), float(hi), n, "student-t")
+
+
+def t_bounds(mean, sem, dof: int, level: float = 0.95):
+    """``mean + t sem`` at the two Student-t quantiles of ``level`` (``scipy.stats.t.interval``).
+
+    Works elementwise on arrays of means and standard errors; a zero ``sem``
+    gives a zero-width interval.
+    """
+    q_lo, q_hi = _stats.t.interval(level, dof)
+    return mean + q_lo * sem, mean + q_hi * sem
 
 
 def normal_interval(value: float, sigma: float, level: float = 0.95, n: int = 1,
@@ -106,12 +128,9 @@ def wilson_interval(successes: int, trials: int, level: float = 0.95) -> Interva
     """
     if trials <= 0:
         return Interval(math.nan, math.nan, math.nan, 0, "wilson")
-    z = float(_stats.norm.ppf(0.5 + level / 2.0))
-    p = successes / trials
-    denom = 1.0 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return Interval(p, centre - half, centre + half, int(trials), "wilson")
+    ci = _stats.binomtest(int(successes), int(trials)).proportion_ci(confidence_level=level,
+                                                                      method="wilson")
+    return Interval(successes / trials, float(ci.low), float(ci.high), int(trials), "wilson")
 
 
 def slope_interval(x, y, level: float = 0.95) -> Interval:
@@ -126,16 +145,12 @@ def slope_interval(x, y, level: float = 0.95) -> Interval:
     n = int(x.size)
     if n < 2 or np.unique(x).size < 2:
         return Interval(math.nan, math.nan, math.nan, n, "ols-slope")
-    xm = x - x.mean()
-    sxx = float((xm ** 2).sum())
-    slope = float((xm * (y - y.mean())).sum() / sxx)
+    fit = _stats.linregress(x, y)
+    slope = float(fit.slope)
     if n < 3:
         return Interval(slope, math.nan, math.nan, n, "ols-slope")
-    resid = y - y.mean() - slope * xm
-    s2 = float((resid ** 2).sum()) / (n - 2)
-    se = math.sqrt(s2 / sxx)
-    q = float(_stats.t.ppf(0.5 + level / 2.0, n - 2))
-    return Interval(slope, slope - q * se, slope + q * se, n, "ols-slope")
+    lo, hi = t_bounds(slope, float(fit.stderr), n - 2, level)
+    return Interval(slope, float(lo), float(hi), n, "ols-slope")
 
 
 def integrated_autocorrelation_time(series: np.ndarray, max_lag: int | None = None) -> float:
