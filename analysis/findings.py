@@ -14,18 +14,24 @@ of each finding, printed in the report):
 A finding over several cases is reproduced when it is reproduced in every
 case it is about, not reproduced when it fails in at least one, and not
 resolved otherwise.
+
+The findings are a table, :data:`CLAIMS`: one :class:`Claim` per finding
+(its key, the paper's claim and value, the rule, which groups it is about and
+the judge of one of them), run by :func:`all_findings`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
 from . import theory
 from .ensemble import Group
-from .stats import Interval, slope_interval, weighted_slope_interval
+from .stats import Interval, ci_text, fmt, slope_interval, weighted_slope_interval
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
@@ -38,6 +44,9 @@ PAPER_DURATION = 500.0
 IDENTITY_TOLERANCE = 1e-8
 #: a velocity distribution is judged only after this many mean free times
 RELAXATION_FREE_TIMES = 3.0
+#: C_E or C_I values this close are the same parameter (math.isclose)
+PARAMETER_REL_TOL = 1e-9
+PARAMETER_ABS_TOL = 1e-12
 
 
 @dataclass
@@ -112,26 +121,86 @@ def within(ci: Interval, lo: float, hi: float) -> str:
     return NOT_RESOLVED
 
 
+def lower(a: Interval, b: Interval) -> str:
+    """Claim ``A < B``: disjoint with A lower reproduced, disjoint with A higher not reproduced."""
+    if a.hi < b.lo:
+        return REPRODUCED
+    if a.lo > b.hi:
+        return NOT_REPRODUCED
+    return NOT_RESOLVED
+
+
+def nonzero_and_holds(ci: Interval, expected: float) -> str:
+    """Claim ``X = expected > 0``: holding it and excluding 0 reproduced, excluding it not."""
+    if not ci.defined:
+        return NOT_RESOLVED
+    if not ci.contains(expected):
+        return NOT_REPRODUCED
+    if ci.lo > 0:
+        return REPRODUCED
+    return NOT_RESOLVED
+
+
 def point_interval(x: float, method: str = "single run") -> Interval:
     """A single value as a zero-width interval (for values whose noise is judged separately)."""
     return Interval(float(x), float(x), float(x), 1, method)
 
 
-def fmt(x: float, spec: str = ".4g") -> str:
-    if x is None or not np.isfinite(x):
-        return "n/a" if x is None or not np.isinf(x) else ("inf" if x > 0 else "-inf")
-    return f"{x:{spec}}"
+def then(verdict: str, text: str) -> tuple[str, str]:
+    """A verdict and its line, the line ending ``-> verdict``."""
+    return verdict, f"{text} -> {verdict}"
 
 
-def ci_text(ci: Interval, spec: str = ".4g") -> str:
-    if not np.isfinite(ci.value):
-        return "n/a"
-    if not ci.defined:
-        return f"{fmt(ci.value, spec)} (no interval)"
-    if ci.lo == ci.hi:
-        return f"{fmt(ci.value, spec)} ({ci.method})"
-    how = f"t over {ci.n} seeds" if ci.method == "student-t" else ci.method
-    return f"{fmt(ci.value, spec)} [{fmt(ci.lo, spec)}, {fmt(ci.hi, spec)}] ({how})"
+# --------------------------------------------------------------------------
+# which groups a finding is about: parameters compared with a tolerance
+
+
+def same(a: float, b: float) -> bool:
+    """The same C_E or C_I, within round-off."""
+    return math.isclose(a, b, rel_tol=PARAMETER_REL_TOL, abs_tol=PARAMETER_ABS_TOL)
+
+
+def at_least(a: float, b: float) -> bool:
+    """``a >= b`` within round-off."""
+    return a >= b or same(a, b)
+
+
+def levels(values) -> list[float]:
+    """The distinct values, sorted, those within round-off of a smaller one dropped."""
+    out: list[float] = []
+    for v in sorted(values):
+        if not (out and same(v, out[-1])):
+            out.append(v)
+    return out
+
+
+def at(*C_I: float) -> Callable[[list[Group]], list[Group]]:
+    """The selection of the groups at any of these C_I, in their order."""
+    return lambda groups: [g for g in groups if any(same(g.C_I, c) for c in C_I)]
+
+
+def interacting(groups: list[Group]) -> list[Group]:
+    """The groups with collisions (C_I > 0)."""
+    return [g for g in groups if g.C_I > 0 and not same(g.C_I, 0.0)]
+
+
+def every(groups: list[Group]) -> list[Group]:
+    return list(groups)
+
+
+def by_gravity(groups: list[Group]) -> list[list[Group]]:
+    """The groups split by C_E, smallest first."""
+    return [[g for g in groups if same(g.C_E, ce)] for ce in levels(g.C_E for g in groups)]
+
+
+def reference(groups: list[Group], C_E: float) -> Group | None:
+    """The group at the same C_E with the largest C_I >= 0.5 (the relaxed reference)."""
+    refs = [g for g in groups if same(g.C_E, C_E) and at_least(g.C_I, 0.5)]
+    return max(refs, key=lambda g: g.C_I) if refs else None
+
+
+def is_3d(g: Group) -> bool:
+    return int(g.first.summary.get("dimension", 2)) == 3
 
 
 # --------------------------------------------------------------------------
@@ -206,41 +275,21 @@ def judge_r2_at_least(g: Group, threshold: float) -> tuple[str, str]:
     return verdict, text
 
 
-# --------------------------------------------------------------------------
-# the findings
-
-
-def is_3d(g: Group) -> bool:
-    return int(g.first.summary.get("dimension", 2)) == 3
-
-
-def finding_identity(groups: list[Group]) -> Finding:
-    three_d = any(is_3d(g) for g in groups)
-    f = Finding("identity", "Exact momentum balance of the walls, any t (doc/model.md 2): "
-                "I_B - I_A = N m g t - (Px(t) - Px(0)), I_D - I_C = -(Py(t) - Py(0))"
-                + (", in 3D also I_F - I_E = -(Pz(t) - Pz(0))" if three_d else ""),
-                "exact (round-off)",
-                rule=f"max relative residual over rows <= {IDENTITY_TOLERANCE:g} in every case"
-                     + (" and, in 3D, along every axis (analysis.identity_axes)"
-                        if three_d else ""))
-    verdicts = []
+def r2_slope(groups: list[Group]) -> Interval:
+    """Least-squares slope of R^2 against C_E over every seed of these groups (with dumps)."""
+    x, y = [], []
     for g in groups:
-        worst = float(np.nanmax(g.values("analysis.momentum_residual")))
-        walls = ("A", "B")
-        if is_3d(g):
-            # the z identity from walls.csv (analysis/report.py); the x, y ones again with it
-            axes = [g.values(f"analysis.identity_axes.{a}") for a in "xyz"]
-            worst = float(np.nanmax([worst, *np.concatenate(axes)]))
-            walls = ("A", "B", "E", "F")
-        hits = min(min(c.pressure.hits.get(w, 0) for w in walls) for c in g.cases)
-        if hits == 0 or not np.isfinite(worst):
-            verdicts.append(NOT_RESOLVED)
-            f.ours.append(f"{g.label}: no hits on wall {' or '.join(walls)}")
-            continue
-        verdicts.append(REPRODUCED if worst <= IDENTITY_TOLERANCE else NOT_REPRODUCED)
-        f.ours.append(f"{g.label}{' (3D)' if is_3d(g) else ''}: residual {fmt(worst, '.2e')}")
-    f.verdict = combine(verdicts)
-    return f
+        x += [g.C_E] * g.n_seeds
+        y += list(g.values("mb.r2"))
+    return slope_interval(x, y)
+
+
+def with_dumps(groups: list[Group]) -> list[Group]:
+    return [g for g in groups if g.has_velocity()]
+
+
+# --------------------------------------------------------------------------
+# pressure: steady window, periodic memory
 
 
 def smallest_gravity_effect(g: Group) -> float:
@@ -265,171 +314,6 @@ def steady_enough(g: Group) -> tuple[bool, str]:
     return ok, f"steady window {fmt(t0, '.3g')}-{fmt(t1, '.3g')}, round trip {fmt(rt, '.3g')}"
 
 
-def judge_delta_p(g: Group) -> tuple[str, str]:
-    """P_B - P_A = N m g / L in one group."""
-    ci = g.delta_p()
-    th = g.delta_p_theory()
-    law = "N m g / L^2" if is_3d(g) else "N m g / L"
-    text = f"{g.label}: P_B - P_A = {ci_text(ci)}, theory {law} = {fmt(th)}"
-    if not ci.defined:
-        return NOT_RESOLVED, text
-    ok, why = steady_enough(g)
-    if not ok:
-        return NOT_RESOLVED, f"{text}; too early or too short for a steady state ({why})"
-    if th == 0.0:
-        if not ci.contains(0.0):
-            return NOT_REPRODUCED, text
-        res = smallest_gravity_effect(g)
-        if ci.half_width <= res:
-            return REPRODUCED, text
-        return NOT_RESOLVED, f"{text}; interval half-width {fmt(ci.half_width)} > {fmt(res)} " \
-                             f"(N m g / L at C_E = 0.01)"
-    if not ci.contains(th):
-        return NOT_REPRODUCED, text
-    if ci.lo > 0:
-        return REPRODUCED, text
-    return NOT_RESOLVED, f"{text}; the interval includes 0"
-
-
-def finding_delta_p(groups: list[Group]) -> list[Finding]:
-    """One finding per gravity C_E of the run: the effect and its resolution depend on it."""
-    findings = []
-    for ce in sorted({g.C_E for g in groups}):
-        members = [g for g in groups if g.C_E == ce]
-        th = members[0].delta_p_theory()
-        # in 3D the walls are faces of area L^2 and V = L^3 (the paper's 3D forms)
-        dims = {3 if is_3d(g) else 2 for g in members}
-        per = {2: "N m g / L", 3: "N m g / L^2"}
-        law = " (2D), ".join(per[d] for d in sorted(dims)) + (" (3D)" if dims == {2, 3} else "")
-        eos = {2: "P_B L^2 = N kT + N m g L", 3: "P_B L^3 = N kT + N m g L"}
-        if ce == 0.0:
-            claim = ("Without gravity (C_E = 0) P_B - P_A = 0: the walls A and B see the same "
-                     "pressure (Figure 2 A-E)")
-        else:
-            claim = (f"(a) Under weak gravity, C_E = {ce:g}, the pressure on the downstream "
-                     f"wall B exceeds that on A: P_B - P_A = {law} in steady state "
-                     "(momentum balance; the modified equation of state "
-                     f"{', '.join(eos[d] for d in sorted(dims))})")
-        f = Finding(f"delta_p_CE{ce:g}", claim,
-                    f"{per[max(dims)] if len(dims) == 1 else 'N m g / L_W'} = {fmt(th)}; "
-                    "shown without error bars",
-                    rule="per case, if the steady window starts >= one free-flight round trip "
-                         "2 (L - 2r) / v0 after t = 0 and lasts as long (else not resolved): "
-                         "the 95% interval (t over seeds, or one run's momentum-fluctuation "
-                         "interval) holds N m g / L and excludes 0 -> reproduced; excludes "
-                         "N m g / L -> not reproduced; holds both -> not resolved. At C_E = 0: "
-                         "holds 0 and half-width <= N m g / L at C_E = 0.01 -> reproduced")
-        verdicts = []
-        for g in members:
-            v, text = judge_delta_p(g)
-            verdicts.append(v)
-            f.ours.append(f"{text} -> {v}")
-        f.verdict = combine(verdicts)
-        findings.append(f)
-    return findings
-
-
-def finding_delta_p_slope(groups: list[Group]) -> Finding:
-    f = Finding("delta_p_slope", "(a) P_B - P_A grows with C_E (panels A, F, K, P and the rest): "
-                "measured P_B - P_A against N m g / L has slope 1 (Figure 5)",
-                "slope 1 (theory)",
-                rule="weighted least-squares slope over every run (weights from each run's "
-                     "momentum-fluctuation error), 95% interval: holds 1 and excludes 0 -> "
-                     "reproduced; excludes 1 -> not reproduced; else, or with fewer than 2 "
-                     "gravities or a window too early or short for a steady state, not resolved")
-    x, y, sig = [], [], []
-    for g in groups:
-        for c in g.cases:
-            x.append(g.delta_p_theory())
-            y.append(c.value("analysis.delta_p"))
-            sig.append(c.value("delta_p_err"))
-    ci = weighted_slope_interval(x, y, sig)
-    f.ours.append(f"slope = {ci_text(ci)} from {ci.n} runs at {len(set(x))} gravities")
-    unsteady = [g for g in groups if not steady_enough(g)[0]]
-    if unsteady:
-        f.ours.append(f"too early or too short for a steady state: {steady_enough(unsteady[0])[1]}")
-        f.verdict = NOT_RESOLVED
-    elif not ci.defined:
-        f.verdict = NOT_RESOLVED
-    elif not ci.contains(1.0):
-        f.verdict = NOT_REPRODUCED
-    elif ci.lo > 0:
-        f.verdict = REPRODUCED
-    else:
-        f.verdict = NOT_RESOLVED
-    return f
-
-
-def finding_energy(groups: list[Group]) -> Finding:
-    f = Finding("energy", "Relative total-energy error after the whole 500-time-unit run "
-                "(5e7 steps of 1e-5) at C_I = 0", "<= 5e-6 (0.0005 %)",
-                rule="max over rows: > 5e-6 -> not reproduced (the max only grows with the run); "
-                     "<= 5e-6 -> reproduced if the run lasts the paper's 500 time units, "
-                     "otherwise not resolved")
-    verdicts = []
-    for g in (g for g in groups if g.C_I == 0.0):
-        err = float(np.nanmax(g.values("analysis.energy_rel_error")))
-        duration = float(np.nanmin(g.values("duration")))
-        steps = int(np.nanmin(g.values("steps"))) if np.isfinite(g.values("steps")).any() else 0
-        if not np.isfinite(err):
-            v = NOT_RESOLVED
-        elif err > PAPER_ENERGY_ERROR:
-            v = NOT_REPRODUCED
-        elif duration >= PAPER_DURATION:
-            v = REPRODUCED
-        else:
-            v = NOT_RESOLVED
-        verdicts.append(v)
-        f.ours.append(f"{g.label}: {fmt(err, '.2e')} after {fmt(duration, 'g')} time units "
-                      f"({steps} steps of {fmt(g.first.value('dt'), 'g')}) -> {v}")
-    if not verdicts:
-        f.ours.append("no case at C_I = 0")
-    f.verdict = combine(verdicts)
-    return f
-
-
-def finding_free_flight(groups: list[Group]) -> Finding:
-    f = Finding("free_flight", "(b) C_I = 0: deterministic; each particle keeps its initial "
-                "|v_x| = v0 (bent by gravity), v_x stays bimodal", "all particles +-1",
-                rule="fraction of v_x samples with ||v_x| - v0| within the free-flight band "
-                     "(gravity's 2 g L, plus 1e-3 v0): min over seeds >= 0.99 -> reproduced, "
-                     "< 0.99 -> not reproduced; no dump -> not resolved")
-    verdicts = []
-    for g in (g for g in groups if g.C_I == 0.0):
-        if not g.has_velocity():
-            verdicts.append(NOT_RESOLVED)
-            f.ours.append(f"{g.label}: no dump")
-            continue
-        frac = float(np.nanmin(g.values("free_flight_fraction")))
-        v = REPRODUCED if frac >= 0.99 else NOT_REPRODUCED
-        verdicts.append(v)
-        f.ours.append(f"{g.label}: free-flight fraction {fmt(frac, '.4f')} -> {v}")
-    if not verdicts:
-        f.ours.append("no case at C_I = 0")
-    f.verdict = combine(verdicts)
-    return f
-
-
-def finding_r2_poor(groups: list[Group]) -> Finding:
-    f = Finding("r2_poor", "(b) C_I = 0: the v_x distribution is not Maxwell-Boltzmann "
-                "(R^2 poor)", "R^2 poor (Figure 4 at C_I = 0)",
-                rule="R^2 (interval over seeds, or the single value) below 0.5 -> reproduced; "
-                     "at or above 0.5 -> not reproduced")
-    verdicts = []
-    for g in (g for g in groups if g.C_I == 0.0):
-        if not g.has_velocity():
-            verdicts.append(NOT_RESOLVED)
-            f.ours.append(f"{g.label}: no dump")
-            continue
-        v = below(r2_interval(g), 0.5)
-        verdicts.append(v)
-        f.ours.append(f"{r2_text(g)} -> {v}")
-    if not verdicts:
-        f.ours.append("no case at C_I = 0")
-    f.verdict = combine(verdicts)
-    return f
-
-
 def memory_interval(g: Group) -> Interval:
     """Periodic memory: t over seeds, or one run's value +- 2 x its noise (no-memory spread)."""
     if g.n_seeds >= 2:
@@ -439,254 +323,424 @@ def memory_interval(g: Group) -> Interval:
     return Interval(m, m - 2 * noise, m + 2 * noise, 1, "+- 2 x no-memory spread")
 
 
-def finding_periodic(groups: list[Group]) -> Finding:
-    f = Finding("periodic", "(b) C_I = 0: the wall pressure varies periodically (particles "
-                "return every free-flight round trip 2 (L - 2r) / v0)",
-                "periodic (Figure 2 A, F, K, P)",
-                rule="periodic memory = correlation of the block pressure with itself one round "
-                     "trip later (walls A, B): interval above 3 x the no-memory spread "
-                     "1/sqrt(pairs) -> reproduced; below it -> not reproduced; window under "
-                     "three round trips -> not resolved")
-    _judge_memory(f, [g for g in groups if g.C_I == 0.0], above, "no case at C_I = 0")
-    return f
+# --------------------------------------------------------------------------
+# the judges: one item a finding is about (a group, or a list of groups) and
+# every group in the finding's scope -> (verdict, its line or lines)
 
 
-def finding_steady(groups: list[Group]) -> Finding:
-    f = Finding("steady", "(b) C_I = 0.5, 0.7: the pressure approaches a steady state (no "
-                "periodic oscillation)", "steady (Figure 2 D, E, ...)",
-                rule="periodic memory interval below 3 x the no-memory spread -> reproduced; "
-                     "above -> not reproduced; window under three round trips -> not resolved")
-    _judge_memory(f, [g for g in groups if g.C_I in (0.5, 0.7)], below,
-                  "no case at C_I = 0.5 or 0.7")
-    return f
+def judge_delta_p(g: Group, groups) -> tuple[str, str]:
+    """P_B - P_A = N m g / L in one group."""
+    ci = g.delta_p()
+    th = g.delta_p_theory()
+    law = "N m g / L^2" if is_3d(g) else "N m g / L"
+    text = f"{g.label}: P_B - P_A = {ci_text(ci)}, theory {law} = {fmt(th)}"
+    if not ci.defined:
+        return then(NOT_RESOLVED, text)
+    ok, why = steady_enough(g)
+    if not ok:
+        return then(NOT_RESOLVED, f"{text}; too early or too short for a steady state ({why})")
+    if th == 0.0:
+        if not ci.contains(0.0):
+            return then(NOT_REPRODUCED, text)
+        res = smallest_gravity_effect(g)
+        if ci.half_width <= res:
+            return then(REPRODUCED, text)
+        return then(NOT_RESOLVED, f"{text}; interval half-width {fmt(ci.half_width)} > "
+                                  f"{fmt(res)} (N m g / L at C_E = 0.01)")
+    v = nonzero_and_holds(ci, th)
+    return then(v, f"{text}; the interval includes 0" if v == NOT_RESOLVED else text)
 
 
-def _judge_memory(f: Finding, selected: list[Group], judge, none_text: str) -> None:
-    """Periodic memory of each group against 3 x its no-memory spread, by `judge` (above/below)."""
+def judge_delta_p_slope(members: list[Group], groups) -> tuple[str, list[str]]:
+    x, y, sig = [], [], []
+    for g in members:
+        for c in g.cases:
+            x.append(g.delta_p_theory())
+            y.append(c.value("analysis.delta_p"))
+            sig.append(c.value("delta_p_err"))
+    ci = weighted_slope_interval(x, y, sig)
+    lines = [f"slope = {ci_text(ci)} from {ci.n} runs at {len(levels(x))} gravities"]
+    unsteady = [g for g in members if not steady_enough(g)[0]]
+    if unsteady:
+        lines.append(f"too early or too short for a steady state: {steady_enough(unsteady[0])[1]}")
+        return NOT_RESOLVED, lines
+    return nonzero_and_holds(ci, 1.0), lines
+
+
+def judge_memory(side, g: Group, groups) -> tuple[str, str]:
+    """Periodic memory of a group against 3 x its no-memory spread, by `side` (above/below)."""
+    ci = memory_interval(g)
+    noise = g.first.value("periodic_memory_noise")
+    v = side(ci, 3 * noise) if np.isfinite(noise) else NOT_RESOLVED
+    return then(v, f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread {fmt(3 * noise, '.3f')}")
+
+
+def judge_free_flight(g: Group, groups) -> tuple[str, str]:
+    if not g.has_velocity():
+        return NOT_RESOLVED, f"{g.label}: no dump"
+    frac = float(np.nanmin(g.values("free_flight_fraction")))
+    return then(REPRODUCED if frac >= 0.99 else NOT_REPRODUCED,
+                f"{g.label}: free-flight fraction {fmt(frac, '.4f')}")
+
+
+def judge_r2_poor(g: Group, groups) -> tuple[str, str]:
+    if not g.has_velocity():
+        return NOT_RESOLVED, f"{g.label}: no dump"
+    return then(below(r2_interval(g), 0.5), r2_text(g))
+
+
+def judge_r2_high(g: Group, groups) -> tuple[str, str]:
+    return then(*judge_r2_at_least(g, 0.99))
+
+
+def judge_r2_mid(g: Group, groups) -> tuple[str, str]:
+    if not g.has_velocity():
+        return then(NOT_RESOLVED, f"{g.label}: no dump")
+    ci = r2_interval(g)
+    v = within(ci, 0.97, 0.99)
+    text = r2_text(g)
+    # noise only lowers R^2: above the band refutes the claim at any data
+    # size, inside or below it counts only where a perfect Maxwellian
+    # would have stayed above 0.99
+    if not (ci.defined and ci.lo > 0.99):
+        ok, why = r2_sufficient(g, 0.99)
+        if not ok:
+            v, text = NOT_RESOLVED, f"{text}; {why}"
+    return then(v, text)
+
+
+def judge_r2_low(g: Group, groups: list[Group]) -> tuple[str, str]:
+    ref = reference(groups, g.C_E)
+    if ref is None or not (g.has_velocity() and ref.has_velocity()):
+        return NOT_RESOLVED, f"{g.label}: no reference case at C_I >= 0.5 with a dump"
+    a, b = r2_interval(g), r2_interval(ref)
+    pair = f"{r2_text(g)} vs {r2_text(ref)}"
+    ref_ok, why = relaxed(ref)
+    if not ref_ok:
+        return then(NOT_RESOLVED, f"{pair}; reference {why}")
+    if g.n_seeds >= 2 and ref.n_seeds >= 2:
+        return then(lower(a, b), pair)
+    # one seed: the deficit must exceed what noise does to a perfect
+    # Maxwellian, and the reference must be Maxwellian within its noise
+    if a.value >= b.value:
+        return then(NOT_REPRODUCED, pair)
+    if a.value < r2_null_p05(g) and b.value >= r2_null_p05(ref):
+        return then(REPRODUCED, pair)
+    return then(NOT_RESOLVED, pair)
+
+
+def judge_unsteady(g: Group, groups: list[Group]) -> tuple[str, str]:
+    ref = reference(groups, g.C_E)
+    if ref is None:
+        return NOT_RESOLVED, f"{g.label}: no reference case at C_I >= 0.5"
+    a, b = g.interval("running_range"), ref.interval("running_range")
+    v = lower(b, a) if a.defined and b.defined else NOT_RESOLVED
+    return then(v, f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
+                   f"{ci_text(b, '.3g')}")
+
+
+def judge_gravity_helps(members: list[Group], groups) -> tuple[str, str]:
+    ci = r2_slope(members)
+    return above(ci, 0.0), f"dR^2/dC_E at C_I = 0.1: {ci_text(ci, '.3g')}"
+
+
+def several_gravities_with_dumps(groups: list[Group]) -> list[list[Group]]:
+    """Per C_I >= 0.3 of the paper, its groups with dumps where they span two C_E or more."""
+    batches = [with_dumps(at(c)(groups)) for c in (0.3, 0.5, 0.7)]
+    return [b for b in batches if len(levels(g.C_E for g in b)) >= 2]
+
+
+def judge_gravity_independent(members: list[Group], groups) -> tuple[str, str]:
+    ces = levels(g.C_E for g in members)
+    s = r2_slope(members)
+    span = ces[-1] - ces[0]
+    eff = Interval(s.value * span, s.lo * span, s.hi * span, s.n, s.method)
+    return then(within(eff, -0.01, 0.01), f"C_I = {members[0].C_I:g}: R^2 change over C_E "
+                                          f"{ces[0]:g}-{ces[-1]:g}: {ci_text(eff, '.3g')}")
+
+
+def judge_energy(g: Group, groups) -> tuple[str, str]:
+    err = float(np.nanmax(g.values("analysis.energy_rel_error")))
+    duration = float(np.nanmin(g.values("duration")))
+    steps = int(np.nanmin(g.values("steps"))) if np.isfinite(g.values("steps")).any() else 0
+    if not np.isfinite(err):
+        v = NOT_RESOLVED
+    elif err > PAPER_ENERGY_ERROR:
+        v = NOT_REPRODUCED
+    elif duration >= PAPER_DURATION:
+        v = REPRODUCED
+    else:
+        v = NOT_RESOLVED
+    return then(v, f"{g.label}: {fmt(err, '.2e')} after {fmt(duration, 'g')} time units "
+                   f"({steps} steps of {fmt(g.first.value('dt'), 'g')})")
+
+
+def judge_collision_probability(g: Group, groups: list[Group]) -> tuple[str, str]:
+    # family-wise: Bonferroni over every case tested
+    level = 1.0 - 0.05 / max(1, len(interacting(groups)))
+    ci = g.interacting_fraction(level)
+    p = g.C_I ** 2
+    if ci.n < 30:
+        v = NOT_RESOLVED
+    else:
+        v = REPRODUCED if ci.contains(p) else NOT_REPRODUCED
+    return then(v, f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.2f}% of {ci.n} encounters,"
+                   f" C_I^2 = {p:.4g}")
+
+
+def judge_identity(g: Group, groups) -> tuple[str, str]:
+    worst = float(np.nanmax(g.values("analysis.momentum_residual")))
+    walls = ("A", "B")
+    if is_3d(g):
+        # the z identity from walls.csv (analysis.identity_axes); the x, y ones again with it
+        axes = [g.values(f"analysis.identity_axes.{a}") for a in "xyz"]
+        worst = float(np.nanmax([worst, *np.concatenate(axes)]))
+        walls = ("A", "B", "E", "F")
+    hits = min(min(c.pressure.hits.get(w, 0) for w in walls) for c in g.cases)
+    if hits == 0 or not np.isfinite(worst):
+        return NOT_RESOLVED, f"{g.label}: no hits on wall {' or '.join(walls)}"
+    return (REPRODUCED if worst <= IDENTITY_TOLERANCE else NOT_REPRODUCED,
+            f"{g.label}{' (3D)' if is_3d(g) else ''}: residual {fmt(worst, '.2e')}")
+
+
+# --------------------------------------------------------------------------
+# texts that depend on the run (3D cases, the gravity of a delta_p finding)
+
+
+_PER_WALL = {2: "N m g / L", 3: "N m g / L^2"}
+_EOS = {2: "P_B L^2 = N kT + N m g L", 3: "P_B L^3 = N kT + N m g L"}
+
+
+def _dims(groups: list[Group]) -> list[int]:
+    return sorted({3 if is_3d(g) else 2 for g in groups})
+
+
+def delta_p_key(members: list[Group]) -> str:
+    return f"delta_p_CE{members[0].C_E:g}"
+
+
+def delta_p_claim(members: list[Group]) -> str:
+    ce = members[0].C_E
+    dims = _dims(members)
+    # in 3D the walls are faces of area L^2 and V = L^3 (the paper's 3D forms)
+    law = " (2D), ".join(_PER_WALL[d] for d in dims) + (" (3D)" if dims == [2, 3] else "")
+    if same(ce, 0.0):
+        return ("Without gravity (C_E = 0) P_B - P_A = 0: the walls A and B see the same "
+                "pressure (Figure 2 A-E)")
+    return (f"(a) Under weak gravity, C_E = {ce:g}, the pressure on the downstream "
+            f"wall B exceeds that on A: P_B - P_A = {law} in steady state "
+            "(momentum balance; the modified equation of state "
+            f"{', '.join(_EOS[d] for d in dims)})")
+
+
+def delta_p_paper(members: list[Group]) -> str:
+    dims = _dims(members)
+    law = _PER_WALL[dims[-1]] if len(dims) == 1 else "N m g / L_W"
+    return f"{law} = {fmt(members[0].delta_p_theory())}; shown without error bars"
+
+
+def identity_claim(groups: list[Group]) -> str:
+    return ("Exact momentum balance of the walls, any t (doc/model.md 2): "
+            "I_B - I_A = N m g t - (Px(t) - Px(0)), I_D - I_C = -(Py(t) - Py(0))"
+            + (", in 3D also I_F - I_E = -(Pz(t) - Pz(0))" if any(map(is_3d, groups)) else ""))
+
+
+def identity_rule(groups: list[Group]) -> str:
+    return (f"max relative residual over rows <= {IDENTITY_TOLERANCE:g} in every case"
+            + (" and, in 3D, along every axis (analysis.identity_axes)"
+               if any(map(is_3d, groups)) else ""))
+
+
+# --------------------------------------------------------------------------
+# the table of claims and its driver
+
+
+Text = str | Callable[[list], str]
+
+
+def one_scope(groups: list[Group]) -> list[list[Group]]:
+    return [groups]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One finding of the paper as a row of :data:`CLAIMS`.
+
+    Attributes
+    ----------
+    key : str or callable
+        The finding's identifier.
+    select : callable
+        Groups in scope -> the items judged: groups, or lists of groups.
+    judge : callable
+        ``judge(item, groups in scope) -> (verdict, line or lines)``.
+    claim, paper, rule : str or callable
+        The paper's claim, the paper's value and the rule of the verdict; a
+        callable gets the groups in scope. A string is prose: its runs of
+        white space (line breaks, indents) become single spaces.
+    none : str or None
+        The line when nothing is selected (None: no line).
+    scopes : callable
+        All groups -> the scopes, each giving one finding (default: one scope).
+    """
+
+    key: Text
+    select: Callable[[list], list]
+    judge: Callable
+    claim: Text
+    paper: Text
+    rule: Text
+    none: str | None = None
+    scopes: Callable[[list], list] = one_scope
+
+    def __post_init__(self):
+        for name in ("key", "claim", "paper", "rule", "none"):
+            value = getattr(self, name)
+            if isinstance(value, str):
+                object.__setattr__(self, name, " ".join(value.split()))
+
+
+def _text(t: Text, groups: list[Group]) -> str:
+    return t(groups) if callable(t) else t
+
+
+def judge_claim(c: Claim, groups: list[Group]) -> Finding:
+    """One finding: every selected item judged, the verdicts combined."""
+    f = Finding(_text(c.key, groups), _text(c.claim, groups), _text(c.paper, groups),
+                rule=_text(c.rule, groups))
     verdicts = []
-    for g in selected:
-        ci = memory_interval(g)
-        noise = g.first.value("periodic_memory_noise")
-        v = judge(ci, 3 * noise) if np.isfinite(noise) else NOT_RESOLVED
+    for item in c.select(groups):
+        v, lines = c.judge(item, groups)
         verdicts.append(v)
-        f.ours.append(f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread {fmt(3 * noise, '.3f')}"
-                      f" -> {v}")
-    if not verdicts:
-        f.ours.append(none_text)
-    f.verdict = combine(verdicts)
-
-
-def finding_r2_high(groups: list[Group]) -> Finding:
-    f = Finding("r2_high", "(b), (d) C_I = 0.5, 0.7: v_x follows Maxwell-Boltzmann, R^2 >= 0.99, "
-                "with or without gravity", "R^2 >= 0.99 in all cases",
-                rule="R^2 interval over seeds (or the single value) >= 0.99 -> reproduced; "
-                     "< 0.99 -> not reproduced if the window is relaxed (starts >= 3 mean free "
-                     "times in) and a perfect Maxwellian with the same data gives R^2 >= 0.99 "
-                     "in 95% of draws, else not resolved (sampling noise only lowers R^2)")
-    verdicts = []
-    for g in (g for g in groups if g.C_I in (0.5, 0.7)):
-        v, text = judge_r2_at_least(g, 0.99)
-        verdicts.append(v)
-        f.ours.append(f"{text} -> {v}")
-    if not verdicts:
-        f.ours.append("no case at C_I = 0.5 or 0.7")
+        f.ours += [lines] if isinstance(lines, str) else lines
+    if not verdicts and c.none is not None:
+        f.ours.append(c.none)
     f.verdict = combine(verdicts)
     return f
 
 
-def finding_r2_mid(groups: list[Group]) -> Finding:
-    f = Finding("r2_mid", "(b) C_I = 0.3: R^2 deteriorates to about 0.98, whatever C_E",
-                "R^2 about 0.98",
-                rule="R^2 interval above 0.99 -> not reproduced; otherwise, in a relaxed window "
-                     "with data enough for a perfect Maxwellian to give R^2 >= 0.99 in 95% of "
-                     "draws: inside [0.97, 0.99] -> reproduced, below it -> not reproduced; "
-                     "else not resolved")
-    verdicts = []
-    for g in (g for g in groups if g.C_I == 0.3):
-        if not g.has_velocity():
-            verdicts.append(NOT_RESOLVED)
-            f.ours.append(f"{g.label}: no dump -> {NOT_RESOLVED}")
-            continue
-        ci = r2_interval(g)
-        v = within(ci, 0.97, 0.99)
-        text = r2_text(g)
-        # noise only lowers R^2: above the band refutes the claim at any data
-        # size, inside or below it counts only where a perfect Maxwellian
-        # would have stayed above 0.99
-        if not (ci.defined and ci.lo > 0.99):
-            ok, why = r2_sufficient(g, 0.99)
-            if not ok:
-                v, text = NOT_RESOLVED, f"{text}; {why}"
-        verdicts.append(v)
-        f.ours.append(f"{text} -> {v}")
-    if not verdicts:
-        f.ours.append("no case at C_I = 0.3")
-    f.verdict = combine(verdicts)
-    return f
+NO_CI_0 = "no case at C_I = 0"
+NO_CI_01 = "no case at C_I = 0.1"
+NO_CI_HIGH = "no case at C_I = 0.5 or 0.7"
 
-
-def _reference(groups: list[Group], C_E: float) -> Group | None:
-    """The group at the same C_E with the largest C_I >= 0.5 (the relaxed reference)."""
-    refs = [g for g in groups if g.C_E == C_E and g.C_I >= 0.5]
-    return max(refs, key=lambda g: g.C_I) if refs else None
-
-
-def finding_r2_low(groups: list[Group]) -> Finding:
-    f = Finding("r2_low", "(b), (c) C_I = 0.1: transition from deterministic to statistical; "
-                "R^2 clearly lower than at C_I >= 0.5", "R^2 deteriorates significantly",
-                rule="R^2 at C_I = 0.1 against the same C_E's largest C_I >= 0.5, whose window "
-                     "must be relaxed (else not resolved): with >= 2 seeds each, intervals "
-                     "disjoint and lower -> reproduced, disjoint and higher -> not reproduced; "
-                     "with one seed, lower -> reproduced if it is below what a perfect "
-                     "Maxwellian gives with its data (5% R^2) and the reference is not, not "
-                     "lower -> not reproduced; otherwise not resolved")
-    verdicts = []
-    for g in (g for g in groups if g.C_I == 0.1):
-        ref = _reference(groups, g.C_E)
-        if ref is None or not (g.has_velocity() and ref.has_velocity()):
-            verdicts.append(NOT_RESOLVED)
-            f.ours.append(f"{g.label}: no reference case at C_I >= 0.5 with a dump")
-            continue
-        a, b = r2_interval(g), r2_interval(ref)
-        ref_ok, why = relaxed(ref)
-        if not ref_ok:
-            verdicts.append(NOT_RESOLVED)
-            f.ours.append(f"{r2_text(g)} vs {r2_text(ref)}; reference {why} -> {NOT_RESOLVED}")
-            continue
-        if g.n_seeds >= 2 and ref.n_seeds >= 2:
-            if a.hi < b.lo:
-                v = REPRODUCED
-            elif a.lo > b.hi:
-                v = NOT_REPRODUCED
-            else:
-                v = NOT_RESOLVED
-        else:
-            # one seed: the deficit must exceed what noise does to a perfect
-            # Maxwellian, and the reference must be Maxwellian within its noise
-            if a.value >= b.value:
-                v = NOT_REPRODUCED
-            elif a.value < r2_null_p05(g) and b.value >= r2_null_p05(ref):
-                v = REPRODUCED
-            else:
-                v = NOT_RESOLVED
-        verdicts.append(v)
-        f.ours.append(f"{r2_text(g)} vs {r2_text(ref)} -> {v}")
-    if not verdicts:
-        f.ours.append("no case at C_I = 0.1")
-    f.verdict = combine(verdicts)
-    return f
-
-
-def finding_unsteady(groups: list[Group]) -> Finding:
-    f = Finding("unsteady", "(c) C_I = 0.1: the pressure stays unstable (does not settle) "
-                "while C_I = 0.5, 0.7 settle", "unstable (Figure 2 B, G, L, Q)",
-                rule="running-pressure range over the second half of the run, (max - min) / "
-                     "mean, at C_I = 0.1 against the same C_E's largest C_I >= 0.5: Student-t "
-                     "intervals over >= 2 seeds each, disjoint and larger -> reproduced, "
-                     "disjoint and smaller -> not reproduced; otherwise (one seed) not resolved")
-    verdicts = []
-    for g in (g for g in groups if g.C_I == 0.1):
-        ref = _reference(groups, g.C_E)
-        if ref is None:
-            verdicts.append(NOT_RESOLVED)
-            f.ours.append(f"{g.label}: no reference case at C_I >= 0.5")
-            continue
-        a, b = g.interval("running_range"), ref.interval("running_range")
-        if a.defined and b.defined:
-            v = REPRODUCED if a.lo > b.hi else NOT_REPRODUCED if a.hi < b.lo else NOT_RESOLVED
-        else:
-            v = NOT_RESOLVED
-        verdicts.append(v)
-        f.ours.append(f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
-                      f"{ci_text(b, '.3g')} -> {v}")
-    if not verdicts:
-        f.ours.append("no case at C_I = 0.1")
-    f.verdict = combine(verdicts)
-    return f
-
-
-def _r2_slope(groups: list[Group], C_I: float) -> Interval:
-    x, y = [], []
-    for g in groups:
-        if g.C_I == C_I and g.has_velocity():
-            x += [g.C_E] * g.n_seeds
-            y += list(g.values("mb.r2"))
-    return slope_interval(x, y)
-
-
-def finding_gravity_helps(groups: list[Group]) -> Finding:
-    f = Finding("gravity_helps", "(e) C_I = 0.1: a larger C_E stabilises the system and "
-                "raises R^2 towards Maxwell-Boltzmann", "R^2 rises with C_E (Figure 4 b, C_I = 0.1)",
-                rule="least-squares slope of R^2 against C_E at C_I = 0.1 over every seed, 95% t "
-                     "interval: above 0 -> reproduced, below 0 -> not reproduced, holds 0 or "
-                     "fewer than 3 values -> not resolved")
-    ci = _r2_slope(groups, 0.1)
-    f.ours.append(f"dR^2/dC_E at C_I = 0.1: {ci_text(ci, '.3g')}")
-    f.verdict = above(ci, 0.0)
-    return f
-
-
-def finding_gravity_independent(groups: list[Group]) -> Finding:
-    f = Finding("gravity_independent", "(d) For C_I >= 0.3 the MB agreement does not depend on "
-                "the gravity C_E (0-5 %)", "same R^2 for every C_E",
-                rule="change of R^2 across the C_E range (slope x range, 95% t interval) inside "
-                     "+-0.01 -> reproduced; disjoint from +-0.01 -> not reproduced; else not "
-                     "resolved")
-    verdicts = []
-    for ci_val in (0.3, 0.5, 0.7):
-        ces = sorted({g.C_E for g in groups if g.C_I == ci_val and g.has_velocity()})
-        if len(ces) < 2:
-            continue
-        s = _r2_slope(groups, ci_val)
-        span = ces[-1] - ces[0]
-        eff = Interval(s.value * span, s.lo * span, s.hi * span, s.n, s.method)
-        v = within(eff, -0.01, 0.01)
-        verdicts.append(v)
-        f.ours.append(f"C_I = {ci_val:g}: R^2 change over C_E {ces[0]:g}-{ces[-1]:g}: "
-                      f"{ci_text(eff, '.3g')} -> {v}")
-    if not verdicts:
-        f.ours.append("fewer than two C_E with dumps at any C_I >= 0.3")
-    f.verdict = combine(verdicts)
-    return f
-
-
-def finding_collision_probability(groups: list[Group]) -> Finding:
-    f = Finding("collision_probability", "p = C_I^2 of the encounters interact (paper: '49 % "
-                "... collided on average when C_I = 0.7')", "p = C_I^2 (0.49 at C_I = 0.7)",
-                rule="encounters drawn to interact / encounters begun, pooled over seeds, Wilson "
-                     "interval at the family-wise 95% level (Bonferroni over the m cases tested: "
-                     "each at 1 - 0.05/m, so that one case in twenty outside a 95% interval by "
-                     "chance does not fail the finding): holds C_I^2 -> reproduced, excludes it "
-                     "-> not reproduced, fewer than 30 encounters -> not resolved")
-    verdicts = []
-    tested = [g for g in groups if g.C_I > 0]
-    level = 1.0 - 0.05 / max(1, len(tested))
-    for g in tested:
-        ci = g.interacting_fraction(level)
-        p = g.C_I ** 2
-        if ci.n < 30:
-            v = NOT_RESOLVED
-        else:
-            v = REPRODUCED if ci.contains(p) else NOT_REPRODUCED
-        verdicts.append(v)
-        f.ours.append(f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.2f}% of {ci.n} encounters,"
-                      f" C_I^2 = {p:.4g} -> {v}")
-    if not verdicts:
-        f.ours.append("no case with C_I > 0")
-    f.verdict = combine(verdicts)
-    return f
-
-
-ALL_FINDINGS = (finding_delta_p, finding_delta_p_slope, finding_periodic, finding_free_flight,
-                finding_r2_poor, finding_steady, finding_r2_high, finding_r2_mid, finding_r2_low,
-                finding_unsteady, finding_gravity_helps, finding_gravity_independent,
-                finding_energy, finding_collision_probability, finding_identity)
+#: the paper's findings in the report's order
+CLAIMS = (
+    Claim(delta_p_key, every, judge_delta_p, scopes=by_gravity,
+          claim=delta_p_claim, paper=delta_p_paper,
+          rule="""per case, if the steady window starts >= one free-flight round trip
+                  2 (L - 2r) / v0 after t = 0 and lasts as long (else not resolved): the 95%
+                  interval (t over seeds, or one run's momentum-fluctuation interval) holds
+                  N m g / L and excludes 0 -> reproduced; excludes N m g / L -> not
+                  reproduced; holds both -> not resolved. At C_E = 0: holds 0 and half-width
+                  <= N m g / L at C_E = 0.01 -> reproduced"""),
+    Claim("delta_p_slope", one_scope, judge_delta_p_slope,
+          claim="""(a) P_B - P_A grows with C_E (panels A, F, K, P and the rest): measured
+                   P_B - P_A against N m g / L has slope 1 (Figure 5)""",
+          paper="slope 1 (theory)",
+          rule="""weighted least-squares slope over every run (weights from each run's
+                  momentum-fluctuation error), 95% interval: holds 1 and excludes 0 ->
+                  reproduced; excludes 1 -> not reproduced; else, or with fewer than 2
+                  gravities or a window too early or short for a steady state, not
+                  resolved"""),
+    Claim("periodic", at(0.0), partial(judge_memory, above), none=NO_CI_0,
+          claim="""(b) C_I = 0: the wall pressure varies periodically (particles return
+                   every free-flight round trip 2 (L - 2r) / v0)""",
+          paper="periodic (Figure 2 A, F, K, P)",
+          rule="""periodic memory = correlation of the block pressure with itself one round
+                  trip later (walls A, B): interval above 3 x the no-memory spread
+                  1/sqrt(pairs) -> reproduced; below it -> not reproduced; window under
+                  three round trips -> not resolved"""),
+    Claim("free_flight", at(0.0), judge_free_flight, none=NO_CI_0,
+          claim="""(b) C_I = 0: deterministic; each particle keeps its initial |v_x| = v0
+                   (bent by gravity), v_x stays bimodal""",
+          paper="all particles +-1",
+          rule="""fraction of v_x samples with ||v_x| - v0| within the free-flight band
+                  (gravity's 2 g L, plus 1e-3 v0): min over seeds >= 0.99 -> reproduced,
+                  < 0.99 -> not reproduced; no dump -> not resolved"""),
+    Claim("r2_poor", at(0.0), judge_r2_poor, none=NO_CI_0,
+          claim="(b) C_I = 0: the v_x distribution is not Maxwell-Boltzmann (R^2 poor)",
+          paper="R^2 poor (Figure 4 at C_I = 0)",
+          rule="""R^2 (interval over seeds, or the single value) below 0.5 -> reproduced;
+                  at or above 0.5 -> not reproduced"""),
+    Claim("steady", at(0.5, 0.7), partial(judge_memory, below), none=NO_CI_HIGH,
+          claim="""(b) C_I = 0.5, 0.7: the pressure approaches a steady state (no periodic
+                   oscillation)""",
+          paper="steady (Figure 2 D, E, ...)",
+          rule="""periodic memory interval below 3 x the no-memory spread -> reproduced;
+                  above -> not reproduced; window under three round trips -> not
+                  resolved"""),
+    Claim("r2_high", at(0.5, 0.7), judge_r2_high, none=NO_CI_HIGH,
+          claim="""(b), (d) C_I = 0.5, 0.7: v_x follows Maxwell-Boltzmann, R^2 >= 0.99,
+                   with or without gravity""",
+          paper="R^2 >= 0.99 in all cases",
+          rule="""R^2 interval over seeds (or the single value) >= 0.99 -> reproduced;
+                  < 0.99 -> not reproduced if the window is relaxed (starts >= 3 mean free
+                  times in) and a perfect Maxwellian with the same data gives R^2 >= 0.99
+                  in 95% of draws, else not resolved (sampling noise only lowers R^2)"""),
+    Claim("r2_mid", at(0.3), judge_r2_mid, none="no case at C_I = 0.3",
+          claim="(b) C_I = 0.3: R^2 deteriorates to about 0.98, whatever C_E",
+          paper="R^2 about 0.98",
+          rule="""R^2 interval above 0.99 -> not reproduced; otherwise, in a relaxed window
+                  with data enough for a perfect Maxwellian to give R^2 >= 0.99 in 95% of
+                  draws: inside [0.97, 0.99] -> reproduced, below it -> not reproduced;
+                  else not resolved"""),
+    Claim("r2_low", at(0.1), judge_r2_low, none=NO_CI_01,
+          claim="""(b), (c) C_I = 0.1: transition from deterministic to statistical; R^2
+                   clearly lower than at C_I >= 0.5""",
+          paper="R^2 deteriorates significantly",
+          rule="""R^2 at C_I = 0.1 against the same C_E's largest C_I >= 0.5, whose window
+                  must be relaxed (else not resolved): with >= 2 seeds each, intervals
+                  disjoint and lower -> reproduced, disjoint and higher -> not reproduced;
+                  with one seed, lower -> reproduced if it is below what a perfect
+                  Maxwellian gives with its data (5% R^2) and the reference is not, not
+                  lower -> not reproduced; otherwise not resolved"""),
+    Claim("unsteady", at(0.1), judge_unsteady, none=NO_CI_01,
+          claim="""(c) C_I = 0.1: the pressure stays unstable (does not settle) while
+                   C_I = 0.5, 0.7 settle""",
+          paper="unstable (Figure 2 B, G, L, Q)",
+          rule="""running-pressure range over the second half of the run, (max - min) /
+                  mean, at C_I = 0.1 against the same C_E's largest C_I >= 0.5: Student-t
+                  intervals over >= 2 seeds each, disjoint and larger -> reproduced,
+                  disjoint and smaller -> not reproduced; otherwise (one seed) not
+                  resolved"""),
+    Claim("gravity_helps", lambda groups: [with_dumps(at(0.1)(groups))], judge_gravity_helps,
+          claim="""(e) C_I = 0.1: a larger C_E stabilises the system and raises R^2
+                   towards Maxwell-Boltzmann""",
+          paper="R^2 rises with C_E (Figure 4 b, C_I = 0.1)",
+          rule="""least-squares slope of R^2 against C_E at C_I = 0.1 over every seed, 95% t
+                  interval: above 0 -> reproduced, below 0 -> not reproduced, holds 0 or
+                  fewer than 3 values -> not resolved"""),
+    Claim("gravity_independent", several_gravities_with_dumps, judge_gravity_independent,
+          none="fewer than two C_E with dumps at any C_I >= 0.3",
+          claim="""(d) For C_I >= 0.3 the MB agreement does not depend on the gravity C_E
+                   (0-5 %)""",
+          paper="same R^2 for every C_E",
+          rule="""change of R^2 across the C_E range (slope x range, 95% t interval) inside
+                  +-0.01 -> reproduced; disjoint from +-0.01 -> not reproduced; else not
+                  resolved"""),
+    Claim("energy", at(0.0), judge_energy, none=NO_CI_0,
+          claim="""Relative total-energy error after the whole 500-time-unit run (5e7 steps
+                   of 1e-5) at C_I = 0""",
+          paper="<= 5e-6 (0.0005 %)",
+          rule="""max over rows: > 5e-6 -> not reproduced (the max only grows with the run);
+                  <= 5e-6 -> reproduced if the run lasts the paper's 500 time units,
+                  otherwise not resolved"""),
+    Claim("collision_probability", interacting, judge_collision_probability,
+          none="no case with C_I > 0",
+          claim="""p = C_I^2 of the encounters interact (paper: '49 % ... collided on
+                   average when C_I = 0.7')""",
+          paper="p = C_I^2 (0.49 at C_I = 0.7)",
+          rule="""encounters drawn to interact / encounters begun, pooled over seeds, Wilson
+                  interval at the family-wise 95% level (Bonferroni over the m cases
+                  tested: each at 1 - 0.05/m, so that one case in twenty outside a 95%
+                  interval by chance does not fail the finding): holds C_I^2 ->
+                  reproduced, excludes it -> not reproduced, fewer than 30 encounters ->
+                  not resolved"""),
+    Claim("identity", every, judge_identity,
+          claim=identity_claim, paper="exact (round-off)", rule=identity_rule),
+)
 
 
 def all_findings(groups: list[Group]) -> list[Finding]:
-    """Every finding of doc/model.md 2 judged on these case groups."""
-    out: list[Finding] = []
-    for fn in ALL_FINDINGS:
-        got = fn(groups)
-        out += got if isinstance(got, list) else [got]
-    return out
+    """Every finding of doc/model.md 2 judged on these case groups (the rows of :data:`CLAIMS`)."""
+    return [judge_claim(c, scope) for c in CLAIMS for scope in c.scopes(groups)]
