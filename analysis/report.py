@@ -17,11 +17,11 @@ from . import theory
 from .case import CaseResult, analyse_case
 from .document import to_html, to_markdown
 from .ensemble import Group, make_groups
-from .findings import (NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, ci_text, fmt,
-                       r2_interval)
+from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, r2_interval
 from .io import case_folders, read_summary, read_walls, write_json_atomic, \
     write_summary_csv, write_text_atomic
 from .maxwell import DEFAULT_BINS
+from .stats import ci_text, fmt
 
 
 class ReportError(ValueError):
@@ -29,8 +29,8 @@ class ReportError(ValueError):
 
 
 @dataclass
-class Report:
-    """What :func:`make_report` produced.
+class AnalysedRun:
+    """What :func:`make_report` produced from one OUT.
 
     Attributes
     ----------
@@ -48,7 +48,6 @@ class Report:
     findings: list
     failed: list
     files: list = field(default_factory=list)
-    notes: list = field(default_factory=list)
 
     def counts(self) -> dict:
         c = {REPRODUCED: 0, NOT_REPRODUCED: 0, NOT_RESOLVED: 0}
@@ -66,7 +65,7 @@ def wants_video(summary: dict) -> bool:
 
 
 def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 200,
-                videos: bool | None = None, progress=None) -> Report:
+                videos: bool | None = None, progress=None) -> AnalysedRun:
     """Analyse every completed case of ``out`` and write figures and report.
 
     Parameters
@@ -142,7 +141,7 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
         elif ask:
             c.notes.append("a video was asked for but the case has no dump.lammpstrj")
     files += video_paths
-    report = Report(cases, groups, findings, failed, files)
+    report = AnalysedRun(cases, groups, findings, failed, files)
     blocks = report_blocks(report, out, video_paths)
     write_text_atomic(out / "report.md", to_markdown(blocks, out))
     write_text_atomic(out / "report.html", to_html(blocks, f"Report: {out.name}"))
@@ -179,10 +178,6 @@ def identity_axes(c: CaseResult) -> dict:
 # the report's content
 
 
-def _num(x, spec=".4g"):
-    return fmt(x, spec)
-
-
 def case_row(c: CaseResult) -> list:
     s = c.summary
     p = c.pressure
@@ -191,19 +186,19 @@ def case_row(c: CaseResult) -> list:
     r2 = s.get("mb", {}).get("r2") if s.get("mb") else None
     r2_null = s.get("mb", {}).get("r2_null_p05") if s.get("mb") else None
     return [
-        c.case_id, _num(c.C_E, "g"), _num(c.C_I, "g"), str(c.seed),
-        _num(p.steady.get("A", math.nan)), _num(p.steady.get("B", math.nan)),
-        f"{_num(dp.value)} [{_num(dp.lo)}, {_num(dp.hi)}]",
-        _num(p.delta_p_theory),
-        f"{_num(eos.get('P_B_modified_eos'))} ({_num(eos.get('P_B_over_eos'), '.4f')})",
-        (f"{_num(r2, '.4f')} (null 5%: {_num(r2_null, '.4f')})" if r2 is not None else "no dump"),
-        _num(s.get("mb", {}).get("kT")) if s.get("mb") else "n/a",
-        _num(s.get("mb", {}).get("kT_moment")) if s.get("mb") else "n/a",
-        (f"{_num(s['mb_vy'].get('r2'), '.4f')} / {_num(s['mb_speed'].get('r2'), '.4f')}"
+        c.case_id, fmt(c.C_E, "g"), fmt(c.C_I, "g"), str(c.seed),
+        fmt(p.steady.get("A", math.nan)), fmt(p.steady.get("B", math.nan)),
+        f"{fmt(dp.value)} [{fmt(dp.lo)}, {fmt(dp.hi)}]",
+        fmt(p.delta_p_theory),
+        f"{fmt(eos.get('P_B_modified_eos'))} ({fmt(eos.get('P_B_over_eos'), '.4f')})",
+        (f"{fmt(r2, '.4f')} (null 5%: {fmt(r2_null, '.4f')})" if r2 is not None else "no dump"),
+        fmt(s.get("mb", {}).get("kT")) if s.get("mb") else "n/a",
+        fmt(s.get("mb", {}).get("kT_moment")) if s.get("mb") else "n/a",
+        (f"{fmt(s['mb_vy'].get('r2'), '.4f')} / {fmt(s['mb_speed'].get('r2'), '.4f')}"
          if s.get("mb_vy") and s.get("mb_speed") else "n/a"),
-        _num(p.energy_rel_error, ".2e"),
-        _num(s.get("Kn", math.inf) if s.get("Kn") is not None else math.inf, ".3g"),
-        _num(s.get("wall_seconds"), ".3g"),
+        fmt(p.energy_rel_error, ".2e"),
+        fmt(s.get("Kn", math.inf) if s.get("Kn") is not None else math.inf, ".3g"),
+        fmt(s.get("wall_seconds"), ".3g"),
     ]
 
 
@@ -215,10 +210,10 @@ CASE_HEADER = ["case", "C_E", "C_I", "seed", "P_A", "P_B", "P_B - P_A [95% CI]",
 def group_row(g: Group) -> list:
     pooled = g.pooled
     return [
-        _num(g.C_E, "g"), _num(g.C_I, "g"), str(g.n_seeds),
-        ci_text(g.delta_p()), _num(g.delta_p_theory()),
+        fmt(g.C_E, "g"), fmt(g.C_I, "g"), str(g.n_seeds),
+        ci_text(g.delta_p()), fmt(g.delta_p_theory()),
         ci_text(r2_interval(g), ".4f") if g.has_velocity() else "no dump",
-        (f"{pooled.r2:.4f} (null 5%: {_num(g.pooled_r2_null[0], '.4f')})"
+        (f"{pooled.r2:.4f} (null 5%: {fmt(g.pooled_r2_null[0], '.4f')})"
          if pooled is not None else "no dump"),
         ci_text(g.interval("mb.kT"), ".4g") if g.has_velocity() else "n/a",
         ci_text(g.interval("periodic_memory"), ".3f"),
@@ -237,10 +232,10 @@ def three_d_row(c: CaseResult) -> list:
     return [
         c.case_id, str(s["N"]),
         " / ".join(str(p.hits.get(w, 0)) for w in "EF"),
-        " / ".join(_num(axes.get(a), ".1e") for a in "xyz"),
-        f"{_num(dp.value)} [{_num(dp.lo)}, {_num(dp.hi)}]", _num(p.delta_p_theory),
-        _num(p.steady.get("B", math.nan)), _num(eos.get("P_B_modified_eos")),
-        _num(eos.get("P_B_over_eos"), ".4f"), _num(extra, ".3g"),
+        " / ".join(fmt(axes.get(a), ".1e") for a in "xyz"),
+        f"{fmt(dp.value)} [{fmt(dp.lo)}, {fmt(dp.hi)}]", fmt(p.delta_p_theory),
+        fmt(p.steady.get("B", math.nan)), fmt(eos.get("P_B_modified_eos")),
+        fmt(eos.get("P_B_over_eos"), ".4f"), fmt(extra, ".3g"),
     ]
 
 
@@ -254,7 +249,7 @@ GROUP_HEADER = ["C_E", "C_I", "seeds", "P_B - P_A mean [95%]", "N m g / L",
                 "running-pressure range", "interacting / encounters [95%]"]
 
 
-def report_blocks(report: Report, out: Path, video_paths: list) -> list:
+def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
     cases, groups, findings = report.cases, report.groups, report.findings
     counts = report.counts()
     scenes = sorted({str(c.summary.get("scene")) for c in cases})
