@@ -361,7 +361,7 @@ void FixNVESubcycle::initial_integrate(int)
       const auto &ptags = partner_tags[i];
       for (std::size_t k = 0; k < ptags.size(); k++) {
         int j = atom->map(ptags[k]);
-        if (j >= 0) j = domain->closest_image(i, j);
+        if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
         if (j < 0) missing[i] = 1;
         partner_index[(std::size_t) i * MAXPARTNER + k] = j;
       }
@@ -493,6 +493,8 @@ void FixNVESubcycle::integrate_free(int i, double T)
   const int ndim = domain->dimension;
   const bool walled = walls && (atom->mask[i] & walls->groupbit);
 
+  // a wall farther than the path bound of the step cannot be reached
+  const double path = reach[i];
   double t = 0.0;
   for (int hit = 0;; hit++) {
     const double rest = T - t;
@@ -500,6 +502,7 @@ void FixNVESubcycle::integrate_free(int i, double T)
     int dim = -1, side = 0;
     if (walled) {
       for (int d = 0; d < ndim; d++) {
+        if (x[d] - lo[d] > rad + path && hi[d] - x[d] > rad + path) continue;
         if (lo_face[d] >= 0) {
           const double sl = first_descent(x[d] - (lo[d] + rad), u[d], 0.5 * a[d], rest);
           if (sl < s) s = sl, dim = d, side = -1;
@@ -568,7 +571,7 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
     for (tagint ptag : partner_tags[i]) {
       if (ptag < tag[i]) continue;
       int j = atom->map(ptag);
-      if (j >= 0) j = domain->closest_image(i, j);
+      if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
       const int q = j >= 0 ? member_of(j) : -1;
       if (q < 0) continue;
       Link l;
@@ -645,14 +648,24 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
     return e.side < 0 ? P[3 * e.id + e.dim] - plane : plane - P[3 * e.id + e.dim];
   };
   std::vector<Event> candidates;
+  // a wall plane farther than the member's free path plus its deviation bound
+  // cannot be reached within the step (the bounds of initial_integrate)
+  std::vector<int> reaches(n * 6, 0);
   auto collect = [&]() {
     candidates.clear();
     for (int l = 0; l < nlink; l++) candidates.push_back({1, l, 0, 0});
     for (int p = 0; p < n; p++) {
       if (!mem[p].walled) continue;
+      const double span = reach[atoms[p]] + deviation[atoms[p]] + mem[p].radius;
       for (int d = 0; d < ndim; d++) {
-        if (lo_face[d] >= 0) candidates.push_back({2, p, d, -1});
-        if (hi_face[d] >= 0) candidates.push_back({2, p, d, 1});
+        if (lo_face[d] >= 0 && X[3 * p + d] - lo[d] <= span) {
+          candidates.push_back({2, p, d, -1});
+          reaches[6 * p + 2 * d] = 1;
+        }
+        if (hi_face[d] >= 0 && hi[d] - X[3 * p + d] <= span) {
+          candidates.push_back({2, p, d, 1});
+          reaches[6 * p + 2 * d + 1] = 1;
+        }
       }
     }
   };
@@ -756,12 +769,12 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
       for (int p = 0; p < n; p++) {
         if (!mem[p].walled) continue;
         for (int d = 0; d < ndim; d++) {
-          if (lo_face[d] >= 0) {
+          if (reaches[6 * p + 2 * d]) {
             const double sl = first_descent(X[3 * p + d] - (lo[d] + mem[p].radius), V[3 * p + d],
                                             0.5 * A[3 * p + d], rest);
             if (sl < s) s = sl, next = {2, p, d, -1};
           }
-          if (hi_face[d] >= 0) {
+          if (reaches[6 * p + 2 * d + 1]) {
             const double sh = first_descent((hi[d] - mem[p].radius) - X[3 * p + d],
                                             -V[3 * p + d], -0.5 * A[3 * p + d], rest);
             if (sh < s) s = sh, next = {2, p, d, 1};
