@@ -1,8 +1,8 @@
 """Wall data and dumps of finished runs -> pressure series, Maxwell-Boltzmann fits, figures.
 
 Command line: ``python -m analysis report OUT`` reads a run output folder
-(doc/output_format.md), adds its results to every case's ``summary.json``,
-rebuilds ``OUT/summary.csv`` and writes the figures ``fig2_pressure``,
+(doc/output_format.md), writes every case's results to ``analysis.json``
+beside its ``summary.json`` (which it only reads), ``OUT/analysis.csv``, and the figures ``fig2_pressure``,
 ``fig3_velocity``, ``fig4_r2``, ``fig5_delta_p`` (PNG, SVG), videos where a
 scene asked for one, ``report.md`` and ``report.html``.
 
@@ -14,9 +14,10 @@ Modules (imported on demand; this package import stays light):
 - :mod:`analysis.velocity`: :class:`~analysis.velocity.VelocityDistribution`
   (an MDAnalysis ``AnalysisBase``), v_x / v_y / speed histograms
 - :mod:`analysis.maxwell`: least-squares Maxwell-Boltzmann fits, R^2 and its null band
-- :mod:`analysis.theory`: N m g / L, modified equation of state, mean free path, Kn
-- :mod:`analysis.stats`: Student-t, normal, Wilson and slope intervals
+- :mod:`analysis.theory`: the paper's closed forms for one case (defined in :mod:`physics`)
+- :mod:`analysis.stats`: Student-t, normal, Wilson and slope intervals (SciPy), and the one number formatter (fmt, ci_text)
 - :mod:`analysis.case`, :mod:`analysis.ensemble`: one case, seed ensembles
-- :mod:`analysis.findings`: the paper's findings judged on a run
+- :mod:`analysis.findings`: the paper's findings as a table of claims, judged on a run
+- :mod:`analysis.compare`: two analysed runs of the same settings, compared over seeds
 - :mod:`analysis.figures`, :mod:`analysis.video`, :mod:`analysis.report`
 """

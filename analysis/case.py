@@ -18,7 +18,8 @@ from .velocity import VelocityDistribution, default_window
 #: bumped when the analysis's results change meaning
 ANALYSIS_VERSION = "1"
 
-#: summary.json keys the analysis writes (removed before a rerun rewrites them)
+#: keys of the analysis's results; a summary.json written by an older version of
+#: the analysis may still hold them, and they are not read from there
 ANALYSIS_KEYS = ("mb", "mb_vy", "mb_speed", "delta_p_ci", "delta_p_err", "delta_p_ci_method",
                  "pressure_steady", "Kn", "mean_free_path", "eos", "periodic_memory",
                  "periodic_memory_noise", "running_range", "contact_fraction",
@@ -35,7 +36,10 @@ class CaseResult:
     folder : Path
         The case folder.
     summary : dict
-        Its ``summary.json`` with the analysis's keys added.
+        What the report reads: the workflow's record (``summary.json``) with the
+        analysis's results (``results``) over it.
+    results : dict
+        The analysis's results alone, as written to ``analysis.json``.
     pressure : MDAnalysis.analysis.results.Results
         :class:`analysis.pressure.WallPressure` results.
     velocity : MDAnalysis.analysis.results.Results or None
@@ -52,6 +56,7 @@ class CaseResult:
     velocity: object | None
     velocity_window: tuple | None
     notes: list = field(default_factory=list)
+    results: dict = field(default_factory=dict)
 
     @property
     def case_id(self) -> str:
@@ -75,15 +80,20 @@ class CaseResult:
 
     def value(self, dotted: str) -> float:
         """A number of the summary by dotted key (``"mb.r2"``); nan when absent or null."""
-        cur = self.summary
-        for part in dotted.split("."):
-            if not isinstance(cur, dict) or part not in cur:
-                return math.nan
-            cur = cur[part]
-        try:
-            return float(cur) if cur is not None else math.nan
-        except (TypeError, ValueError):
+        return dotted_value(self.summary, dotted)
+
+
+def dotted_value(record: dict, dotted: str) -> float:
+    """A number of a nested record by dotted key (``"mb.r2"``); nan when absent or null."""
+    cur = record
+    for part in dotted.split("."):
+        if not isinstance(cur, dict) or part not in cur:
             return math.nan
+        cur = cur[part]
+    try:
+        return float(cur) if cur is not None else math.nan
+    except (TypeError, ValueError):
+        return math.nan
 
 
 REQUIRED_SUMMARY = ("C_E", "C_I", "dt", "duration", "N", "L", "r", "m", "g")
@@ -115,7 +125,8 @@ def analyse_case(folder: Path, window=None, bins: int = DEFAULT_BINS, n_null: in
     n_null : int
         Synthetic histograms for the R^2 band of a perfect Maxwellian.
     write : bool
-        Rewrite ``summary.json`` with the results.
+        Write the results to ``analysis.json`` in the case folder (``summary.json``,
+        the workflow's record, is never rewritten).
 
     Returns
     -------
@@ -202,6 +213,7 @@ def analyse_case(folder: Path, window=None, bins: int = DEFAULT_BINS, n_null: in
             "version": ANALYSIS_VERSION,
             "delta_p": pressure.delta_p,
             "momentum_residual": pressure.momentum_residual,
+            "identity_axes": pressure.identity_axes,
             "energy_rel_error": pressure.energy_rel_error,
             "kT_kinetic": pressure.kT_kinetic,
             "steady_rows": list(pressure.steady_window),
@@ -216,6 +228,13 @@ def analyse_case(folder: Path, window=None, bins: int = DEFAULT_BINS, n_null: in
         add["free_flight_fraction"] = velocity.free_flight_fraction
         add["mean_vx"] = velocity.mean_vx
     summary.update(add)
+    result = CaseResult(folder, summary, pressure, velocity, vwindow, notes, results=add)
     if write:
-        write_json_atomic(folder / "summary.json", summary)
-    return CaseResult(folder, summary, pressure, velocity, vwindow, notes)
+        write_results(result)
+    return result
+
+
+def write_results(c: CaseResult) -> Path:
+    """The analysis's results of one case, ``<case>/analysis.json`` (doc/output_format.md)."""
+    return write_json_atomic(c.folder / "analysis.json",
+                             {"case_id": c.case_id, "analysis_of": "summary.json", **c.results})

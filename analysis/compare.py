@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from .case import dotted_value
+
 #: (key in summary.json, label, unit)
 QUANTITIES = (
     ("pressure_steady.A", "P_A", "pressure"),
@@ -36,20 +38,9 @@ class CompareError(ValueError):
     """An input folder the comparison cannot use (one-line message)."""
 
 
-def _value(summary: dict, dotted: str) -> float:
-    cur = summary
-    for part in dotted.split("."):
-        if not isinstance(cur, dict) or part not in cur:
-            return math.nan
-        cur = cur[part]
-    try:
-        return float(cur) if cur is not None else math.nan
-    except (TypeError, ValueError):
-        return math.nan
-
-
 def read_groups(out: str | Path) -> dict[tuple[float, float], list[dict]]:
-    """Completed, analysed cases of OUT by (C_E, C_I), each a summary.json."""
+    """Completed, analysed cases of OUT by (C_E, C_I): each its summary.json with its
+    analysis.json over it."""
     out = Path(out)
     if not out.is_dir():
         raise CompareError(f"'{out}' is not a folder written by python -m workflow run")
@@ -61,8 +52,11 @@ def read_groups(out: str | Path) -> dict[tuple[float, float], list[dict]]:
             raise CompareError(f"{path}: unreadable ({exc})") from None
         if summary.get("status") != "completed":
             continue
-        if "pressure_steady" not in summary:
-            raise CompareError(f"{path}: not analysed; run python -m analysis report {out} first")
+        try:
+            summary.update(json.loads((path.parent / "analysis.json").read_text()))
+        except (OSError, json.JSONDecodeError):
+            raise CompareError(f"{path.parent}: not analysed (no readable analysis.json); run "
+                               f"python -m analysis report {out} first") from None
         groups.setdefault((float(summary["C_E"]), float(summary["C_I"])), []).append(summary)
     if not groups:
         raise CompareError(f"'{out}' holds no completed case")
@@ -125,8 +119,8 @@ def compare(out_a: str | Path, out_b: str | Path) -> list[Comparison]:
     rows = []
     for key in common:
         for dotted, label, unit in QUANTITIES:
-            va = np.array([_value(s, dotted) for s in a[key]])
-            vb = np.array([_value(s, dotted) for s in b[key]])
+            va = np.array([dotted_value(s, dotted) for s in a[key]])
+            vb = np.array([dotted_value(s, dotted) for s in b[key]])
             va, vb = va[np.isfinite(va)], vb[np.isfinite(vb)]
             if len(va) < 2 or len(vb) < 2:
                 continue

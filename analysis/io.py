@@ -16,6 +16,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
+from workflow.files import flatten, write_json_atomic, write_table_csv, write_text_atomic  # noqa: F401
+
 import numpy as np
 
 
@@ -124,57 +126,6 @@ def read_summary(path: str | os.PathLike) -> dict:
     return data
 
 
-def _json_safe(obj):
-    """Replace non-finite floats by None (JSON has no inf/nan) and numpy scalars by Python ones."""
-    if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [_json_safe(v) for v in obj.tolist()]
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
-
-
-def write_json_atomic(path: str | os.PathLike, data: dict) -> None:
-    """Write ``data`` as JSON to a temporary name beside ``path`` and rename it.
-
-    A reader never sees a half-written file (the contract's rule for
-    ``summary.json``). Non-finite numbers are written as ``null``.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(_json_safe(data), fh, indent=2, sort_keys=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def write_text_atomic(path: str | os.PathLike, text: str) -> None:
-    """Write text to a temporary name beside ``path`` and rename it."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def case_folders(out: str | os.PathLike) -> list[Path]:
     """Case folders of ``out``: its subfolders holding a ``summary.json``, sorted by name.
 
@@ -185,71 +136,13 @@ def case_folders(out: str | os.PathLike) -> list[Path]:
                   and (p / "summary.json").is_file())
 
 
-def flatten(summary: dict, prefix: str = "") -> dict:
-    """Scalar entries of a summary, nested dicts joined with ``_`` (``pressure_A``, ``mb_r2``).
-
-    List elements that are scalars (``steady_window``, ``delta_p_ci``) become
-    ``key_0``, ``key_1``, ...; ``log_tail`` (many lines) is left out. The same
-    rule as the workflow's own summary.csv.
-    """
-    flat: dict = {}
-    for key, val in summary.items():
-        if key == "log_tail":  # many lines of log; summary.json keeps it
-            continue
-        name = f"{prefix}{key}"
-        if isinstance(val, dict):
-            flat.update(flatten(val, prefix=f"{name}_"))
-        elif isinstance(val, (list, tuple)):
-            for i, v in enumerate(val):
-                if not isinstance(v, (dict, list, tuple)):
-                    flat[f"{name}_{i}"] = v
-        elif isinstance(val, (int, float, str, bool)) or val is None:
-            flat[name] = val
-    return flat
-
-
-def write_summary_csv(out: str | os.PathLike) -> Path:
-    """Rebuild ``OUT/summary.csv`` from every case folder's ``summary.json``.
-
-    One row per case folder, sorted by ``case_id`` (the folder name when the
-    key is absent), columns in order of first appearance.
-
-    Returns
-    -------
-    Path
-        The written file.
-    """
-    out = Path(out)
-    rows = []
-    for folder in case_folders(out):
-        s = read_summary(folder / "summary.json")
-        s.setdefault("case_id", folder.name)
-        rows.append(flatten(s))
-    rows.sort(key=lambda r: str(r.get("case_id")))
-    columns: list[str] = []
-    for r in rows:
-        for k in r:
-            if k not in columns:
-                columns.append(k)
-    fd, tmp = tempfile.mkstemp(prefix=".summary.csv.", suffix=".tmp", dir=out)
-    with os.fdopen(fd, "w", newline="") as fh:
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(columns)
-        for r in rows:
-            w.writerow(["" if r.get(c) is None else _csv_cell(r.get(c)) for c in columns])
-    os.replace(tmp, out / "summary.csv")
-    return out / "summary.csv"
-
-
-def _csv_cell(v):
-    """Shortest round-trip text of a number; integral floats without '.0' (as the workflow)."""
-    if isinstance(v, bool):
-        return v
-    if isinstance(v, float):
-        if v.is_integer() and abs(v) < 1e15:
-            return str(int(v))
-        return repr(v)
-    return v
+def write_analysis_csv(out: str | os.PathLike, rows: list[dict]) -> Path:
+    """``OUT/analysis.csv``: one row per analysed case, ``case_id`` then its analysis results
+    flattened (the workflow's record is ``OUT/summary.csv``)."""
+    rows = sorted(({"case_id": r.get("case_id"), **flatten({k: v for k, v in r.items()
+                                                            if k != "case_id"})}
+                   for r in rows), key=lambda r: str(r.get("case_id")))
+    return write_table_csv(Path(out) / "analysis.csv", rows)
 
 
 class CaseDump:

@@ -24,7 +24,8 @@ import math
 
 import numpy as np
 
-from . import theory
+import physics
+
 from .base import SeriesAnalysisBase
 from .io import walls_in
 from .stats import normal_interval
@@ -54,7 +55,7 @@ class WallPressure(SeriesAnalysisBase):
         2 or 3.
     round_trip : float, optional
         Period of the free-flight pressure oscillation (time); default
-        :func:`analysis.theory.round_trip_time` with r and v0 given.
+        :func:`physics.round_trip_time` with r and v0 given.
     r, v0 : float
         Particle radius (length) and initial speed (length/time), for the
         default ``round_trip``.
@@ -86,8 +87,10 @@ class WallPressure(SeriesAnalysisBase):
     results.delta_p_theory : float
         N m g / L (force/length).
     results.momentum_residual : float
-        Max over rows of ``|I_B - I_A - (N m g t - (Px - Px0))| / (I_A + I_B)``
-        and of ``|I_D - I_C + (Py - Py0)| / (I_C + I_D)`` (-).
+        Max over rows and walled axes of the identity residuals,
+        :func:`physics.identity_residuals` (-).
+    results.identity_axes : dict of str to float
+        The same per axis, ``x``, ``y`` (and ``z`` in 3D) (-).
     results.energy_rel_error : float
         Max over rows of ``|E - E0| / |E0|`` (-).
     results.kT_kinetic : float
@@ -115,34 +118,13 @@ class WallPressure(SeriesAnalysisBase):
         self.dimension = int(dimension)
         self.window = (float(steady_window[0]), float(steady_window[1]))
         if round_trip is None:
-            round_trip = theory.round_trip_time(L, r if r is not None else 0.0, v0)
+            round_trip = physics.round_trip_time(L, r if r is not None else 0.0, v0)
         self.round_trip = float(round_trip)
         self.wall_names = walls_in(walls, self.dimension)
-        self.extent = theory.wall_extent(self.L, self.dimension)
-
-    def _prepare(self):
-        t = self._table
-        self._px0 = t["px"][0]
-        self._py0 = t["py"][0]
-        self._e0 = t["etotal"][0]
-        self._res = []
-        self._eerr = []
+        self.extent = physics.wall_extent(self.L, self.dimension)
 
     def _single_frame(self):
-        row = self._row
-        t = row["time"]
-        worst = 0.0
-        # doc/model.md 2: I_B - I_A = N m g t - (Px - Px0), I_D - I_C = -(Py - Py0)
-        for lo, hi, drift, p, p0 in (("A", "B", self.N * self.m * self.g * t, "px", self._px0),
-                                     ("C", "D", 0.0, "py", self._py0)):
-            if lo not in self.wall_names or hi not in self.wall_names:
-                continue
-            i_lo, i_hi = row[f"I_{lo}"], row[f"I_{hi}"]
-            scale = i_lo + i_hi
-            if scale > 0:
-                worst = max(worst, abs(i_hi - i_lo - (drift - (row[p] - p0))) / scale)
-        self._res.append(worst)
-        self._eerr.append(abs(row["etotal"] - self._e0) / abs(self._e0) if self._e0 else math.nan)
+        """Nothing per row: every quantity is a whole-column function (physics)."""
 
     def _conclude(self):
         tab = self._table
@@ -150,17 +132,16 @@ class WallPressure(SeriesAnalysisBase):
         t = tab["time"][rows]
         res = self.results
         res.time = t
-        res.momentum_residual = float(max(self._res)) if self._res else math.nan
-        res.energy_rel_error = float(np.nanmax(self._eerr)) if self._eerr else math.nan
+        selected = {k: v[rows] for k, v in tab.items()}
+        axes = physics.identity_residuals(selected, self.N * self.m, self.g)
+        res.identity_axes = {a: float(np.max(r)) for a, r in axes.items()}
+        res.momentum_residual = physics.momentum_residual(selected, self.N * self.m, self.g)
+        res.energy_rel_error = physics.energy_rel_error(tab["etotal"][rows])
         res.running, res.windowed, res.hits = {}, {}, {}
         impulse = {w: tab[f"I_{w}"][rows] for w in self.wall_names}
         for w in self.wall_names:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                run_p = np.where(t > 0, impulse[w] / (self.extent * t), np.nan)
-                win = np.full_like(t, np.nan)
-                win[1:] = np.diff(impulse[w]) / (self.extent * np.diff(t))
-            res.running[w] = run_p
-            res.windowed[w] = win
+            res.running[w] = physics.running_pressure(t, impulse[w], self.extent)
+            res.windowed[w] = physics.windowed_pressure(t, impulse[w], self.extent)
             res.hits[w] = int(tab[f"hits_{w}"][rows][-1])
 
         lo, hi = self.window
@@ -175,7 +156,7 @@ class WallPressure(SeriesAnalysisBase):
             span = t[i1] - t[i0]
             res.steady_window = (float(t[i0]), float(t[i1]))
             for w in self.wall_names:
-                res.steady[w] = float((impulse[w][i1] - impulse[w][i0]) / (self.extent * span))
+                res.steady[w] = physics.window_pressure(t, impulse[w], self.extent, i0, i1)
             res.delta_p = res.steady.get("B", math.nan) - res.steady.get("A", math.nan)
             px = tab["px"][rows][inside]
             if inside.size >= 3 and np.isfinite(res.delta_p):
@@ -183,7 +164,7 @@ class WallPressure(SeriesAnalysisBase):
             res.kT_kinetic = 2.0 * float(np.mean(tab["ke"][rows][inside])) / (self.dimension * self.N)
         res.delta_p_ci = normal_interval(res.delta_p, res.delta_p_err, n=1,
                                          method="momentum fluctuation")
-        res.delta_p_theory = theory.delta_p_theory(self.N, self.m, self.g, self.L, self.dimension)
+        res.delta_p_theory = physics.delta_p_theory(self.N, self.m, self.g, self.L, self.dimension)
 
         self._blocks(t, impulse)
         half = t >= 0.5 * t[-1]

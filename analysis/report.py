@@ -1,7 +1,7 @@
 """``python -m analysis report OUT``: every case analysed, results written back, figures, report.
 
-Writes into OUT: each case's ``summary.json`` (analysis keys added),
-``summary.csv`` (rebuilt from the case folders), ``fig2_pressure``,
+Writes into OUT: each case's ``analysis.json`` (its results; the workflow's
+``summary.json`` is only read), ``analysis.csv`` (one row per case), ``fig2_pressure``,
 ``fig3_velocity``, ``fig4_r2``, ``fig5_delta_p`` (PNG and SVG), videos of the
 cases whose scene asked for one (``<case>/video.mp4``), ``report.md`` and
 ``report.html``.
@@ -14,12 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import theory
-from .case import CaseResult, analyse_case
+from .case import CaseResult, analyse_case, write_results
 from .document import to_html, to_markdown
 from .ensemble import Group, make_groups
 from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, r2_interval
-from .io import case_folders, read_summary, read_walls, write_json_atomic, \
-    write_summary_csv, write_text_atomic
+from .io import case_folders, read_summary, write_analysis_csv, write_text_atomic
 from .maxwell import DEFAULT_BINS
 from .stats import ci_text, fmt
 
@@ -118,11 +117,8 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
         cases.append(analyse_case(folder, window=window, bins=bins, n_null=n_null, write=False))
     if not cases:
         raise ReportError(f"OUT '{out}' holds no completed case ({len(failed)} failed)")
-    for c in cases:
-        if is_3d_case(c):
-            c.summary["analysis"]["identity_axes"] = identity_axes(c)
-        write_json_atomic(c.folder / "summary.json", c.summary)
-    files = [write_summary_csv(out)]
+    files = [write_results(c) for c in cases]
+    files.append(write_analysis_csv(out, [{"case_id": c.case_id, **c.results} for c in cases]))
     groups = make_groups(cases, n_null=n_null)
     findings = all_findings(groups)
 
@@ -151,27 +147,6 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
 
 def is_3d_case(c: CaseResult) -> bool:
     return int(c.summary.get("dimension", 2)) == 3
-
-
-def identity_axes(c: CaseResult) -> dict:
-    """Residual of the momentum identity of doc/model.md 2 on each walled axis, from walls.csv.
-
-    Returns
-    -------
-    dict
-        ``{"x": ..., "y": ..., "z": ...}`` (-), an axis only if both its walls
-        are there (A, B; C, D; E, F).
-    """
-    s = c.summary
-    walls = read_walls(c.folder / "walls.csv", int(s.get("dimension", 2)))
-    total_mass = int(s["N"]) * float(s["m"])
-    axes = {}
-    for axis, lo, hi, p, g in (("x", "A", "B", "px", float(s["g"])), ("y", "C", "D", "py", 0.0),
-                               ("z", "E", "F", "pz", 0.0)):
-        if f"I_{lo}" in walls and f"I_{hi}" in walls and p in walls:
-            axes[axis] = theory.identity_residual(walls["time"], walls[f"I_{lo}"],
-                                                  walls[f"I_{hi}"], walls[p], total_mass, g)
-    return axes
 
 
 # --------------------------------------------------------------------------

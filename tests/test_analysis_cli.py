@@ -80,6 +80,7 @@ def test_cli_case_with_bad_walls(tmp_path, capsys):
     assert_one_line_error(run_main(["report", tmp_path], capsys), "walls.csv", "py")
     assert not (tmp_path / "report.md").exists()
     assert not (tmp_path / "summary.csv").exists()
+    assert not (tmp_path / "analysis.csv").exists() and not (c / "analysis.json").exists()
     assert (c / "summary.json").read_text() == before
 
 

@@ -304,6 +304,7 @@ def test_report_from_tiny_real_case(tiny_case, tmp_path):
     out = tmp_path / "OUT"
     out.mkdir()
     case = _copy_case(tiny_case, out, video=True)
+    record = (case / "summary.json").read_bytes()
     proc = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
                            "--null-draws", "40"], cwd=REPO, capture_output=True, text=True,
                           timeout=120)
@@ -312,8 +313,9 @@ def test_report_from_tiny_real_case(tiny_case, tmp_path):
     for name in ("fig2_pressure", "fig3_velocity", "fig4_r2", "fig5_delta_p"):
         assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert b"<svg" in (out / f"{name}.svg").read_bytes()[:2000]
-    s = json.loads((case / "summary.json").read_text())
-    # the workflow's keys are kept, the analysis's added
+    # the workflow's record is only read; the analysis's results are beside it
+    assert (case / "summary.json").read_bytes() == record
+    s = {**json.loads(record), **json.loads((case / "analysis.json").read_text())}
     assert s["status"] == "completed" and s["delta_p"] == pytest.approx(s["analysis"]["delta_p"])
     assert s["mb"]["r2"] < 1.0 and s["mb"]["kT"] > 0
     lo, hi = s["delta_p_ci"]
@@ -321,8 +323,8 @@ def test_report_from_tiny_real_case(tiny_case, tmp_path):
     l_free = 1.0 / (4 * math.sqrt(2) * s["r"] * s["N"] / s["L"] ** 2)
     assert s["Kn"] == pytest.approx(l_free / (s["C_I"] ** 2 * s["L"]))
     assert s["analysis"]["velocity_window"] == pytest.approx([5.0, 10.0], abs=1e-9)
-    # summary.csv agrees with the case's summary.json
-    with (out / "summary.csv").open(newline="") as fh:
+    # analysis.csv agrees with the case's analysis.json
+    with (out / "analysis.csv").open(newline="") as fh:
         header, row = list(csv.reader(fh))[:2]
     cols = dict(zip(header, row))
     assert float(cols["mb_r2"]) == s["mb"]["r2"]
@@ -358,17 +360,19 @@ def test_report_rerun_is_idempotent_and_skips_failed(tiny_case, tmp_path):
     bad.mkdir()
     (bad / "summary.json").write_text(json.dumps({"status": "failed", "case_id": bad.name,
                                                   "error": "LAMMPS stopped: lost atoms"}))
+    record = (case / "summary.json").read_bytes()
     first = make_report(out, n_null=20, videos=False)
-    s1 = json.loads((case / "summary.json").read_text())
+    s1 = json.loads((case / "analysis.json").read_text())
     second = make_report(out, n_null=20, videos=False)
-    s2 = json.loads((case / "summary.json").read_text())
+    s2 = json.loads((case / "analysis.json").read_text())
     assert s1 == s2
+    assert (case / "summary.json").read_bytes() == record
     assert len(first.cases) == len(second.cases) == 1
     assert first.failed == [(bad.name, "LAMMPS stopped: lost atoms")]
     assert "lost atoms" in (out / "report.md").read_text()
     assert not (case / "video.mp4").exists()
-    # summary.csv has the failed case too (one row per folder with a summary.json)
-    with (out / "summary.csv").open(newline="") as fh:
+    # analysis.csv has a row per analysed case; the failed one is listed in the report
+    with (out / "analysis.csv").open(newline="") as fh:
         rows = list(csv.reader(fh))
     k = rows[0].index("case_id")
-    assert [r[k] for r in rows[1:]] == sorted([case.name, bad.name])
+    assert [r[k] for r in rows[1:]] == [case.name]

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from analysis import theory
-from analysis.io import OutputFormatError, flatten, read_walls, write_summary_csv
+from analysis.io import OutputFormatError, flatten, read_walls, write_analysis_csv
 from analysis.maxwell import fit_maxwell_boltzmann, null_r2_band
 from analysis.pressure import WallPressure
 from analysis.stats import integrated_autocorrelation_time, slope_interval, t_interval, \
@@ -258,15 +258,13 @@ def test_read_walls_synthetic_roundtrip_and_errors(tmp_path):
         read_walls(tmp_path / "bad.csv")
 
 
-def test_summary_csv_synthetic(tmp_path):
-    """summary.csv: one row per case folder, sorted by case_id, nested keys flattened."""
-    for cid, r2 in (("CE0.05_CI0.5_seed2", 0.99), ("CE0.05_CI0.5_seed1", 0.98)):
-        (tmp_path / cid).mkdir()
-        (tmp_path / cid / "summary.json").write_text(json.dumps(
-            {"case_id": cid, "pressure": {"A": 1.0, "B": 1.1}, "mb": {"r2": r2},
-             "delta_p_ci": [0.01, 0.04]}))
-    (tmp_path / "not_a_case").mkdir()
-    path = write_summary_csv(tmp_path)
+def test_analysis_csv_synthetic(tmp_path):
+    """analysis.csv: one row per analysed case, sorted by case_id, nested keys flattened."""
+    rows = [{"case_id": cid, "pressure": {"A": 1.0, "B": 1.1}, "mb": {"r2": r2},
+             "delta_p_ci": [0.01, 0.04]}
+            for cid, r2 in (("CE0.05_CI0.5_seed2", 0.99), ("CE0.05_CI0.5_seed1", 0.98))]
+    path = write_analysis_csv(tmp_path, rows)
+    assert path == tmp_path / "analysis.csv"
     lines = path.read_text().splitlines()
     assert lines[0].split(",") == ["case_id", "pressure_A", "pressure_B", "mb_r2",
                                    "delta_p_ci_0", "delta_p_ci_1"]

@@ -45,7 +45,9 @@ def test_report_and_figures_from_smoke_run(smoke_out):
     for name in ("fig2_pressure", "fig3_velocity", "fig4_r2", "fig5_delta_p"):
         assert (out / f"{name}.png").stat().st_size > 10_000
         assert (out / f"{name}.svg").stat().st_size > 10_000
-    summaries = [json.loads((c / "summary.json").read_text()) for c in cases]
+    # each case's record (summary.json) with its analysis results (analysis.json) over it
+    summaries = [{**json.loads((c / "summary.json").read_text()),
+                  **json.loads((c / "analysis.json").read_text())} for c in cases]
     for c, s in zip(cases, summaries):
         assert s["status"] == "completed"
         assert s["encounters"] > 0 and s["interacting_encounters"] > 0  # collisions happened
@@ -67,7 +69,7 @@ def test_report_and_figures_from_smoke_run(smoke_out):
     row = next(line for line in md.splitlines() if line.startswith("| 1 |"))
     assert row.rstrip().endswith("| not resolved |")
     assert "too early or too short for a steady state" in row
-    with (out / "summary.csv").open(newline="") as fh:
+    with (out / "analysis.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["case_id"] for r in rows] == [c.name for c in cases]
     assert [float(r["mb_r2"]) for r in rows] == [s["mb"]["r2"] for s in summaries]

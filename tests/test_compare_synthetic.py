@@ -12,20 +12,22 @@ from analysis.compare import compare, family_agrees
 
 
 def _fake_out(root, shift=0.0, seeds=5, rng_seed=0):
-    """Analysed summary.json files for two settings; P_B shifted by `shift`."""
+    """Case folders (summary.json, analysis.json) for two settings; P_B shifted by `shift`."""
     rng = np.random.default_rng(rng_seed)
     for ci in (0.3, 0.7):
         for seed in range(1, seeds + 1):
             pa = 1.1 + 0.01 * rng.standard_normal()
             pb = pa + 0.025 + shift + 0.01 * rng.standard_normal()
-            s = {"status": "completed", "C_E": 0.05, "C_I": ci, "seed": seed,
-                 "pressure_steady": {"A": pa, "B": pb}, "delta_p": pb - pa,
+            record = {"status": "completed", "C_E": 0.05, "C_I": ci, "seed": seed,
+                      "delta_p": pb - pa}
+            s = {"pressure_steady": {"A": pa, "B": pb},
                  "mb": {"kT": 1.0 + 0.01 * rng.standard_normal(),
                         "r2": 0.997 + 0.001 * rng.standard_normal()},
                  "interacting_fraction": ci * ci + 0.002 * rng.standard_normal()}
             case = root / f"CE0.05_CI{ci:g}_seed{seed}"
             case.mkdir(parents=True)
-            (case / "summary.json").write_text(json.dumps(s))
+            (case / "summary.json").write_text(json.dumps(record))
+            (case / "analysis.json").write_text(json.dumps(s))
     return root
 
 

@@ -49,7 +49,9 @@ def cube_out(tmp_path_factory):
 
 
 def summary(out: Path, case_id: str) -> dict:
-    return json.loads((out / case_id / "summary.json").read_text())
+    """The case's record (summary.json) with its analysis results (analysis.json) over it."""
+    return {**json.loads((out / case_id / "summary.json").read_text()),
+            **json.loads((out / case_id / "analysis.json").read_text())}
 
 
 @pytest.mark.parametrize("case_id", CASES)
