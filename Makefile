@@ -27,12 +27,13 @@ $(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
 	cmake --build build -j 2 >> build.log 2>&1 || (cat build.log; exit 1)
 	@echo "built $(PLUGIN)"
 
-# the paper's 20 cases (scenes/paper.toml) with the fast preset; cached: a second
+# the paper's 20 cases (scenes/paper.toml) with the exact preset (the paper's springs,
+# every contact resolved inside the step by fix nve/subcycle); cached: a second
 # `make run` (or one after an interruption) computes only the missing cases
 run: setup
-	$(PY) -m workflow run scenes/paper.toml --preset fast --out $(OUT)
+	$(PY) -m workflow run scenes/paper.toml --preset exact --out $(OUT)
 	$(PY) -m analysis report $(OUT)
-	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, dump.lammpstrj), $(OUT)/summary.csv"
+	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, analysis.json, dump.lammpstrj), $(OUT)/summary.csv, $(OUT)/analysis.csv"
 	@echo "report:  $(OUT)/report.md, $(OUT)/report.html, figures $(OUT)/fig2_pressure.png ... fig5_delta_p.png"
 
 test: setup
