@@ -5,7 +5,9 @@
   ``data.lammps``; derived values (doc/model.md 1); the code version hash.
 - :mod:`workflow.runner`: one case folder run by the LAMMPS Python module
   (a child process, possibly under ``mpiexec``), with progress.
-- :mod:`workflow.execute`: the cases of a sweep in parallel, cached, resumable.
+- :mod:`workflow.execute`: the sweep driver (the cases in parallel, cached,
+  resumable) and its local backend (child processes); :mod:`workflow.dask_executor`:
+  its Dask backend (dask.distributed tasks).
 - :mod:`workflow.results`: ``walls.csv``, ``summary.json``, ``summary.csv``
   (doc/output_format.md).
 - :mod:`workflow.cli`: ``python -m workflow run|render|list|schema``.

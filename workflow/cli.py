@@ -154,25 +154,17 @@ def cmd_run(args) -> int:
 
     # a plain kill stops the children too, as Ctrl-C does
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    bars = False if args.no_bars else None
     if args.executor == "dask":
         from .dask_executor import run_cases_dask
 
         report = run_cases_dask(cases, args.out, ranks=args.ranks, scheduler=args.scheduler,
-                                workers=jobs, bars=False if args.no_bars else None, log=None)
+                                workers=jobs, bars=bars)
     else:
         from .execute import run_cases
 
-        report = run_cases(cases, args.out, jobs=jobs, ranks=args.ranks,
-                           bars=False if args.no_bars else None, log=None)
-    done = len(report.completed) + len(report.cached)
-    print(f"{done} of {len(cases)} cases completed ({len(report.cached)} cached, "
-          f"{len(report.completed)} run), {len(report.failed)} failed"
-          + (", interrupted" if report.interrupted else ""))
-    print(f"results: {args.out}/<case_id>/ and {args.out / 'summary.csv'}")
-    if report.failed:
-        print("failed: " + ", ".join(report.failed), file=sys.stderr)
-    if report.summary_error:
-        print(f"error: {report.summary_error}", file=sys.stderr)
+        report = run_cases(cases, args.out, jobs=jobs, ranks=args.ranks, bars=bars)
+    report.print_summary(args.out)
     return report.exit_status
 
 

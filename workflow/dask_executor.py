@@ -1,16 +1,15 @@
-"""Run the cases of a scene as Dask tasks (dask.distributed): on a cluster, or a LocalCluster.
+"""The Dask backend of the sweep: each case a dask.distributed task, on a cluster or a LocalCluster.
 
-``python -m workflow run SCENE --executor dask [--scheduler ADDRESS]`` hands
-each case that is not cached to a Dask worker as one task. The task does on
-the worker what the local executor (:mod:`workflow.execute`) does in its own
-process: it renders the case into ``OUT/.tmp-<case_id>/``, runs the same
-child process (``python -m workflow.runner``, under the worker's ``mpiexec
--n K`` with ``--ranks K``, so a task can itself use MPI ranks), then writes
-``summary.json`` (completed, or failed with the log tail) and renames the
-folder to ``OUT/<case_id>/``. The client decides what is cached (the same
-code-version test), prints the same line per case and rebuilds
-``OUT/summary.csv`` from the case folders; a second run recomputes nothing
-and an interrupted one computes only the missing cases, as locally.
+``python -m workflow run SCENE --executor dask [--scheduler ADDRESS]`` runs the
+sweep driver (:func:`workflow.execute.run_sweep`: OUT checked and locked, the
+cache, the progress bars, the line per case, the interrupt, ``summary.csv``)
+on :class:`DaskBackend`, which hands each case that is not cached to a Dask
+worker as one task. The task does on the worker what the local backend does
+in the sweep's own process: it renders the case into ``OUT/.tmp-<case_id>/``,
+runs the same child process (``python -m workflow.runner``, under the worker's
+``mpiexec -n K`` with ``--ranks K``, so a task can itself use MPI ranks), then
+writes ``summary.json`` (completed, or failed with the log tail) and renames
+the folder to ``OUT/<case_id>/`` (:func:`workflow.execute.conclude_case`).
 
 Requirements of a cluster (doc/scaling.md): the workers run this project's
 venv (``.venv/bin/dask worker`` or dask-jobqueue's ``python=``), and OUT is on
@@ -31,22 +30,19 @@ import json
 import os
 import shutil
 import socket
-import subprocess
-import sys
 import time
 import uuid
 from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
-from tqdm import tqdm
-
-from . import execute, files, results
+from . import execute
+from .execute import Backend, Outcome
 from .render import Rendered, prepare
 from .runner import SWEEP_ENV
 from .schema import Case, SceneError
 
-#: how often the client looks at its tasks and the worker at its child (s)
+#: how often the worker looks at its child (s)
 POLL_SECONDS = 0.2
 #: how often a task asks the scheduler whether the sweep was interrupted (s)
 STOP_POLL_SECONDS = 0.5
@@ -101,21 +97,16 @@ def run_case_task(case: Case, cache_key: str, out: str, ranks: int, token: str) 
                 "error": f"worker {where} renders the case as {rendered.cache_key} (code_version "
                          f"{rendered.code_version}), the client as {cache_key}: the workers "
                          "must run the client's checkout and venv"}
-    folder = out_path / f".tmp-{case.case_id}"
-    shutil.rmtree(folder, ignore_errors=True)
-    stderr_path = folder / "runner.err"
+    folder = execute.tmp_folder(out_path, case.case_id)
+    shutil.rmtree(folder, ignore_errors=True)  # a task run again after its worker was lost
     # the child ends itself if this worker process ends (workflow.runner)
     env = dict(os.environ, OMP_NUM_THREADS="1", **{SWEEP_ENV: where})
     try:
         rendered.write(folder)
-        with stderr_path.open("w") as err:
-            proc = subprocess.Popen(execute.child_command(folder, ranks), cwd=folder,
-                                    stdout=subprocess.DEVNULL, stderr=err, env=env,
-                                    start_new_session=True)
+        proc = execute.start_child(folder, ranks, env)
     except OSError as exc:  # a full disk: this case fails, the others go on
         shutil.rmtree(folder, ignore_errors=True)
-        return {"outcome": "not run", "worker": where,
-                "error": f"cannot write the case's files in {out}: {exc.strerror or exc}"}
+        return {"outcome": "not run", "worker": where, "error": execute.unwritable(out, exc)}
     stop = _stop_event(token)
     asked = time.monotonic()
     try:
@@ -126,15 +117,15 @@ def run_case_task(case: Case, cache_key: str, out: str, ranks: int, token: str) 
                 # interrupted (Ctrl-C), or the client is gone (kill -9): the scheduler
                 # has cancelled this task, and a later sweep will compute the case
                 if _abandoned() or stop.is_set():
-                    execute._stop(proc)
+                    execute.stop_child(proc)
                     shutil.rmtree(folder, ignore_errors=True)
                     return {"outcome": "interrupted", "worker": where}
     except BaseException:
-        execute._stop(proc)
+        execute.stop_child(proc)
         shutil.rmtree(folder, ignore_errors=True)
         raise
     summary, message = execute.conclude_case(out_path, rendered, folder, proc.returncode,
-                                             stderr_path)
+                                             folder / "runner.err")
     return {"outcome": summary["status"], "message": message, "worker": where}
 
 
@@ -229,45 +220,103 @@ def connect(scheduler: str | None, workers: int):
             cluster.close()
 
 
-def _fail_on_client(out: Path, rendered: Rendered, error: str) -> str:
-    """A case whose task never ran its child: failed summary written by the client."""
-    case_id = rendered.case.case_id
-    folder = out / f".tmp-{case_id}"
-    try:
-        shutil.rmtree(folder, ignore_errors=True)
-        folder.mkdir(parents=True)
-        files.write_json_atomic(folder / "summary.json",
-                           results.failed_summary(rendered.case, rendered, error, ""))
-        execute._finalize(out, folder, case_id)
-    except OSError:  # a full disk: no summary, the case is still reported failed
-        shutil.rmtree(folder, ignore_errors=True)
-    return f"FAILED {case_id}: {error}"
+class DaskBackend(Backend):
+    """Each case one task on the cluster of ``scheduler`` (None: a LocalCluster of
+    ``workers`` processes), on ``ranks`` MPI ranks; the cluster decides how many run at once."""
+
+    slots = None
+
+    def __init__(self, scheduler: str | None, workers: int, ranks: int = 1):
+        self.scheduler, self.workers, self.ranks = scheduler, workers, ranks
+        self.client = self.where = self.out = self.token = self.stop_event = None
+
+    @contextmanager
+    def connect(self, work: bool):
+        if not work:  # every case cached at the first look: no cluster
+            yield
+            return
+        with connect(self.scheduler, self.workers) as (self.client, self.where):
+            yield
+
+    def describe(self) -> str | None:
+        if self.client is None:
+            return None
+        return f"on {self.where}, {self.ranks} rank{'s' if self.ranks > 1 else ''} each"
+
+    @contextmanager
+    def session(self, out: Path):
+        """The sweep's token, its marker in OUT (the workers' proof that they see it) and
+        its stop event."""
+        if self.client is None:  # cached at the first look, not since: another process
+            raise ExecutorError(f"--out {out}: its cases changed while the sweep started: "
+                                "allowed one sweep per OUT at a time (run the same command "
+                                "again)")
+        from distributed import Event  # noqa: PLC0415
+
+        self.out, self.token = out, uuid.uuid4().hex[:12]
+        marker = _session_marker(out, self.token)
+        try:
+            marker.write_text(json.dumps({"client": f"{socket.gethostname()}:{os.getpid()}"}))
+            self.stop_event = Event(f"rarefied-stop-{self.token}", client=self.client)
+            yield
+        finally:
+            marker.unlink(missing_ok=True)
+
+    def start(self, out: Path, rendered: Rendered):
+        # slim: the worker renders the case itself and compares cache keys
+        slim = replace(rendered, input_text="", data_text="")
+        return self.client.submit(run_case_task, slim.case, slim.cache_key, str(out),
+                                  self.ranks, self.token,
+                                  key=f"rarefied-case-{rendered.case.case_id}-{self.token}",
+                                  pure=False)
+
+    def outcome(self, future) -> Outcome | None:
+        if not future.done():
+            return None
+        try:
+            result = future.result()
+        except Exception as err:  # noqa: BLE001 (a task can fail in any way: worker lost, ...)
+            return Outcome("not run", error=f"the dask task failed: {type(err).__name__}: {err}")
+        status = result.get("outcome")
+        message = result.get("message", "")
+        if status == "completed":
+            message += f" [worker {result['worker']}]"
+        return Outcome(status, message, result.get("error", f"task outcome {status!r}"))
+
+    def stop(self, futures: list) -> dict:
+        self.stop_event.set()
+        from distributed import wait  # noqa: PLC0415
+
+        try:
+            wait(futures, timeout=STOP_WAIT_SECONDS)
+        except TimeoutError:
+            pass
+        ended = {}
+        for future in futures:
+            if future.done() and future.status == "finished":
+                outcome = self.outcome(future)
+                if outcome.status in ("completed", "failed"):
+                    ended[future] = outcome
+                    continue
+            future.cancel()
+        return ended
 
 
 def run_cases_dask(cases: list[Case], out: Path, ranks: int = 1, scheduler: str | None = None,
                    workers: int | None = None, bars: bool | None = None,
                    log=None) -> execute.Report:
-    """Run ``cases`` into ``out`` as Dask tasks, each case on ``ranks`` MPI ranks.
+    """Run ``cases`` into ``out`` as Dask tasks, each case on ``ranks`` MPI ranks
+    (:func:`workflow.execute.run_sweep` on a :class:`DaskBackend`).
 
-    OUT is checked, locked and tidied as by the local executor
-    (:func:`workflow.execute.open_out`); the cluster is reached first, so a
-    scheduler that cannot be reached leaves nothing behind.
+    The cluster is reached before OUT is checked and locked, so a scheduler that
+    cannot be reached leaves nothing behind; if every case is cached no cluster is
+    reached at all.
 
     Parameters
     ----------
     scheduler
         Address or scheduler file of a running Dask scheduler; None: a
         LocalCluster of ``workers`` processes (default: cores / ranks).
-    bars
-        Progress bars (default: if stderr is a terminal): the sweep, and each
-        running case from its ``progress.json``; otherwise one line per case.
-    log
-        Where lines go (default: ``tqdm.write`` to stderr).
-
-    Returns
-    -------
-    workflow.execute.Report
-        As the local executor's: exit status 0, 1 (a case failed), 130.
 
     Raises
     ------
@@ -276,152 +325,6 @@ def run_cases_dask(cases: list[Case], out: Path, ranks: int = 1, scheduler: str 
     workflow.execute.OutError
         OUT cannot take the sweep.
     """
-    out = Path(out).resolve()
-    if bars is None:
-        bars = sys.stderr.isatty()
-    say = log or (lambda text: tqdm.write(text, file=sys.stderr))
     workers = workers or max(1, (os.cpu_count() or 1) // ranks)
-    rendered_cases = [prepare(case) for case in cases]
-    # a first look, before anything is written: is there work for a cluster?
-    work = any(not execute.cached(out, r) for r in rendered_cases)
-    with connect(scheduler, workers) if work else _no_cluster() as (client, where):
-        lock = execute.open_out(out)
-        try:
-            return _sweep(client, where, rendered_cases, out, ranks, say, bars)
-        finally:
-            os.close(lock)
-
-
-@contextmanager
-def _no_cluster():
-    yield None, "no cluster"
-
-
-def _sweep(client, where, rendered_cases, out, ranks, say, bars) -> execute.Report:
-    execute._recover(out)
-    report = execute.Report()
-    pending = []
-    for rendered in rendered_cases:
-        if execute.cached(out, rendered):
-            report.cached.append(rendered.case.case_id)
-        else:
-            pending.append(rendered)
-    execute._check_space(out, pending)
-    total = len(rendered_cases)
-    if not pending:
-        say(f"{total} cases: {total} cached, 0 to run -> {out}")
-        execute.write_summary(out, report, say)
-        return report
-    if client is None:  # cached at the first look, not since: another process changed OUT
-        raise ExecutorError(f"--out {out}: its cases changed while the sweep started: allowed "
-                            "one sweep per OUT at a time (run the same command again)")
-    from distributed import Event  # noqa: PLC0415
-
-    say(f"{total} cases: {len(report.cached)} cached, {len(pending)} to run "
-        f"(on {where}, {ranks} rank{'s' if ranks > 1 else ''} each) -> {out}")
-    token = uuid.uuid4().hex[:12]
-    marker = _session_marker(out, token)
-    try:
-        marker.write_text(json.dumps({"client": f"{socket.gethostname()}:{os.getpid()}"}))
-        _run(client, Event(f"rarefied-stop-{token}", client=client), pending, out, ranks,
-             token, report, say, bars, total)
-    finally:
-        marker.unlink(missing_ok=True)
-        execute.write_summary(out, report, say)
-    return report
-
-
-def _run(client, stop, pending, out, ranks, token, report, say, bars, total) -> None:
-    futures = {}
-    for rendered in pending:
-        # slim: the worker renders the case itself and compares cache keys
-        slim = replace(rendered, input_text="", data_text="")
-        future = client.submit(run_case_task, slim.case, slim.cache_key, str(out), ranks,
-                               token, key=f"rarefied-case-{rendered.case.case_id}-{token}",
-                               pure=False)
-        futures[future] = rendered
-    sweep_bar = tqdm(total=total, initial=len(report.cached), desc="cases", unit="case",
-                     position=0, disable=not bars, file=sys.stderr, dynamic_ncols=True)
-    case_bars: dict[str, tqdm] = {}
-    try:
-        while futures:
-            time.sleep(POLL_SECONDS)
-            for future, rendered in list(futures.items()):
-                if bars:
-                    _update_bar(case_bars, out, rendered)
-                if not future.done():
-                    continue
-                del futures[future]
-                bar = case_bars.pop(rendered.case.case_id, None)
-                if bar is not None:
-                    bar.close()
-                _collect(future, rendered, out, report, say)
-                sweep_bar.update(1)
-    except KeyboardInterrupt:
-        report.interrupted = True
-        stop.set()
-        from distributed import wait  # noqa: PLC0415
-
-        try:
-            wait(list(futures), timeout=STOP_WAIT_SECONDS)
-        except TimeoutError:
-            pass
-        stopped = 0
-        for future, rendered in futures.items():
-            finished = future.done() and future.status == "finished"
-            if finished and future.result().get("outcome") in ("completed", "failed"):
-                _collect(future, rendered, out, report, say)  # it ended meanwhile
-                continue
-            stopped += 1
-            future.cancel()
-            shutil.rmtree(out / f".tmp-{rendered.case.case_id}", ignore_errors=True)
-        say(f"interrupted: {stopped} running or waiting cases not run; run the same command "
-            "again to compute only the missing cases")
-    finally:
-        for bar in case_bars.values():
-            bar.close()
-        sweep_bar.close()
-
-
-def _collect(future, rendered: Rendered, out: Path, report: execute.Report, say) -> None:
-    case_id = rendered.case.case_id
-    try:
-        result = future.result()
-    except Exception as err:  # noqa: BLE001 (a task can fail in any way: worker lost, ...)
-        result = {"outcome": "not run",
-                  "error": f"the dask task failed: {type(err).__name__}: {err}"}
-    outcome = result.get("outcome")
-    if outcome == "completed":
-        report.completed.append(case_id)
-        say(f"{result['message']} [worker {result['worker']}]")
-    elif outcome == "failed":
-        report.failed.append(case_id)
-        say(result["message"])
-    elif outcome == "interrupted":
-        # stopped by a sweep that was interrupted: nothing written, rerun next time
-        shutil.rmtree(out / f".tmp-{case_id}", ignore_errors=True)
-        report.interrupted = True
-    else:
-        report.failed.append(case_id)
-        say(_fail_on_client(out, rendered, result.get("error", f"task outcome {outcome!r}")))
-
-
-def _update_bar(case_bars: dict, out: Path, rendered: Rendered) -> None:
-    case_id = rendered.case.case_id
-    try:
-        progress = json.loads((out / f".tmp-{case_id}" / "progress.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        return
-    bar = case_bars.get(case_id)
-    if bar is None:
-        taken = {b.slot for b in case_bars.values()}
-        slot = next(p for p in range(1, len(case_bars) + 2) if p not in taken)
-        bar = case_bars[case_id] = tqdm(total=rendered.derived.steps, desc=case_id, unit="step",
-                                        unit_scale=True, position=slot, leave=False,
-                                        file=sys.stderr, dynamic_ncols=True)
-        bar.slot = slot
-    step = int(progress["step"])
-    if step > bar.n:
-        duration = rendered.case.scene.run.duration
-        bar.set_postfix_str(f"t={progress['time']:.4g}/{duration:g}", refresh=False)
-        bar.update(step - bar.n)
+    return execute.run_sweep(cases, Path(out).resolve(), DaskBackend(scheduler, workers, ranks),
+                             bars=bars, log=log)

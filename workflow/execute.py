@@ -1,13 +1,21 @@
-"""Run the cases of a scene in parallel, one LAMMPS per child process, cached and resumable.
+"""The sweep: the cases of a scene run cached and resumable, by one driver and a backend.
+
+:func:`run_sweep` is the one driver of every sweep: it checks and locks OUT,
+tells the cached cases from those to run, starts each case on a backend,
+shows the progress bars, says a line per finished case (``done ...`` or
+``FAILED ...`` with the log tail), stops the running cases on an interrupt,
+and rebuilds ``OUT/summary.csv`` from the case folders. A backend only starts
+a case and reports its outcome: :class:`LocalBackend` (here: child processes
+of this one, :func:`run_cases`) or :class:`workflow.dask_executor.DaskBackend`
+(dask.distributed tasks, :func:`workflow.dask_executor.run_cases_dask`).
 
 Each case runs in ``OUT/.tmp-<case_id>/`` as ``python -m workflow.runner``
-(under ``mpiexec -n K`` with ``--ranks K``). When the child ends, the parent
-derives ``walls.csv`` and writes ``summary.json`` (completed, or failed with
-the log tail) there, then renames the folder to ``OUT/<case_id>/``: a case
-folder exists only once it is complete, so an interrupted case is rerun and
-never mistaken for finished. A case whose ``summary.json`` is completed with
-the same ``code_version`` is skipped. ``OUT/summary.csv`` is rebuilt from the
-case folders at the end.
+(under ``mpiexec -n K`` with ``--ranks K``). When the child ends,
+:func:`conclude_case` derives ``walls.csv`` and writes ``summary.json``
+(completed, or failed with the log tail) there, then renames the folder to
+``OUT/<case_id>/``: a case folder exists only once it is complete, so an
+interrupted case is rerun and never mistaken for finished. A case whose
+``summary.json`` is completed with the same ``cache_key`` is skipped.
 
 What goes wrong is kept out of the results (doc/guarantees.md): OUT that
 cannot be written, is in use by another sweep, or has too little space for
@@ -41,7 +49,9 @@ from .render import Rendered, prepare
 from .runner import SWEEP_ENV
 from .schema import Case, SceneError
 
+#: how often the driver looks at its running cases (s)
 POLL_SECONDS = 0.2
+#: how long a stopped child has to end before it is killed (s)
 STOP_GRACE_SECONDS = 5.0
 
 
@@ -53,46 +63,11 @@ def _or_nan(x):
     return math.nan if x is None else x
 
 
-def mpiexec() -> Path:
-    """The venv's ``mpiexec`` (the mpich wheel's, matching the LAMMPS wheel)."""
-    return Path(sys.prefix) / "bin" / "mpiexec"
-
-
-def child_command(folder: Path, ranks: int) -> list[str]:
-    """The command that runs one case folder."""
-    cmd = [sys.executable, "-m", "workflow.runner", str(folder.resolve())]
-    if ranks > 1:
-        cmd = [str(mpiexec()), "-n", str(ranks)] + cmd
-    return cmd
-
-
-def cached(out: Path, rendered: Rendered) -> bool:
-    """True if ``out/<case_id>/summary.json`` is completed with the same cache key (the same
-    code version, rendered input and data file)."""
-    path = out / rendered.case.case_id / "summary.json"
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
-        return False
-    return data.get("status") == "completed" and data.get("cache_key") == rendered.cache_key
-
-
-@dataclass
-class _Running:
-    rendered: Rendered
-    folder: Path
-    proc: subprocess.Popen
-    stderr_path: Path
-    started: float
-    bar: tqdm | None = None
-    shown: int = 0
-    slot: int = 0
-
-
 @dataclass
 class Report:
     """What a sweep did: case ids by outcome."""
 
+    total: int = 0
     cached: list[str] = field(default_factory=list)
     completed: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
@@ -104,6 +79,53 @@ class Report:
         if self.interrupted:
             return 130
         return 1 if self.failed or self.summary_error else 0
+
+    def print_summary(self, out: Path) -> None:
+        """The sweep's last lines: counts and where the results are (stdout), what failed
+        (stderr)."""
+        done = len(self.completed) + len(self.cached)
+        print(f"{done} of {self.total} cases completed ({len(self.cached)} cached, "
+              f"{len(self.completed)} run), {len(self.failed)} failed"
+              + (", interrupted" if self.interrupted else ""))
+        print(f"results: {out}/<case_id>/ and {out / 'summary.csv'}")
+        if self.failed:
+            print("failed: " + ", ".join(self.failed), file=sys.stderr)
+        if self.summary_error:
+            print(f"error: {self.summary_error}", file=sys.stderr)
+
+
+@dataclass
+class Outcome:
+    """How a case a backend started ended.
+
+    ``status``: ``"completed"`` or ``"failed"`` (its folder is in place, ``message``
+    is its line), ``"interrupted"`` (stopped, nothing kept), or ``"not run"``
+    (``error`` says why; the driver writes its failed summary).
+    """
+
+    status: str
+    message: str = ""
+    error: str = ""
+
+
+# ---------------------------------------------------------------------------
+# OUT and the case folders
+
+
+def tmp_folder(out: Path, case_id: str) -> Path:
+    """Where a case runs until it is complete."""
+    return out / f".tmp-{case_id}"
+
+
+def cached(out: Path, rendered: Rendered) -> bool:
+    """True if ``out/<case_id>/summary.json`` is completed with the same cache key (the same
+    code version, rendered input and data file)."""
+    path = out / rendered.case.case_id / "summary.json"
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+    return data.get("status") == "completed" and data.get("cache_key") == rendered.cache_key
 
 
 def open_out(out: Path) -> int:
@@ -212,172 +234,18 @@ def _error_line(stderr_path: Path, returncode: int) -> str:
     return f"the case's process ended with status {returncode}"
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    """Stop a child and what it started (its own process group), by its id."""
-    if proc.poll() is not None:
-        return
-    try:
-        os.killpg(proc.pid, signal.SIGTERM)
-    except ProcessLookupError:
-        return
-    try:
-        proc.wait(timeout=STOP_GRACE_SECONDS)
-    except subprocess.TimeoutExpired:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
-
-
-def run_cases(cases: list[Case], out: Path, jobs: int, ranks: int = 1,
-              bars: bool | None = None, log=None) -> Report:
-    """Run ``cases`` into ``out``, at most ``jobs`` at a time, each on ``ranks`` MPI ranks.
-
-    Parameters
-    ----------
-    bars
-        Progress bars (default: if stderr is a terminal); otherwise one line
-        per finished case.
-    log
-        Where lines go (default: ``tqdm.write`` to stderr).
-
-    Raises
-    ------
-    OutError
-        Before any case starts, if ``out`` cannot take the sweep (:func:`open_out`,
-        :func:`min_bytes`).
-    """
-    lock = open_out(out)
-    try:
-        return _run_cases(cases, out, jobs, ranks, bars, log)
-    finally:
-        os.close(lock)
-
-
-def _run_cases(cases: list[Case], out: Path, jobs: int, ranks: int, bars: bool | None,
-               log) -> Report:
-    _recover(out)
-    if bars is None:
-        bars = sys.stderr.isatty()
-    say = log or (lambda text: tqdm.write(text, file=sys.stderr))
-    report = Report()
-    pending: list[Rendered] = []
-    for case in cases:
-        rendered = prepare(case)
-        if cached(out, rendered):
-            report.cached.append(case.case_id)
-        else:
-            pending.append(rendered)
-    _check_space(out, pending)
-    say(f"{len(cases)} cases: {len(report.cached)} cached, {len(pending)} to run "
-        f"({jobs} at a time, {ranks} rank{'s' if ranks > 1 else ''} each) -> {out}")
-
-    sweep_bar = tqdm(total=len(cases), initial=len(report.cached), desc="cases", unit="case",
-                     position=0, disable=not bars, file=sys.stderr, dynamic_ncols=True)
-    running: list[_Running] = []
-    free_slots = list(range(1, jobs + 1))
-    # the cases watch this process: if it is killed outright, they stop too
-    env = dict(os.environ, OMP_NUM_THREADS="1",
-               **{SWEEP_ENV: f"{socket.gethostname()}:{os.getpid()}"})
-    try:
-        while pending or running:
-            while pending and len(running) < jobs:
-                rendered = pending.pop(0)
-                folder = out / f".tmp-{rendered.case.case_id}"
-                shutil.rmtree(folder, ignore_errors=True)
-                stderr_path = folder / "runner.err"
-                try:
-                    rendered.write(folder)
-                    with stderr_path.open("w") as err:
-                        proc = subprocess.Popen(child_command(folder, ranks),
-                                                cwd=folder.resolve(), stdout=subprocess.DEVNULL,
-                                                stderr=err, env=env, start_new_session=True)
-                except OSError as exc:  # a full disk: this case fails, the others go on
-                    _unstarted(out, rendered, folder, exc, report, say)
-                    sweep_bar.update(1)
-                    continue
-                slot = free_slots.pop(0)
-                bar = None
-                if bars:
-                    bar = tqdm(total=rendered.derived.steps, desc=rendered.case.case_id,
-                               unit="step", unit_scale=True, position=slot, leave=False,
-                               file=sys.stderr, dynamic_ncols=True)
-                running.append(_Running(rendered, folder, proc, stderr_path, time.time(),
-                                        bar=bar, slot=slot))
-            time.sleep(POLL_SECONDS)
-            for job in list(running):
-                _update_bar(job)
-                if job.proc.poll() is None:
-                    continue
-                running.remove(job)
-                free_slots.append(job.slot)
-                free_slots.sort()
-                if job.bar is not None:
-                    job.bar.close()
-                _conclude(out, job, report, say)
-                sweep_bar.update(1)
-    except KeyboardInterrupt:
-        report.interrupted = True
-        for job in running:
-            _stop(job.proc)
-        for job in running:
-            if job.bar is not None:
-                job.bar.close()
-            shutil.rmtree(job.folder, ignore_errors=True)
-        say(f"interrupted: {len(running)} running and {len(pending)} waiting cases not run; "
-            "run the same command again to compute only the missing cases")
-    finally:
-        sweep_bar.close()
-        write_summary(out, report, say)
-    return report
-
-
-def write_summary(out: Path, report: Report, say) -> None:
-    """Rebuild ``out/summary.csv``; if it cannot be written, none stays and the report says so."""
-    try:
-        results.write_summary_csv(out)
-    except OSError as exc:
-        # a stale table would disagree with the case folders: none is better
-        for name in ("summary.csv.tmp", "summary.csv"):
-            with contextlib.suppress(OSError):
-                (out / name).unlink()
-        report.summary_error = (f"cannot write {out / 'summary.csv'} "
-                                f"({exc.strerror or exc}); the case folders hold the "
-                                "results: run the same command again to rebuild it")
-        say(f"ERROR: {report.summary_error}")
-
-
-def _update_bar(job: _Running) -> None:
-    if job.bar is None:
-        return
-    try:
-        progress = json.loads((job.folder / "progress.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        return
-    step = int(progress["step"])
-    if step > job.shown:
-        duration = job.rendered.case.scene.run.duration
-        job.bar.set_postfix_str(f"t={progress['time']:.4g}/{duration:g}", refresh=False)
-        job.bar.update(step - job.shown)
-        job.shown = step
-
-
-def _conclude(out: Path, job: _Running, report: Report, say) -> None:
-    """Conclude a finished child of the local executor and report it."""
-    summary, message = conclude_case(out, job.rendered, job.folder, job.proc.returncode,
-                                     job.stderr_path)
-    outcome = report.failed if summary["status"] == "failed" else report.completed
-    outcome.append(job.rendered.case.case_id)
-    say(message)
+def unwritable(out: Path, exc: OSError) -> str:
+    """The error of a case whose files could not be written (a full disk)."""
+    return f"cannot write the case's files in {out}: {exc.strerror or exc}"
 
 
 def conclude_case(out: Path, rendered: Rendered, folder: Path, returncode: int,
                   stderr_path: Path) -> tuple[dict, str]:
     """Write a finished case's summary.json (completed or failed) and move it into place.
 
-    Shared by the local and the Dask executor (:mod:`workflow.dask_executor`),
-    so that both leave the same case folder and say the same line about it.
+    Called where the case's child ran: by :class:`LocalBackend` here, by the Dask
+    task on its worker (:mod:`workflow.dask_executor`), so that both leave the
+    same case folder and say the same line about it.
 
     Returns
     -------
@@ -422,16 +290,338 @@ def conclude_case(out: Path, rendered: Rendered, folder: Path, returncode: int,
     return summary, message
 
 
-def _unstarted(out: Path, rendered: Rendered, folder: Path, exc: OSError, report: Report,
-               say) -> None:
-    """A case whose folder could not be written: failed, with a summary if one fits."""
+def _fail_unrun(out: Path, rendered: Rendered, error: str, keep: bool) -> str:
+    """A case that never ran: failed, with a summary if one fits. ``keep``: what of its
+    folder was written stays (a full disk: the files cut short), else the folder starts
+    empty. Returns its ``FAILED`` line."""
     case_id = rendered.case.case_id
-    error = f"cannot write the case's files in {out}: {exc.strerror or exc}"
-    report.failed.append(case_id)
-    say(f"FAILED {case_id}: {error}")
+    folder = tmp_folder(out, case_id)
     try:
+        if not keep:
+            shutil.rmtree(folder, ignore_errors=True)
+        folder.mkdir(parents=True, exist_ok=True)
         files.write_json_atomic(folder / "summary.json",
-                           results.failed_summary(rendered.case, rendered, error, ""))
+                                results.failed_summary(rendered.case, rendered, error, ""))
         _finalize(out, folder, case_id)
-    except OSError:
+    except OSError:  # a full disk: no summary, the case is still reported failed
         shutil.rmtree(folder, ignore_errors=True)
+    return f"FAILED {case_id}: {error}"
+
+
+def write_summary(out: Path, report: Report, say) -> None:
+    """Rebuild ``out/summary.csv``; if it cannot be written, none stays and the report says so."""
+    try:
+        results.write_summary_csv(out)
+    except OSError as exc:
+        # a stale table would disagree with the case folders: none is better
+        for name in ("summary.csv.tmp", "summary.csv"):
+            with contextlib.suppress(OSError):
+                (out / name).unlink()
+        report.summary_error = (f"cannot write {out / 'summary.csv'} "
+                                f"({exc.strerror or exc}); the case folders hold the "
+                                "results: run the same command again to rebuild it")
+        say(f"ERROR: {report.summary_error}")
+
+
+# ---------------------------------------------------------------------------
+# the driver
+
+
+class Backend:
+    """What runs the cases of a sweep: it starts a case and reports how it ended.
+
+    Subclasses define :meth:`start`, :meth:`outcome` and :meth:`describe`; the
+    others do nothing by default.
+    """
+
+    #: cases at a time; None: all are handed over at once and the backend queues them
+    slots: int | None = None
+
+    @contextlib.contextmanager
+    def connect(self, work: bool):
+        """Around the whole sweep, before OUT is touched; ``work``: some case is not cached."""
+        yield
+
+    def describe(self) -> str | None:
+        """What runs the cases, for the sweep's first line (None: nothing can run them)."""
+        raise NotImplementedError
+
+    @contextlib.contextmanager
+    def session(self, out: Path):
+        """Around the runs of the cases to run, with OUT locked."""
+        yield
+
+    def start(self, out: Path, rendered: Rendered):
+        """Start one case in :func:`tmp_folder` (empty); returns a handle.
+
+        Raises OSError if the case's files cannot be written (it is then failed).
+        """
+        raise NotImplementedError
+
+    def outcome(self, handle) -> Outcome | None:
+        """How the case ended, or None while it runs."""
+        raise NotImplementedError
+
+    def stop(self, handles: list) -> dict:
+        """Stop the cases of ``handles`` (an interrupt); returns the outcomes of those that
+        ended completed or failed meanwhile, by handle."""
+        return {}
+
+
+class _Bars:
+    """The sweep's progress bar and one per running case (from its ``progress.json``)."""
+
+    def __init__(self, on: bool, total: int, done: int):
+        self.on = on
+        self.sweep = tqdm(total=total, initial=done, desc="cases", unit="case", position=0,
+                          disable=not on, file=sys.stderr, dynamic_ncols=True)
+        self.cases: dict[str, tqdm] = {}
+        self.lines: dict[str, int] = {}  # case id -> line of its bar
+
+    def update(self, out: Path, rendered: Rendered) -> None:
+        if not self.on:
+            return
+        case_id = rendered.case.case_id
+        try:
+            progress = json.loads((tmp_folder(out, case_id) / "progress.json").read_text())
+        except (OSError, json.JSONDecodeError):
+            return
+        bar = self.cases.get(case_id)
+        if bar is None:
+            taken = set(self.lines.values())
+            slot = self.lines[case_id] = next(p for p in range(1, len(taken) + 2)
+                                              if p not in taken)
+            bar = self.cases[case_id] = tqdm(
+                total=rendered.derived.steps, desc=case_id, unit="step", unit_scale=True,
+                position=slot, leave=False, file=sys.stderr, dynamic_ncols=True)
+        step = int(progress["step"])
+        if step > bar.n:
+            duration = rendered.case.scene.run.duration
+            bar.set_postfix_str(f"t={progress['time']:.4g}/{duration:g}", refresh=False)
+            bar.update(step - bar.n)
+
+    def finished(self, rendered: Rendered | None = None) -> None:
+        if rendered is not None:
+            bar = self.cases.pop(rendered.case.case_id, None)
+            self.lines.pop(rendered.case.case_id, None)
+            if bar is not None:
+                bar.close()
+        self.sweep.update(1)
+
+    def close(self) -> None:
+        for bar in self.cases.values():
+            bar.close()
+        self.cases.clear()
+        self.lines.clear()
+        self.sweep.close()
+
+
+def run_sweep(cases: list[Case], out: Path, backend: Backend, bars: bool | None = None,
+              log=None) -> Report:
+    """Run ``cases`` into ``out`` on ``backend``: the one driver of every sweep.
+
+    Parameters
+    ----------
+    bars
+        Progress bars (default: if stderr is a terminal): the sweep, and each
+        running case from its ``progress.json``; otherwise one line per case.
+    log
+        Where lines go (default: ``tqdm.write`` to stderr).
+
+    Returns
+    -------
+    Report
+        Exit status 0, 1 (a case failed, or summary.csv could not be written), 130
+        (interrupted).
+
+    Raises
+    ------
+    OutError
+        Before any case starts, if ``out`` cannot take the sweep (:func:`open_out`,
+        :func:`min_bytes`); what the backend raises when it cannot run (its
+        :meth:`Backend.connect`), before OUT is touched.
+    """
+    if bars is None:
+        bars = sys.stderr.isatty()
+    say = log or (lambda text: tqdm.write(text, file=sys.stderr))
+    rendered_cases = [prepare(case) for case in cases]
+    # a first look, before anything is written: is there work for the backend?
+    work = any(not cached(out, r) for r in rendered_cases)
+    with backend.connect(work):
+        lock = open_out(out)
+        try:
+            return _sweep(rendered_cases, out, backend, bars, say)
+        finally:
+            os.close(lock)
+
+
+def _sweep(rendered_cases: list[Rendered], out: Path, backend: Backend, bars: bool,
+           say) -> Report:
+    _recover(out)
+    report = Report(total=len(rendered_cases))
+    pending: list[Rendered] = []
+    for rendered in rendered_cases:
+        if cached(out, rendered):
+            report.cached.append(rendered.case.case_id)
+        else:
+            pending.append(rendered)
+    _check_space(out, pending)
+    how = backend.describe()
+    say(f"{report.total} cases: {len(report.cached)} cached, {len(pending)} to run"
+        + (f" ({how})" if how else "") + f" -> {out}")
+    try:
+        if pending:
+            with backend.session(out):
+                _run(pending, out, backend, _Bars(bars, report.total, len(report.cached)),
+                     report, say)
+    finally:
+        write_summary(out, report, say)
+    return report
+
+
+def _run(waiting: list[Rendered], out: Path, backend: Backend, bars: _Bars, report: Report,
+         say) -> None:
+    running: dict = {}  # handle -> Rendered
+    try:
+        while waiting or running:
+            while waiting and (backend.slots is None or len(running) < backend.slots):
+                rendered = waiting.pop(0)
+                shutil.rmtree(tmp_folder(out, rendered.case.case_id), ignore_errors=True)
+                try:
+                    running[backend.start(out, rendered)] = rendered
+                except OSError as exc:  # a full disk: this case fails, the others go on
+                    _record(out, rendered, Outcome("not run", error=unwritable(out, exc)),
+                            report, say, keep=True)
+                    bars.finished()
+            time.sleep(POLL_SECONDS)
+            for handle, rendered in list(running.items()):
+                bars.update(out, rendered)
+                outcome = backend.outcome(handle)
+                if outcome is None:
+                    continue
+                del running[handle]
+                bars.finished(rendered)
+                _record(out, rendered, outcome, report, say)
+    except KeyboardInterrupt:
+        report.interrupted = True
+        ended = backend.stop(list(running))
+        stopped = 0
+        for handle, rendered in running.items():
+            if handle in ended:  # it ended meanwhile
+                _record(out, rendered, ended[handle], report, say)
+                continue
+            stopped += 1
+            shutil.rmtree(tmp_folder(out, rendered.case.case_id), ignore_errors=True)
+        what = (f"{stopped} running or waiting" if backend.slots is None else
+                f"{stopped} running and {len(waiting)} waiting")
+        say(f"interrupted: {what} cases not run; run the same command again to compute "
+            "only the missing cases")
+    finally:
+        bars.close()
+
+
+def _record(out: Path, rendered: Rendered, outcome: Outcome, report: Report, say,
+            keep: bool = False) -> None:
+    """Count a case's outcome in the report and say its line."""
+    case_id = rendered.case.case_id
+    if outcome.status == "completed":
+        report.completed.append(case_id)
+        say(outcome.message)
+    elif outcome.status == "failed":
+        report.failed.append(case_id)
+        say(outcome.message)
+    elif outcome.status == "interrupted":
+        # stopped by a sweep that was interrupted: nothing written, rerun next time
+        shutil.rmtree(tmp_folder(out, case_id), ignore_errors=True)
+        report.interrupted = True
+    else:
+        report.failed.append(case_id)
+        say(_fail_unrun(out, rendered, outcome.error or f"outcome {outcome.status!r}", keep))
+
+
+# ---------------------------------------------------------------------------
+# the local backend: child processes of this one
+
+
+def mpiexec() -> Path:
+    """The venv's ``mpiexec`` (the mpich wheel's, matching the LAMMPS wheel)."""
+    return Path(sys.prefix) / "bin" / "mpiexec"
+
+
+def child_command(folder: Path, ranks: int) -> list[str]:
+    """The command that runs one case folder."""
+    cmd = [sys.executable, "-m", "workflow.runner", str(folder.resolve())]
+    if ranks > 1:
+        cmd = [str(mpiexec()), "-n", str(ranks)] + cmd
+    return cmd
+
+
+def start_child(folder: Path, ranks: int, env: dict) -> subprocess.Popen:
+    """Run the case folder's child in a process group of its own, stderr to ``runner.err``."""
+    with (folder / "runner.err").open("w") as err:
+        return subprocess.Popen(child_command(folder, ranks), cwd=folder.resolve(),
+                                stdout=subprocess.DEVNULL, stderr=err, env=env,
+                                start_new_session=True)
+
+
+def stop_child(proc: subprocess.Popen) -> None:
+    """Stop a child and what it started (its own process group), by its id."""
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except ProcessLookupError:
+        return
+    try:
+        proc.wait(timeout=STOP_GRACE_SECONDS)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
+@dataclass(eq=False)
+class _Child:
+    out: Path
+    rendered: Rendered
+    folder: Path
+    proc: subprocess.Popen
+
+
+class LocalBackend(Backend):
+    """Each case a child process of this one, at most ``jobs`` at a time, on ``ranks`` ranks."""
+
+    def __init__(self, jobs: int, ranks: int = 1):
+        self.slots, self.ranks = jobs, ranks
+        # the cases watch this process: if it is killed outright, they stop too
+        self.env = dict(os.environ, OMP_NUM_THREADS="1",
+                        **{SWEEP_ENV: f"{socket.gethostname()}:{os.getpid()}"})
+
+    def describe(self) -> str:
+        return f"{self.slots} at a time, {self.ranks} rank{'s' if self.ranks > 1 else ''} each"
+
+    def start(self, out: Path, rendered: Rendered) -> _Child:
+        folder = tmp_folder(out, rendered.case.case_id)
+        rendered.write(folder)
+        return _Child(out, rendered, folder, start_child(folder, self.ranks, self.env))
+
+    def outcome(self, child: _Child) -> Outcome | None:
+        if child.proc.poll() is None:
+            return None
+        summary, message = conclude_case(child.out, child.rendered, child.folder,
+                                         child.proc.returncode, child.folder / "runner.err")
+        return Outcome(summary["status"], message)
+
+    def stop(self, handles: list) -> dict:
+        for child in handles:
+            stop_child(child.proc)
+        return {}
+
+
+def run_cases(cases: list[Case], out: Path, jobs: int, ranks: int = 1,
+              bars: bool | None = None, log=None) -> Report:
+    """Run ``cases`` into ``out`` as child processes, at most ``jobs`` at a time, each on
+    ``ranks`` MPI ranks (:func:`run_sweep` on a :class:`LocalBackend`)."""
+    return run_sweep(cases, out, LocalBackend(jobs, ranks), bars=bars, log=log)
