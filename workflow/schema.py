@@ -496,12 +496,19 @@ def check_scene(scene: Scene) -> None:
         raise SceneError(f"run.duration = {run.duration:g} must be a whole number of "
                          f"outputs.wall_interval = {out.wall_interval:g} (the last row of "
                          "walls.csv is the end of the run)")
+    _check_snapshots(scene, on_steps=True)
+
+
+def _check_snapshots(scene: Scene, on_steps: bool) -> None:
+    """The dump window and interval fit the run (``on_steps``: a fixed-step run, whose
+    snapshots fall on whole steps), and a video has snapshots."""
+    run, out = scene.run, scene.outputs
     if out.dumps is not None:
         start, end = out.dumps.window
         if not start < end:
             raise SceneError(f"outputs.dumps.window = {out.dumps.window}: start must be "
                              "below end")
-        if _multiple(out.dumps.interval, run.dt) is None:
+        if on_steps and _multiple(out.dumps.interval, run.dt) is None:
             raise SceneError(f"outputs.dumps.interval = {out.dumps.interval:g} must be a "
                              f"whole number of run.dt = {run.dt:g}")
         if out.dumps.interval > (end - start) * run.duration:
@@ -607,17 +614,7 @@ def _check_adaptive(scene: Scene) -> None:
     if out.wall_interval > run.duration:
         raise SceneError(f"outputs.wall_interval = {out.wall_interval:g} is longer than "
                          f"run.duration = {run.duration:g}: allowed <= run.duration")
-    if out.dumps is not None:
-        start, end = out.dumps.window
-        if not start < end:
-            raise SceneError(f"outputs.dumps.window = {out.dumps.window}: start must be "
-                             "below end")
-        if out.dumps.interval > (end - start) * run.duration:
-            raise SceneError(f"outputs.dumps.interval = {out.dumps.interval:g} is longer than "
-                             f"the window ({(end - start) * run.duration:g}): no snapshot")
-    if out.video and out.dumps is None:
-        raise SceneError("outputs.video = true needs an outputs.dumps table (the snapshots "
-                         "the video is made of)")
+    _check_snapshots(scene, on_steps=False)
 
 
 def build_scene(data: dict) -> Scene:
