@@ -9,24 +9,22 @@ from __future__ import annotations
 import argparse
 import sys
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2 (argparse prints usage too)
-        print(f"analysis: {message}", file=sys.stderr)
-        sys.exit(2)
+from workflow.cli_base import IncreasingPair, OneLineParser, at_least
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m analysis",
-                description="Analyse a finished run output folder (doc/output_format.md).")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = OneLineParser(prog="python -m analysis", lead="analysis: ",
+                      description="Analyse a finished run output folder (doc/output_format.md).")
+    sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("report", help="analyse OUT, write results, figures and report.md/html")
     r.add_argument("out", metavar="OUT", help="folder written by python -m workflow run")
-    r.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
+    r.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"), action=IncreasingPair,
+                   rule="need 0 <= T0 < T1",
                    help="time window of the velocity histograms (default 250-500, or the last "
                         "half of a shorter run)")
-    r.add_argument("--bins", type=int, default=41, help="bins per velocity histogram (default 41)")
-    r.add_argument("--null-draws", type=int, default=200,
+    r.add_argument("--bins", type=at_least(5, "need at least 5"), default=41,
+                   help="bins per velocity histogram (default 41)")
+    r.add_argument("--null-draws", type=at_least(0, "need 0 or more"), default=200,
                    help="synthetic Maxwellian histograms for the R^2 band (default 200, 0: none)")
     v = r.add_mutually_exclusive_group()
     v.add_argument("--videos", dest="videos", action="store_true", default=None,
@@ -65,16 +63,6 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "compare":
         return _compare(args)
-    if args.window is not None and not (0 <= args.window[0] < args.window[1]):
-        print(f"analysis: --window {args.window[0]:g} {args.window[1]:g}: need 0 <= T0 < T1",
-              file=sys.stderr)
-        return 2
-    if args.bins < 5:
-        print(f"analysis: --bins {args.bins}: need at least 5", file=sys.stderr)
-        return 2
-    if args.null_draws < 0:
-        print(f"analysis: --null-draws {args.null_draws}: need 0 or more", file=sys.stderr)
-        return 2
     from pathlib import Path  # noqa: PLC0415
 
     out = Path(args.out)

@@ -993,8 +993,6 @@ def main(args) -> int:
     mode = "quick" if args.quick else "full" if args.full else "default"
     plan = PLANS[mode]
     scene_file = _scene_file(args.scene, parse_sets(args.sets))
-    if args.jobs is not None and args.jobs < 1:
-        raise SceneError(f"--jobs {args.jobs}: allowed >= 1")
     jobs = args.jobs or os.cpu_count() or 1
     # every case must be valid before anything runs
     only = "subcycle" if getattr(args, "subcycle_only", False) else None

@@ -52,6 +52,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .cli_base import OneLineParser, above, at_least
+
 VENV_BIN = Path(sys.prefix) / "bin"
 
 # the paper's values (doc/model.md 1)
@@ -387,20 +389,31 @@ def format_table(results: list[Measurement]) -> str:
     return "\n".join(lines)
 
 
-class _OneLineParser(argparse.ArgumentParser):
-    def error(self, message):  # one line and exit 2, as the rest of the CLI
-        print(f"error: workflow bench: {message} (see python -m workflow bench --help)", file=sys.stderr)
-        raise SystemExit(2)
+def _sizes(text: str) -> list[int]:
+    """``--sizes``: a comma list of the N values of :data:`SIZES`."""
+    try:
+        sizes = [int(s) for s in text.split(",")]
+    except ValueError:
+        sizes = []
+    if not sizes or any(n not in SIZES for n in sizes):
+        raise argparse.ArgumentError(None, "--sizes must be a comma list of "
+                                     f"{', '.join(map(str, SIZES))}, got {text!r}")
+    return sizes
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _OneLineParser(prog="python -m workflow bench", description=__doc__.split("\n\n")[0])
+    parser = OneLineParser(prog="python -m workflow bench", lead="error: workflow bench: ",
+                           hint=" (see python -m workflow bench --help)",
+                           description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=Path("OUT/bench"), help="output folder (OUT/bench)")
-    parser.add_argument("--repeats", type=int, default=3, help="runs per figure, median taken (3)")
-    parser.add_argument("--sizes", default="400,4000,40000",
+    parser.add_argument("--repeats", type=at_least(1, "must be >= 1"), default=3,
+                        help="runs per figure, median taken (3)")
+    parser.add_argument("--sizes", type=_sizes, default="400,4000,40000",
                         help="N values among 400, 4000, 40000, 102400")
-    parser.add_argument("--ranks", type=int, default=2, help="MPI ranks for the largest N (2; 1 = skip)")
-    parser.add_argument("--skin", type=float, default=0.1, help="neighbor skin, the same for all (0.1)")
+    parser.add_argument("--ranks", type=at_least(1, "must be >= 1"), default=2,
+                        help="MPI ranks for the largest N (2; 1 = skip)")
+    parser.add_argument("--skin", type=above(0, "must be > 0"), default=0.1,
+                        help="neighbor skin, the same for all (0.1)")
     parser.add_argument("--scaling", action="store_true",
                         help=f"only the strong scaling: ours at N = {SCALING_N} on 1 and --ranks "
                         "ranks, merged into bench.csv")
@@ -408,35 +421,21 @@ def main(argv: list[str] | None = None) -> int:
                         help="only the presets side by side at (C_E, C_I) = (0.05, 0.7): exact "
                         "(fix nve/subcycle) and fast over --duration, paper over "
                         "--paper-duration extrapolated to --duration, merged into bench.csv")
-    parser.add_argument("--duration", type=float, default=500.0,
+    parser.add_argument("--duration", type=above(0, "must be > 0"), default=500.0,
                         help="with --presets: time units of exact and fast (500, the paper's)")
-    parser.add_argument("--paper-duration", type=float, default=5.0,
+    parser.add_argument("--paper-duration", type=above(0, "must be > 0"), default=5.0,
                         help="with --presets: time units the paper preset runs, extrapolated "
                         "to --duration (5)")
     parser.add_argument("--instructions", action="store_true",
                         help="also count instructions per step at N = 400 under valgrind's callgrind")
     args = parser.parse_args(argv)
-    try:
-        sizes = [int(s) for s in args.sizes.split(",")]
-    except ValueError:
-        sizes = []
-    if not sizes or any(n not in SIZES for n in sizes):
-        print(f"error: workflow bench: --sizes must be a comma list of {', '.join(map(str, SIZES))}, "
-              f"got {args.sizes!r}", file=sys.stderr)
-        return 2
-    if args.repeats < 1 or args.ranks < 1 or args.skin <= 0:
-        print("error: workflow bench: --repeats and --ranks must be >= 1 and --skin > 0", file=sys.stderr)
-        return 2
+    sizes = args.sizes
     if args.scaling and args.presets:
         print("error: workflow bench: --scaling and --presets are separate runs", file=sys.stderr)
         return 2
     if args.scaling:
         return scaling_main(args)
     if args.presets:
-        if not (args.duration > 0 and args.paper_duration > 0):
-            print("error: workflow bench: --duration and --paper-duration must be > 0",
-                  file=sys.stderr)
-            return 2
         return presets_main(args)
     print(f"benchmark: dt = {DT}, K = {K:g}, N in {sizes}, {args.repeats} repeats, skin {args.skin}")
     results = measure(sizes, list(VARIANTS), args.repeats, args.ranks, args.skin)

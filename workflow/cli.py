@@ -23,17 +23,14 @@ import signal
 import sys
 from pathlib import Path
 
+from .cli_base import OneLineParser, at_least
 from .schema import PRESETS, SceneError, describe_schema, load_scene, parse_sets
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2 (argparse prints usage too)
-        raise SceneError(f"{message} (see python -m {self.prog.split()[0]} --help)")
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="workflow", description="Scenes -> LAMMPS runs of the rarefied gas.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = OneLineParser(prog="workflow", hint=" (see python -m workflow --help)",
+                           description="Scenes -> LAMMPS runs of the rarefied gas.")
+    sub = parser.add_subparsers(dest="command", required=True)
 
     def scene_args(p):
         p.add_argument("scene", type=Path, help="a TOML scene file, e.g. scenes/paper.toml")
@@ -46,9 +43,9 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run every case of the scene")
     scene_args(run)
     run.add_argument("--out", type=Path, default=Path("OUT"), help="output folder (OUT)")
-    run.add_argument("--jobs", type=int, default=None,
+    run.add_argument("--jobs", type=at_least(1), default=None,
                      help="cases at a time (default: cores / ranks)")
-    run.add_argument("--ranks", type=int, default=1, help="MPI ranks per case (1)")
+    run.add_argument("--ranks", type=at_least(1), default=1, help="MPI ranks per case (1)")
     run.add_argument("--no-bars", action="store_true", help="one line per case, no bars")
     run.add_argument("--executor", choices=["local", "dask"], default="local",
                      help="local: child processes of this one (default); dask: one "
@@ -82,7 +79,8 @@ def _parser() -> argparse.ArgumentParser:
     size.add_argument("--quick", action="store_true", help="a minute or two: a test")
     size.add_argument("--full", action="store_true",
                       help="every setting at the paper's 500 time units (hours)")
-    acc.add_argument("--jobs", type=int, default=None, help="cases at a time (default: cores)")
+    acc.add_argument("--jobs", type=at_least(1), default=None,
+                     help="cases at a time (default: cores)")
     acc.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                      help="as for run (the study sets dt, duration, seed and the stiffness)")
     acc.add_argument("--subcycle-only", action="store_true",
@@ -140,10 +138,6 @@ def cmd_render(args) -> int:
 
 
 def cmd_run(args) -> int:
-    if args.ranks < 1:
-        raise SceneError(f"--ranks {args.ranks}: allowed >= 1")
-    if args.jobs is not None and args.jobs < 1:
-        raise SceneError(f"--jobs {args.jobs}: allowed >= 1")
     if args.scheduler is not None and args.executor != "dask":
         raise SceneError(f"--scheduler {args.scheduler}: needs --executor dask")
     if args.scheduler is not None and args.jobs is not None:
