@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workflow.accuracy import (COLUMNS, PLANS, REFERENCE, Setting, _scene_file, _whole_multiple,
-                               cases_for, long_settings, per_setting, recommend, tier_cases)
+from studies.accuracy import (COLUMNS, PLANS, REFERENCE, Setting, _scene_file, _whole_multiple,
+                              cases_for, long_settings, per_setting, recommend, tier_cases)
 from workflow.render import prepare
 from workflow.results import read_table
 from workflow.schema import load_scene

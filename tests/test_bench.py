@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from workflow.bench import PresetRun, preset_ratios
+from studies.bench import PresetRun, preset_ratios
 
 REPO = Path(__file__).resolve().parent.parent
 

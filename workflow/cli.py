@@ -1,4 +1,4 @@
-"""``python -m workflow run|render|list|schema|accuracy``.
+"""``python -m workflow run|render|list|schema|accuracy|bench``.
 
 ::
 
@@ -8,6 +8,10 @@
     python -m workflow list SCENE [--preset P] [--set key=value ...]
     python -m workflow schema
     python -m workflow accuracy [SCENE] [--out DIR] [--quick | --full] [--subcycle-only] [--plan]   (doc/accuracy.md)
+    python -m workflow bench [--presets | --scaling] ...   (python -m workflow bench --help)
+
+``accuracy`` and ``bench`` are the studies (:mod:`studies.accuracy`,
+:mod:`studies.bench`), imported only when asked for.
 
 Bad input (unknown key, value out of range, a ``render`` that selects more
 than one case, an OUT that cannot take the sweep) is one line on stderr and
@@ -92,7 +96,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def cmd_accuracy(args) -> int:
-    from .accuracy import main as accuracy_main
+    from studies.accuracy import main as accuracy_main
 
     return accuracy_main(args)
 
@@ -165,7 +169,7 @@ def cmd_run(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["bench"]:  # its own options, which argparse would not pass on
-        from .bench import main as bench_main
+        from studies.bench import main as bench_main
 
         return bench_main(argv[1:])
     try:

@@ -52,7 +52,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli_base import OneLineParser, above, at_least
+from workflow.cli_base import OneLineParser, above, at_least
+from workflow.plugin import BUILD_DIR, REPO_ROOT
 
 VENV_BIN = Path(sys.prefix) / "bin"
 
@@ -280,7 +281,7 @@ def instructions_per_step(variant: str, skin: float, steps: int = 2000) -> float
         import lammps
 
         binary = Path(lammps.__file__).parent / "lmp"
-        env = {"LD_LIBRARY_PATH": str(Path(sys.prefix) / "lib"), "LAMMPS_PLUGIN_PATH": str(_plugin_dir()),
+        env = {"LD_LIBRARY_PATH": str(Path(sys.prefix) / "lib"), "LAMMPS_PLUGIN_PATH": str(BUILD_DIR),
                "PATH": "/usr/bin:/bin", "OMP_NUM_THREADS": "1"}
         for n in (steps, 2 * steps):
             infile = workdir / f"in.{variant}.{n}"
@@ -294,12 +295,6 @@ def instructions_per_step(variant: str, skin: float, steps: int = 2000) -> float
             summary = re.search(r"^summary:\s*(\d+)", out.read_text(), re.M)
             totals.append(int(summary.group(1)))
     return (totals[1] - totals[0]) / steps
-
-
-def _plugin_dir() -> Path:
-    from .plugin import BUILD_DIR
-
-    return BUILD_DIR
 
 
 CSV_COLUMNS = (["variant", "styles", "N", "ranks", "steps", "dt", "steps_per_second",
@@ -543,15 +538,14 @@ def preset_case(preset: str, duration: float):
     The preset's snapshots (every 1.0 over the second half) are kept; a run too short
     for them takes one every half run instead.
     """
-    from .schema import PRESETS, load_scene
+    from workflow.schema import PRESETS, load_scene
 
     sets = [("C_E", PRESET_CASE["C_E"]), ("C_I", PRESET_CASE["C_I"]), ("seed", 1),
             ("duration", duration)]
     interval = PRESETS[preset]["outputs.dumps.interval"]
     if interval > duration / 2:
         sets.append(("outputs.dumps.interval", duration / 2))
-    cases = load_scene(Path(__file__).resolve().parent.parent / "scenes" / "paper.toml",
-                       preset, sets).cases()
+    cases = load_scene(REPO_ROOT / "scenes" / "paper.toml", preset, sets).cases()
     assert len(cases) == 1
     return cases[0]
 
@@ -560,7 +554,7 @@ def measure_presets(duration: float, paper_duration: float, repeats: int,
                     progress=print) -> list[PresetRun]:
     """exact and fast over ``duration``, paper over ``paper_duration`` (extrapolated to
     ``duration``), interleaved repeat by repeat, each through the workflow's executor."""
-    from .execute import run_cases
+    from workflow.execute import run_cases
 
     plan = [("exact", duration), ("fast", duration), ("paper", paper_duration)]
     cases = {p: preset_case(p, d) for p, d in plan}  # every case valid before any runs
@@ -660,7 +654,7 @@ def presets_main(args) -> int:
         print("error: workflow bench: --paper-duration must be at most --duration",
               file=sys.stderr)
         return 2
-    from .schema import SceneError
+    from workflow.schema import SceneError
 
     try:
         for preset, d in (("exact", args.duration), ("fast", args.duration),

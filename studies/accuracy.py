@@ -59,8 +59,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .plugin import REPO_ROOT
-from .schema import Case, SceneError, SceneFile, contact_time, load_scene, parse_sets, stiffness
+from workflow.plugin import REPO_ROOT
+from workflow.schema import Case, SceneError, SceneFile, contact_time, load_scene, parse_sets, stiffness
 
 #: the issue's tolerances
 ENERGY_TOLERANCE = 1e-4
@@ -869,7 +869,7 @@ class Study:
         return settings_of(self.plan, scene, self.only)
 
     def _run(self, tier: Tier, settings: list[Setting], say) -> list:
-        from .execute import run_cases
+        from workflow.execute import run_cases
 
         to_run, table = tier_cases(self.scene_file, settings, tier)
         start = time.perf_counter()
