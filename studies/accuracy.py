@@ -59,8 +59,10 @@ from pathlib import Path
 
 import numpy as np
 
+from workflow.files import write_json_atomic, write_text_atomic
 from workflow.plugin import REPO_ROOT
-from workflow.schema import Case, SceneError, SceneFile, contact_time, load_scene, parse_sets, stiffness
+from workflow.schema import (Case, SceneError, SceneFile, contact_time, load_scene, parse_sets,
+                             stiffness)
 
 #: the issue's tolerances
 ENERGY_TOLERANCE = 1e-4
@@ -382,7 +384,8 @@ def velocity_fit(folder: Path, summary: dict) -> dict:
     try:
         cached = json.loads(cache.read_text())
         if cached.get("code_version") == summary["code_version"] and "kT_moment" in cached:
-            return cached
+            # a number that was not finite is written as null
+            return {k: math.nan if v is None else v for k, v in cached.items()}
     except (OSError, json.JSONDecodeError):
         pass
     from analysis.case import analyse_case
@@ -395,7 +398,7 @@ def velocity_fit(folder: Path, summary: dict) -> dict:
         vx = result.velocity.vx
         fit.update(r2=float(vx.r2), kT=float(vx.kT), kT_moment=float(vx.kT_moment),
                    frames=int(result.velocity.n_frames))
-    cache.write_text(json.dumps(fit))
+    write_json_atomic(cache, fit)
     return fit
 
 
@@ -407,7 +410,8 @@ def _t(values) -> tuple[float, float, float]:
 
 
 def _welch(a: list, b: list) -> tuple[float, float, float]:
-    """Difference of means a - b with its 95% Welch interval."""
+    """Difference of means a - b with its 95% interval from Welch's t-test
+    (:func:`scipy.stats.ttest_ind`, ``equal_var=False``); non-finite values left out."""
     from scipy import stats
 
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -417,13 +421,10 @@ def _welch(a: list, b: list) -> tuple[float, float, float]:
     diff = float(a.mean() - b.mean())
     if a.size < 2 or b.size < 2:
         return diff, math.nan, math.nan
-    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
-    se = math.sqrt(va + vb)
-    if se == 0:
+    if np.ptp(a) == 0 and np.ptp(b) == 0:  # no spread on either side: the difference is exact
         return diff, diff, diff
-    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
-    q = float(stats.t.ppf(0.975, df))
-    return diff, diff - q * se, diff + q * se
+    ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    return diff, float(ci.low), float(ci.high)
 
 
 def _max(values) -> float:
@@ -825,13 +826,13 @@ def plot(rows: list[dict], settings: list[dict], chosen: dict | None, out: Path)
     return paths
 
 
-def _json_safe(obj):
-    if isinstance(obj, float):
-        return None if not math.isfinite(obj) else obj
+def _public(obj):
+    """``obj`` without the entries whose key starts with ``_`` (the values per seed the
+    rows carry for the comparisons)."""
     if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items() if not str(k).startswith("_")}
+        return {k: _public(v) for k, v in obj.items() if not str(k).startswith("_")}
     if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
+        return [_public(v) for v in obj]
     return obj
 
 
@@ -899,7 +900,8 @@ class Study:
     def write(self) -> list[Path]:
         out = self.out
         write_csv(self.rows, out / "accuracy.csv")
-        (out / "accuracy.md").write_text(
+        write_text_atomic(
+            out / "accuracy.md",
             "Per setting, worst over the cases, cheapest first:\n\n"
             + markdown_settings(self.settings)
             + "\nPer setting and case (C_E = 0.05 unless the scene says otherwise):\n\n"
@@ -910,7 +912,7 @@ class Study:
                                "delta_p": "inside the reference's 95% seed interval"},
                 "ran": self.ran, "settings": self.settings, "chosen": self.chosen,
                 "rows": self.rows}
-        (out / "accuracy.json").write_text(json.dumps(_json_safe(data), indent=1) + "\n")
+        write_json_atomic(out / "accuracy.json", _public(data))
         return [out / "accuracy.csv", out / "accuracy.md", out / "accuracy.json", *paths]
 
     def report(self) -> str:
