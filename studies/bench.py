@@ -457,19 +457,35 @@ def scaling_main(args) -> int:
     if args.ranks < 2:
         print("error: workflow bench: --scaling needs --ranks >= 2", file=sys.stderr)
         return 2
+
+    def table(results: list[Measurement]) -> str:
+        one, many = results
+        up = speedup(results, many)
+        return (f"N = {SCALING_N}: {one.steps_per_second:.1f} steps/s on 1 rank "
+                f"({one.breakdown.get('CPU', math.nan):.0f}% CPU use), "
+                f"{many.steps_per_second:.1f} on {args.ranks} "
+                f"({many.breakdown.get('CPU', math.nan):.0f}% CPU use): speed-up {up:.2f}x "
+                f"(target {SCALING_TARGET}x: {'met' if up >= SCALING_TARGET else 'not met'})")
+
+    return measured_run(
+        f"strong scaling: ours at N = {SCALING_N}, dt = {DT}, {SIZES[SCALING_N][2]} steps, "
+        f"1 and {args.ranks} ranks, {args.repeats} repeats, skin {args.skin}",
+        lambda: measure_scaling(args.repeats, args.skin, args.ranks),
+        lambda results, load: (results, []), table, args.out)
+
+
+def measured_run(plan: str, measure, rows, table, out: Path) -> int:
+    """Say ``plan`` and the load average, ``measure()``, merge ``rows(measured, load)``
+    (measurements and rows already made) into bench.csv, print ``table(measured)`` and the
+    load average after: ``--scaling`` and ``--presets``."""
     before = load_average()
-    print(f"strong scaling: ours at N = {SCALING_N}, dt = {DT}, {SIZES[SCALING_N][2]} steps, "
-          f"1 and {args.ranks} ranks, {args.repeats} repeats, skin {args.skin}; "
-          f"load average before: {before}")
-    results = measure_scaling(args.repeats, args.skin, args.ranks)
+    print(f"{plan}; load average before: {before}")
+    measured = measure()
     after = load_average()
-    path = write_csv(results, args.out, merge=True, load=f"{before} / {after}")
-    one, many = results
-    up = speedup(results, many)
-    print(f"N = {SCALING_N}: {one.steps_per_second:.1f} steps/s on 1 rank "
-          f"({one.breakdown.get('CPU', math.nan):.0f}% CPU use), {many.steps_per_second:.1f} on "
-          f"{args.ranks} ({many.breakdown.get('CPU', math.nan):.0f}% CPU use): speed-up "
-          f"{up:.2f}x (target {SCALING_TARGET}x: {'met' if up >= SCALING_TARGET else 'not met'})")
+    load = f"{before} / {after}"
+    results, extra = rows(measured, load)
+    path = write_csv(results, out, merge=True, load=load, extra_rows=extra)
+    print(table(measured))
     print(f"load average after: {after}")
     print(f"wrote {path}")
     return 0
@@ -663,18 +679,12 @@ def presets_main(args) -> int:
     except SceneError as err:
         print(f"error: workflow bench --presets: {err}", file=sys.stderr)
         return 2
-    before = load_average()
-    print(f"presets: exact and fast over {args.duration:g} time units, paper over "
-          f"{args.paper_duration:g} (extrapolated to {args.duration:g}), {args.repeats} "
-          f"repeats, one at a time; load average before: {before}")
-    runs = measure_presets(args.duration, args.paper_duration, args.repeats)
-    after = load_average()
-    path = write_csv([], args.out, merge=True, load=f"{before} / {after}",
-                     extra_rows=preset_rows(runs, f"{before} / {after}"))
-    print(format_presets(runs))
-    print(f"load average after: {after}")
-    print(f"wrote {path}")
-    return 0
+    return measured_run(
+        f"presets: exact and fast over {args.duration:g} time units, paper over "
+        f"{args.paper_duration:g} (extrapolated to {args.duration:g}), {args.repeats} "
+        "repeats, one at a time",
+        lambda: measure_presets(args.duration, args.paper_duration, args.repeats),
+        lambda runs, load: ([], preset_rows(runs, load)), format_presets, args.out)
 
 
 if __name__ == "__main__":
