@@ -10,7 +10,10 @@
   its Dask backend (dask.distributed tasks).
 - :mod:`workflow.results`: ``walls.csv``, ``summary.json``, ``summary.csv``
   (doc/output_format.md).
-- :mod:`workflow.cli`: ``python -m workflow run|render|list|schema``.
+- :mod:`workflow.files`: the file writers, one per format (JSON, text, CSV).
+- :mod:`workflow.cli`: ``python -m workflow run|render|list|schema`` (and the
+  studies ``accuracy`` and ``bench`` of :mod:`studies`); :mod:`workflow.cli_base`:
+  the argparse parser of every command line (one-line errors, ranges).
 
 :mod:`workflow.lmp` starts LAMMPS from Python with the project's plugin
 loaded; :mod:`workflow.plugin` tells LAMMPS where the plugin is.
