@@ -1,4 +1,4 @@
-"""One case folder -> every analysis of it, and its results written back into ``summary.json``."""
+"""One case folder -> every analysis of it, its results in ``analysis.json`` (by summary.json)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``python -m analysis report OUT``: every case analysed, results written back, figures, report.
+"""``python -m analysis report OUT``: each case analysed (``analysis.json``), figures, report.
 
 Writes into OUT: each case's ``analysis.json`` (its results; the workflow's
 ``summary.json`` is only read), ``analysis.csv`` (one row per case), ``fig2_pressure``,
