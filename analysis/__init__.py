@@ -2,7 +2,8 @@
 
 Command line: ``python -m analysis report OUT`` reads a run output folder
 (doc/output_format.md), writes every case's results to ``analysis.json``
-beside its ``summary.json`` (which it only reads), ``OUT/analysis.csv``, and the figures ``fig2_pressure``,
+beside its ``summary.json`` (which it only reads), ``OUT/analysis.csv``, and
+the figures ``fig2_pressure``,
 ``fig3_velocity``, ``fig4_r2``, ``fig5_delta_p`` (PNG, SVG), videos where a
 scene asked for one, ``report.md`` and ``report.html``.
 
@@ -15,7 +16,8 @@ Modules (imported on demand; this package import stays light):
   (an MDAnalysis ``AnalysisBase``), v_x / v_y / speed histograms
 - :mod:`analysis.maxwell`: least-squares Maxwell-Boltzmann fits, R^2 and its null band
 - :mod:`analysis.theory`: the paper's closed forms for one case (defined in :mod:`physics`)
-- :mod:`analysis.stats`: Student-t, normal, Wilson and slope intervals (SciPy), and the one number formatter (fmt, ci_text)
+- :mod:`analysis.stats`: Student-t, normal, Wilson and slope intervals (SciPy), and the
+  one number formatter (fmt, ci_text)
 - :mod:`analysis.case`, :mod:`analysis.ensemble`: one case, seed ensembles
 - :mod:`analysis.findings`: the paper's findings as a table of claims, judged on a run
 - :mod:`analysis.compare`: two analysed runs of the same settings, compared over seeds

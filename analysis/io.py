@@ -16,7 +16,8 @@ import tempfile
 import warnings
 from pathlib import Path
 
-from workflow.files import flatten, write_json_atomic, write_table_csv, write_text_atomic  # noqa: F401
+from workflow.files import (  # noqa: F401 (the analysis writes through these)
+    flatten, write_json_atomic, write_table_csv, write_text_atomic)
 
 import numpy as np
 

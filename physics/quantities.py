@@ -42,7 +42,7 @@ def box_volume(L: float, dimension: int = 2) -> float:
 
 
 def delta_p_theory(N: int, m: float, g: float, L: float, dimension: int = 2) -> float:
-    """Steady-state pressure difference P_B - P_A = N m g / L (2D), N m g / L^2 (3D) (doc/model.md 2).
+    """Steady-state P_B - P_A = N m g / L (2D), N m g / L^2 (3D) (doc/model.md 2).
 
     Momentum balance of the whole gas: the walls A and B must together hold
     the gas's weight N m g; per unit wall length (2D) that is N m g / L, per
@@ -151,7 +151,8 @@ def round_trip_time(L: float, r: float, v0: float) -> float:
 
 
 def mean_speed(kT: float, m: float, dimension: int = 2) -> float:
-    """Mean speed of a Maxwell-Boltzmann gas: sqrt(pi kT / (2m)) in 2D, sqrt(8 kT / (pi m)) in 3D."""
+    """Mean speed of a Maxwell-Boltzmann gas: sqrt(pi kT / (2m)) in 2D, sqrt(8 kT / (pi m)) in 3D.
+    """
     if int(dimension) == 2:
         return math.sqrt(math.pi * kT / (2.0 * m))
     return math.sqrt(8.0 * kT / (math.pi * m))
@@ -192,7 +193,8 @@ def running_pressure(t, impulse, extent: float) -> np.ndarray:
 
 
 def windowed_pressure(t, impulse, extent: float) -> np.ndarray:
-    """Pressure over each row's interval since the previous row, ``dI_W / (L_W dt)``; nan in row 0."""
+    """Pressure over each row's interval since the previous one, ``dI_W / (L_W dt)``; nan in row 0.
+    """
     t, impulse = np.asarray(t, dtype=float), np.asarray(impulse, dtype=float)
     out = np.full_like(t, np.nan)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -201,7 +203,7 @@ def windowed_pressure(t, impulse, extent: float) -> np.ndarray:
 
 
 def window_pressure(t, impulse, extent: float, i0: int, i1: int) -> float:
-    """Pressure averaged over the rows i0..i1 from the impulses: ``(I(t1) - I(t0)) / (L_W (t1 - t0))``.
+    """Pressure over the rows i0..i1 from the impulses, ``(I(t1) - I(t0)) / (L_W (t1 - t0))``.
 
     P_B - P_A over a window is ``window_pressure(B) - window_pressure(A)``.
     """
@@ -255,7 +257,10 @@ def momentum_residual(walls: Mapping[str, np.ndarray], total_mass: float, g: flo
 
 
 def energy_rel_error(etotal) -> float:
-    """Largest relative total-energy error over the rows, ``max |E - E0| / |E0|`` (-); nan if E0 = 0."""
+    """Largest relative total-energy error over the rows, ``max |E - E0| / |E0|`` (-).
+
+    nan if E0 = 0.
+    """
     e = np.asarray(etotal, dtype=float)
     if e.size == 0 or e[0] == 0:
         return math.nan
