@@ -221,12 +221,17 @@ def test_subcycle_wall_columns_only_when_it_integrates():
 
 
 def test_subcycle_without_collisions_has_no_pair_style_and_no_dt_limit():
-    # C_I = 0: no contact, so no encounter-detection limit (dt = 0.05 is twice it)
+    # C_I = 0: no contact, so no encounter-detection limit (dt = 0.05 is twice it); the
+    # step is run.free_flight_dt (the exact preset: 0.1, one row of walls.csv a step)
     case = _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.0), ("dt", 0.05)])
     cmds = _words(prepare(case).input_text)
     assert not any(c.startswith("pair_") for c in cmds)
     assert "fix integrate all nve/subcycle substeps 200" in cmds
+    assert case.scene.run.dt == 0.1 and derive(case.scene).steps == 5_000
+    case = _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.0), ("run.free_flight_dt", 0.05)])
     assert derive(case.scene).steps == 10_000
+    # with collisions run.dt stands
+    assert _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1)]).scene.run.dt == 0.01
     with pytest.raises(SceneError, match=r"run.dt = 0.05 is too long .* allowed run.dt <= 0.025"):
         _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1), ("dt", 0.05)])
     # the limit follows vicinity, r and v0: (3 - 1) 2 (0.2) / (2 x 8 x 2) = 0.025

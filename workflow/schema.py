@@ -240,6 +240,12 @@ class Run:
     substeps: int = _f(200, "-", "with run.integrator = subcycle: RK4 sub-steps per contact "
                        "time t_c = pi sqrt(m / (2 K)), each t_c / substeps",
                        range=Range(20, 5000))
+    free_flight_dt: float | None = _f(None, "time", "with run.integrator = subcycle and "
+                                      "C_I = 0 (no pair style, no contact: the gas flies "
+                                      "exactly from wall hit to wall hit) the timestep "
+                                      "instead of run.dt, as long as the outputs want "
+                                      "(outputs stay on whole steps); null: run.dt",
+                                      range=Range(0.0, 1.0, lo_open=True))
 
 
 @dataclass(frozen=True)
@@ -313,6 +319,7 @@ PRESETS: dict[str, dict[str, object]] = {
     # encounter-detection limit is (2 - 1) 0.4 / 16 = 0.025), each contact in 200 RK4
     # sub-steps of t_c / 200; 50000 steps, rows every 10, snapshots every 100
     "exact": {"run.integrator": "subcycle", "run.substeps": 200, "run.dt": 0.01,
+              "run.free_flight_dt": 0.1,
               "effects.collisions.delta_max_over_r": 0.01, "run.duration": 500.0,
               "outputs.wall_interval": 0.1, "outputs.dumps.interval": 1.0},
     # seconds per case, for tests: 5000 steps
@@ -620,6 +627,11 @@ def _check_adaptive(scene: Scene) -> None:
 def build_scene(data: dict) -> Scene:
     """Validate one case's table (no sweep) and return the :class:`Scene`."""
     scene = _build(Scene, data, "")
+    run = scene.run
+    if (run.integrator == "subcycle" and run.free_flight_dt is not None
+            and scene.effects.collisions.C_I == 0):
+        # nothing limits fix nve/subcycle's step without contacts but the outputs
+        scene = dataclasses.replace(scene, run=dataclasses.replace(run, dt=run.free_flight_dt))
     check_scene(scene)
     return scene
 
