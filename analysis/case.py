@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import physics
 import numpy as np
 
 from . import theory
@@ -182,8 +183,8 @@ def analyse_case(folder: Path, window=None, bins: int = DEFAULT_BINS, n_null: in
     # nothing; the kinetic energy still gives kT = m <v^2> / dimension
     use_fit = bool(np.isfinite(kT_fit) and C_I > 0)
     kT_eos = kT_fit if use_fit else pressure.kT_kinetic
-    eos_b = theory.modified_eos_pressure_b(N, kT_eos, m, g, L, d)
-    ideal_a = theory.ideal_gas_pressure(N, kT_eos, L, d)
+    eos_b = physics.modified_eos_pressure_b(N, kT_eos, m, g, L, d)
+    ideal_a = physics.ideal_gas_pressure(N, kT_eos, L, d)
     encounters = summary.get("encounters")
     interacting = summary.get("interacting_encounters")
     frac = wilson_interval(int(interacting), int(encounters)) \

@@ -27,9 +27,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 
+import physics
 import numpy as np
 
-from . import theory
 from .ensemble import Group
 from .stats import Interval, ci_text, fmt, slope_interval, weighted_slope_interval
 
@@ -227,7 +227,7 @@ def relaxed(g: Group) -> tuple[bool, str]:
     if c.velocity_window is None:
         return False, "no velocity window"
     kT = c.pressure.kT_kinetic if np.isfinite(c.pressure.kT_kinetic) else 1.0
-    tau = theory.mean_free_time(int(s["N"]), float(s["r"]), float(s["L"]), g.C_I, kT,
+    tau = physics.mean_free_time(int(s["N"]), float(s["r"]), float(s["L"]), g.C_I, kT,
                                 float(s["m"]), int(s.get("dimension", 2)))
     start = c.velocity_window[0]
     ok = bool(np.isfinite(tau) and start >= RELAXATION_FREE_TIMES * tau)
@@ -296,7 +296,7 @@ def smallest_gravity_effect(g: Group) -> float:
     """N m g / L at C_E = 0.01, the paper's smallest gravity: the resolution needed at C_E = 0."""
     s = g.first.summary
     gmin = 0.01 * float(s.get("v0", 1.0)) ** 2 / (2.0 * float(s["L"]))
-    return theory.delta_p_theory(int(s["N"]), float(s["m"]), gmin, float(s["L"]),
+    return physics.delta_p_theory(int(s["N"]), float(s["m"]), gmin, float(s["L"]),
                                  int(s.get("dimension", 2)))
 
 
@@ -308,7 +308,7 @@ def steady_enough(g: Group) -> tuple[bool, str]:
     2 (L - 2r) / v0 after t = 0 and last at least one round trip.
     """
     s = g.first.summary
-    rt = theory.round_trip_time(float(s["L"]), float(s["r"]), float(s.get("v0", 1.0)))
+    rt = physics.round_trip_time(float(s["L"]), float(s["r"]), float(s.get("v0", 1.0)))
     t0, t1 = g.first.pressure.steady_window
     ok = bool(np.isfinite(t0) and t0 >= rt and t1 - t0 >= rt)
     return ok, f"steady window {fmt(t0, '.3g')}-{fmt(t1, '.3g')}, round trip {fmt(rt, '.3g')}"

@@ -13,7 +13,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import theory
+import physics
+
 from .case import CaseResult, analyse_case, write_results
 from .document import to_html, to_markdown
 from .ensemble import Group, make_groups
@@ -203,7 +204,7 @@ def three_d_row(c: CaseResult) -> list:
     dp = p.delta_p_ci
     eos = s.get("eos", {})
     axes = s.get("analysis", {}).get("identity_axes", {})
-    extra = theory.many_body_fraction(int(s["N"]), float(s["r"]), float(s["L"]), c.C_I, 3)
+    extra = physics.many_body_fraction(int(s["N"]), float(s["r"]), float(s["L"]), c.C_I, 3)
     return [
         c.case_id, str(s["N"]),
         " / ".join(str(p.hits.get(w, 0)) for w in "EF"),

@@ -1,25 +1,12 @@
 """The paper's closed-form predictions for one case (doc/model.md 2).
 
-The formulas are defined once, in :mod:`physics.quantities`; this module
-names them for the analysis and evaluates them from a case's ``summary.json``
-(:func:`case_theory`).
+The formulas are defined once, in :mod:`physics`; :func:`case_theory` evaluates
+them from a case's ``summary.json``.
 """
 
 from __future__ import annotations
 
-from physics.quantities import (  # noqa: F401
-    box_volume,
-    delta_p_theory,
-    ideal_gas_pressure,
-    knudsen_number,
-    many_body_fraction,
-    mean_free_path,
-    mean_free_time,
-    mean_speed,
-    modified_eos_pressure_b,
-    round_trip_time,
-    wall_extent,
-)
+from physics import delta_p_theory, knudsen_number, mean_free_path, round_trip_time
 
 
 def case_theory(summary: dict) -> dict:

@@ -186,7 +186,6 @@ void FixNVESubcycle::init()
                  force->pair_style);
     if (!pair->encounter_fix())
       error->all(FLERR, "Fix nve/subcycle requires pair_coeff for pair_style harmonic/stochastic");
-    pair->subcycled = 1;    // also set by the pair style's init_style()
     vicinity = pair->vicinity_factor();
     if (neighbor->every != 1 || neighbor->delay != 0 || !neighbor->dist_check)
       error->all(FLERR,
@@ -210,19 +209,14 @@ void FixNVESubcycle::init()
     lo_face[d] = hi_face[d] = -1;
   }
   if (!wall_fixes.empty()) {
+    // the wall fix goes idle by itself while this fix is defined (its init())
     walls = dynamic_cast<FixWallImpulse *>(wall_fixes[0]);
-    walls->delegated = 1;
-    for (int w = 0; w < walls->face_count(); w++) {
-      int dim, side;
-      double coord;
-      walls->face_geometry(w, dim, side, coord);
-      if (side < 0) {
-        lo[dim] = coord;
-        lo_face[dim] = w;
-      } else {
-        hi[dim] = coord;
-        hi_face[dim] = w;
-      }
+    const auto &planes = walls->planes();
+    for (int d = 0; d < 3; d++) {
+      lo[d] = planes.lo[d];
+      hi[d] = planes.hi[d];
+      lo_face[d] = planes.lo_face[d];
+      hi_face[d] = planes.hi_face[d];
     }
   }
 
@@ -294,6 +288,10 @@ void FixNVESubcycle::initial_integrate(int)
   const int ndim = domain->dimension;
   const int wallbit = walls ? walls->groupbit : 0;
 
+  // a sphere placed beyond a wall plane is mirrored back by the wall fix, with
+  // the signed impulse that keeps the momentum balance exact
+  if (walls) walls->reflect_beyond();
+
   vel.resize(3 * (std::size_t) nall);
   acc.resize(3 * (std::size_t) nall);
   partner_tags.resize(nall);
@@ -311,26 +309,6 @@ void FixNVESubcycle::initial_integrate(int)
                    tag[i], partner_tags[i].size(), MAXPARTNER);
     }
   }
-  // a sphere placed beyond a wall plane is mirrored back as fix wall/impulse
-  // does, with the signed impulse that keeps the momentum balance exact
-  if (walls) {
-    for (int i = 0; i < nlocal; i++) {
-      if (!(mask[i] & wallbit)) continue;
-      for (int d = 0; d < ndim; d++) {
-        const double plo = lo[d] + radius[i], phi = hi[d] - radius[i];
-        if (x[i][d] < plo) {
-          x[i][d] = plo + (plo - x[i][d]);
-          walls->record_hit(lo_face[d], -2.0 * rmass[i] * vel[3 * i + d]);
-          vel[3 * i + d] = -vel[3 * i + d];
-        } else if (x[i][d] > phi) {
-          x[i][d] = phi - (x[i][d] - phi);
-          walls->record_hit(hi_face[d], 2.0 * rmass[i] * vel[3 * i + d]);
-          vel[3 * i + d] = -vel[3 * i + d];
-        }
-      }
-    }
-  }
-
   comm->forward_comm(this);
 
   // path bound and deviation from free flight of each atom over the step
@@ -369,6 +347,7 @@ void FixNVESubcycle::initial_integrate(int)
 
     // clusters: the least set of joined pairs that is closed under "may touch"
     std::vector<int> root_of(nall);
+    std::vector<int> slot(nall, -1);    // root atom -> its cluster
     for (int pass = 0; pass < 1000; pass++) {
       bool changed = false;
       for (int i = 0; i < nall; i++) {
@@ -385,8 +364,9 @@ void FixNVESubcycle::initial_integrate(int)
         }
       }
       // the deviation of a cluster member, from the cluster's energy
+      for (auto &members : clusters)    // forget the roots of the last pass
+        for (int i : members) slot[root_of[i]] = -1;
       clusters.clear();
-      std::vector<int> slot(nall, -1);
       for (int i = 0; i < nall; i++) {
         const int r = find(i);
         root_of[i] = r;
@@ -479,6 +459,31 @@ void FixNVESubcycle::initial_integrate(int)
 }
 
 /* ----------------------------------------------------------------------
+   the first wall plane a sphere of radius rad at x (velocity u, acceleration
+   a) reaches within rest on its parabola, among the planes `may` allows
+   (2 flags per dimension, lower then upper); INFINITY and dim = -1 if none
+------------------------------------------------------------------------- */
+
+double FixNVESubcycle::next_wall(const double *x, const double *u, const double *a, double rad,
+                                 double rest, const int *may, int &dim, int &side) const
+{
+  double s = INFINITY;
+  dim = -1;
+  side = 0;
+  for (int d = 0; d < domain->dimension; d++) {
+    if (lo_face[d] >= 0 && may[2 * d]) {
+      const double sl = first_descent(x[d] - (lo[d] + rad), u[d], 0.5 * a[d], rest);
+      if (sl < s) s = sl, dim = d, side = -1;
+    }
+    if (hi_face[d] >= 0 && may[2 * d + 1]) {
+      const double sh = first_descent((hi[d] - rad) - x[d], -u[d], -0.5 * a[d], rest);
+      if (sh < s) s = sh, dim = d, side = 1;
+    }
+  }
+  return s;
+}
+
+/* ----------------------------------------------------------------------
    exact free flight of local atom i over T, with its wall hits
 ------------------------------------------------------------------------- */
 
@@ -493,26 +498,19 @@ void FixNVESubcycle::integrate_free(int i, double T)
   const int ndim = domain->dimension;
   const bool walled = walls && (atom->mask[i] & walls->groupbit);
 
-  // a wall farther than the path bound of the step cannot be reached
   const double path = reach[i];
   double t = 0.0;
   for (int hit = 0;; hit++) {
     const double rest = T - t;
-    double s = INFINITY;
-    int dim = -1, side = 0;
-    if (walled) {
+    // a plane farther than the path bound of the step cannot be reached
+    int may[6] = {0, 0, 0, 0, 0, 0};
+    if (walled)
       for (int d = 0; d < ndim; d++) {
-        if (x[d] - lo[d] > rad + path && hi[d] - x[d] > rad + path) continue;
-        if (lo_face[d] >= 0) {
-          const double sl = first_descent(x[d] - (lo[d] + rad), u[d], 0.5 * a[d], rest);
-          if (sl < s) s = sl, dim = d, side = -1;
-        }
-        if (hi_face[d] >= 0) {
-          const double sh = first_descent((hi[d] - rad) - x[d], -u[d], -0.5 * a[d], rest);
-          if (sh < s) s = sh, dim = d, side = 1;
-        }
+        may[2 * d] = x[d] - lo[d] <= rad + path;
+        may[2 * d + 1] = hi[d] - x[d] <= rad + path;
       }
-    }
+    int dim, side;
+    const double s = next_wall(x, u, a, rad, rest, may, dim, side);
     const double step = (dim < 0) ? rest : s;
     for (int d = 0; d < 3; d++) {
       x[d] += (u[d] + 0.5 * a[d] * step) * step;
@@ -545,7 +543,6 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
 
   std::vector<Member> mem(n);
   std::vector<double> X(3 * n), V(3 * n), A(3 * n);
-  std::vector<int> slot_of;    // atom index -> member, through a small search
   for (int p = 0; p < n; p++) {
     const int i = atoms[p];
     mem[p] = {i, atom->rmass[i], atom->radius[i],
@@ -768,18 +765,10 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
       }
       for (int p = 0; p < n; p++) {
         if (!mem[p].walled) continue;
-        for (int d = 0; d < ndim; d++) {
-          if (reaches[6 * p + 2 * d]) {
-            const double sl = first_descent(X[3 * p + d] - (lo[d] + mem[p].radius), V[3 * p + d],
-                                            0.5 * A[3 * p + d], rest);
-            if (sl < s) s = sl, next = {2, p, d, -1};
-          }
-          if (reaches[6 * p + 2 * d + 1]) {
-            const double sh = first_descent((hi[d] - mem[p].radius) - X[3 * p + d],
-                                            -V[3 * p + d], -0.5 * A[3 * p + d], rest);
-            if (sh < s) s = sh, next = {2, p, d, 1};
-          }
-        }
+        int dim, side;
+        const double sw = next_wall(&X[3 * p], &V[3 * p], &A[3 * p], mem[p].radius, rest,
+                                    &reaches[6 * p], dim, side);
+        if (sw < s) s = sw, next = {2, p, dim, side};
       }
       for (int c = 0; c < 3 * n; c++) {
         X[c] += (V[c] + 0.5 * A[c] * s) * s;

@@ -82,6 +82,8 @@ class FixNVESubcycle : public Fix {
   int find(int);
   void unite(int, int);
   double min_free_distance(int, int, double) const;
+  double next_wall(const double *, const double *, const double *, double, double,
+                   const int *, int &, int &) const;
   void integrate_free(int, double);
   void integrate_cluster(std::vector<int> &);
   void sum_stats();

@@ -64,6 +64,22 @@ FixWallImpulse::FixWallImpulse(LAMMPS *lmp, int narg, char **arg) :
     iarg += 2;
   }
 
+  for (int d = 0; d < 3; d++) {
+    plane.lo[d] = -INFINITY;
+    plane.hi[d] = INFINITY;
+    plane.lo_face[d] = plane.hi_face[d] = -1;
+  }
+  for (std::size_t w = 0; w < faces.size(); w++) {
+    const int d = faces[w].dim;
+    if (faces[w].side < 0) {
+      plane.lo[d] = faces[w].coord;
+      plane.lo_face[d] = w;
+    } else {
+      plane.hi[d] = faces[w].coord;
+      plane.hi_face[d] = w;
+    }
+  }
+
   const int nface = faces.size();
   impulse.assign(nface, 0.0);
   hits.assign(nface, 0.0);
@@ -116,7 +132,16 @@ void FixWallImpulse::init()
 
 void FixWallImpulse::post_integrate()
 {
-  if (delegated) return;
+  if (!delegated) reflect_beyond();
+}
+
+/* ----------------------------------------------------------------------
+   one pass over the atoms against the planes per dimension: most atoms touch
+   no wall, and cost a few compares
+------------------------------------------------------------------------- */
+
+void FixWallImpulse::reflect_beyond()
+{
   double **x = atom->x;
   double **v = atom->v;
   double *radius = atom->radius;
@@ -126,26 +151,8 @@ void FixWallImpulse::post_integrate()
   int *mask = atom->mask;
   const int nlocal = atom->nlocal;
   const int ndim = domain->dimension;
-
-  // one pass over the atoms with the faces gathered per dimension (an absent
-  // face sits at infinity): most atoms touch no wall, and cost a few compares
-  double lo[3], hi[3];
-  int lo_face[3], hi_face[3];
-  for (int d = 0; d < 3; d++) {
-    lo[d] = -INFINITY;
-    hi[d] = INFINITY;
-    lo_face[d] = hi_face[d] = -1;
-  }
-  for (std::size_t w = 0; w < faces.size(); w++) {
-    const int d = faces[w].dim;
-    if (faces[w].side < 0) {
-      lo[d] = faces[w].coord;
-      lo_face[d] = w;
-    } else {
-      hi[d] = faces[w].coord;
-      hi_face[d] = w;
-    }
-  }
+  const double *lo = plane.lo, *hi = plane.hi;
+  const int *lo_face = plane.lo_face, *hi_face = plane.hi_face;
 
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;

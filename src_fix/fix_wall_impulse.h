@@ -30,15 +30,20 @@ class FixWallImpulse : public Fix {
   void write_restart(FILE *) override;
   void restart(char *) override;
 
+  // the wall planes per dimension (an absent face sits at infinity) and their
+  // faces (-1 if absent), gathered once when the fix is defined
+  struct Planes {
+    double lo[3], hi[3];
+    int lo_face[3], hi_face[3];
+  };
+  const Planes &planes() const { return plane; }
+
+  // mirror every atom of the group found beyond a wall plane (offset by its
+  // radius) and count the hit; fix nve/subcycle calls it for misplaced atoms
+  void reflect_beyond();
+
   // for fix nve/subcycle, which hits the walls at their exact crossing times
-  // inside the step: the faces, and the record of one hit on face w
-  int face_count() const { return (int) faces.size(); }
-  void face_geometry(int w, int &dim, int &side, double &coord) const
-  {
-    dim = faces[w].dim;
-    side = faces[w].side;
-    coord = faces[w].coord;
-  }
+  // inside the step: the record of one hit on face w
   void record_hit(int w, double impulse_given)
   {
     impulse[w] += impulse_given;
@@ -56,6 +61,7 @@ class FixWallImpulse : public Fix {
     double area;     // face length (2d) or area (3d), from the box extent
   };
   std::vector<Face> faces;
+  Planes plane;
   std::vector<double> impulse;    // accumulated 2 m |v_n| on this rank, per face
   std::vector<double> hits;       // number of hits on this rank, per face
   std::vector<double> total;      // impulse and hits summed over ranks

@@ -166,6 +166,23 @@ def run_lmp(input_text: str, cwd: Path, ranks: int = 1, extra_env: dict | None =
     return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
 
 
+def thermo_table(stdout: str) -> list[dict[str, float]]:
+    """The rows of the first thermo table a LAMMPS run printed (header ``Step Time ...``)."""
+    lines = stdout.splitlines()
+    header = next(i for i, s in enumerate(lines) if s.split()[:2] == ["Step", "Time"])
+    names = lines[header].split()
+    rows = []
+    for line in lines[header + 1:]:
+        fields = line.split()
+        if len(fields) != len(names):
+            break
+        try:
+            rows.append(dict(zip(names, map(float, fields))))
+        except ValueError:
+            break
+    return rows
+
+
 def read_sorted_dump(path: Path) -> np.ndarray:
     """Atom rows of a single-frame text dump written with `modify sort id`."""
     lines = path.read_text().splitlines()

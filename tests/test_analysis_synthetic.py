@@ -8,10 +8,10 @@ from __future__ import annotations
 import json
 import math
 
+import physics
 import numpy as np
 import pytest
 
-from analysis import theory
 from analysis.io import OutputFormatError, flatten, read_walls, write_analysis_csv
 from analysis.maxwell import fit_maxwell_boltzmann, null_r2_band
 from analysis.pressure import WallPressure
@@ -161,7 +161,7 @@ def synthetic_walls(seed, N=400, m=1.0, g=0.00125, L=20.0, duration=100.0, row=0
     if periodic:
         # 40 blocks of width T/20 each: one round trip of free flight carries
         # the same impulse pattern as the next (C_I = 0)
-        period = theory.round_trip_time(L, 0.2, 1.0)
+        period = physics.round_trip_time(L, 0.2, 1.0)
         d_imp = 2.0 * rate * row * (1.0 + np.cos(2 * math.pi * t / period))
     else:
         d_imp = 2.0 * rng.poisson(rate * row, size=n).astype(float)
@@ -224,7 +224,7 @@ def test_pressure_synthetic_periodic_memory():
                           400, 1.0, 0.0, 20.0, (100.0, 300.0), r=0.2).run().results
     assert periodic.periodic_memory > 0.9
     assert abs(random.periodic_memory) < 4 * random.periodic_memory_noise
-    assert random.block["A"].size == int(200.0 / (theory.round_trip_time(20.0, 0.2, 1.0) / 20))
+    assert random.block["A"].size == int(200.0 / (physics.round_trip_time(20.0, 0.2, 1.0) / 20))
 
 
 def test_pressure_synthetic_too_short_window():
@@ -275,12 +275,12 @@ def test_analysis_csv_synthetic(tmp_path):
 
 def test_theory_synthetic_paper_values():
     """The paper's numbers: l = L / (16 sqrt 2) = 0.884, g = C_E / 40, N m g / L = 0.025 at C_E = 0.05."""
-    assert theory.mean_free_path(400, 0.2, 20.0) == pytest.approx(20.0 / (16 * math.sqrt(2)))
-    assert theory.knudsen_number(400, 0.2, 20.0, 0.5) == pytest.approx(
+    assert physics.mean_free_path(400, 0.2, 20.0) == pytest.approx(20.0 / (16 * math.sqrt(2)))
+    assert physics.knudsen_number(400, 0.2, 20.0, 0.5) == pytest.approx(
         1 / (16 * math.sqrt(2)) / 0.25)
-    assert math.isinf(theory.knudsen_number(400, 0.2, 20.0, 0.0))
-    assert theory.delta_p_theory(400, 1.0, 0.05 / 40, 20.0) == pytest.approx(0.025)
-    assert theory.modified_eos_pressure_b(400, 1.0, 1.0, 0.05 / 40, 20.0) == pytest.approx(
+    assert math.isinf(physics.knudsen_number(400, 0.2, 20.0, 0.0))
+    assert physics.delta_p_theory(400, 1.0, 0.05 / 40, 20.0) == pytest.approx(0.025)
+    assert physics.modified_eos_pressure_b(400, 1.0, 1.0, 0.05 / 40, 20.0) == pytest.approx(
         (400 + 400 * 0.05 / 40 * 20) / 400)
 
 

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from plugin_support import REPO, box_commands, lammps_instance, paper_state, run_lmp, write_data
+from plugin_support import (REPO, box_commands, lammps_instance, paper_state, run_lmp, thermo_table,
+                            write_data)
 
 pytestmark = pytest.mark.lammps
 
@@ -149,10 +150,7 @@ def test_example_input_runs_with_both_styles(tmp_path):
     proc = run_lmp(text, tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:]
     assert "ERROR" not in proc.stdout and "WARNING" not in proc.stdout
-    lines = proc.stdout.splitlines()
-    header = next(i for i, s in enumerate(lines) if s.split()[:2] == ["Step", "Time"])
-    names = lines[header].split()
-    last = dict(zip(names, map(float, lines[header + 2].split())))
+    last = thermo_table(proc.stdout)[1]
     assert last["Step"] == 31000
     assert last["c_enc[1]"] > 0 and last["c_enc[2]"] > 0
     assert last["f_walls[2]"] + last["f_walls[5]"] + last["f_walls[8]"] + last["f_walls[11]"] > 0

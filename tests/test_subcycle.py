@@ -470,6 +470,21 @@ def check_box_run(s, n, g, dt, e0, p0, radius=RADIUS, box=BOX):
     }
 
 
+def run_box(tmp_path, x, v, steps, every, *, ci, seed, g, box=BOX):
+    """A gas in a walled box, sampled with BOX_COLUMNS every `every` steps: the samples, the
+    counts, the walls, the end positions and check_box_run's numbers."""
+    data = write_data(tmp_path / "box.data", x, v, box=box)
+    with lammps_instance() as lmp:
+        lmp.commands_list(subcycle_input(data, ci=ci, seed=seed, g=g))
+        e0, p0 = start(lmp)
+        s = sampled_run(lmp, tmp_path / "box.txt", steps, every, BOX_COLUMNS)
+        out = {"fix": subcycle_counts(lmp), "counts": encounter_counts(lmp),
+               "walls": wall_data(lmp), "x_end": atoms_by_id(lmp, "x"),
+               "natoms": lmp.get_natoms()}
+    out["checks"] = check_box_run(s, len(x), g, DT, e0, p0, box=box)
+    return out
+
+
 def start(lmp):
     """run 0; the energy and momentum the run starts from."""
     lmp.command("run 0")
@@ -490,13 +505,15 @@ def pair_at_contact_geometry(impact, t_in, phi=0.5, v_cm=(0.15, -0.1), centre=(1
     return x, v
 
 
-def run_pair(tmp_path, x, v, steps, g=0.0, substeps=None, k=K):
-    data = write_data(tmp_path / "pair.data", x, v)
+def run_spheres(tmp_path, x, v, steps, g=0.0, substeps=None, k=K):
+    """A few spheres in the 20 x 20 box with its four walls, sampled at every step end: the
+    end state, the counts, the samples (etotal, pe, pair energy) and the largest energy error."""
+    data = write_data(tmp_path / "spheres.data", np.asarray(x, float), np.asarray(v, float))
     with lammps_instance() as lmp:
         lmp.commands_list(subcycle_input(data, g=g, substeps=substeps, k=k))
         lmp.command("compute epair all pair harmonic/stochastic")
-        e0, _ = start(lmp)
-        s = sampled_run(lmp, tmp_path / "pair.txt", steps, 1, ["etotal", "c_epair"])
+        e0, p0 = start(lmp)
+        s = sampled_run(lmp, tmp_path / "spheres.txt", steps, 1, ["etotal", "pe", "c_epair"])
         return {
             "x": atoms_by_id(lmp, "x")[:, :2],
             "v": atoms_by_id(lmp, "v")[:, :2],
@@ -504,7 +521,9 @@ def run_pair(tmp_path, x, v, steps, g=0.0, substeps=None, k=K):
             "fix": subcycle_counts(lmp),
             "walls": wall_data(lmp),
             "e0": e0,
+            "p0": p0,
             "samples": s,
+            "energy_error": np.abs(s["etotal"] - e0).max() / abs(e0),
         }
 
 
@@ -551,7 +570,7 @@ def test_binary_collision_equals_the_rk4_reference(tmp_path, impact, g, t_in):
     x, v = pair_at_contact_geometry(impact, t_in)
     steps = 50
     x_ref, v_ref, contact = binary_final_state(x, v, steps * DT, g=g)
-    out = run_pair(tmp_path, x, v, steps, g=g)
+    out = run_spheres(tmp_path, x, v, steps, g=g)
     fix = out["fix"]
     # the event: one encounter, drawn to interact, one contact resolved, no wall reached
     assert tuple(out["counts"]) == (1, 1, 0)
@@ -580,7 +599,7 @@ def test_run_ending_inside_a_contact_changes_nothing(tmp_path):
     gravity's; the run continued equals the run of 50 steps."""
     g = gravity_of(10.0)
     x, v = pair_at_contact_geometry(0.6, 0.2089)
-    whole = run_pair(tmp_path, x, v, 50, g=g)
+    whole = run_spheres(tmp_path, x, v, 50, g=g)
     data = write_data(tmp_path / "pair.data", x, v)
     with lammps_instance() as lmp:
         lmp.commands_list(subcycle_input(data, g=g))
@@ -606,8 +625,8 @@ def test_substeps_set_the_rk4_resolution(tmp_path):
     the reference run at N = 50); duration and penetration stay located to 1e-6."""
     x, v = pair_at_contact_geometry(0.9, 0.2037)
     x_ref, v_ref, contact = binary_final_state(x, v, 0.5)
-    by_n = {n: run_pair(tmp_path, x, v, 50, substeps=n) for n in (50, 200, 1000)}
-    default = run_pair(tmp_path, x, v, 50)
+    by_n = {n: run_spheres(tmp_path, x, v, 50, substeps=n) for n in (50, 200, 1000)}
+    default = run_spheres(tmp_path, x, v, 50)
     np.testing.assert_array_equal(default["x"], by_n[200]["x"])
     np.testing.assert_array_equal(default["v"], by_n[200]["v"])
     assert all(default["fix"][key] == by_n[200]["fix"][key] for key in COUNTS)
@@ -636,16 +655,9 @@ def test_energy_and_momentum_identity_in_the_paper_box(tmp_path):
     c_e, steps = 0.05, 5000
     g = gravity_of(c_e)
     x, v = paper_state(seed=2)
-    data = write_data(tmp_path / "box.data", x, v)
-    with lammps_instance() as lmp:
-        lmp.commands_list(subcycle_input(data, ci=0.7, seed=21, g=g))
-        e0, p0 = start(lmp)
-        s = sampled_run(lmp, tmp_path / "box.txt", steps, 10, BOX_COLUMNS)
-        fix = subcycle_counts(lmp)
-        counts = encounter_counts(lmp)
-        walls = wall_data(lmp)
-        natoms = lmp.get_natoms()
-    checks = check_box_run(s, 400, g, DT, e0, p0)
+    out = run_box(tmp_path, x, v, steps, 10, ci=0.7, seed=21, g=g)
+    fix, counts, walls, natoms, checks = (out[k] for k in ("fix", "counts", "walls", "natoms",
+                                                            "checks"))
     hits = sum(walls[w]["hits"] for w in "ABCD")
     assert natoms == 400
     assert fix["contacts"] >= 500, fix
@@ -663,25 +675,6 @@ def test_energy_and_momentum_identity_in_the_paper_box(tmp_path):
 
 # --- 3. hard cases ---------------------------------------------------------
 
-
-def run_small(tmp_path, x, v, steps, g=0.0):
-    """A few spheres in the 20 x 20 box with its four walls: the end state, the counts and the
-    largest energy error over the step ends."""
-    data = write_data(tmp_path / "small.data", np.asarray(x, float), np.asarray(v, float))
-    with lammps_instance() as lmp:
-        lmp.commands_list(subcycle_input(data, g=g))
-        e0, p0 = start(lmp)
-        s = sampled_run(lmp, tmp_path / "small.txt", steps, 1, ["etotal", "pe"])
-        return {
-            "x": atoms_by_id(lmp, "x")[:, :2],
-            "v": atoms_by_id(lmp, "v")[:, :2],
-            "counts": encounter_counts(lmp),
-            "fix": subcycle_counts(lmp),
-            "walls": wall_data(lmp),
-            "e0": e0,
-            "p0": p0,
-            "energy_error": np.abs(s["etotal"] - e0).max() / abs(e0),
-        }
 
 
 def compare_with_reference(out, ref, tol=10 * TOL_VELOCITY):
@@ -715,7 +708,7 @@ def test_three_bodies_in_contact_at_once_collinear(tmp_path):
     assert ref.contacts == 2 and ref.most_active == 2
     # to the round-off of RK4 in box coordinates: omega ulp(10) sqrt(sub-steps) = 1e-10
     np.testing.assert_allclose(ref.v[:, 0], [-1.0, 0.0, 1.0], rtol=0, atol=1e-10)
-    out = run_small(tmp_path, x, v, 60)
+    out = run_spheres(tmp_path, x, v, 60)
     assert out["fix"]["largest_cluster"] == 3  # the three were integrated together
     assert tuple(out["counts"][:2]) == (2, 2)
     compare_with_reference(out, ref)
@@ -738,7 +731,7 @@ def test_three_bodies_in_contact_at_once_from_two_sides(tmp_path):
     v = [[*v_a, 0.0], [*v_b, 0.0], [0.0, 0.0, 0.0]]
     ref = ContactReference(x, v).advance(0.5)
     assert ref.most_active >= 2  # C was in contact with both at once
-    out = run_small(tmp_path, x, v, 50)
+    out = run_spheres(tmp_path, x, v, 50)
     assert out["fix"]["largest_cluster"] == 3
     compare_with_reference(out, ref)
     p1 = MASS * out["v"].sum(axis=0)
@@ -754,7 +747,7 @@ def test_sphere_squeezed_against_a_wall(tmp_path):
     v = [[0.0, 0.0, 0.0], [-2.0, 0.0, 0.0]]
     ref = ContactReference(x, v).advance(0.5)
     assert ref.wall_hits_in_contact >= 1 and ref.hits["A"] >= 1
-    out = run_small(tmp_path, x, v, 50)
+    out = run_spheres(tmp_path, x, v, 50)
     compare_with_reference(out, ref)
     # all the momentum the pair lost in x went into wall A
     p1 = MASS * out["v"].sum(axis=0)
@@ -775,7 +768,7 @@ def test_sphere_driven_into_a_corner(tmp_path):
     v = [[0.0, 0.0, 0.0], [*v2, 0.0]]
     ref = ContactReference(x, v).advance(0.5)
     assert ref.hits["A"] >= 1 and ref.hits["C"] >= 1 and ref.wall_hits_in_contact >= 2
-    out = run_small(tmp_path, x, v, 50)
+    out = run_spheres(tmp_path, x, v, 50)
     compare_with_reference(out, ref)
     p1 = MASS * out["v"].sum(axis=0)
     assert out["walls"]["A"]["impulse"] == pytest.approx(p1[0] - out["p0"][0], rel=1e-12)
@@ -792,7 +785,7 @@ def test_head_on_at_ten_v0(tmp_path):
     x_ref, v_ref, contact = binary_final_state(x, v, 0.4)
     omega = math.sqrt(2 * K / MASS)
     assert contact["depth"] == pytest.approx(20.0 / omega, rel=1e-12)
-    out = run_pair(tmp_path, x, v, 40)
+    out = run_spheres(tmp_path, x, v, 40)
     fix = out["fix"]
     assert fix["contacts"] == 1 and tuple(out["counts"]) == (1, 1, 0)
     np.testing.assert_allclose(out["v"].sum(axis=0), [0.0, 0.0], rtol=0, atol=1e-12)  # momentum
@@ -817,7 +810,7 @@ def test_grazing_encounters(tmp_path, impact):
     x, v = pair_at_contact_geometry(impact, 0.2037)
     steps = 50
     x_ref, v_ref, contact = binary_final_state(x, v, steps * DT)
-    out = run_pair(tmp_path, x, v, steps)
+    out = run_spheres(tmp_path, x, v, steps)
     fix = out["fix"]
     assert tuple(out["counts"]) == (1, 1, 0)  # the encounter happened and was drawn to interact
     np.testing.assert_allclose(MASS * out["v"].sum(axis=0), MASS * np.asarray(v)[:, :2].sum(axis=0), rtol=0,
@@ -876,17 +869,9 @@ def test_strong_gravity(tmp_path, c_e):
     the gas falls on wall B; energy, identity and walls hold."""
     g, steps = gravity_of(c_e), 2000
     x, v = paper_state(seed=21)
-    data = write_data(tmp_path / "box.data", x, v)
-    with lammps_instance() as lmp:
-        lmp.commands_list(subcycle_input(data, ci=0.7, seed=21, g=g))
-        e0, p0 = start(lmp)
-        s = sampled_run(lmp, tmp_path / "box.txt", steps, 20, BOX_COLUMNS)
-        fix = subcycle_counts(lmp)
-        counts = encounter_counts(lmp)
-        walls = wall_data(lmp)
-        x_end = atoms_by_id(lmp, "x")
-        natoms = lmp.get_natoms()
-    checks = check_box_run(s, 400, g, DT, e0, p0)
+    out = run_box(tmp_path, x, v, steps, 20, ci=0.7, seed=21, g=g)
+    fix, counts, walls, x_end, natoms, checks = (
+        out[k] for k in ("fix", "counts", "walls", "x_end", "natoms", "checks"))
     assert natoms == 400
     assert fix["contacts"] >= 200 and counts[2] == 0
     assert fix["wall_hits"] == sum(walls[w]["hits"] for w in "ABCD")
@@ -912,17 +897,10 @@ def test_packing_fraction_one_half(tmp_path, nx):
     side = math.sqrt(nx * nx * math.pi * RADIUS**2 / 0.5)
     g, steps = gravity_of(1.0), 200
     x, v = paper_state(seed=6, nx=nx, box=side)
-    data = write_data(tmp_path / "dense.data", x, v, box=side)
-    with lammps_instance() as lmp:
-        lmp.commands_list(subcycle_input(data, ci=1.0, seed=8, g=g))
-        e0, p0 = start(lmp)
-        s = sampled_run(lmp, tmp_path / "dense.txt", steps, 1, BOX_COLUMNS)
-        fix = subcycle_counts(lmp)
-        counts = encounter_counts(lmp)
-        walls = wall_data(lmp)
-        natoms = lmp.get_natoms()
+    out = run_box(tmp_path, x, v, steps, 1, ci=1.0, seed=8, g=g, box=side)
+    fix, counts, walls, natoms, checks = (out[k] for k in ("fix", "counts", "walls", "natoms",
+                                                            "checks"))
     assert nx * nx * math.pi * RADIUS**2 / side**2 == pytest.approx(0.5, rel=1e-12)
-    checks = check_box_run(s, nx * nx, g, DT, e0, p0, box=side)
     assert natoms == nx * nx
     assert fix["contacts"] >= 5 * nx * nx and counts[2] == 0, (fix, counts)
     assert fix["largest_cluster"] >= 3

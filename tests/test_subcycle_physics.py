@@ -102,7 +102,7 @@ def test_hard_disk_wall_pressure_matches_henderson(tmp_path):
 
 def test_example_input_with_subcycle_runs(tmp_path):
     """examples/in.paper_box_subcycle, shortened to 50 time units, through the venv's lmp."""
-    from plugin_support import REPO, run_lmp
+    from plugin_support import REPO, run_lmp, thermo_table
 
     text = (REPO / "examples" / "in.paper_box_subcycle").read_text()
     text = text.replace("run             50000", "run 5000").replace("thermo          5000",
@@ -110,11 +110,7 @@ def test_example_input_with_subcycle_runs(tmp_path):
     proc = run_lmp(text, tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:]
     assert "ERROR" not in proc.stdout and "WARNING" not in proc.stdout
-    lines = proc.stdout.splitlines()
-    header = next(i for i, s in enumerate(lines) if s.split()[:2] == ["Step", "Time"])
-    names = lines[header].split()
-    first = dict(zip(names, map(float, lines[header + 1].split())))
-    last = dict(zip(names, map(float, lines[header + 2].split())))
+    first, last = thermo_table(proc.stdout)[:2]
     assert last["Step"] == 5000
     # contacts happened and were resolved; walls were hit; the step was safe
     assert last["f_integrate[1]"] > 1000 and last["c_enc[2]"] > last["f_integrate[1]"]
