@@ -1,6 +1,7 @@
 # Two commands: `make run` (set-up if needed, then the main job) and
 # `make test` (set-up if needed, then the whole test suite). Set-up creates
-# .venv/ with every Python dependency pinned and builds the plugin into build/.
+# .venv/ with every Python dependency pinned, builds the plugin into build/ and
+# installs the few Debian packages of system-packages.txt that are missing.
 
 PYTHON3 ?= python3
 VENV    := .venv
@@ -10,11 +11,15 @@ PLUGIN  := build/rarefiedplugin.so
 OUT     ?= OUT
 PYTEST_ARGS ?=
 
-.PHONY: all setup run test clean
+.PHONY: all setup system run test clean
 
 all: setup
 
-setup: $(STAMP) $(PLUGIN)
+setup: system $(STAMP) $(PLUGIN)
+
+# Debian packages of system-packages.txt (ffprobe, chromium): apt-get only if one is missing
+system:
+	@tools/system-packages.sh
 
 $(STAMP): requirements.txt requirements.lock pyproject.toml
 	test -x $(PY) || $(PYTHON3) -m venv $(VENV)

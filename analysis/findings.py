@@ -67,6 +67,13 @@ class Finding:
         ``reproduced``, ``not reproduced`` or ``not resolved``.
     rule : str
         How the verdict follows from the numbers.
+    summary : str
+        One line for the report's first screen: this run's deciding number
+        with its interval (empty: the report falls back on ``ours``).
+    evidence : tuple or None
+        ``(header, rows)``: the per-case numbers as columns (None: ``ours``).
+    protocol : str
+        The protocol the numbers come from (seeds, window), for the report.
     """
 
     key: str
@@ -75,6 +82,9 @@ class Finding:
     ours: list = field(default_factory=list)
     verdict: str = NOT_RESOLVED
     rule: str = ""
+    summary: str = ""
+    evidence: tuple | None = None
+    protocol: str = ""
 
 
 def combine(verdicts: list[str]) -> str:
