@@ -15,7 +15,7 @@ import numpy as np
 
 from .case import CaseResult
 from .maxwell import MBFit, fit_maxwell_boltzmann, null_r2_band
-from .stats import Interval, t_interval, wilson_interval
+from .stats import Interval, normal_interval, t_interval, wilson_interval
 
 #: parameters that, with C_E and C_I, make two cases the same physics (all but seed)
 GROUP_KEYS = ("scene", "preset", "C_E", "C_I", "N", "L", "r", "m", "v0", "dt", "duration", "K",
@@ -60,15 +60,18 @@ class Group:
         """The number ``dotted`` of every seed (nan where absent)."""
         return np.array([c.value(dotted) for c in self.cases], dtype=float)
 
-    def interval(self, dotted: str) -> Interval:
-        """Mean over seeds with its Student-t 95% interval (undefined bounds with one seed)."""
-        return t_interval(self.values(dotted))
+    def interval(self, dotted: str, level: float = 0.95) -> Interval:
+        """Mean over seeds with its Student-t interval (undefined bounds with one seed)."""
+        return t_interval(self.values(dotted), level)
 
-    def delta_p(self) -> Interval:
-        """P_B - P_A over the steady window: Student t over seeds, or the single run's interval."""
+    def delta_p(self, level: float = 0.95) -> Interval:
+        """P_B - P_A over the steady window: Student t over seeds, or the single run's
+        normal interval from its momentum fluctuation."""
         if self.n_seeds >= 2:
-            return t_interval(self.values("analysis.delta_p"))
-        return self.first.delta_p_ci
+            return t_interval(self.values("analysis.delta_p"), level)
+        ci = self.first.delta_p_ci
+        return normal_interval(ci.value, self.first.value("delta_p_err"), level, n=1,
+                               method=ci.method)
 
     def delta_p_theory(self) -> float:
         return self.first.value("delta_p_theory") if np.isfinite(

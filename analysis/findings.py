@@ -11,9 +11,12 @@ of each finding, printed in the report):
   dumps, a window too short, too few samples for even a perfect Maxwellian
   to reach the R^2 in question, fewer seeds than a comparison needs.
 
-A finding over several cases is reproduced when it is reproduced in every
-case it is about, not reproduced when it fails in at least one, and not
-resolved otherwise.
+A finding over several cases (items) is reproduced when it is reproduced in
+every case it is about, not reproduced when it fails in at least one, and not
+resolved otherwise. So that a true claim is not failed by the one case in
+twenty that a 95% interval misses, every item's interval is at the
+family-wise level ``1 - 0.05 / m`` for the finding's m items (Bonferroni):
+each finding is then right with probability at least 95% as a whole.
 
 The findings are a table, :data:`CLAIMS`: one :class:`Claim` per finding
 (its key, the paper's claim and value, the rule, which groups it is about and
@@ -31,7 +34,8 @@ import physics
 import numpy as np
 
 from .ensemble import Group
-from .stats import Interval, ci_text, fmt, slope_interval, weighted_slope_interval
+from .stats import (Interval, ci_text, family_level, fmt, normal_interval, slope_interval,
+                    weighted_mean_interval, weighted_slope_interval)
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
@@ -217,10 +221,10 @@ def is_3d(g: Group) -> bool:
 # R^2 with its uncertainty
 
 
-def r2_interval(g: Group) -> Interval:
+def r2_interval(g: Group, level: float = 0.95) -> Interval:
     """R^2 of v_x: Student t over seeds, or the single value (its noise judged by the null band)."""
     if g.n_seeds >= 2:
-        return g.interval("mb.r2")
+        return g.interval("mb.r2", level)
     return point_interval(g.first.value("mb.r2"))
 
 
@@ -245,8 +249,8 @@ def relaxed(g: Group) -> tuple[bool, str]:
                f"times (l / (C_I^2 <|v|>) = {fmt(tau, '.3g')})"
 
 
-def r2_text(g: Group) -> str:
-    ci = r2_interval(g)
+def r2_text(g: Group, level: float = 0.95) -> str:
+    ci = r2_interval(g, level)
     null = (f"; a perfect Maxwellian with this data: R^2 >= {fmt(r2_null_p05(g), '.4f')} "
             f"in 95% of draws") if np.isfinite(r2_null_p05(g)) else ""
     return f"{g.label}: R^2 = {ci_text(ci, '.4f')}{null}"
@@ -265,7 +269,7 @@ def r2_sufficient(g: Group, threshold: float) -> tuple[bool, str]:
     return True, ""
 
 
-def judge_r2_at_least(g: Group, threshold: float) -> tuple[str, str]:
+def judge_r2_at_least(g: Group, threshold: float, level: float = 0.95) -> tuple[str, str]:
     """Claim R^2 >= threshold.
 
     Sampling noise only lowers R^2, so an R^2 (interval) at or above the
@@ -275,9 +279,9 @@ def judge_r2_at_least(g: Group, threshold: float) -> tuple[str, str]:
     """
     if not g.has_velocity():
         return NOT_RESOLVED, f"{g.label}: no dump (no velocity histogram)"
-    ci = r2_interval(g)
+    ci = r2_interval(g, level)
     verdict = above(ci, threshold)
-    text = r2_text(g)
+    text = r2_text(g, level)
     if verdict == NOT_REPRODUCED:
         ok, why = r2_sufficient(g, threshold)
         if not ok:
@@ -285,13 +289,13 @@ def judge_r2_at_least(g: Group, threshold: float) -> tuple[str, str]:
     return verdict, text
 
 
-def r2_slope(groups: list[Group]) -> Interval:
+def r2_slope(groups: list[Group], level: float = 0.95) -> Interval:
     """Least-squares slope of R^2 against C_E over every seed of these groups (with dumps)."""
     x, y = [], []
     for g in groups:
         x += [g.C_E] * g.n_seeds
         y += list(g.values("mb.r2"))
-    return slope_interval(x, y)
+    return slope_interval(x, y, level)
 
 
 def with_dumps(groups: list[Group]) -> list[Group]:
@@ -324,91 +328,151 @@ def steady_enough(g: Group) -> tuple[bool, str]:
     return ok, f"steady window {fmt(t0, '.3g')}-{fmt(t1, '.3g')}, round trip {fmt(rt, '.3g')}"
 
 
-def memory_interval(g: Group) -> Interval:
-    """Periodic memory: t over seeds, or one run's value +- 2 x its noise (no-memory spread)."""
+def memory_interval(g: Group, level: float = 0.95) -> Interval:
+    """Periodic memory: t over seeds, or one run's value +- z x its noise (no-memory spread)."""
     if g.n_seeds >= 2:
-        return g.interval("periodic_memory")
+        return g.interval("periodic_memory", level)
     m = g.first.value("periodic_memory")
     noise = g.first.value("periodic_memory_noise")
-    return Interval(m, m - 2 * noise, m + 2 * noise, 1, "+- 2 x no-memory spread")
+    return normal_interval(m, noise, level, method="no-memory spread")
 
 
 # --------------------------------------------------------------------------
-# the judges: one item a finding is about (a group, or a list of groups) and
-# every group in the finding's scope -> (verdict, its line or lines)
+# the judges: one item a finding is about (a group, or a list of groups), every
+# group in the finding's scope and the level of the item's interval (the
+# family-wise level of the finding: 1 - 0.05 / items) -> (verdict, its line or
+# lines[, its row of the evidence table: column -> text])
 
 
-def judge_delta_p(g: Group, groups) -> tuple[str, str]:
-    """P_B - P_A = N m g / L in one group."""
-    ci = g.delta_p()
+def pooled_delta_p(members: list[Group], level: float = 0.95) -> Interval:
+    """P_B - P_A pooled over every run of these groups (one gravity, every C_I): the
+    inverse-variance mean with each run's momentum-fluctuation error (the theory,
+    N m g / L, does not depend on C_I; a C_I = 0 run, whose gas momentum swings
+    coherently, weighs little)."""
+    y = np.concatenate([g.values("analysis.delta_p") for g in members])
+    sig = np.concatenate([g.values("delta_p_err") for g in members])
+    return weighted_mean_interval(y, sig, level, method="pooled over C_I and seeds")
+
+
+def judge_delta_p_case(g: Group, level: float) -> tuple[str, str, dict]:
+    """One group's P_B - P_A at the family-wise level: excluding N m g / L refutes."""
+    ci = g.delta_p(level)
     th = g.delta_p_theory()
-    law = "N m g / L^2" if is_3d(g) else "N m g / L"
-    text = f"{g.label}: P_B - P_A = {ci_text(ci)}, theory {law} = {fmt(th)}"
-    if not ci.defined:
-        return then(NOT_RESOLVED, text)
-    ok, why = steady_enough(g)
+    v = NOT_RESOLVED if not ci.defined else (REPRODUCED if ci.contains(th) else NOT_REPRODUCED)
+    row = {"C_I": fmt(g.C_I, "g"), "seeds": str(g.n_seeds), "P_B - P_A": fmt(ci.value),
+           f"{100 * level:.4g}% interval": f"[{fmt(ci.lo)}, {fmt(ci.hi)}]",
+           "holds N m g / L": "yes" if v == REPRODUCED else ("no" if v == NOT_REPRODUCED
+                                                             else "n/a")}
+    return v, f"{g.label}: P_B - P_A = {ci_text(ci)} at {100 * level:.4g}%", row
+
+
+def judge_delta_p(members: list[Group], groups, level: float = 0.95):
+    """P_B - P_A = N m g / L at one gravity: pooled over C_I and seeds it must hold the
+    theory (and exclude 0 when gravity acts); no case, at the family-wise level over
+    the cases, may exclude it."""
+    th = members[0].delta_p_theory()
+    law = "N m g / L^2" if is_3d(members[0]) else "N m g / L"
+    case_level = family_level(len(members), level)
+    cases = [judge_delta_p_case(g, case_level) for g in members]
+    pooled = pooled_delta_p(members, level)
+    summary = (f"{ci_text(pooled)} from {pooled.n} runs; {law} = {fmt(th)}")
+    lines = [f"pooled: P_B - P_A = {summary}"] + [c[1] for c in cases]
+    evidence = (list(cases[0][2]), [list(c[2].values()) for c in cases])
+    ok, why = steady_enough(members[0])
+    if not pooled.defined:
+        return NOT_RESOLVED, lines, summary, evidence
     if not ok:
-        return then(NOT_RESOLVED, f"{text}; too early or too short for a steady state ({why})")
+        return (NOT_RESOLVED, lines + [f"too early or too short for a steady state ({why})"],
+                summary, evidence)
+    if any(c[0] == NOT_REPRODUCED for c in cases):
+        return NOT_REPRODUCED, lines + ["a case excludes the theory at the family-wise level"], \
+            summary, evidence
     if th == 0.0:
-        if not ci.contains(0.0):
-            return then(NOT_REPRODUCED, text)
-        res = smallest_gravity_effect(g)
-        if ci.half_width <= res:
-            return then(REPRODUCED, text)
-        return then(NOT_RESOLVED, f"{text}; interval half-width {fmt(ci.half_width)} > "
-                                  f"{fmt(res)} (N m g / L at C_E = 0.01)")
-    v = nonzero_and_holds(ci, th)
-    return then(v, f"{text}; the interval includes 0" if v == NOT_RESOLVED else text)
+        res = smallest_gravity_effect(members[0])
+        if not pooled.contains(0.0):
+            v = NOT_REPRODUCED
+        elif pooled.half_width <= res:
+            v = REPRODUCED
+        else:
+            v = NOT_RESOLVED
+            lines.append(f"pooled half-width {fmt(pooled.half_width)} > {fmt(res)} "
+                         "(N m g / L at C_E = 0.01)")
+        return v, lines, summary, evidence
+    v = nonzero_and_holds(pooled, th)
+    if v == NOT_RESOLVED:
+        lines.append("the pooled interval includes 0")
+    return v, lines, summary, evidence
 
 
-def judge_delta_p_slope(members: list[Group], groups) -> tuple[str, list[str]]:
+def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
     x, y, sig = [], [], []
     for g in members:
         for c in g.cases:
             x.append(g.delta_p_theory())
             y.append(c.value("analysis.delta_p"))
             sig.append(c.value("delta_p_err"))
-    ci = weighted_slope_interval(x, y, sig)
-    lines = [f"slope = {ci_text(ci)} from {ci.n} runs at {len(levels(x))} gravities"]
+    ci = weighted_slope_interval(x, y, sig, level)
+    summary = f"slope {ci_text(ci)} from {ci.n} runs at {len(levels(x))} gravities"
+    lines = [summary]
     unsteady = [g for g in members if not steady_enough(g)[0]]
     if unsteady:
         lines.append(f"too early or too short for a steady state: {steady_enough(unsteady[0])[1]}")
-        return NOT_RESOLVED, lines
-    return nonzero_and_holds(ci, 1.0), lines
+        return NOT_RESOLVED, lines, summary
+    return nonzero_and_holds(ci, 1.0), lines, summary
 
 
-def judge_memory(side, g: Group, groups) -> tuple[str, str]:
+def judge_memory(side, g: Group, groups, level: float = 0.95):
     """Periodic memory of a group against 3 x its no-memory spread, by `side` (above/below)."""
-    ci = memory_interval(g)
+    ci = memory_interval(g, level)
     noise = g.first.value("periodic_memory_noise")
     v = side(ci, 3 * noise) if np.isfinite(noise) else NOT_RESOLVED
-    return then(v, f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread {fmt(3 * noise, '.3f')}")
+    return (*then(v, f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread "
+                     f"{fmt(3 * noise, '.3f')}"),
+            case_row(g, v, {"memory": ci_text(ci, ".3f"), "3 x no-memory spread":
+                            fmt(3 * noise, ".3f")}))
 
 
-def judge_free_flight(g: Group, groups) -> tuple[str, str]:
+def case_row(g: Group, verdict: str, values: dict) -> dict:
+    """A row of a finding's evidence table: the case, its numbers, its verdict."""
+    return {"C_E": fmt(g.C_E, "g"), "C_I": fmt(g.C_I, "g"), "seeds": str(g.n_seeds),
+            **values, "verdict": verdict}
+
+
+def judge_free_flight(g: Group, groups, level: float = 0.95):
     if not g.has_velocity():
         return NOT_RESOLVED, f"{g.label}: no dump"
     frac = float(np.nanmin(g.values("free_flight_fraction")))
-    return then(REPRODUCED if frac >= 0.99 else NOT_REPRODUCED,
-                f"{g.label}: free-flight fraction {fmt(frac, '.4f')}")
+    v = REPRODUCED if frac >= 0.99 else NOT_REPRODUCED
+    return (*then(v, f"{g.label}: free-flight fraction {fmt(frac, '.4f')}"),
+            case_row(g, v, {"free-flight fraction (min over seeds)": fmt(frac, ".4f")}))
 
 
-def judge_r2_poor(g: Group, groups) -> tuple[str, str]:
+def r2_row(g: Group, v: str, level: float, extra: dict | None = None) -> dict:
+    ci = r2_interval(g, level)
+    return case_row(g, v, {"R^2": fmt(ci.value, ".4f"),
+                           f"{100 * level:.4g}% interval": (f"[{fmt(ci.lo, '.4f')}, "
+                                                            f"{fmt(ci.hi, '.4f')}]"),
+                           "perfect MB, 5%": fmt(r2_null_p05(g), ".4f"), **(extra or {})})
+
+
+def judge_r2_poor(g: Group, groups, level: float = 0.95):
     if not g.has_velocity():
         return NOT_RESOLVED, f"{g.label}: no dump"
-    return then(below(r2_interval(g), 0.5), r2_text(g))
+    v = below(r2_interval(g, level), 0.5)
+    return (*then(v, r2_text(g, level)), r2_row(g, v, level))
 
 
-def judge_r2_high(g: Group, groups) -> tuple[str, str]:
-    return then(*judge_r2_at_least(g, 0.99))
+def judge_r2_high(g: Group, groups, level: float = 0.95):
+    v, text = then(*judge_r2_at_least(g, 0.99, level))
+    return v, text, r2_row(g, v, level)
 
 
-def judge_r2_mid(g: Group, groups) -> tuple[str, str]:
+def judge_r2_mid(g: Group, groups, level: float = 0.95):
     if not g.has_velocity():
         return then(NOT_RESOLVED, f"{g.label}: no dump")
-    ci = r2_interval(g)
+    ci = r2_interval(g, level)
     v = within(ci, 0.97, 0.99)
-    text = r2_text(g)
+    text = r2_text(g, level)
     # noise only lowers R^2: above the band refutes the claim at any data
     # size, inside or below it counts only where a perfect Maxwellian
     # would have stayed above 0.99
@@ -416,42 +480,71 @@ def judge_r2_mid(g: Group, groups) -> tuple[str, str]:
         ok, why = r2_sufficient(g, 0.99)
         if not ok:
             v, text = NOT_RESOLVED, f"{text}; {why}"
-    return then(v, text)
+    return (*then(v, text), r2_row(g, v, level))
 
 
-def judge_r2_low(g: Group, groups: list[Group]) -> tuple[str, str]:
+def judge_r2_low(g: Group, groups: list[Group], level: float = 0.95):
     ref = reference(groups, g.C_E)
     if ref is None or not (g.has_velocity() and ref.has_velocity()):
         return NOT_RESOLVED, f"{g.label}: no reference case at C_I >= 0.5 with a dump"
-    a, b = r2_interval(g), r2_interval(ref)
-    pair = f"{r2_text(g)} vs {r2_text(ref)}"
+    a, b = r2_interval(g, level), r2_interval(ref, level)
+    pair = f"{r2_text(g, level)} vs {r2_text(ref, level)}"
+    row = {"reference C_I": fmt(ref.C_I, "g"), "R^2 at the reference": ci_text(b, ".4f")}
     ref_ok, why = relaxed(ref)
     if not ref_ok:
-        return then(NOT_RESOLVED, f"{pair}; reference {why}")
-    if g.n_seeds >= 2 and ref.n_seeds >= 2:
-        return then(lower(a, b), pair)
+        v, text = then(NOT_RESOLVED, f"{pair}; reference {why}")
+    elif g.n_seeds >= 2 and ref.n_seeds >= 2:
+        v, text = then(lower(a, b), pair)
     # one seed: the deficit must exceed what noise does to a perfect
     # Maxwellian, and the reference must be Maxwellian within its noise
-    if a.value >= b.value:
-        return then(NOT_REPRODUCED, pair)
-    if a.value < r2_null_p05(g) and b.value >= r2_null_p05(ref):
-        return then(REPRODUCED, pair)
-    return then(NOT_RESOLVED, pair)
+    elif a.value >= b.value:
+        v, text = then(NOT_REPRODUCED, pair)
+    elif a.value < r2_null_p05(g) and b.value >= r2_null_p05(ref):
+        v, text = then(REPRODUCED, pair)
+    else:
+        v, text = then(NOT_RESOLVED, pair)
+    return v, text, r2_row(g, v, level, row)
 
 
-def judge_unsteady(g: Group, groups: list[Group]) -> tuple[str, str]:
+def judge_unsteady(g: Group, groups: list[Group], level: float = 0.95):
     ref = reference(groups, g.C_E)
     if ref is None:
         return NOT_RESOLVED, f"{g.label}: no reference case at C_I >= 0.5"
-    a, b = g.interval("running_range"), ref.interval("running_range")
+    a, b = g.interval("running_range", level), ref.interval("running_range", level)
     v = lower(b, a) if a.defined and b.defined else NOT_RESOLVED
-    return then(v, f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
-                   f"{ci_text(b, '.3g')}")
+    return (*then(v, f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
+                     f"{ci_text(b, '.3g')}"),
+            case_row(g, v, {"running-pressure range": ci_text(a, ".3g"),
+                            f"at C_I = {ref.C_I:g}": ci_text(b, ".3g")}))
 
 
-def judge_gravity_helps(members: list[Group], groups) -> tuple[str, str]:
-    ci = r2_slope(members)
-    return above(ci, 0.0), f"dR^2/dC_E at C_I = 0.1: {ci_text(ci, '.3g')}"
+def r2_change(members: list[Group], level: float) -> tuple[Interval, list[float]]:
+    """The change of R^2 across the C_E range of these groups: slope x span, with its interval."""
+    ces = levels(g.C_E for g in members)
+    s = r2_slope(members, level)
+    span = ces[-1] - ces[0] if ces else math.nan
+    return Interval(s.value * span, s.lo * span, s.hi * span, s.n, s.method), ces
+
+
+#: an R^2 change across the paper's gravities smaller than this is "the same R^2" (finding
+#: gravity_independent) and too small to be the rise the paper reports (gravity_helps)
+R2_SAME = 0.01
+
+
+def judge_gravity_helps(members: list[Group], groups, level: float = 0.95):
+    eff, ces = r2_change(members, level)
+    if not eff.defined or len(ces) < 2:
+        v = NOT_RESOLVED
+    elif eff.lo > 0.0:
+        v = REPRODUCED
+    elif eff.hi < R2_SAME:
+        v = NOT_REPRODUCED
+    else:
+        v = NOT_RESOLVED
+    text = (f"R^2 change over C_E {fmt(ces[0] if ces else math.nan, 'g')}-"
+            f"{fmt(ces[-1] if ces else math.nan, 'g')} at C_I = 0.1: {ci_text(eff, '.3g')} "
+            f"from {eff.n} runs")
+    return v, text, text
 
 
 def several_gravities_with_dumps(groups: list[Group]) -> list[list[Group]]:
@@ -460,16 +553,19 @@ def several_gravities_with_dumps(groups: list[Group]) -> list[list[Group]]:
     return [b for b in batches if len(levels(g.C_E for g in b)) >= 2]
 
 
-def judge_gravity_independent(members: list[Group], groups) -> tuple[str, str]:
-    ces = levels(g.C_E for g in members)
-    s = r2_slope(members)
-    span = ces[-1] - ces[0]
-    eff = Interval(s.value * span, s.lo * span, s.hi * span, s.n, s.method)
-    return then(within(eff, -0.01, 0.01), f"C_I = {members[0].C_I:g}: R^2 change over C_E "
-                                          f"{ces[0]:g}-{ces[-1]:g}: {ci_text(eff, '.3g')}")
+def judge_gravity_independent(members: list[Group], groups, level: float = 0.95):
+    eff, ces = r2_change(members, level)
+    v = within(eff, -R2_SAME, R2_SAME)
+    text = (f"C_I = {members[0].C_I:g}: R^2 change over C_E {ces[0]:g}-{ces[-1]:g}: "
+            f"{ci_text(eff, '.3g')}")
+    return (*then(v, text), {"C_I": fmt(members[0].C_I, "g"), "runs": str(eff.n),
+                             "R^2 change": fmt(eff.value, ".3g"),
+                             f"{100 * level:.4g}% interval": f"[{fmt(eff.lo, '.3g')}, "
+                                                             f"{fmt(eff.hi, '.3g')}]",
+                             "verdict": v})
 
 
-def judge_energy(g: Group, groups) -> tuple[str, str]:
+def judge_energy(g: Group, groups, level: float = 0.95):
     err = float(np.nanmax(g.values("analysis.energy_rel_error")))
     duration = float(np.nanmin(g.values("duration")))
     steps = int(np.nanmin(g.values("steps"))) if np.isfinite(g.values("steps")).any() else 0
@@ -481,24 +577,28 @@ def judge_energy(g: Group, groups) -> tuple[str, str]:
         v = REPRODUCED
     else:
         v = NOT_RESOLVED
-    return then(v, f"{g.label}: {fmt(err, '.2e')} after {fmt(duration, 'g')} time units "
-                   f"({steps} steps of {fmt(g.first.value('dt'), 'g')})")
+    return (*then(v, f"{g.label}: {fmt(err, '.2e')} after {fmt(duration, 'g')} time units "
+                     f"({steps} steps of {fmt(g.first.value('dt'), 'g')})"),
+            case_row(g, v, {"energy error (max)": fmt(err, ".2e"),
+                            "time units": fmt(duration, "g"), "steps": str(steps)}))
 
 
-def judge_collision_probability(g: Group, groups: list[Group]) -> tuple[str, str]:
-    # family-wise: Bonferroni over every case tested
-    level = 1.0 - 0.05 / max(1, len(interacting(groups)))
+def judge_collision_probability(g: Group, groups: list[Group], level: float = 0.95):
     ci = g.interacting_fraction(level)
     p = g.C_I ** 2
     if ci.n < 30:
         v = NOT_RESOLVED
     else:
         v = REPRODUCED if ci.contains(p) else NOT_REPRODUCED
-    return then(v, f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.2f}% of {ci.n} encounters,"
-                   f" C_I^2 = {p:.4g}")
+    return (*then(v, f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.4g}% of {ci.n} "
+                     f"encounters, C_I^2 = {p:.4g}"),
+            case_row(g, v, {"interacting / encounters": fmt(ci.value, ".4f"),
+                            f"{100 * level:.4g}% interval": f"[{fmt(ci.lo, '.4f')}, "
+                                                            f"{fmt(ci.hi, '.4f')}]",
+                            "encounters": str(ci.n), "C_I^2": f"{p:.4g}"}))
 
 
-def judge_identity(g: Group, groups) -> tuple[str, str]:
+def judge_identity(g: Group, groups, level: float = 0.95):
     worst = float(np.nanmax(g.values("analysis.momentum_residual")))
     walls = ("A", "B")
     if is_3d(g):
@@ -509,8 +609,10 @@ def judge_identity(g: Group, groups) -> tuple[str, str]:
     hits = min(min(c.pressure.hits.get(w, 0) for w in walls) for c in g.cases)
     if hits == 0 or not np.isfinite(worst):
         return NOT_RESOLVED, f"{g.label}: no hits on wall {' or '.join(walls)}"
-    return (REPRODUCED if worst <= IDENTITY_TOLERANCE else NOT_REPRODUCED,
-            f"{g.label}{' (3D)' if is_3d(g) else ''}: residual {fmt(worst, '.2e')}")
+    v = REPRODUCED if worst <= IDENTITY_TOLERANCE else NOT_REPRODUCED
+    return (v, f"{g.label}{' (3D)' if is_3d(g) else ''}: residual {fmt(worst, '.2e')}",
+            case_row(g, v, {"residual (max)": fmt(worst, ".2e"),
+                            f"hits on {'/'.join(walls)} (min)": str(hits)}))
 
 
 # --------------------------------------------------------------------------
@@ -614,19 +716,88 @@ def _text(t: Text, groups: list[Group]) -> str:
     return t(groups) if callable(t) else t
 
 
+def _unpack(result: tuple):
+    """A judge's ``(verdict, lines[, row | summary | evidence ...])``, its parts by type:
+    a dict is the item's row of the evidence table, a str the finding's summary, a tuple
+    the whole evidence table ``(header, rows)``."""
+    verdict, lines, *rest = result
+    row = summary = evidence = None
+    for x in rest:
+        if isinstance(x, dict):
+            row = x
+        elif isinstance(x, str):
+            summary = x
+        elif isinstance(x, tuple):
+            evidence = x
+    return verdict, [lines] if isinstance(lines, str) else list(lines), row, summary, evidence
+
+
+def _number(text: str) -> float:
+    try:
+        return float(str(text).split()[0])
+    except (ValueError, IndexError):
+        return math.nan
+
+
+def default_summary(rows: list[dict], verdicts: list[str]) -> str:
+    """One line over several items: the range of their first number, and the verdict counts."""
+    if not rows:
+        return ""
+    main = next((k for k in rows[0] if k not in ("C_E", "C_I", "seeds", "verdict")), None)
+    vals = np.array([_number(r.get(main, "")) for r in rows], dtype=float) if main else []
+    counts = ", ".join(f"{verdicts.count(v)} {v}" for v in (REPRODUCED, NOT_REPRODUCED,
+                                                             NOT_RESOLVED) if v in verdicts)
+    what = f"{len(rows)} cases" if "C_I" in rows[0] else f"{len(rows)} items"
+    if main and np.isfinite(vals).any():
+        lo, hi = np.nanmin(vals), np.nanmax(vals)
+        span = fmt(lo, ".4g") if lo == hi else f"{fmt(lo, '.4g')} to {fmt(hi, '.4g')}"
+        return f"{main} {span} over {what} ({counts})"
+    return f"{what}: {counts}"
+
+
 def judge_claim(c: Claim, groups: list[Group]) -> Finding:
-    """One finding: every selected item judged, the verdicts combined."""
+    """One finding: every selected item judged at the family-wise level, the verdicts combined.
+
+    With m items, each item's interval is at ``1 - 0.05 / m`` (Bonferroni), so that
+    a true claim stays reproduced in at least 95% of repeated runs of the whole
+    family, instead of failing on the one item in twenty that a 95% interval misses.
+    """
     f = Finding(_text(c.key, groups), _text(c.claim, groups), _text(c.paper, groups),
                 rule=_text(c.rule, groups))
-    verdicts = []
-    for item in c.select(groups):
-        v, lines = c.judge(item, groups)
+    items = c.select(groups)
+    level = family_level(len(items))
+    verdicts, rows, summaries, evidence = [], [], [], None
+    for item in items:
+        v, lines, row, summary, ev = _unpack(c.judge(item, groups, level))
         verdicts.append(v)
-        f.ours += [lines] if isinstance(lines, str) else lines
+        f.ours += lines
+        if row is not None:
+            rows.append(row)
+        if summary:
+            summaries.append(summary)
+        evidence = ev if ev is not None else evidence
     if not verdicts and c.none is not None:
         f.ours.append(c.none)
     f.verdict = combine(verdicts)
+    if rows:
+        header = list(dict.fromkeys(k for r in rows for k in r))
+        f.evidence = (header, [[r.get(k, "") for k in header] for r in rows])
+    elif evidence is not None:
+        f.evidence = evidence
+    f.summary = summaries[0] if len(items) == 1 and summaries else \
+        default_summary(rows, verdicts) or (f.ours[0] if f.ours else "")
+    seeds = levels(g.n_seeds for g in scope_groups(items))
+    f.protocol = (f"{'/'.join(str(int(n)) for n in seeds) or 0} seed(s) per case; "
+                  f"{len(items)} item(s), each at {100 * level:.4g}%")
     return f
+
+
+def scope_groups(items: list) -> list[Group]:
+    """The groups behind a finding's items (an item is a group or a list of groups)."""
+    out = []
+    for it in items:
+        out += list(it) if isinstance(it, list) else [it]
+    return [g for g in out if isinstance(g, Group)]
 
 
 NO_CI_0 = "no case at C_I = 0"
@@ -635,14 +806,18 @@ NO_CI_HIGH = "no case at C_I = 0.5 or 0.7"
 
 #: the paper's findings in the report's order
 CLAIMS = (
-    Claim(delta_p_key, every, judge_delta_p, scopes=by_gravity,
+    Claim(delta_p_key, one_scope, judge_delta_p, scopes=by_gravity,
           claim=delta_p_claim, paper=delta_p_paper,
-          rule="""per case, if the steady window starts >= one free-flight round trip
-                  2 (L - 2r) / v0 after t = 0 and lasts as long (else not resolved): the 95%
-                  interval (t over seeds, or one run's momentum-fluctuation interval) holds
-                  N m g / L and excludes 0 -> reproduced; excludes N m g / L -> not
-                  reproduced; holds both -> not resolved. At C_E = 0: holds 0 and half-width
-                  <= N m g / L at C_E = 0.01 -> reproduced"""),
+          rule="""if the steady window starts >= one free-flight round trip 2 (L - 2r) / v0
+                  after t = 0 and lasts as long (else not resolved): P_B - P_A pooled over
+                  every C_I and seed at this C_E (inverse-variance mean of the runs, each
+                  with its momentum-fluctuation error; the theory does not depend on C_I),
+                  95% interval: holds N m g / L and excludes 0 -> reproduced; excludes
+                  N m g / L -> not reproduced; holds both -> not resolved. At C_E = 0:
+                  holds 0 and half-width <= N m g / L at C_E = 0.01 -> reproduced. And no
+                  case's own interval (t over seeds, or the run's momentum-fluctuation
+                  interval) at the family-wise level over the cases may exclude N m g / L
+                  (else not reproduced: the law would depend on C_I)"""),
     Claim("delta_p_slope", one_scope, judge_delta_p_slope,
           claim="""(a) P_B - P_A grows with C_E (panels A, F, K, P and the rest): measured
                    P_B - P_A against N m g / L has slope 1 (Figure 5)""",
@@ -657,9 +832,10 @@ CLAIMS = (
                    every free-flight round trip 2 (L - 2r) / v0)""",
           paper="periodic (Figure 2 A, F, K, P)",
           rule="""periodic memory = correlation of the block pressure with itself one round
-                  trip later (walls A, B): interval above 3 x the no-memory spread
-                  1/sqrt(pairs) -> reproduced; below it -> not reproduced; window under
-                  three round trips -> not resolved"""),
+                  trip later (walls A, B): interval (t over seeds, or one run's value +- z x
+                  the no-memory spread 1/sqrt(pairs)) above 3 x that spread -> reproduced;
+                  below it -> not reproduced; window under three round trips -> not
+                  resolved"""),
     Claim("free_flight", at(0.0), judge_free_flight, none=NO_CI_0,
           claim="""(b) C_I = 0: deterministic; each particle keeps its initial |v_x| = v0
                    (bent by gravity), v_x stays bimodal""",
@@ -717,9 +893,11 @@ CLAIMS = (
           claim="""(e) C_I = 0.1: a larger C_E stabilises the system and raises R^2
                    towards Maxwell-Boltzmann""",
           paper="R^2 rises with C_E (Figure 4 b, C_I = 0.1)",
-          rule="""least-squares slope of R^2 against C_E at C_I = 0.1 over every seed, 95% t
-                  interval: above 0 -> reproduced, below 0 -> not reproduced, holds 0 or
-                  fewer than 3 values -> not resolved"""),
+          rule="""the change of R^2 across the C_E range at C_I = 0.1 (least-squares slope
+                  of R^2 against C_E over every seed, times the range), 95% t interval:
+                  above 0 -> reproduced; below +0.01 (the largest change finding
+                  gravity_independent calls the same R^2) -> not reproduced; else, or fewer
+                  than 2 gravities, not resolved"""),
     Claim("gravity_independent", several_gravities_with_dumps, judge_gravity_independent,
           none="fewer than two C_E with dumps at any C_I >= 0.3",
           claim="""(d) For C_I >= 0.3 the MB agreement does not depend on the gravity C_E
@@ -741,11 +919,8 @@ CLAIMS = (
                    average when C_I = 0.7')""",
           paper="p = C_I^2 (0.49 at C_I = 0.7)",
           rule="""encounters drawn to interact / encounters begun, pooled over seeds, Wilson
-                  interval at the family-wise 95% level (Bonferroni over the m cases
-                  tested: each at 1 - 0.05/m, so that one case in twenty outside a 95%
-                  interval by chance does not fail the finding): holds C_I^2 ->
-                  reproduced, excludes it -> not reproduced, fewer than 30 encounters ->
-                  not resolved"""),
+                  interval: holds C_I^2 -> reproduced, excludes it -> not reproduced, fewer
+                  than 30 encounters -> not resolved"""),
     Claim("identity", every, judge_identity,
           claim=identity_claim, paper="exact (round-off)", rule=identity_rule),
 )

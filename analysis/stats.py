@@ -213,3 +213,33 @@ def weighted_slope_interval(x, y, sigma, level: float = 0.95) -> Interval:
     sxx = float(np.sum(w * xm ** 2))
     slope = float(np.sum(w * xm * y) / sxx)
     return normal_interval(slope, math.sqrt(1.0 / sxx), level, n=n, method="weighted slope")
+
+
+def weighted_mean_interval(y, sigma, level: float = 0.95, method: str = "inverse-variance mean"
+                           ) -> Interval:
+    """Inverse-variance weighted mean of ``y`` with standard errors ``sigma``.
+
+    The standard error is ``1 / sqrt(sum w)``, ``w = 1 / sigma^2``, scaled up
+    by the Birge ratio ``sqrt(chi^2 / (n - 1))`` when the values scatter more
+    than their errors say (never scaled down); the interval is normal.
+    """
+    y = np.asarray(y, dtype=float)
+    s = np.asarray(sigma, dtype=float)
+    ok = np.isfinite(y) & np.isfinite(s) & (s > 0)
+    y, s = y[ok], s[ok]
+    n = int(y.size)
+    if n == 0:
+        return Interval(math.nan, math.nan, math.nan, 0, method)
+    w = 1.0 / s ** 2
+    mean = float(np.sum(w * y) / np.sum(w))
+    se = math.sqrt(1.0 / float(np.sum(w)))
+    if n >= 2:
+        birge = float(np.sum(w * (y - mean) ** 2)) / (n - 1)
+        se *= math.sqrt(max(1.0, birge))
+    return normal_interval(mean, se, level, n=n, method=method)
+
+
+def family_level(m: int, level: float = 0.95) -> float:
+    """Each of ``m`` intervals at ``1 - (1 - level) / m`` (Bonferroni): all ``m`` hold their
+    true values together with probability at least ``level``."""
+    return 1.0 - (1.0 - level) / max(1, int(m))

@@ -31,8 +31,8 @@ def nmg_over_l(C_E: float) -> float:
 
 
 #: per C_I: (mean R^2, its seed offset, 5% null R^2, periodic memory, memory seed offset,
-#: running-pressure range, range seed offset); two seeds at mean -+ offset, so a 95% t
-#: interval is mean +- 12.706 x offset
+#: running-pressure range, range seed offset); five seeds at mean + offset x (-1, -1, 0, 1,
+#: 1): standard deviation = offset, a t interval at level q is mean +- t_(4, q) offset / sqrt 5
 PER_C_I = {
     0.0: (0.05, 0.001, 0.98, 0.9, 0.02, 0.05, 0.001),
     0.1: (0.95, 0.002, 0.90, 0.3, 0.02, 0.05, 0.001),
@@ -70,8 +70,12 @@ def case(C_E: float, C_I: float, seed: int, *, sign: int, r2=None, dump=True, de
                       SimpleNamespace() if dump else None, (250.0, 500.0) if dump else None)
 
 
+SIGNS = (-1, -1, 0, 1, 1)
+
+
 def group(C_E: float, C_I: float, **kw) -> Group:
-    return Group(C_E, C_I, [case(C_E, C_I, 1, sign=-1, **kw), case(C_E, C_I, 2, sign=1, **kw)])
+    return Group(C_E, C_I, [case(C_E, C_I, k + 1, sign=sign, **kw)
+                            for k, sign in enumerate(SIGNS)])
 
 
 def paper_grid(C_E=(0.0, 0.05), C_I=(0.0, 0.1, 0.3, 0.5, 0.7)) -> list[Group]:
@@ -95,36 +99,37 @@ def paper_grid(C_E=(0.0, 0.05), C_I=(0.0, 0.1, 0.3, 0.5, 0.7)) -> list[Group]:
 
 #: the verdicts, each by its rule:
 EXPECTED = {
-    # C_E = 0: every interval 0 +- 12.706 x 0.0005 = +-0.0064 holds 0, half-width
-    # 0.0064 > 0.005 (N m g / L at C_E = 0.01)
-    "delta_p_CE0": NOT_RESOLVED,
-    # C_E = 0.05, C_I = 0: 0.06 +- 0.0064 excludes 0.025
+    # C_E = 0: pooled over 5 C_I x 5 seeds, each with error 0.005: 0 +- 1.96 x 0.005 / 5
+    # = +-0.00196 holds 0 with half-width <= 0.005 (N m g / L at C_E = 0.01); each case
+    # 0 +- t_(4, 0.995) 0.0005 / sqrt 5 = +-0.001 holds 0
+    "delta_p_CE0": REPRODUCED,
+    # C_E = 0.05, C_I = 0: that case's 0.06 +- 0.001 (at the family-wise 99%) excludes 0.025
     "delta_p_CE0.05": NOT_REPRODUCED,
     # the weighted slope is pulled off 1 by the C_I = 0 group (normal interval, +-0.0035 per
     # point): (mean of 0.06, 0.025 x 4) / 0.025 = 1.28, far outside the interval
     "delta_p_slope": NOT_REPRODUCED,
-    # memory 0.9 +- 0.254 at C_I = 0: above 3 x 0.1
+    # memory 0.9 +- t_(4, 0.99375) 0.02 / sqrt 5 = +-0.043 at C_I = 0: above 3 x 0.1
     "periodic": REPRODUCED,
     "free_flight": REPRODUCED,
-    # R^2 = 0.05 +- 0.013 < 0.5
+    # R^2 = 0.05 +- 0.002 < 0.5
     "r2_poor": REPRODUCED,
-    # memory 0 +- 0.127 at C_I = 0.5, 0.7: below 0.3
+    # memory 0 +- t_(4, 1 - 0.05 / 8) 0.01 / sqrt 5 = +-0.025 at C_I = 0.5, 0.7: below 0.3
     "steady": REPRODUCED,
-    # R^2 0.998 +- 0.0013 and 0.999 +- 0.0013 >= 0.99
+    # R^2 0.998 +- 0.0003 and 0.999 +- 0.0003 >= 0.99
     "r2_high": REPRODUCED,
-    # C_E = 0: 0.98 +- 0.0064 inside [0.97, 0.99] (null 0.995); C_E = 0.05: no dump
+    # C_E = 0: 0.98 +- 0.0012 inside [0.97, 0.99] (null 0.995); C_E = 0.05: no dump
     "r2_mid": NOT_RESOLVED,
-    # 0.95 +- 0.025 and 0.97 +- 0.025 below the C_I = 0.7 reference 0.999 +- 0.0013
+    # 0.95 +- 0.004 and 0.97 +- 0.004 below the C_I = 0.7 reference 0.999 +- 0.0003
     "r2_low": REPRODUCED,
-    # range 0.05 +- 0.0127 above the reference's 0.01 +- 0.0127
+    # range 0.05 +- 0.002 above the reference's 0.01 +- 0.002
     "unsteady": REPRODUCED,
-    # slope 0.4 +- 4.303 x 0.0566 = [0.157, 0.643] > 0
+    # R^2 change over C_E 0-0.05: 0.02, its interval (t with 8 degrees of freedom) above 0
     "gravity_helps": REPRODUCED,
     # C_I = 0.5, 0.7 (0.3 has one C_E with a dump): slope 0, change within +-0.0003
     "gravity_independent": REPRODUCED,
     # 1e-7 at C_E = 0, 1e-5 > 5e-6 at C_E = 0.05
     "energy": NOT_REPRODUCED,
-    # C_I = 0.7, C_E = 0.05: 0.6 of 20000 encounters excludes 0.49
+    # C_I = 0.7, C_E = 0.05: 0.6 of 50000 encounters excludes 0.49
     "collision_probability": NOT_REPRODUCED,
     "identity": REPRODUCED,
 }

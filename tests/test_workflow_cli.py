@@ -84,10 +84,39 @@ def test_list_shows_the_cases_and_set_fixes_or_sweeps_a_key():
     result = workflow("list", PAPER, "--preset", "fast", "--set", "C_I=0.5", "--set", "seed=1,2")
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert lines[0].startswith("scene paper (preset fast): 8 cases, C_E (4) x seed (2)")
+    assert lines[0].startswith("scene paper (preset fast, protocol none): 8 cases, "
+                               "C_E (4) x seed (2)")
     ids = [ln.split()[0] for ln in lines[1:]]
     assert ids[:2] == ["CE0_CI0.5_seed1", "CE0_CI0.5_seed2"] and len(ids) == 8
     assert all("steps=2500000" in ln for ln in lines[1:])  # fast: dt 2e-4, 500 time units
+
+
+def test_protocols_of_the_paper_scene_sweep_the_seeds(tmp_path):
+    """--protocol NAME puts the scene's [protocols.NAME] sweep over its own; a --set after it
+    still fixes a key; an unknown name is one line naming the allowed ones."""
+    decisive = workflow("list", PAPER, "--preset", "exact", "--protocol", "decisive")
+    assert decisive.returncode == 0, decisive.stderr
+    lines = decisive.stdout.splitlines()
+    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 100 cases, "
+                               "C_E (4) x C_I (5) x seed (5)")
+    assert sorted({int(ln.split("seed=")[1].split()[0]) for ln in lines[1:]}) == [1, 2, 3, 4, 5]
+    paper = workflow("list", PAPER, "--protocol", "paper")
+    assert paper.stdout.splitlines()[0].startswith("scene paper (preset none, protocol paper): "
+                                                   "20 cases")
+    bad = workflow("list", PAPER, "--protocol", "nope")
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1
+    assert "--protocol nope: not a protocol of this scene (allowed: paper, decisive)" in bad.stderr
+    # a case run under one protocol and found cached under another says the newer one
+    out = tmp_path / "OUT"
+    one = ("--preset", "smoke", "--set", "C_E=0", "--set", "C_I=0.5", "--set", "seed=1",
+           "--no-bars", "--out", str(out))
+    first = workflow("run", PAPER, "--protocol", "paper", *one)
+    assert first.returncode == 0, first.stderr
+    summary = out / "CE0_CI0.5_seed1" / "summary.json"
+    assert '"protocol": "paper"' in summary.read_text()
+    again = workflow("run", PAPER, "--protocol", "decisive", *one)
+    assert again.returncode == 0 and "1 cached, 0 to run" in again.stdout + again.stderr
+    assert '"protocol": "decisive"' in summary.read_text()
 
 
 def test_list_into_a_closed_pipe_prints_nothing_on_stderr():

@@ -40,6 +40,10 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("scene", type=Path, help="a TOML scene file, e.g. scenes/paper.toml")
         p.add_argument("--preset", choices=list(PRESETS), default=None,
                        help="run settings over the scene's own (default: none)")
+        p.add_argument("--protocol", default=None, metavar="NAME",
+                       help="a named protocol of the scene's [protocols] table (its seeds and "
+                       "other sweeps; scenes/paper.toml: paper, decisive); default: the "
+                       "scene's own sweep")
         p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                        help="fix a value (short name C_E, C_I, seed, dt, duration, N, or a "
                        "dotted path); a comma list sweeps over it")
@@ -102,14 +106,15 @@ def cmd_accuracy(args) -> int:
 
 
 def _cases(args):
-    scene = load_scene(args.scene, args.preset, parse_sets(args.sets))
+    scene = load_scene(args.scene, args.preset, parse_sets(args.sets), args.protocol)
     return scene, scene.cases()
 
 
 def cmd_list(args) -> int:
     scene, cases = _cases(args)
     sweep = " x ".join(f"{k} ({len(v)})" for k, v in scene.sweep.items()) or "no sweep"
-    print(f"scene {scene.name} (preset {scene.preset}): {len(cases)} case"
+    print(f"scene {scene.name} (preset {scene.preset}, protocol {scene.protocol}): "
+          f"{len(cases)} case"
           f"{'s' if len(cases) != 1 else ''}, {sweep}")
     from .render import derive
 

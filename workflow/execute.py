@@ -128,6 +128,16 @@ def cached(out: Path, rendered: Rendered) -> bool:
     return data.get("status") == "completed" and data.get("cache_key") == rendered.cache_key
 
 
+def _mark_protocol(out: Path, case) -> None:
+    """A cached case now belongs to this sweep's protocol too: its summary.json says so
+    (the numbers are the same, the protocol is not part of the cache key)."""
+    path = out / case.case_id / "summary.json"
+    data = json.loads(path.read_text())
+    if data.get("protocol") != case.protocol:
+        data["protocol"] = case.protocol
+        files.write_json_atomic(path, data)
+
+
 def open_out(out: Path) -> int:
     """Create ``out`` if needed, check that it takes files, and lock it for this sweep.
 
@@ -463,6 +473,7 @@ def _sweep(rendered_cases: list[Rendered], out: Path, backend: Backend, bars: bo
     for rendered in rendered_cases:
         if cached(out, rendered):
             report.cached.append(rendered.case.case_id)
+            _mark_protocol(out, rendered.case)
         else:
             pending.append(rendered)
     _check_space(out, pending)

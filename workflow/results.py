@@ -191,6 +191,7 @@ def parameters(case: Case, rendered) -> dict:
     return {
         "status": None,
         "case_id": case.case_id, "scene": case.scene_name, "preset": case.preset,
+        "protocol": case.protocol,
         "C_E": s.effects.gravity.C_E, "C_I": s.effects.collisions.C_I,
         "seed": s.particles.seed, "dt": s.run.dt, "steps": d.steps,
         "duration": s.run.duration, "N": d.N, "L": s.box.L, "r": d.r, "m": s.particles.mass,

@@ -273,7 +273,7 @@ class Scene:
         return [f for f in FACES if f in self.effects.walls.faces]
 
 
-TOP_LEVEL = {f.name for f in dataclasses.fields(Scene)} | {"sweep"}
+TOP_LEVEL = {f.name for f in dataclasses.fields(Scene)} | {"sweep", "protocols"}
 
 # ---------------------------------------------------------------------------
 # short names (sweep keys and --set)
@@ -649,6 +649,7 @@ class Case:
     preset: str
     swept: dict  # short name or dotted path -> value, for this case
     scene: Scene
+    protocol: str = "none"  # the scene's named protocol the case was run under (--protocol)
 
 
 def _set_path(data: dict, dotted: str, value) -> None:
@@ -775,6 +776,7 @@ class SceneFile:
     preset: str
     base: dict
     sweep: dict  # key -> list of values, in file order
+    protocol: str = "none"
 
     def cases(self) -> list[Case]:
         """Every case of the sweep, validated; the first key of the sweep varies slowest."""
@@ -802,7 +804,8 @@ class SceneFile:
             if cid in seen:
                 raise SceneError(f"sweep: two cases have the same id {cid}")
             seen.add(cid)
-            cases.append(Case(cid, scene.name or self.name, self.preset, swept, scene))
+            cases.append(Case(cid, scene.name or self.name, self.preset, swept, scene,
+                              self.protocol))
         return cases
 
     def open_keys(self) -> list[str]:
@@ -810,8 +813,53 @@ class SceneFile:
         return [k for k, v in self.sweep.items() if len(v) > 1]
 
 
+def _sweep_table(table, where: str, sweep: dict) -> dict[str, list]:
+    """The ``key = [values]`` of a sweep-like table (``sweep``, ``protocols.NAME``), checked;
+    ``sweep`` holds the keys already swept (a key may not come twice)."""
+    if not isinstance(table, dict):
+        raise SceneError(f"{where} must be a table of key = [values]")
+    out: dict[str, list] = {}
+    for key, values in table.items():
+        if isinstance(values, dict):
+            raise SceneError(f"{where}.{key}: use a short name ({', '.join(SHORT_NAMES)}) or a "
+                             "quoted dotted path as the key, with a list of values")
+        canonical = _check_key(key, f"{where}.{key}")  # the dotted path
+        for other in (*sweep, *out):
+            if SHORT_NAMES.get(other, other) == canonical and other not in sweep:
+                # else the case id would show one value and the case run the other
+                raise SceneError(f"{where}.{key}: the same key as {where}.{other} "
+                                 f"({canonical}): allowed once")
+        if not isinstance(values, list) or not values:
+            raise SceneError(f"{where}.{key} = {values!r}: must be a non-empty list of values")
+        out[key] = values
+    return out
+
+
+def _apply_protocol(raw_protocols, protocol: str | None, sweep: dict) -> str:
+    """Put the named protocol's sweep keys over the scene's sweep; its name, or "none"."""
+    if not isinstance(raw_protocols, dict):
+        raise SceneError("protocols must be a table of named protocols, e.g. "
+                         "[protocols.paper] seed = [1]")
+    tables = {}
+    for name, table in raw_protocols.items():
+        tables[name] = _sweep_table(table, f"protocols.{name}", {})
+    if protocol is None:
+        return "none"
+    if protocol not in tables:
+        allowed = ", ".join(tables) if tables else "none: the scene has no [protocols] table"
+        raise SceneError(f"--protocol {protocol}: not a protocol of this scene (allowed: "
+                         f"{allowed})")
+    for key, values in tables[protocol].items():
+        canonical = SHORT_NAMES.get(key, key)
+        for swept in [k for k in sweep if SHORT_NAMES.get(k, k) == canonical]:
+            del sweep[swept]
+        sweep[key] = values
+    return protocol
+
+
 def load_scene(path: str | Path, preset: str | None = None,
-               sets: list[tuple[str, object]] | None = None) -> SceneFile:
+               sets: list[tuple[str, object]] | None = None,
+               protocol: str | None = None) -> SceneFile:
     """Read and validate a scene file, apply a preset and ``--set`` values.
 
     Parameters
@@ -823,6 +871,9 @@ def load_scene(path: str | Path, preset: str | None = None,
     sets
         ``(key, value)`` pairs (short name or dotted path); a list value sweeps
         over it, a scalar fixes it (and removes it from the sweep).
+    protocol
+        A name of the scene's ``[protocols]`` table: its ``key = [values]``
+        replace the scene's sweep of those keys (before ``sets``).
 
     Raises
     ------
@@ -848,23 +899,8 @@ def load_scene(path: str | Path, preset: str | None = None,
         if key not in TOP_LEVEL:
             raise SceneError(f"unknown key {key} (allowed at the top of a scene: "
                              f"{', '.join(sorted(TOP_LEVEL))})")
-    sweep_raw = raw.pop("sweep", {})
-    if not isinstance(sweep_raw, dict):
-        raise SceneError("sweep must be a table of key = [values]")
-    sweep: dict[str, list] = {}
-    for key, values in sweep_raw.items():
-        if isinstance(values, dict):
-            raise SceneError(f"sweep.{key}: use a short name ({', '.join(SHORT_NAMES)}) or a "
-                             "quoted dotted path as the key, with a list of values")
-        canonical = _check_key(key, f"sweep.{key}")  # the dotted path
-        for other in sweep:
-            if SHORT_NAMES.get(other, other) == canonical:
-                # else the case id would show one value and the case run the other
-                raise SceneError(f"sweep.{key}: the same key as sweep.{other} ({canonical}): "
-                                 "allowed once in a sweep")
-        if not isinstance(values, list) or not values:
-            raise SceneError(f"sweep.{key} = {values!r}: must be a non-empty list of values")
-        sweep[key] = values
+    sweep = _sweep_table(raw.pop("sweep", {}), "sweep", {})
+    protocol_name = _apply_protocol(raw.pop("protocols", {}), protocol, sweep)
     # the scene must be valid by itself, whatever a preset or --set changes later
     build_scene(copy.deepcopy(raw))
     if preset is not None:
@@ -901,7 +937,8 @@ def load_scene(path: str | Path, preset: str | None = None,
     # and with them (a sweep's values are checked case by case)
     build_scene(copy.deepcopy(raw))
     name = raw.get("name") or path.stem
-    return SceneFile(name=name, preset=preset or "none", base=raw, sweep=sweep)
+    return SceneFile(name=name, preset=preset or "none", base=raw, sweep=sweep,
+                     protocol=protocol_name)
 
 
 def iter_fields(cls=Scene, path: str = ""):
