@@ -2,7 +2,8 @@
 
 Panel layout as in the paper: columns C_E, rows C_I, panels lettered down
 the columns (A-E: the first C_E with C_I rising). Where a case has several
-seeds the curves are their mean with a 95% Student-t band.
+seeds the curves are their mean with a 95% Student-t band, and the first
+seed is drawn thin as the paper drew its single run.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .ensemble import Group, grid_layout  # noqa: E402
-from .findings import r2_interval  # noqa: E402
+from .findings import by_gravity, pooled_delta_p, r2_interval  # noqa: E402
 from .maxwell import component_pdf  # noqa: E402
 from .stats import t_bounds  # noqa: E402
 
@@ -92,9 +93,12 @@ def figure_pressure(groups: list[Group], out: Path) -> list[Path]:
             curves = [np.interp(t, c.pressure.time, c.pressure.running[wall]) for c in g.cases]
             mean, lo, hi = _mean_band(curves)
             means[wall] = mean
-            ax.plot(t, mean, color=colour, lw=0.9, label=f"P_{wall}")
+            ax.plot(t, mean, color=colour, lw=0.9,
+                    label=f"P_{wall}" + (" (mean)" if g.n_seeds > 1 else ""))
             if lo is not None:
                 ax.fill_between(t, lo, hi, color=colour, alpha=0.25, lw=0)
+                ax.plot(t, curves[0], color=colour, lw=0.4, alpha=0.7,
+                        label=f"seed {g.first.seed}" if wall == "A" else None)
         if "A" in means:
             # the running P_B - P_A tends to N m g / L as 1/t (doc/model.md 2 identity)
             means["theory"] = means["A"] + th
@@ -121,8 +125,11 @@ def figure_pressure(groups: list[Group], out: Path) -> list[Path]:
         ax.set_ylabel("pressure", fontsize=7)
         if (i, j) == (0, 0):
             ax.legend(fontsize=6, loc="upper right")
+    seeds = max((g.n_seeds for g in groups), default=1)
+    ens = (f"; mean over {seeds} seeds with its 95% band, the first seed thin" if seeds > 1
+           else "")
     _title(fig, "Running wall pressure P = I / (L t) (paper's Figure 2); dashed: the theory's P_B "
-                "= P_A + N m g / L; shaded: steady window of P_B - P_A")
+                f"= P_A + N m g / L; grey: steady window of P_B - P_A{ens}")
     return _save(fig, out, "fig2_pressure")
 
 
@@ -136,7 +143,18 @@ def figure_velocity(groups: list[Group], out: Path) -> list[Path]:
         if fit is None:
             ax.text(0.5, 0.5, "no dump", ha="center", va="center", transform=ax.transAxes)
             continue
-        ax.stairs(fit.pdf, fit.edges, fill=True, color="0.6", label="v_x PDF")
+        ax.stairs(fit.pdf, fit.edges, fill=True, color="0.6",
+                  label="v_x PDF" + (" (pooled)" if g.n_seeds > 1 else ""))
+        if g.n_seeds > 1:
+            centres = 0.5 * (fit.edges[1:] + fit.edges[:-1])
+            per_seed = [np.interp(centres, 0.5 * (c.velocity.vx.edges[1:] +
+                                                  c.velocity.vx.edges[:-1]),
+                                  c.velocity.vx.pdf, left=0.0, right=0.0) for c in g.cases]
+            _, lo, hi = _mean_band(per_seed)
+            ax.fill_between(centres, lo, hi, step="mid", color="0.2", alpha=0.25, lw=0,
+                            label="95% band over seeds")
+            ax.stairs(g.first.velocity.vx.pdf, g.first.velocity.vx.edges, color="0.1",
+                      lw=0.5, label=f"seed {g.first.seed}")
         v = np.linspace(fit.edges[0], fit.edges[-1], 400)
         if np.isfinite(fit.kT):
             ax.plot(v, component_pdf(v, fit.kT, fit.m), color="red", lw=1.0, label="MB fit")
@@ -152,8 +170,11 @@ def figure_velocity(groups: list[Group], out: Path) -> list[Path]:
             ax.legend(fontsize=6, loc="upper right")
     w = next((g.first.velocity_window for g in groups if g.first.velocity_window), None)
     span = f" between {w[0]:g} and {w[1]:g}" if w else ""
+    seeds = max((g.n_seeds for g in groups), default=1)
+    ens = (f"; pooled over {seeds} seeds, the 95% band of the seeds' PDFs, the first seed as "
+           "a line" if seeds > 1 else "")
     _title(fig, f"v_x distribution{span} with least-squares Maxwell-Boltzmann fit "
-                 "(paper's Figure 3)")
+                f"(paper's Figure 3){ens}")
     return _save(fig, out, "fig3_velocity")
 
 
@@ -205,6 +226,15 @@ def figure_delta_p(groups: list[Group], out: Path) -> list[Path]:
         ax.errorbar(x + dx, y, yerr=err, fmt="o", ms=4, capsize=3,
                     color=cmap(k / max(len(cis_levels) - 1, 1)), label=f"C_I = {ci_level:g}")
         theory_vals += list(x)
+    # the finding's own estimate: every run at one gravity pooled over C_I and seeds
+    pooled = [(members[0].delta_p_theory(), pooled_delta_p(members)) for members in
+              by_gravity(groups)]
+    pooled = [(x, iv) for x, iv in pooled if iv.defined]
+    if pooled:
+        ax.errorbar([x + 1.5e-3 for x, _ in pooled], [iv.value for _, iv in pooled],
+                    yerr=[[iv.value - iv.lo for _, iv in pooled],
+                          [iv.hi - iv.value for _, iv in pooled]],
+                    fmt="s", ms=5, capsize=4, color="k", label="pooled over C_I")
     hi = max(theory_vals + [0.03]) * 1.1
     ax.plot([0, hi], [0, hi], "k--", lw=0.9, label="theory N m g / L")
     ax.axhline(0, color="0.6", lw=0.6)

@@ -35,7 +35,7 @@ import numpy as np
 
 from .ensemble import Group
 from .stats import (Interval, ci_text, family_level, fmt, normal_interval, slope_interval,
-                    weighted_mean_interval, weighted_slope_interval)
+                    weighted_mean_interval, weighted_slope_interval, welch_interval)
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
@@ -135,15 +135,6 @@ def within(ci: Interval, lo: float, hi: float) -> str:
     return NOT_RESOLVED
 
 
-def lower(a: Interval, b: Interval) -> str:
-    """Claim ``A < B``: disjoint with A lower reproduced, disjoint with A higher not reproduced."""
-    if a.hi < b.lo:
-        return REPRODUCED
-    if a.lo > b.hi:
-        return NOT_REPRODUCED
-    return NOT_RESOLVED
-
-
 def nonzero_and_holds(ci: Interval, expected: float) -> str:
     """Claim ``X = expected > 0``: holding it and excluding 0 reproduced, excluding it not."""
     if not ci.defined:
@@ -152,6 +143,17 @@ def nonzero_and_holds(ci: Interval, expected: float) -> str:
         return NOT_REPRODUCED
     if ci.lo > 0:
         return REPRODUCED
+    return NOT_RESOLVED
+
+
+def sign_of(d: Interval) -> str:
+    """Claim ``D > 0``: interval above 0 reproduced, below 0 not reproduced, else not resolved."""
+    if not d.defined:
+        return NOT_RESOLVED
+    if d.lo > 0:
+        return REPRODUCED
+    if d.hi < 0:
+        return NOT_REPRODUCED
     return NOT_RESOLVED
 
 
@@ -344,11 +346,21 @@ def memory_interval(g: Group, level: float = 0.95) -> Interval:
 # lines[, its row of the evidence table: column -> text])
 
 
+def steady_state_groups(members: list[Group]) -> list[Group]:
+    """The groups with collisions (C_I > 0): only they reach a steady state. At C_I = 0 the
+    gas bounces coherently with one period (finding periodic), so the gas momentum at the
+    window's ends, and with it the window's P_B - P_A, is set by the phase of the bounce,
+    the same for every seed: no steady state, not judged."""
+    return [g for g in members if g.C_I > 0 and not same(g.C_I, 0.0)]
+
+
 def pooled_delta_p(members: list[Group], level: float = 0.95) -> Interval:
-    """P_B - P_A pooled over every run of these groups (one gravity, every C_I): the
-    inverse-variance mean with each run's momentum-fluctuation error (the theory,
-    N m g / L, does not depend on C_I; a C_I = 0 run, whose gas momentum swings
-    coherently, weighs little)."""
+    """P_B - P_A pooled over every run with collisions of these groups (one gravity, every
+    C_I > 0): the inverse-variance mean with each run's momentum-fluctuation error (the
+    theory, N m g / L, does not depend on C_I)."""
+    members = steady_state_groups(members)
+    if not members:
+        return Interval(math.nan, math.nan, math.nan, 0, "pooled over C_I and seeds")
     y = np.concatenate([g.values("analysis.delta_p") for g in members])
     sig = np.concatenate([g.values("delta_p_err") for g in members])
     return weighted_mean_interval(y, sig, level, method="pooled over C_I and seeds")
@@ -372,12 +384,23 @@ def judge_delta_p(members: list[Group], groups, level: float = 0.95):
     the cases, may exclude it."""
     th = members[0].delta_p_theory()
     law = "N m g / L^2" if is_3d(members[0]) else "N m g / L"
-    case_level = family_level(len(members), level)
-    cases = [judge_delta_p_case(g, case_level) for g in members]
+    judged = steady_state_groups(members)
+    case_level = family_level(len(judged), level)
+    cases = [judge_delta_p_case(g, case_level) for g in judged]
+    shown = []  # C_I = 0: in the table, not judged
+    for g in members:
+        if g not in judged:
+            _, text, row = judge_delta_p_case(g, case_level)
+            row["holds N m g / L"] += " (C_I = 0: no steady state, not judged)"
+            shown.append((NOT_RESOLVED, text + " (C_I = 0: no steady state, not judged)", row))
     pooled = pooled_delta_p(members, level)
-    summary = (f"{ci_text(pooled)} from {pooled.n} runs; {law} = {fmt(th)}")
-    lines = [f"pooled: P_B - P_A = {summary}"] + [c[1] for c in cases]
-    evidence = (list(cases[0][2]), [list(c[2].values()) for c in cases])
+    summary = f"{ci_text(pooled)} from {pooled.n} runs at C_I > 0; {law} = {fmt(th)}"
+    lines = [f"pooled: P_B - P_A = {summary}"] + [c[1] for c in shown + cases]
+    rows = [c[2] for c in shown + cases]
+    evidence = (list(rows[0]), [list(r.values()) for r in rows])
+    if not judged:
+        return NOT_RESOLVED, lines + ["no case with collisions (C_I > 0): no steady state"], \
+            summary, evidence
     ok, why = steady_enough(members[0])
     if not pooled.defined:
         return NOT_RESOLVED, lines, summary, evidence
@@ -406,6 +429,7 @@ def judge_delta_p(members: list[Group], groups, level: float = 0.95):
 
 def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
     x, y, sig = [], [], []
+    members = steady_state_groups(members)
     for g in members:
         for c in g.cases:
             x.append(g.delta_p_theory())
@@ -489,12 +513,14 @@ def judge_r2_low(g: Group, groups: list[Group], level: float = 0.95):
         return NOT_RESOLVED, f"{g.label}: no reference case at C_I >= 0.5 with a dump"
     a, b = r2_interval(g, level), r2_interval(ref, level)
     pair = f"{r2_text(g, level)} vs {r2_text(ref, level)}"
-    row = {"reference C_I": fmt(ref.C_I, "g"), "R^2 at the reference": ci_text(b, ".4f")}
+    d = welch_interval(ref.values("mb.r2"), g.values("mb.r2"), level)
+    row = {"reference C_I": fmt(ref.C_I, "g"), "R^2 at the reference": ci_text(b, ".4f"),
+           "deficit (Welch)": ci_text(d, ".4f")}
     ref_ok, why = relaxed(ref)
     if not ref_ok:
         v, text = then(NOT_RESOLVED, f"{pair}; reference {why}")
     elif g.n_seeds >= 2 and ref.n_seeds >= 2:
-        v, text = then(lower(a, b), pair)
+        v, text = then(sign_of(d), f"{pair}; deficit {ci_text(d, '.4f')}")
     # one seed: the deficit must exceed what noise does to a perfect
     # Maxwellian, and the reference must be Maxwellian within its noise
     elif a.value >= b.value:
@@ -511,11 +537,14 @@ def judge_unsteady(g: Group, groups: list[Group], level: float = 0.95):
     if ref is None:
         return NOT_RESOLVED, f"{g.label}: no reference case at C_I >= 0.5"
     a, b = g.interval("running_range", level), ref.interval("running_range", level)
-    v = lower(b, a) if a.defined and b.defined else NOT_RESOLVED
+    d = welch_interval(g.values("running_range"), ref.values("running_range"), level)
+    v = sign_of(d)
     return (*then(v, f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
-                     f"{ci_text(b, '.3g')}"),
+                     f"{ci_text(b, '.3g')}; excess {ci_text(d, '.3g')}"),
             case_row(g, v, {"running-pressure range": ci_text(a, ".3g"),
-                            f"at C_I = {ref.C_I:g}": ci_text(b, ".3g")}))
+                            "reference C_I": fmt(ref.C_I, "g"),
+                            "range at the reference": ci_text(b, ".3g"),
+                            "excess (Welch)": ci_text(d, ".3g")}))
 
 
 def r2_change(members: list[Group], level: float) -> tuple[Interval, list[float]]:
@@ -810,7 +839,8 @@ CLAIMS = (
           claim=delta_p_claim, paper=delta_p_paper,
           rule="""if the steady window starts >= one free-flight round trip 2 (L - 2r) / v0
                   after t = 0 and lasts as long (else not resolved): P_B - P_A pooled over
-                  every C_I and seed at this C_E (inverse-variance mean of the runs, each
+                  every C_I > 0 and seed at this C_E (at C_I = 0 the gas bounces coherently
+                  and has no steady state: shown, not judged) (inverse-variance mean of the runs, each
                   with its momentum-fluctuation error; the theory does not depend on C_I),
                   95% interval: holds N m g / L and excludes 0 -> reproduced; excludes
                   N m g / L -> not reproduced; holds both -> not resolved. At C_E = 0:
@@ -822,8 +852,8 @@ CLAIMS = (
           claim="""(a) P_B - P_A grows with C_E (panels A, F, K, P and the rest): measured
                    P_B - P_A against N m g / L has slope 1 (Figure 5)""",
           paper="slope 1 (theory)",
-          rule="""weighted least-squares slope over every run (weights from each run's
-                  momentum-fluctuation error), 95% interval: holds 1 and excludes 0 ->
+          rule="""weighted least-squares slope over every run at C_I > 0 (weights from each
+                  run's momentum-fluctuation error), 95% interval: holds 1 and excludes 0 ->
                   reproduced; excludes 1 -> not reproduced; else, or with fewer than 2
                   gravities or a window too early or short for a steady state, not
                   resolved"""),
@@ -875,8 +905,9 @@ CLAIMS = (
                    clearly lower than at C_I >= 0.5""",
           paper="R^2 deteriorates significantly",
           rule="""R^2 at C_I = 0.1 against the same C_E's largest C_I >= 0.5, whose window
-                  must be relaxed (else not resolved): with >= 2 seeds each, intervals
-                  disjoint and lower -> reproduced, disjoint and higher -> not reproduced;
+                  must be relaxed (else not resolved): with >= 2 seeds each, the deficit
+                  R^2(reference) - R^2(0.1) with its Welch t interval: above 0 ->
+                  reproduced, below 0 -> not reproduced, holding 0 -> not resolved;
                   with one seed, lower -> reproduced if it is below what a perfect
                   Maxwellian gives with its data (5% R^2) and the reference is not, not
                   lower -> not reproduced; otherwise not resolved"""),
@@ -885,10 +916,10 @@ CLAIMS = (
                    C_I = 0.5, 0.7 settle""",
           paper="unstable (Figure 2 B, G, L, Q)",
           rule="""running-pressure range over the second half of the run, (max - min) /
-                  mean, at C_I = 0.1 against the same C_E's largest C_I >= 0.5: Student-t
-                  intervals over >= 2 seeds each, disjoint and larger -> reproduced,
-                  disjoint and smaller -> not reproduced; otherwise (one seed) not
-                  resolved"""),
+                  mean, at C_I = 0.1 against the same C_E's largest C_I >= 0.5: the excess
+                  range(0.1) - range(reference) over >= 2 seeds each with its Welch t
+                  interval: above 0 -> reproduced, below 0 -> not reproduced; holding 0, or
+                  one seed, not resolved"""),
     Claim("gravity_helps", lambda groups: [with_dumps(at(0.1)(groups))], judge_gravity_helps,
           claim="""(e) C_I = 0.1: a larger C_E stabilises the system and raises R^2
                    towards Maxwell-Boltzmann""",

@@ -243,3 +243,28 @@ def family_level(m: int, level: float = 0.95) -> float:
     """Each of ``m`` intervals at ``1 - (1 - level) / m`` (Bonferroni): all ``m`` hold their
     true values together with probability at least ``level``."""
     return 1.0 - (1.0 - level) / max(1, int(m))
+
+
+def welch_interval(a, b, level: float = 0.95) -> Interval:
+    """Difference of means ``mean(a) - mean(b)`` with its Welch t interval.
+
+    The standard error is ``sqrt(s_a^2 / n_a + s_b^2 / n_b)`` and the degrees of
+    freedom Welch-Satterthwaite's; bounds are nan with fewer than two values
+    in either sample.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    n = int(a.size + b.size)
+    if a.size == 0 or b.size == 0:
+        return Interval(math.nan, math.nan, math.nan, n, "welch")
+    diff = float(a.mean() - b.mean())
+    if a.size < 2 or b.size < 2:
+        return Interval(diff, math.nan, math.nan, n, "welch")
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    se = math.sqrt(va + vb)
+    if se == 0.0:
+        return Interval(diff, diff, diff, n, "welch")
+    dof = (va + vb) ** 2 / (va ** 2 / (a.size - 1) + vb ** 2 / (b.size - 1))
+    lo, hi = t_bounds(diff, se, dof, level)
+    return Interval(diff, float(lo), float(hi), n, "welch")

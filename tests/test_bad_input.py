@@ -86,6 +86,13 @@ SCENE_CASES = {
     "sweep key given twice (short name and dotted path)": (
         "[sweep]\nC_I = [0.1, 0.5]\n\"effects.collisions.C_I\" = [0.3]\n", [],
         ["sweep.effects.collisions.C_I: the same key as sweep.C_I", "allowed once in a sweep"]),
+    "protocol with an unknown key": ("[protocols.more]\nseeds = [1, 2]\n", [],
+                                     ["protocols.more.seeds", "unknown"]),
+    "protocol value not a list": ("[protocols.more]\nseed = 3\n", [],
+                                  ["protocols.more.seed = 3: must be a non-empty list"]),
+    "protocol extra sweep not an array of tables": (
+        "[protocols.more]\nseed = [1]\nalso = 3\n", [],
+        ["protocols.more.also must be an array of tables"]),
     "sweep with two equal cases": ("[sweep]\nC_I = [0.5, 0.5]\n", [],
                                    ["two cases have the same id CE0_CI0.5_seed1"]),
     "sweep value that is not a folder name": (

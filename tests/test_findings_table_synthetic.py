@@ -86,9 +86,10 @@ def paper_grid(C_E=(0.0, 0.05), C_I=(0.0, 0.1, 0.3, 0.5, 0.7)) -> list[Group]:
             kw = {}
             if ci == 0.1 and ce > 0:
                 kw["r2"] = 0.97  # R^2 at C_I = 0.1 rises with C_E
+                kw["delta_p"] = 0.06  # t interval 0.06 +- 0.001 excludes N m g / L = 0.025
             if ci == 0.0 and ce > 0:
                 kw["energy"] = 1e-5  # above the paper's 5e-6
-                kw["delta_p"] = 0.06  # t interval 0.06 +- 0.0064 excludes N m g / L = 0.025
+                kw["delta_p"] = -0.5  # C_I = 0: no steady state, not judged
             if ci == 0.3 and ce > 0:
                 kw["dump"] = False  # no velocity histogram
             if ci == 0.7 and ce > 0:
@@ -99,14 +100,15 @@ def paper_grid(C_E=(0.0, 0.05), C_I=(0.0, 0.1, 0.3, 0.5, 0.7)) -> list[Group]:
 
 #: the verdicts, each by its rule:
 EXPECTED = {
-    # C_E = 0: pooled over 5 C_I x 5 seeds, each with error 0.005: 0 +- 1.96 x 0.005 / 5
-    # = +-0.00196 holds 0 with half-width <= 0.005 (N m g / L at C_E = 0.01); each case
-    # 0 +- t_(4, 0.995) 0.0005 / sqrt 5 = +-0.001 holds 0
+    # C_E = 0: pooled over the 4 C_I > 0 x 5 seeds, each with error 0.005: 0 +- 1.96 x
+    # 0.005 / sqrt 20 = +-0.0022 holds 0 with half-width <= 0.005 (N m g / L at C_E =
+    # 0.01); each case 0 +- t_(4, 1 - 0.05 / 8) 0.0005 / sqrt 5 = +-0.001 holds 0
     "delta_p_CE0": REPRODUCED,
-    # C_E = 0.05, C_I = 0: that case's 0.06 +- 0.001 (at the family-wise 99%) excludes 0.025
+    # C_E = 0.05, C_I = 0.1: that case's 0.06 +- 0.001 (family-wise) excludes 0.025; the
+    # C_I = 0 case's -0.5 is not judged (no steady state)
     "delta_p_CE0.05": NOT_REPRODUCED,
-    # the weighted slope is pulled off 1 by the C_I = 0 group (normal interval, +-0.0035 per
-    # point): (mean of 0.06, 0.025 x 4) / 0.025 = 1.28, far outside the interval
+    # the weighted slope over C_I > 0 is pulled off 1 by the C_I = 0.1 group: (0.06 + 0.025
+    # x 3) / 4 / 0.025 = 1.35, far outside its interval
     "delta_p_slope": NOT_REPRODUCED,
     # memory 0.9 +- t_(4, 0.99375) 0.02 / sqrt 5 = +-0.043 at C_I = 0: above 3 x 0.1
     "periodic": REPRODUCED,
@@ -267,3 +269,31 @@ def test_stats_synthetic_number_text():
     assert ci_text(Interval(1.0, 1.0, 1.0, 1, "single run")) == "1 (single run)"
     assert ci_text(Interval(1.0, math.nan, math.nan, 1, "student-t")) == "1 (no interval)"
     assert ci_text(Interval(math.nan, math.nan, math.nan, 0, "student-t")) == "n/a"
+
+
+def test_stats_synthetic_welch_and_weighted_mean_closed_form():
+    from analysis.stats import weighted_mean_interval, welch_interval
+    a = np.array([1.0, 1.4, 0.9, 1.3, 1.1])
+    b = np.array([0.2, 0.5, 0.1])
+    va, vb = a.var(ddof=1) / 5, b.var(ddof=1) / 3
+    dof = (va + vb) ** 2 / (va ** 2 / 4 + vb ** 2 / 2)
+    q = sps.t.ppf(0.99, dof)
+    d = welch_interval(a, b, 0.98)
+    assert d.value == pytest.approx(a.mean() - b.mean(), rel=1e-14)
+    assert d.hi - d.value == pytest.approx(q * math.sqrt(va + vb), rel=1e-12)
+    # scipy's Welch test gives the same interval
+    ref = sps.ttest_ind(a, b, equal_var=False).confidence_interval(0.98)
+    assert (d.lo, d.hi) == pytest.approx((ref.low, ref.high), rel=1e-10)
+    assert not welch_interval(a, b[:1]).defined
+    # inverse-variance mean: consistent values keep 1 / sqrt(sum w); scattered ones get the
+    # Birge factor sqrt(chi^2 / (n - 1))
+    y, s = np.array([1.0, 1.1, 0.9]), np.array([0.1, 0.2, 0.1])
+    w = 1 / s ** 2
+    m = float((w * y).sum() / w.sum())
+    chi2 = float((w * (y - m) ** 2).sum())
+    ci = weighted_mean_interval(y, s, 0.95)
+    se = math.sqrt(1 / w.sum()) * math.sqrt(max(1.0, chi2 / 2))
+    assert ci.value == pytest.approx(m) and ci.hi - m == pytest.approx(1.959964 * se, rel=1e-6)
+    far = weighted_mean_interval([0.0, 10.0], [0.1, 0.1])
+    assert far.half_width == pytest.approx(1.959964 * 0.1 / math.sqrt(2) * math.sqrt(5000),
+                                           rel=1e-6)

@@ -113,6 +113,8 @@ def _cases(args):
 def cmd_list(args) -> int:
     scene, cases = _cases(args)
     sweep = " x ".join(f"{k} ({len(v)})" for k, v in scene.sweep.items()) or "no sweep"
+    for extra in scene.also:
+        sweep += " + " + " x ".join(f"{k} ({len(v)})" for k, v in extra.items())
     print(f"scene {scene.name} (preset {scene.preset}, protocol {scene.protocol}): "
           f"{len(cases)} case"
           f"{'s' if len(cases) != 1 else ''}, {sweep}")

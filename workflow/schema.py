@@ -777,13 +777,31 @@ class SceneFile:
     base: dict
     sweep: dict  # key -> list of values, in file order
     protocol: str = "none"
+    also: list = dataclasses.field(default_factory=list)  # sweeps of the protocol's [[also]]
+
+    def sweeps(self) -> list[dict]:
+        """The sweep, then each of the protocol's extra sweeps (the sweep with its keys
+        replaced), whose cases are added to the first's."""
+        out = [self.sweep]
+        for extra in self.also:
+            merged = {k: v for k, v in self.sweep.items()
+                      if SHORT_NAMES.get(k, k) not in {SHORT_NAMES.get(e, e) for e in extra}}
+            merged.update(extra)
+            out.append(merged)
+        return out
 
     def cases(self) -> list[Case]:
-        """Every case of the sweep, validated; the first key of the sweep varies slowest."""
-        keys = list(self.sweep)
-        cases = []
-        seen = set()
-        for combo in itertools.product(*(self.sweep[k] for k in keys)) if keys else [()]:
+        """Every case of the sweep (and of the protocol's extra sweeps, those not in it
+        already), validated; the first key of a sweep varies slowest."""
+        cases: list[Case] = []
+        seen: set = set()
+        for n, sweep in enumerate(self.sweeps()):
+            self._add_cases(sweep, cases, seen, extra=n > 0)
+        return cases
+
+    def _add_cases(self, sweep: dict, cases: list, seen: set, extra: bool) -> None:
+        keys = list(sweep)
+        for combo in itertools.product(*(sweep[k] for k in keys)) if keys else [()]:
             data = copy.deepcopy(self.base)
             for key, value in zip(keys, combo):
                 _apply(data, key, value, f"sweep.{key} = {value!r}")
@@ -802,20 +820,21 @@ class SceneFile:
                                  "is not a folder name: allowed up to 200 letters, digits and "
                                  ". _ + -")
             if cid in seen:
+                if extra:
+                    continue  # an extra sweep of the protocol may repeat a case: run once
                 raise SceneError(f"sweep: two cases have the same id {cid}")
             seen.add(cid)
             cases.append(Case(cid, scene.name or self.name, self.preset, swept, scene,
                               self.protocol))
-        return cases
 
     def open_keys(self) -> list[str]:
         """Sweep keys with more than one value."""
         return [k for k, v in self.sweep.items() if len(v) > 1]
 
 
-def _sweep_table(table, where: str, sweep: dict) -> dict[str, list]:
-    """The ``key = [values]`` of a sweep-like table (``sweep``, ``protocols.NAME``), checked;
-    ``sweep`` holds the keys already swept (a key may not come twice)."""
+def _sweep_table(table, where: str) -> dict[str, list]:
+    """The ``key = [values]`` of a sweep-like table (``sweep``, ``protocols.NAME``), checked:
+    known keys, each once, each with a non-empty list."""
     if not isinstance(table, dict):
         raise SceneError(f"{where} must be a table of key = [values]")
     out: dict[str, list] = {}
@@ -824,27 +843,37 @@ def _sweep_table(table, where: str, sweep: dict) -> dict[str, list]:
             raise SceneError(f"{where}.{key}: use a short name ({', '.join(SHORT_NAMES)}) or a "
                              "quoted dotted path as the key, with a list of values")
         canonical = _check_key(key, f"{where}.{key}")  # the dotted path
-        for other in (*sweep, *out):
-            if SHORT_NAMES.get(other, other) == canonical and other not in sweep:
+        for other in out:
+            if SHORT_NAMES.get(other, other) == canonical:
                 # else the case id would show one value and the case run the other
                 raise SceneError(f"{where}.{key}: the same key as {where}.{other} "
-                                 f"({canonical}): allowed once")
+                                 f"({canonical}): allowed once in a {where.split('.')[0]}")
         if not isinstance(values, list) or not values:
             raise SceneError(f"{where}.{key} = {values!r}: must be a non-empty list of values")
         out[key] = values
     return out
 
 
-def _apply_protocol(raw_protocols, protocol: str | None, sweep: dict) -> str:
-    """Put the named protocol's sweep keys over the scene's sweep; its name, or "none"."""
+def _apply_protocol(raw_protocols, protocol: str | None, sweep: dict) -> tuple[str, list]:
+    """Put the named protocol's sweep keys over the scene's sweep; its name (or "none") and
+    its extra sweeps (``[[protocols.NAME.also]]``)."""
     if not isinstance(raw_protocols, dict):
         raise SceneError("protocols must be a table of named protocols, e.g. "
                          "[protocols.paper] seed = [1]")
-    tables = {}
+    tables, also = {}, {}
     for name, table in raw_protocols.items():
-        tables[name] = _sweep_table(table, f"protocols.{name}", {})
+        if not isinstance(table, dict):
+            raise SceneError(f"protocols.{name} must be a table of key = [values] (and "
+                             "[[protocols.NAME.also]] tables)")
+        table = dict(table)
+        extra = table.pop("also", [])
+        if not (isinstance(extra, list) and all(isinstance(e, dict) for e in extra)):
+            raise SceneError(f"protocols.{name}.also must be an array of tables "
+                             f"([[protocols.{name}.also]]), each key = [values]")
+        tables[name] = _sweep_table(table, f"protocols.{name}")
+        also[name] = [_sweep_table(e, f"protocols.{name}.also") for e in extra]
     if protocol is None:
-        return "none"
+        return "none", []
     if protocol not in tables:
         allowed = ", ".join(tables) if tables else "none: the scene has no [protocols] table"
         raise SceneError(f"--protocol {protocol}: not a protocol of this scene (allowed: "
@@ -854,7 +883,7 @@ def _apply_protocol(raw_protocols, protocol: str | None, sweep: dict) -> str:
         for swept in [k for k in sweep if SHORT_NAMES.get(k, k) == canonical]:
             del sweep[swept]
         sweep[key] = values
-    return protocol
+    return protocol, also[protocol]
 
 
 def load_scene(path: str | Path, preset: str | None = None,
@@ -899,8 +928,8 @@ def load_scene(path: str | Path, preset: str | None = None,
         if key not in TOP_LEVEL:
             raise SceneError(f"unknown key {key} (allowed at the top of a scene: "
                              f"{', '.join(sorted(TOP_LEVEL))})")
-    sweep = _sweep_table(raw.pop("sweep", {}), "sweep", {})
-    protocol_name = _apply_protocol(raw.pop("protocols", {}), protocol, sweep)
+    sweep = _sweep_table(raw.pop("sweep", {}), "sweep")
+    protocol_name, also = _apply_protocol(raw.pop("protocols", {}), protocol, sweep)
     # the scene must be valid by itself, whatever a preset or --set changes later
     build_scene(copy.deepcopy(raw))
     if preset is not None:
@@ -937,8 +966,17 @@ def load_scene(path: str | Path, preset: str | None = None,
     # and with them (a sweep's values are checked case by case)
     build_scene(copy.deepcopy(raw))
     name = raw.get("name") or path.stem
+    for key, value in sets or []:
+        # a --set narrows the protocol's extra sweeps to its values (an extra sweep left
+        # without a value of that key is dropped)
+        canonical = SHORT_NAMES.get(key, key)
+        wanted = value if isinstance(value, list) else [value]
+        for extra in also:
+            for k in [k for k in extra if SHORT_NAMES.get(k, k) == canonical]:
+                extra[k] = [v for v in extra[k] if v in wanted]
+    also = [e for e in also if e and all(e.values())]
     return SceneFile(name=name, preset=preset or "none", base=raw, sweep=sweep,
-                     protocol=protocol_name)
+                     protocol=protocol_name, also=also)
 
 
 def iter_fields(cls=Scene, path: str = ""):
