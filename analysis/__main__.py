@@ -37,7 +37,44 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("out_a", metavar="OUT_A", help="analysed folder (python -m analysis report)")
     c.add_argument("out_b", metavar="OUT_B", help="analysed folder of the same settings")
     c.add_argument("--csv", metavar="FILE", help="also write the comparison as CSV")
+    w = sub.add_parser("power", help="the interval each finding will have under each protocol, "
+                                     "from a pilot (doc/protocol.md)")
+    src = w.add_mutually_exclusive_group(required=True)
+    src.add_argument("--out", metavar="OUT", help="an analysed folder with several seeds per "
+                                                   "case: its scatter is the pilot")
+    src.add_argument("--pilot", metavar="FILE", help="a pilot CSV (doc/protocol_pilot.csv)")
+    w.add_argument("--write-pilot", metavar="FILE", help="with --out: also write its pilot CSV")
     return p
+
+
+def _power(args) -> int:
+    from .compare import CompareError  # noqa: PLC0415
+    from .power import PROTOCOLS, pilot_of_out, read_pilot, table, write_pilot  # noqa: PLC0415
+
+    try:
+        pilot = pilot_of_out(args.out) if args.out else read_pilot(args.pilot)
+    except CompareError as exc:
+        print(f"analysis power: {exc}", file=sys.stderr)
+        return 2
+    except (OSError, KeyError, ValueError) as exc:
+        print(f"analysis power: --pilot {args.pilot}: not a pilot CSV ({exc}); allowed the "
+              "file --write-pilot writes", file=sys.stderr)
+        return 2
+    if any(r["seeds"] < 2 for r in pilot):
+        print("analysis power: the pilot needs >= 2 seeds in every case (a scatter)",
+              file=sys.stderr)
+        return 2
+    header, rows = table(pilot, PROTOCOLS)
+    widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)]
+    for line in [header, *rows]:
+        print("  ".join(str(x).ljust(w) for x, w in zip(line, widths)).rstrip())
+    if args.write_pilot:
+        if not args.out:
+            print("analysis power: --write-pilot needs --out", file=sys.stderr)
+            return 2
+        write_pilot(pilot, args.write_pilot)
+        print(f"pilot: {args.write_pilot}")
+    return 0
 
 
 def _compare(args) -> int:
@@ -63,6 +100,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "compare":
         return _compare(args)
+    if args.command == "power":
+        return _power(args)
     from pathlib import Path  # noqa: PLC0415
 
     out = Path(args.out)

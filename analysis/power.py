@@ -1,0 +1,357 @@
+"""The power calculation behind a protocol: the interval each finding will have, before running.
+
+A *pilot* is the per-case scatter of the numbers the findings read, measured
+once over several seeds (:func:`pilot_rows`, written to ``doc/protocol_pilot.csv``
+by ``python -m analysis power OUT --write-pilot FILE``). From it and a protocol
+(seeds per C_I) :func:`predict` gives, per finding, the half-width its deciding
+interval will have at the finding's family-wise level, next to the distance of
+the pilot's value from the finding's decision boundary (the *margin*): a finding
+is expected to be decided when the half-width is below the margin.
+
+The half-widths are those of the rules in :mod:`analysis.findings`:
+
+- P_B - P_A at one gravity: the inverse-variance mean over every run at C_I > 0,
+  ``z sigma / sqrt(runs)``, sigma each run's momentum-fluctuation error;
+- a per-case mean over n seeds: ``t_(n-1) s / sqrt n``;
+- a difference of two cases (Welch): ``t_dof sqrt(s_a^2 / n_a + s_b^2 / n_b)``;
+- the change of R^2 across the gravities: ``t s span / sqrt(sum (x - xbar)^2)``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy import stats as _stats
+
+from .stats import family_level, fmt
+
+#: the columns of a pilot (one row per (C_E, C_I))
+PILOT_COLUMNS = ("C_E", "C_I", "seeds", "r2_mean", "r2_sd", "range_mean", "range_sd",
+                 "memory_mean", "memory_sd", "memory_noise", "delta_p_err", "delta_p_sd",
+                 "delta_p_theory")
+
+#: the decision boundaries of the findings (analysis.findings)
+MEMORY_THRESHOLD_SPREADS = 3.0
+R2_HIGH = 0.99
+R2_SAME = 0.01
+NMG_L_AT_001 = 0.005  # N m g / L at C_E = 0.01 in the paper's box
+
+
+def pilot_rows(groups) -> list[dict]:
+    """The pilot of these groups (each with >= 2 seeds for a scatter): one dict per group."""
+    rows = []
+    for g in groups:
+        def mean_sd(dotted):
+            v = g.values(dotted)
+            v = v[np.isfinite(v)]
+            return (float(v.mean()) if v.size else math.nan,
+                    float(v.std(ddof=1)) if v.size >= 2 else math.nan)
+        r2m, r2s = mean_sd("mb.r2")
+        rgm, rgs = mean_sd("running_range")
+        mm, ms = mean_sd("periodic_memory")
+        _, dps = mean_sd("analysis.delta_p")
+        rows.append({"C_E": g.C_E, "C_I": g.C_I, "seeds": g.n_seeds, "r2_mean": r2m,
+                     "r2_sd": r2s, "range_mean": rgm, "range_sd": rgs, "memory_mean": mm,
+                     "memory_sd": ms,
+                     "memory_noise": float(np.nanmean(g.values("periodic_memory_noise"))),
+                     "delta_p_err": float(np.nanmean(g.values("delta_p_err"))),
+                     "delta_p_sd": dps, "delta_p_theory": g.delta_p_theory()})
+    return rows
+
+
+def write_pilot(rows: list[dict], path: Path) -> Path:
+    path = Path(path)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(PILOT_COLUMNS)
+        for r in rows:
+            w.writerow([repr(float(r[c])) if c != "seeds" else int(r[c]) for c in PILOT_COLUMNS])
+    return path
+
+
+def read_pilot(path: Path) -> list[dict]:
+    """A pilot CSV (:func:`write_pilot`); ValueError if its columns are not
+    :data:`PILOT_COLUMNS` or a value is not a number."""
+    with Path(path).open() as fh:
+        reader = csv.DictReader(fh)
+        if tuple(reader.fieldnames or ()) != PILOT_COLUMNS:
+            raise ValueError(f"columns {reader.fieldnames}, expected {list(PILOT_COLUMNS)}")
+        return [{k: (int(v) if k == "seeds" else float(v)) for k, v in row.items()}
+                for row in reader]
+
+
+@dataclass
+class Prediction:
+    """One finding's expected interval under a protocol.
+
+    Attributes
+    ----------
+    key : str
+        The finding (analysis.findings keys; per gravity for P_B - P_A).
+    statistic : str
+        The number that decides it.
+    level : float
+        Its family-wise level.
+    value : float
+        The pilot's value of the statistic.
+    margin : float
+        Distance of ``value`` from the decision boundary.
+    half_width : float
+        The predicted half-width of the deciding interval.
+    se : float
+        The standard error of the deciding statistic.
+    """
+
+    key: str
+    statistic: str
+    level: float
+    value: float
+    margin: float
+    half_width: float
+    se: float = math.nan
+
+    @property
+    def decided(self) -> bool:
+        return bool(np.isfinite(self.half_width) and self.half_width < self.margin)
+
+    @property
+    def power(self) -> float:
+        """The chance that the interval excludes the decision boundary if the truth is the
+        pilot's value (normal approximation): Phi((margin - half-width) / standard error)."""
+        if not np.isfinite(self.half_width):
+            return 0.0
+        se = self.se if np.isfinite(self.se) else self.half_width / float(_stats.norm.ppf(0.975))
+        if se <= 0:
+            return float(self.margin > self.half_width)
+        return float(_stats.norm.cdf((self.margin - self.half_width) / se))
+
+    def row(self) -> list[str]:
+        return [self.key, self.statistic, f"{100 * self.level:.4g}%", fmt(self.value, ".4g"),
+                fmt(self.margin, ".3g"), fmt(self.half_width, ".3g"),
+                f"{100 * self.power:.0f}%"]
+
+
+HEADER = ["finding", "deciding statistic", "level", "pilot value", "margin",
+          "predicted half-width", "chance decided"]
+
+
+def _t(level: float, dof: float) -> float:
+    return float(_stats.t.ppf(0.5 + level / 2, dof)) if dof >= 1 else math.inf
+
+
+def _mean_half(sd: float, n: int, level: float, single: str = "none") -> tuple[float, float]:
+    """Half-width and standard error of a t interval of a mean over n seeds. With one seed
+    the findings' single-run rules: ``"point"`` (the value itself decides: half-width 0,
+    its seed scatter the error), ``"none"`` (no interval: never decided)."""
+    if n >= 2:
+        return _t(level, n - 1) * sd / math.sqrt(n), sd / math.sqrt(n)
+    return (0.0, sd) if single == "point" else (math.inf, math.inf)
+
+
+def _welch_half(sa: float, na: int, sb: float, nb: int, level: float) -> tuple[float, float]:
+    if na < 2 or nb < 2:
+        return math.inf, math.inf
+    va, vb = sa * sa / na, sb * sb / nb
+    dof = (va + vb) ** 2 / (va * va / (na - 1) + vb * vb / (nb - 1)) if va + vb > 0 else 1
+    return _t(level, dof) * math.sqrt(va + vb), math.sqrt(va + vb)
+
+
+def predict(pilot: list[dict], seeds) -> list[Prediction]:
+    """Every finding with an interval, under ``seeds(C_E, C_I)`` seeds per case."""
+    rows = sorted(pilot, key=lambda r: (r["C_E"], r["C_I"]))
+    ces = sorted({r["C_E"] for r in rows})
+    at = {(r["C_E"], r["C_I"]): r for r in rows}
+    n = {k: int(seeds(*k)) for k in at}
+    out: list[Prediction] = []
+    # P_B - P_A per gravity, pooled over C_I > 0
+    for ce in ces:
+        coll = [r for r in rows if r["C_E"] == ce and r["C_I"] > 0]
+        w = sum(n[(ce, r["C_I"])] / r["delta_p_err"] ** 2 for r in coll)
+        se = 1.0 / math.sqrt(w) if w > 0 else math.inf
+        th = coll[0]["delta_p_theory"] if coll else math.nan
+        out.append(Prediction(f"delta_p_CE{ce:g}", "P_B - P_A pooled over C_I > 0", 0.95, th,
+                              th if th > 0 else NMG_L_AT_001,
+                              float(_stats.norm.ppf(0.975)) * se, se))
+
+    def per_case(key, statistic, cis, value, margin, sd_key, single="none"):
+        items = [r for r in rows if any(math.isclose(r["C_I"], c) for c in cis)]
+        if not items:
+            return
+        level = family_level(len(items))
+
+        def half(r):
+            k = n[(r["C_E"], r["C_I"])]
+            if k == 1 and single == "noise":  # one run's value +- z x its no-memory spread
+                return float(_stats.norm.ppf(0.5 + level / 2)) * r["memory_noise"], r[sd_key]
+            return _mean_half(r[sd_key], k, level, single)
+        worst = min(items, key=lambda r: margin(r) - half(r)[0])
+        h, q = half(worst)
+        out.append(Prediction(key, f"{statistic} (worst of {len(items)} cases)", level,
+                              value(worst), margin(worst), h, q))
+
+    per_case("periodic", "periodic memory at C_I = 0", (0.0,), lambda r: r["memory_mean"],
+             lambda r: r["memory_mean"] - MEMORY_THRESHOLD_SPREADS * r["memory_noise"],
+             "memory_sd", "noise")
+    per_case("steady", "periodic memory at C_I = 0.5, 0.7", (0.5, 0.7),
+             lambda r: r["memory_mean"],
+             lambda r: MEMORY_THRESHOLD_SPREADS * r["memory_noise"] - r["memory_mean"],
+             "memory_sd", "noise")
+    per_case("r2_high", "R^2 at C_I = 0.5, 0.7", (0.5, 0.7), lambda r: r["r2_mean"],
+             lambda r: r["r2_mean"] - R2_HIGH, "r2_sd", "point")
+    per_case("r2_mid", "R^2 at C_I = 0.3 (against the band [0.97, 0.99])", (0.3,),
+             lambda r: r["r2_mean"], lambda r: abs(r["r2_mean"] - R2_HIGH), "r2_sd", "point")
+    # differences against the reference (largest C_I >= 0.5) at each gravity
+    for key, statistic, col in (("r2_low", "R^2 deficit, reference - C_I = 0.1", "r2"),
+                                ("unsteady", "range excess, C_I = 0.1 - reference", "range")):
+        items = []
+        for ce in ces:
+            refs = [r for r in rows if r["C_E"] == ce and r["C_I"] >= 0.5]
+            low = at.get((ce, 0.1))
+            if refs and low:
+                ref = max(refs, key=lambda r: r["C_I"])
+                items.append((low, ref))
+        if not items:
+            continue
+        level = family_level(len(items))
+
+        def diff_half(p):
+            low, ref = p
+            d = abs(ref[f"{col}_mean"] - low[f"{col}_mean"])
+            h, q = _welch_half(low[f"{col}_sd"], n[(low["C_E"], 0.1)], ref[f"{col}_sd"],
+                               n[(ref["C_E"], ref["C_I"])], level)
+            return d, h, q
+        worst = min(items, key=lambda p: diff_half(p)[0] - diff_half(p)[1])
+        d, h, q = diff_half(worst)
+        out.append(Prediction(key, f"{statistic} (worst of {len(items)} gravities)", level, d,
+                              d, h, q))
+    # the change of R^2 across the gravities
+    span = ces[-1] - ces[0] if len(ces) >= 2 else math.nan
+
+    def change_half(ci, level):
+        pts = [(r["C_E"], n[(r["C_E"], r["C_I"])], r["r2_sd"]) for r in rows
+               if math.isclose(r["C_I"], ci)]
+        if len(pts) < 2:
+            return math.nan, math.inf, math.inf
+        x = np.concatenate([[ce] * k for ce, k, _ in pts])
+        sd = math.sqrt(np.mean([s * s for _, _, s in pts]))
+        sxx = float(((x - x.mean()) ** 2).sum())
+        vals = [r["r2_mean"] for r in rows if math.isclose(r["C_I"], ci)]
+        xs = [r["C_E"] for r in rows if math.isclose(r["C_I"], ci)]
+        slope = float(np.polyfit(xs, vals, 1)[0]) if len(xs) >= 2 else math.nan
+        se = sd * span / math.sqrt(sxx)
+        return slope * span, _t(level, x.size - 2) * se, se
+
+    change, half, q = change_half(0.1, 0.95)
+    out.append(Prediction("gravity_helps", "R^2 change over C_E at C_I = 0.1", 0.95, change,
+                          abs(change), half, q))
+    level = family_level(3)
+    worst = None
+    for ci in (0.3, 0.5, 0.7):
+        change, half, q = change_half(ci, level)
+        p = Prediction("gravity_independent", f"R^2 change over C_E at C_I = {ci:g} (worst of "
+                       "3)", level, change, R2_SAME - abs(change), half, q)
+        if worst is None or p.margin - p.half_width < worst.margin - worst.half_width:
+            worst = p
+    out.append(worst)
+    return out
+
+
+def seeds_of_protocol(n: int, n_transition: int | None = None):
+    """``seeds(C_E, C_I)``: n everywhere, ``n_transition`` at C_I = 0.1 if given."""
+    return lambda ce, ci: n_transition if (n_transition and math.isclose(ci, 0.1)) else n
+
+
+def table(pilot: list[dict], protocols: dict) -> tuple[list[str], list[list[str]]]:
+    """Predicted half-width per finding (rows) under each named protocol (columns)."""
+    preds = {name: predict(pilot, s) for name, s in protocols.items()}
+    first = next(iter(preds.values()))
+    header = ["finding", "deciding statistic", "pilot value", "margin"] + [
+        f"{name}: half-width (chance decided)" for name in preds]
+    rows = []
+    for k, p in enumerate(first):
+        row = [p.key, p.statistic, fmt(p.value, ".4g"), fmt(p.margin, ".3g")]
+        for name in preds:
+            q = preds[name][k]
+            row.append(f"{fmt(q.half_width, '.3g')} ({100 * q.power:.0f}%)")
+        rows.append(row)
+    return header, rows
+
+
+class _Analysed:
+    """The cases of one (C_E, C_I) of an analysed OUT (analysis.compare.read_groups), with
+    the few methods of :class:`analysis.ensemble.Group` that :func:`pilot_rows` reads."""
+
+    def __init__(self, key, cases):
+        self.C_E, self.C_I = key
+        self.cases = cases
+        self.n_seeds = len(cases)
+
+    def values(self, dotted: str) -> np.ndarray:
+        from .case import dotted_value  # noqa: PLC0415
+        vals = []
+        for c in self.cases:
+            v = dotted_value(c, dotted)
+            vals.append(math.nan if v is None else float(v))
+        return np.array(vals, dtype=float)
+
+    def delta_p_theory(self) -> float:
+        return float(self.cases[0]["delta_p_theory"])
+
+
+def pilot_of_out(out: Path) -> list[dict]:
+    """The pilot of an analysed OUT folder (python -m analysis report OUT first)."""
+    from .compare import read_groups  # noqa: PLC0415
+    return pilot_rows([_Analysed(k, v) for k, v in sorted(read_groups(out).items())])
+
+
+#: the protocols the doc and the report compare: seeds per case (and at C_I = 0.1)
+PROTOCOLS = {"paper (1 seed)": seeds_of_protocol(1), "3 seeds": seeds_of_protocol(3),
+             "5 seeds": seeds_of_protocol(5),
+             "decisive (5, 10 at C_I = 0.1)": seeds_of_protocol(5, 10),
+             "10 seeds": seeds_of_protocol(10)}
+
+
+#: the pilot the report predicts from: 5 seeds per case (10 at C_I = 0.1) of the exact
+#: preset, made by `python -m analysis power --out OUT --write-pilot` (doc/protocol.md)
+PILOT = Path(__file__).with_name("protocol_pilot.csv")
+
+
+def seeds_of_groups(groups):
+    """``seeds(C_E, C_I)`` of a run: its seeds per case (1 where it has no such case)."""
+    n = {(g.C_E, g.C_I): g.n_seeds for g in groups}
+    return lambda ce, ci: next((k for (e, i), k in n.items() if math.isclose(e, ce) and
+                                math.isclose(i, ci)), 1)
+
+
+def protocol_blocks(groups, findings, pilot_path: Path = PILOT) -> list:
+    """The report's section on the protocol: which one, and the power calculation (each
+    finding's predicted half-width under this run's seeds, from the pilot, beside its
+    verdict)."""
+    protocols = sorted({str(c.summary.get("protocol", "none")) for g in groups for c in g.cases})
+    seeds = sorted({g.n_seeds for g in groups})
+    durations = sorted({float(c.summary["duration"]) for g in groups for c in g.cases})
+    b: list = [("h", 2, "Protocol and power")]
+    b.append(("p", f"Protocol(s) of this run: {', '.join(protocols)}; seeds per case "
+                   f"{'/'.join(map(str, seeds))}; {', '.join(f'{d:g}' for d in durations)} "
+                   "time units. The paper's own protocol is one run of 500 time units per "
+                   "case (python -m workflow run scenes/paper.toml --protocol paper); make run "
+                   "uses 'decisive' (five seeds, ten at C_I = 0.1), chosen by the power "
+                   "calculation below so that every finding is decided (doc/protocol.md)."))
+    try:
+        pilot = read_pilot(pilot_path)
+    except OSError:
+        b.append(("p", f"No pilot ({pilot_path}): no power calculation."))
+        return b
+    verdict = {f.key: f.verdict for f in findings}
+    preds = predict(pilot, seeds_of_groups(groups))
+    b.append(("p", "Before running: each finding's deciding interval, predicted from the "
+                   "pilot's seed-to-seed scatter for this run's seeds, at the finding's "
+                   "family-wise level; expected decided when its half-width is below the "
+                   "margin (the pilot value's distance from the decision boundary)."))
+    b.append(("table", HEADER + ["verdict of this run"],
+              [p.row() + [verdict.get(p.key, "n/a")] for p in preds]))
+    return b

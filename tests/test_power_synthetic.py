@@ -1,0 +1,100 @@
+"""The power calculation (analysis.power) on synthetic pilots, and on the project's pilot.
+
+The synthetic pilot is made by hand so that each predicted half-width follows
+from its closed form; the project's pilot (analysis/protocol_pilot.csv, measured
+with the exact preset) must predict that make run's protocol decides every
+finding and that the paper's protocol (one seed) does not.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from scipy import stats as sps
+
+from analysis.power import PILOT, PROTOCOLS, predict, read_pilot, seeds_of_protocol, write_pilot
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def synthetic_pilot() -> list[dict]:
+    rows = []
+    for ce in (0.0, 0.05):
+        for ci in (0.0, 0.1, 0.3, 0.5, 0.7):
+            rows.append({"C_E": ce, "C_I": ci, "seeds": 5,
+                         "r2_mean": 0.05 if ci == 0 else (0.95 + 0.2 * ce if ci == 0.1 else 0.998),
+                         "r2_sd": 0.02 if ci == 0.1 else 0.001,
+                         "range_mean": 0.02 if ci == 0.1 else 0.012, "range_sd": 0.004,
+                         "memory_mean": 0.9 if ci == 0 else 0.0, "memory_sd": 0.05,
+                         "memory_noise": 0.1, "delta_p_err": 0.006, "delta_p_sd": 0.006,
+                         "delta_p_theory": 0.025 if ce else 0.0})
+    return rows
+
+
+def test_power_synthetic_closed_forms():
+    preds = {p.key: p for p in predict(synthetic_pilot(), seeds_of_protocol(5))}
+    # P_B - P_A: 4 C_I > 0 x 5 seeds, each 0.006: 1.96 x 0.006 / sqrt 20
+    assert preds["delta_p_CE0.05"].half_width == pytest.approx(
+        sps.norm.ppf(0.975) * 0.006 / math.sqrt(20), rel=1e-12)
+    assert preds["delta_p_CE0"].margin == 0.005 and preds["delta_p_CE0.05"].decided
+    # r2_high: 4 cases at 1 - 0.05 / 4, t with 4 degrees of freedom
+    p = preds["r2_high"]
+    assert p.level == pytest.approx(0.9875)
+    assert p.half_width == pytest.approx(sps.t.ppf(1 - 0.0125 / 2, 4) * 0.001 / math.sqrt(5))
+    assert p.margin == pytest.approx(0.008) and p.decided
+    # r2_low: Welch with equal n: dof = 4 (1 + k)^2 / (1 + k^2), k = (0.001 / 0.02)^2
+    p = preds["r2_low"]
+    va, vb = 0.02 ** 2 / 5, 0.001 ** 2 / 5
+    dof = (va + vb) ** 2 / (va ** 2 / 4 + vb ** 2 / 4)
+    assert p.half_width == pytest.approx(sps.t.ppf(1 - 0.025 / 2, dof) * math.sqrt(va + vb))
+    assert p.margin == pytest.approx(0.998 - 0.96)  # the worse gravity, C_E = 0.05
+    # gravity_helps: slope 0.2 x span 0.05; slope se from 10 runs at two gravities
+    p = preds["gravity_helps"]
+    assert p.value == pytest.approx(0.2 * 0.05, rel=1e-9)
+    sxx = 10 * 0.025 ** 2
+    assert p.half_width == pytest.approx(sps.t.ppf(0.975, 8) * 0.02 * 0.05 / math.sqrt(sxx))
+    # more seeds, narrower
+    ten = {q.key: q for q in predict(synthetic_pilot(), seeds_of_protocol(10))}
+    assert all(ten[k].half_width < preds[k].half_width for k in preds)
+    one = {q.key: q for q in predict(synthetic_pilot(), seeds_of_protocol(1))}
+    # one seed: the single-run rules (R^2's value itself, no interval for a difference)
+    assert one["r2_high"].half_width == 0 and one["r2_high"].power == pytest.approx(
+        sps.norm.cdf(0.008 / 0.001))
+    assert math.isinf(one["r2_low"].half_width) and one["r2_low"].power == 0
+
+
+def test_power_synthetic_pilot_round_trip(tmp_path):
+    rows = synthetic_pilot()
+    back = read_pilot(write_pilot(rows, tmp_path / "pilot.csv"))
+    assert back == rows
+
+
+def test_power_project_pilot_decides_every_finding_under_make_runs_protocol():
+    """The committed pilot (exact preset, five seeds, ten at C_I = 0.1): the decisive protocol
+    is predicted to decide every finding with an interval, the paper's not."""
+    pilot = read_pilot(PILOT)
+    assert {(r["C_E"], r["C_I"]) for r in pilot} == {(ce, ci) for ce in (0.0, 0.01, 0.03, 0.05)
+                                                    for ci in (0.0, 0.1, 0.3, 0.5, 0.7)}
+    assert min(r["seeds"] for r in pilot) >= 5
+    decisive = predict(pilot, PROTOCOLS["decisive (5, 10 at C_I = 0.1)"])
+    undecided = [p.key for p in decisive if not p.decided]
+    assert not undecided, undecided
+    paper = predict(pilot, PROTOCOLS["paper (1 seed)"])
+    assert sum(not p.decided for p in paper) >= 5
+
+
+def test_power_command_prints_the_table_and_refuses_a_bad_pilot(tmp_path):
+    ok = subprocess.run([sys.executable, "-m", "analysis", "power", "--pilot", str(PILOT)],
+                        capture_output=True, text=True, cwd=REPO)
+    assert ok.returncode == 0, ok.stderr
+    assert "decisive (5, 10 at C_I = 0.1): half-width (chance decided)" in ok.stdout
+    assert ok.stdout.count("\n") >= 12
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")
+    res = subprocess.run([sys.executable, "-m", "analysis", "power", "--pilot", str(bad)],
+                         capture_output=True, text=True, cwd=REPO)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "not a pilot CSV" in res.stderr
