@@ -1,4 +1,4 @@
-"""Command line: ``python -m analysis report OUT [options]``.
+"""Command line: ``python -m analysis report OUT [options]``, ``compare``, ``screenshot``.
 
 Bad input ends with a one-line error naming the field and what is allowed,
 exit status 2, no traceback.
@@ -37,7 +37,27 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("out_a", metavar="OUT_A", help="analysed folder (python -m analysis report)")
     c.add_argument("out_b", metavar="OUT_B", help="analysed folder of the same settings")
     c.add_argument("--csv", metavar="FILE", help="also write the comparison as CSV")
+    s = sub.add_parser("screenshot", help="the first screen of a report.html, by headless "
+                                          "chromium, as PNG")
+    s.add_argument("page", metavar="REPORT", help="OUT/report.html")
+    s.add_argument("png", metavar="PNG", help="the screenshot to write")
+    s.add_argument("--width", type=at_least(200, "need at least 200"), default=1400,
+                   help="window width in pixels (default 1400)")
+    s.add_argument("--height", type=at_least(200, "need at least 200"), default=1000,
+                   help="window height in pixels (default 1000)")
     return p
+
+
+def _screenshot(args) -> int:
+    from .browser import BrowserError, describe, screenshot  # noqa: PLC0415
+
+    try:
+        state = screenshot(args.page, args.png, args.width, args.height)
+    except BrowserError as exc:
+        print(f"analysis screenshot: {exc}", file=sys.stderr)
+        return 2
+    print(f"screenshot: {args.png}: {describe(state)}")
+    return 0
 
 
 def _compare(args) -> int:
@@ -63,6 +83,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "compare":
         return _compare(args)
+    if args.command == "screenshot":
+        return _screenshot(args)
     from pathlib import Path  # noqa: PLC0415
 
     out = Path(args.out)

@@ -1,92 +1,123 @@
-"""A tiny document model rendered both to Markdown and to self-contained HTML.
+"""A small document model rendered to Markdown and to self-contained HTML, one template each.
 
-Blocks are ``("h", level, text)``, ``("p", text)``, ``("list", [items])``,
-``("table", header, rows)`` and ``("figure", path, caption)``. A table cell
-may be a list of lines. HTML embeds figures as base64 PNG so the page
-stands alone; Markdown links them relative to the report.
+A document is a list of blocks, tuples whose first item is the kind:
+
+- ``("h", level, text)``: a heading;
+- ``("p", text)``: a paragraph;
+- ``("list", [items])``: a bulleted list;
+- ``("table", header, rows)``: a table; a cell may be a list of lines, and a
+  cell that is a verdict (``reproduced``, ``not reproduced``, ``not
+  resolved``) is shown with its mark (:data:`MARKS`) and, in HTML, its colour;
+- ``("summary", header, rows)``: the findings summary table (a compact table
+  with the HTML id ``findings-summary``);
+- ``("figure", path, caption)``: a PNG figure;
+- ``("video", path, caption)``: a video, ``path`` relative to the report;
+- ``("details", title, [blocks])``: blocks shown on demand (HTML
+  ``<details>``; Markdown: a level-3 heading ``title`` and the blocks);
+- ``("columns", [blocks], [blocks])``: two columns side by side on a wide
+  window, one after the other on a narrow one (Markdown: one after the other).
+
+The two templates are ``templates/report.md.j2`` and ``templates/report.html.j2``
+beside this module. HTML embeds figures as base64 PNG and refers to videos by
+their relative path, with its CSS inline: the page needs no network. Markdown
+links figures and videos relative to the report.
 """
 
 from __future__ import annotations
 
 import base64
-import html
+from functools import cache
 from pathlib import Path
 
+import jinja2
 
-def _md_cell(cell) -> str:
+#: a verdict's mark: a shape with its text, so that the verdict does not rest on colour alone
+MARKS = {"reproduced": "●", "not reproduced": "✖", "not resolved": "◐"}
+
+KINDS = ("h", "p", "list", "table", "summary", "figure", "video", "details", "columns")
+
+TEMPLATES = Path(__file__).resolve().parent / "templates"
+
+
+def check_blocks(blocks: list) -> None:
+    """Raise ValueError naming the first block of an unknown kind (nested blocks too)."""
+    for b in blocks:
+        if b[0] not in KINDS:
+            raise ValueError(f"unknown block {b[0]!r} (allowed: {', '.join(KINDS)})")
+        if b[0] == "details":
+            check_blocks(b[2])
+        elif b[0] == "columns":
+            check_blocks(b[1])
+            check_blocks(b[2])
+
+
+def is_verdict(cell) -> bool:
+    """The cell is one of the three verdicts (shown with its mark and colour)."""
+    return isinstance(cell, str) and cell in MARKS
+
+
+def md_cell(cell) -> str:
+    """A table cell as Markdown: lines joined by ``<br>``, pipes escaped, verdicts marked."""
     if isinstance(cell, (list, tuple)):
-        return "<br>".join(_md_cell(c) for c in cell)
+        return "<br>".join(md_cell(c) for c in cell)
+    if is_verdict(cell):
+        return f"{MARKS[cell]} {cell}"
     return str(cell).replace("|", "\\|").replace("\n", " ")
 
 
+def relative(path, base: Path | None) -> str:
+    """``path`` relative to ``base`` when it lies below it, else as given (POSIX form)."""
+    p = Path(path)
+    if base is not None and p.is_absolute() and p.is_relative_to(base):
+        p = p.relative_to(base)
+    return p.as_posix()
+
+
+def png_data_uri(path) -> str:
+    """The PNG file as a ``data:`` URI (the HTML page stands alone)."""
+    return "data:image/png;base64," + base64.b64encode(Path(path).read_bytes()).decode("ascii")
+
+
+def anchor(text: str) -> str:
+    """An HTML id made of the letters and digits of ``text`` (``details`` blocks' anchors)."""
+    word = "".join(ch if ch.isalnum() else "-" for ch in text.lower())
+    return "-".join(filter(None, word.split("-")))[:60] or "section"
+
+
+@cache
+def _environment(autoescape: bool) -> jinja2.Environment:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=autoescape,
+                             undefined=jinja2.StrictUndefined, trim_blocks=True,
+                             lstrip_blocks=True, keep_trailing_newline=True)
+    env.filters.update(md_cell=md_cell, relative=relative, png_data_uri=png_data_uri,
+                       anchor=anchor)
+    env.tests["verdict"] = is_verdict
+    env.globals["MARKS"] = MARKS
+    return env
+
+
 def to_markdown(blocks: list, base: Path) -> str:
-    """Markdown text; figure paths are written relative to ``base``."""
-    out = []
-    for b in blocks:
-        kind = b[0]
-        if kind == "h":
-            out.append("#" * b[1] + " " + b[2])
-        elif kind == "p":
-            out.append(b[1])
-        elif kind == "list":
-            out.append("\n".join(f"- {item}" for item in b[1]))
-        elif kind == "table":
-            header, rows = b[1], b[2]
-            lines = ["| " + " | ".join(_md_cell(h) for h in header) + " |",
-                     "|" + "|".join("---" for _ in header) + "|"]
-            lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in rows]
-            out.append("\n".join(lines))
-        elif kind == "figure":
-            rel = Path(b[1]).relative_to(base) if Path(b[1]).is_relative_to(base) else b[1]
-            out.append(f"![{b[2]}]({rel})\n\n*{b[2]}*")
-        else:
-            raise ValueError(f"unknown block {kind!r}")
-    return "\n\n".join(out) + "\n"
+    """Markdown text; figure and video paths are written relative to ``base``."""
+    check_blocks(blocks)
+    text = _environment(False).get_template("report.md.j2").render(blocks=blocks, base=base)
+    # one blank line between blocks, whatever the nesting left
+    while "\n\n\n" in text:
+        text = text.replace("\n\n\n", "\n\n")
+    return text.strip("\n") + "\n"
 
 
-def _html_cell(cell) -> str:
-    if isinstance(cell, (list, tuple)):
-        return "<br>".join(_html_cell(c) for c in cell)
-    return html.escape(str(cell))
+def to_html(blocks: list, title: str, base: Path | None = None) -> str:
+    """A self-contained HTML page (figures inline as base64 PNG, CSS inline).
 
-
-CSS = """body{font-family:sans-serif;max-width:1400px;margin:2em auto;padding:0 1em;color:#222}
-table{border-collapse:collapse;font-size:0.82em;margin:1em 0}
-th,td{border:1px solid #bbb;padding:3px 6px;vertical-align:top;text-align:left}
-th{background:#eee} img{max-width:100%} figcaption{font-style:italic;font-size:0.9em}
-.reproduced{background:#dff3df} .not-reproduced{background:#f8dcdc}
-.not-resolved{background:#f3f0d8}"""
-
-
-def to_html(blocks: list, title: str) -> str:
-    """A self-contained HTML page (figures inline as base64 PNG)."""
-    out = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
-           f"</title><style>{CSS}</style></head><body>"]
-    for b in blocks:
-        kind = b[0]
-        if kind == "h":
-            out.append(f"<h{b[1]}>{html.escape(b[2])}</h{b[1]}>")
-        elif kind == "p":
-            out.append(f"<p>{html.escape(b[1])}</p>")
-        elif kind == "list":
-            out.append("<ul>" + "".join(f"<li>{html.escape(str(i))}</li>" for i in b[1]) + "</ul>")
-        elif kind == "table":
-            header, rows = b[1], b[2]
-            t = ["<table><tr>" + "".join(f"<th>{_html_cell(h)}</th>" for h in header) + "</tr>"]
-            for row in rows:
-                cells = []
-                for c in row:
-                    cls = str(c).replace(" ", "-") if c in ("reproduced", "not reproduced",
-                                                           "not resolved") else ""
-                    attr = f" class='{cls}'" if cls else ""
-                    cells.append(f"<td{attr}>{_html_cell(c)}</td>")
-                t.append("<tr>" + "".join(cells) + "</tr>")
-            out.append("".join(t) + "</table>")
-        elif kind == "figure":
-            data = base64.b64encode(Path(b[1]).read_bytes()).decode("ascii")
-            out.append(f"<figure><img alt='{html.escape(b[2])}' src='data:image/png;base64,{data}'>"
-                       f"<figcaption>{html.escape(b[2])}</figcaption></figure>")
-        else:
-            raise ValueError(f"unknown block {kind!r}")
-    out.append("</body></html>")
-    return "\n".join(out) + "\n"
+    Parameters
+    ----------
+    blocks : list
+        The document (module docstring).
+    title : str
+        The page title.
+    base : Path, optional
+        The folder the page is written to: video paths are made relative to it.
+    """
+    check_blocks(blocks)
+    return _environment(True).get_template("report.html.j2").render(
+        blocks=blocks, title=title, base=base)

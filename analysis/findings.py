@@ -74,6 +74,9 @@ class Finding:
         ``(header, rows)``: the per-case numbers as columns (None: ``ours``).
     protocol : str
         The protocol the numbers come from (seeds, window), for the report.
+    short : str
+        The claim in a few words for the report's summary table (empty: the
+        report cuts ``claim`` at a word).
     """
 
     key: str
@@ -85,6 +88,7 @@ class Finding:
     summary: str = ""
     evidence: tuple | None = None
     protocol: str = ""
+    short: str = ""
 
 
 def combine(verdicts: list[str]) -> str:

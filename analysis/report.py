@@ -10,13 +10,16 @@ cases whose scene asked for one (``<case>/video.mp4``), ``report.md`` and
 from __future__ import annotations
 
 import math
+import re
+import textwrap
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import physics
 
 from .case import CaseResult, analyse_case, write_results
-from .document import to_html, to_markdown
+from .document import MARKS, to_html, to_markdown
 from .ensemble import Group, make_groups
 from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, r2_interval
 from .io import case_folders, read_summary, write_analysis_csv, write_text_atomic
@@ -141,7 +144,7 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
     report = AnalysedRun(cases, groups, findings, failed, files)
     blocks = report_blocks(report, out, video_paths)
     write_text_atomic(out / "report.md", to_markdown(blocks, out))
-    write_text_atomic(out / "report.html", to_html(blocks, f"Report: {out.name}"))
+    write_text_atomic(out / "report.html", to_html(blocks, f"Report: {out.name}", out))
     report.files += [out / "report.md", out / "report.html"]
     return report
 
@@ -225,46 +228,136 @@ GROUP_HEADER = ["C_E", "C_I", "seeds", "P_B - P_A mean [95%]", "N m g / L",
                 "running-pressure range", "interacting / encounters [95%]"]
 
 
-def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
-    cases, groups, findings = report.cases, report.groups, report.findings
+#: figures after Figure 2 (which shares the first screen with the findings summary)
+FIGURE_CAPTIONS = {
+    "fig2_pressure": "Figure 2: running pressure on walls A and B; dashed the theory's "
+                     "P_B = P_A + N m g / L over the steady window",
+    "fig3_velocity": "Figure 3: v_x PDF and least-squares Maxwell-Boltzmann fit, R^2",
+    "fig4_r2": "Figure 4: R^2 against C_I and C_E, 95% t intervals over seeds",
+    "fig5_delta_p": "Figure 5: measured P_B - P_A against N m g / L, 95% intervals",
+}
+
+SUMMARY_HEADER = ["#", "claim", "paper", "this run", "verdict"]
+
+#: one line of ``Finding.ours``: "(C_E, C_I) = (a, b): numbers -> verdict"
+OURS_LINE = re.compile(r"^(?:(?P<group>[^:]{1,60}?): )?(?P<text>.*?)"
+                       r"(?: -> (?P<verdict>reproduced|not reproduced|not resolved))?$",
+                       re.DOTALL)
+
+SHORT_CLAIM = 72
+SHORT_VALUE = 60
+
+
+def short_claim(f) -> str:
+    """The claim in one short line: ``Finding.short`` if set, else the claim cut at a word."""
+    return f.short or textwrap.shorten(f.claim, SHORT_CLAIM, placeholder=" …")
+
+
+def short_paper(f) -> str:
+    """The paper's value, its first clause (the full text is in the evidence)."""
+    return textwrap.shorten(f.paper.split(";")[0], SHORT_VALUE, placeholder=" …")
+
+
+def ours_rows(f) -> list:
+    """``Finding.ours`` as rows (case group, numbers, verdict), one per line."""
+    rows = []
+    for line in f.ours:
+        m = OURS_LINE.match(" ".join(str(line).split()))
+        rows.append([m["group"] or "all", m["text"], m["verdict"] or ""])
+    return rows
+
+
+def short_ours(f) -> str:
+    """This run's deciding number: ``Finding.summary`` if set, else derived from ``ours``.
+
+    One line of ``ours`` is shortened; several are counted by verdict
+    ("5 groups: 1 reproduced, 4 not resolved"), their numbers being in the
+    finding's evidence.
+    """
+    if f.summary:
+        return f.summary
+    rows = ours_rows(f)
+    if not rows:
+        return "no data"
+    if len(rows) == 1:
+        line = " ".join(str(f.ours[0]).split()).removesuffix(f" -> {rows[0][2]}")
+        return textwrap.shorten(line, SHORT_VALUE, placeholder=" …")
+    counts = Counter(r[2] for r in rows if r[2])
+    told = ", ".join(f"{counts[v]} {v}" for v in (REPRODUCED, NOT_REPRODUCED, NOT_RESOLVED)
+                     if counts[v])
+    return f"{len(rows)} groups: {told}" if told else f"{len(rows)} groups (see evidence)"
+
+
+def summary_rows(findings: list) -> list:
+    return [[str(i + 1), short_claim(f), short_paper(f), short_ours(f), f.verdict]
+            for i, f in enumerate(findings)]
+
+
+def evidence_blocks(i: int, f) -> tuple:
+    """A ``details`` block: the full claim, the paper's value, the numbers per case."""
+    inner = [("p", f"Claim: {' '.join(f.claim.split())}"), ("p", f"Paper: {f.paper}")]
+    if f.summary:
+        inner.append(("p", f"This run: {f.summary}"))
+    if f.evidence:
+        header, rows = f.evidence
+        inner.append(("table", list(header), [list(r) for r in rows]))
+    elif f.ours:
+        inner.append(("table", ["case group", "this run", "verdict"], ours_rows(f)))
+    if f.protocol:
+        inner.append(("p", f"Protocol: {f.protocol}"))
+    return ("details", f"{i + 1}. {MARKS[f.verdict]} {f.verdict}: {short_claim(f)}", inner)
+
+
+def headline(report: AnalysedRun) -> str:
+    """The title line: scene, preset and protocol, cases, the findings counts."""
+    cases, groups = report.cases, report.groups
     counts = report.counts()
     scenes = sorted({str(c.summary.get("scene")) for c in cases})
     presets = sorted({str(c.summary.get("preset")) for c in cases})
     durations = sorted({float(c.summary["duration"]) for c in cases})
-    versions = sorted({str(c.summary.get("code_version")) for c in cases})
     seeds = sorted({g.n_seeds for g in groups})
-    b: list = [("h", 1, f"Rarefied gas under weak gravity: report on {out.name}")]
-    b.append(("p", f"{len(cases)} completed case(s) in {len(groups)} (C_E, C_I) group(s), "
-                   f"{len(report.failed)} failed; scene(s) {', '.join(scenes)}, preset(s) "
-                   f"{', '.join(presets)}, duration(s) {', '.join(f'{d:g}' for d in durations)} "
-                   f"time units, seeds per group {', '.join(map(str, seeds))}; code version(s) "
-                   f"{', '.join(versions)}. Made by `python -m analysis report {out}` from "
-                   "walls.csv, dump.lammpstrj and summary.json (doc/output_format.md)."))
-    b.append(("p", f"Findings: {counts[REPRODUCED]} reproduced, {counts[NOT_REPRODUCED]} not "
-                   f"reproduced, {counts[NOT_RESOLVED]} not resolved. The paper shows single "
-                   "500-time-unit runs without error bars; every number here carries its 95% "
-                   "interval, and a claim the data cannot decide is 'not resolved'."))
-    b.append(("h", 2, "The paper's findings and this run"))
-    b.append(("table", ["#", "paper's finding", "paper", "this run", "verdict"],
-              [[str(i + 1), f.claim, f.paper, f.ours, f.verdict]
-               for i, f in enumerate(findings)]))
-    b.append(("h", 3, "How each verdict is decided"))
-    b.append(("list", [f"{i + 1}. {f.key}: {f.rule}" for i, f in enumerate(findings)]))
-    b.append(("p", "Uncertainties: P_B - P_A of one run deviates from N m g / L by exactly "
-                   "-[Px(t1) - Px(t0)] / (L T) (the momentum identity), so its standard error "
-                   "is sqrt(2) std(Px) / (L T) with std(Px) measured in the window; over "
-                   "several seeds, Student-t 95% intervals of the per-seed values. R^2 of one "
-                   "run is compared with the R^2 that a perfect Maxwellian gives with the same "
-                   "number of independent samples (atoms x frames / autocorrelation time of "
-                   "v_x^2), drawn 200 times ('null 5%' = its 5% quantile)."))
-    b.append(("h", 2, "Cases"))
-    b.append(("table", CASE_HEADER, [case_row(c) for c in cases]))
-    b.append(("p", "P_A, P_B: impulse per wall length and time over the steady window. "
-                   "P_B mod. EOS: the paper's (N kT + N m g L) / L^2 with kT from the fit "
-                   "(kinetic energy at C_I = 0), its virial term left out. Kn = l / (C_I^2 L), "
-                   "l = 1 / (4 sqrt(2) r n) (paper's Discussion; L / (16 sqrt 2) in its box)."))
+    failed = f", {len(report.failed)} failed" if report.failed else ""
+    return (f"Scene {', '.join(scenes)}, preset {', '.join(presets)}: {len(cases)} cases"
+            f"{failed} in {len(groups)} (C_E, C_I) groups, {', '.join(map(str, seeds))} "
+            f"seed(s) each, {', '.join(f'{d:g}' for d in durations)} time units. Findings: "
+            f"{MARKS[REPRODUCED]} {counts[REPRODUCED]} reproduced, {MARKS[NOT_REPRODUCED]} "
+            f"{counts[NOT_REPRODUCED]} not reproduced, {MARKS[NOT_RESOLVED]} "
+            f"{counts[NOT_RESOLVED]} not resolved (95% intervals; a claim the data cannot "
+            "decide is not resolved).")
+
+
+def first_screen(report: AnalysedRun, out: Path) -> list:
+    """Title, and the findings summary beside Figure 2."""
+    return [("h", 1, f"Rarefied gas under weak gravity: report on {out.name}"),
+            ("p", headline(report)),
+            ("columns",
+             [("h", 2, "The paper's findings and this run"),
+              ("summary", SUMMARY_HEADER, summary_rows(report.findings)),
+              ("p", "Each finding's full claim and numbers per case: Evidence, below; how "
+                    "each verdict is decided: the last section.")],
+             [("figure", out / "fig2_pressure.png", FIGURE_CAPTIONS["fig2_pressure"])])]
+
+
+def figure_blocks(out: Path, video_paths: list) -> list:
+    b: list = [("h", 2, "Figures 3-5" + (" and videos" if video_paths else ""))]
+    b += [("figure", out / f"{name}.png", cap) for name, cap in FIGURE_CAPTIONS.items()
+          if name != "fig2_pressure"]
+    b += [("video", Path(p).relative_to(out),
+           f"{Path(p).parent.name}: particles coloured red while in contact (v_contacts > 0)")
+          for p in video_paths]
+    return b
+
+
+def case_blocks(report: AnalysedRun) -> list:
+    cases, groups = report.cases, report.groups
+    b: list = [("h", 2, "Cases"), ("table", CASE_HEADER, [case_row(c) for c in cases]),
+               ("p", "P_A, P_B: impulse per wall length and time over the steady window. "
+                     "P_B mod. EOS: the paper's (N kT + N m g L) / L^2 with kT from the fit "
+                     "(kinetic energy at C_I = 0), its virial term left out. "
+                     "Kn = l / (C_I^2 L), l = 1 / (4 sqrt(2) r n) (paper's Discussion; "
+                     "L / (16 sqrt 2) in its box).")]
     b.append(("h", 2, "Seed ensembles"))
-    if max(seeds) < 2:
+    if max(g.n_seeds for g in groups) < 2:
         b.append(("p", "One seed per (C_E, C_I): the intervals are those of single runs. "
                        "Sweep over seed for Student-t intervals."))
     b.append(("table", GROUP_HEADER, [group_row(g) for g in groups]))
@@ -281,20 +374,6 @@ def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
                        "= 2 pi (2r)^3 / 3, the hard-sphere second virial coefficient; n = N / "
                        "V): the ratio is expected above 1 by about that much."))
         b.append(("table", THREE_D_HEADER, [three_d_row(c) for c in three_d]))
-    b.append(("h", 2, "Figures"))
-    captions = {
-        "fig2_pressure": "Figure 2: running pressure on walls A and B; dashed the theory's "
-                         "P_B = P_A + N m g / L over the steady window",
-        "fig3_velocity": "Figure 3: v_x PDF and least-squares Maxwell-Boltzmann fit, R^2",
-        "fig4_r2": "Figure 4: R^2 against C_I and C_E, 95% t intervals over seeds",
-        "fig5_delta_p": "Figure 5: measured P_B - P_A against N m g / L, 95% intervals",
-    }
-    for name, cap in captions.items():
-        b.append(("figure", out / f"{name}.png", cap))
-    if video_paths:
-        b.append(("h", 2, "Videos"))
-        b.append(("list", [f"{p.relative_to(out)}: particles coloured red while in contact "
-                           "(v_contacts > 0)" for p in video_paths]))
     if report.failed:
         b.append(("h", 2, "Failed cases"))
         b.append(("table", ["case", "error"], [[cid, err] for cid, err in report.failed]))
@@ -302,4 +381,45 @@ def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
     if notes:
         b.append(("h", 2, "Notes on the input"))
         b.append(("list", notes))
+    return b
+
+
+def rule_blocks(report: AnalysedRun, out: Path) -> list:
+    """How each verdict is decided, the uncertainties, and where the numbers come from."""
+    versions = sorted({str(c.summary.get("code_version")) for c in report.cases})
+    return [
+        ("h", 2, "How each verdict is decided"),
+        ("p", "The paper shows single 500-time-unit runs without error bars; every number "
+              "here carries its 95% interval, and a claim the data cannot decide is "
+              "'not resolved'."),
+        ("list", [f"{i + 1}. {f.key}: {' '.join(f.rule.split())}"
+                  for i, f in enumerate(report.findings)]),
+        ("p", "Uncertainties: P_B - P_A of one run deviates from N m g / L by exactly "
+              "-[Px(t1) - Px(t0)] / (L T) (the momentum identity), so its standard error "
+              "is sqrt(2) std(Px) / (L T) with std(Px) measured in the window; over "
+              "several seeds, Student-t 95% intervals of the per-seed values. R^2 of one "
+              "run is compared with the R^2 that a perfect Maxwellian gives with the same "
+              "number of independent samples (atoms x frames / autocorrelation time of "
+              "v_x^2), drawn 200 times ('null 5%' = its 5% quantile)."),
+        ("h", 2, "Provenance"),
+        ("p", f"Made by `python -m analysis report {out}` from walls.csv, dump.lammpstrj and "
+              "summary.json (doc/output_format.md). Code version(s) of the cases: "
+              f"{', '.join(versions)}."),
+    ]
+
+
+def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
+    """The report as blocks of :mod:`analysis.document`, in reading order.
+
+    First screen: the title line, the findings summary beside Figure 2; then
+    Figures 3-5 and the videos, the evidence of each finding (``details``),
+    the case tables, seed ensembles, 3D section, failed cases and notes, and
+    at the end the rules of the verdicts and the code versions.
+    """
+    b = first_screen(report, out)
+    b += figure_blocks(out, video_paths)
+    b.append(("h", 2, "Evidence per finding"))
+    b += [evidence_blocks(i, f) for i, f in enumerate(report.findings)]
+    b += case_blocks(report)
+    b += rule_blocks(report, out)
     return b
