@@ -10,35 +10,17 @@ from __future__ import annotations
 import csv
 import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy import stats
 
-REPO = Path(__file__).resolve().parent.parent
-
-
-@pytest.fixture(scope="module")
-def smoke_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("smoke") / "OUT"
-    run = subprocess.run([sys.executable, "-m", "workflow", "run", "scenes/paper.toml",
-                          "--preset", "smoke", "--set", "C_E=0.05", "--set", "C_I=0.5",
-                          "--set", "seed=1,2", "--set", "outputs.video=true", "--out", str(out),
-                          "--no-bars"], cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr
-    report = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
-                             "--null-draws", "50"], cwd=REPO, capture_output=True, text=True,
-                            timeout=300)
-    assert report.returncode == 0, report.stderr
-    return out, report.stdout
+from report_support import evidence, summary_row
 
 
 @pytest.mark.lammps
-def test_report_and_figures_from_smoke_run(smoke_out):
-    out, stdout = smoke_out
+def test_report_and_figures_from_smoke_run(reported_smoke_run):
+    out, stdout = reported_smoke_run
     cases = sorted(p for p in out.iterdir() if (p / "summary.json").is_file())
     assert [c.name for c in cases] == ["CE0.05_CI0.5_seed1", "CE0.05_CI0.5_seed2"]
     assert "report:" in stdout and "2 cases" in stdout
@@ -66,9 +48,8 @@ def test_report_and_figures_from_smoke_run(smoke_out):
     assert f"{dp.mean():.4g} [{dp.mean() - half:.4g}, {dp.mean() + half:.4g}] (t over 2 seeds)" \
         in md
     # honesty: 0.5 time units cannot show the steady state of P_B - P_A
-    row = next(line for line in md.splitlines() if line.startswith("| 1 |"))
-    assert row.rstrip().endswith("| not resolved |")
-    assert "too early or too short for a steady state" in row
+    assert summary_row(md, 1)[-1] == "◐ not resolved"
+    assert "too early or too short for a steady state" in evidence(md, 1)
     with (out / "analysis.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["case_id"] for r in rows] == [c.name for c in cases]

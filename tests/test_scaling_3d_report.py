@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from report_support import evidence, summary_row
 from workflow.results import read_table
 
 pytestmark = pytest.mark.lammps
@@ -72,10 +73,12 @@ def test_identity_checked_on_each_axis_including_z(cube_out, case_id):
 
 def test_report_judges_the_identity_with_the_z_axis(cube_out):
     md = (cube_out / "report.md").read_text()
-    row = next(ln for ln in md.splitlines() if "Exact momentum balance" in ln)
-    assert "in 3D also I_F - I_E = -(Pz(t) - Pz(0))" in row
-    assert "(C_E, C_I) = (0.05, 0.7) (3D): residual" in row
-    assert row.rstrip().endswith("| reproduced |")
+    number = next(int(ln.split(".")[0][4:]) for ln in md.splitlines()
+                  if ln.startswith("### ") and "Exact momentum balance" in ln)
+    assert summary_row(md, number)[-1] == "● reproduced"
+    section = evidence(md, number)
+    assert "in 3D also I_F - I_E = -(Pz(t) - Pz(0))" in section
+    assert "| (C_E, C_I) = (0.05, 0.7) (3D) | residual" in section
 
 
 def test_report_compares_with_the_papers_3d_forms(cube_out):
@@ -84,9 +87,9 @@ def test_report_compares_with_the_papers_3d_forms(cube_out):
     # P_B - P_A = N m g / L^2: 125 x 0.0025 / 100
     theory = N * M * G / L**2
     assert theory == pytest.approx(0.003125)
-    row = next(ln for ln in md.splitlines() if ln.startswith("| 1 |"))
-    assert "P_B - P_A = N m g / L^2 in steady state" in row and "P_B L^3 = N kT" in row
-    assert f"theory N m g / L^2 = {theory:.4g}" in row
+    section = evidence(md, 1)
+    assert "P_B - P_A = N m g / L^2 in steady state" in section and "P_B L^3 = N kT" in section
+    assert f"theory N m g / L^2 = {theory:.4g}" in section
     table = [ln for ln in md.split("## 3D cases")[1].splitlines() if ln.startswith("| CE")]
     assert [ln.split("|")[1].strip() for ln in table] == CASES
     for case_id, line in zip(CASES, table):

@@ -1,0 +1,36 @@
+"""Fixtures shared by several test files."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def reported_smoke_run(tmp_path_factory):
+    """A real smoke run, reported as ``make run`` does: two seeds of (C_E, C_I) = (0.05, 0.5).
+
+    ``python -m workflow run scenes/paper.toml --preset smoke`` with videos asked for
+    (``outputs.video = true``), then ``python -m analysis report``.
+
+    Returns
+    -------
+    (Path, str)
+        OUT and the report's standard output.
+    """
+    out = tmp_path_factory.mktemp("smoke") / "OUT"
+    run = subprocess.run([sys.executable, "-m", "workflow", "run", "scenes/paper.toml",
+                          "--preset", "smoke", "--set", "C_E=0.05", "--set", "C_I=0.5",
+                          "--set", "seed=1,2", "--set", "outputs.video=true", "--out", str(out),
+                          "--no-bars"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    report = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
+                             "--null-draws", "50"], cwd=REPO, capture_output=True, text=True,
+                            timeout=300)
+    assert report.returncode == 0, report.stderr
+    return out, report.stdout
