@@ -142,8 +142,14 @@ def screenshot(page: Path, png: Path, width: int = 1400, height: int = 1000) -> 
     page, png = Path(page), Path(png)
     if not page.is_file():
         raise BrowserError(f"REPORT '{page}' is not a file (give OUT/report.html)")
+    from selenium.common.exceptions import WebDriverException  # noqa: PLC0415
+
     with headless_chromium(width, height) as driver:
-        state = page_state(driver, page)
+        try:
+            state = page_state(driver, page)
+        except WebDriverException as exc:
+            raise BrowserError(f"chromium could not measure '{page}': "
+                               f"{exc.msg or exc}".splitlines()[0]) from exc
         if not driver.save_screenshot(str(png)):
             raise BrowserError(f"could not write the screenshot to '{png}'")
     return state
