@@ -228,7 +228,7 @@ GROUP_HEADER = ["C_E", "C_I", "seeds", "P_B - P_A mean [95%]", "N m g / L",
                 "running-pressure range", "interacting / encounters [95%]"]
 
 
-#: figures after Figure 2 (which shares the first screen with the findings summary)
+#: the figures' captions (Figure 2 shares the first screen with the findings summary)
 FIGURE_CAPTIONS = {
     "fig2_pressure": "Figure 2: running pressure on walls A and B; dashed the theory's "
                      "P_B = P_A + N m g / L over the steady window",
