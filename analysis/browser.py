@@ -138,7 +138,18 @@ def page_state(driver, page: Path) -> dict:
 
 
 def screenshot(page: Path, png: Path, width: int = 1400, height: int = 1000) -> dict:
-    """Save the first ``width`` x ``height`` pixels of ``page`` to ``png``; its :func:`page_state`."""
+    """Save the first ``width`` x ``height`` pixels of ``page`` to ``png``.
+
+    Returns
+    -------
+    dict
+        The page's :func:`page_state`.
+
+    Raises
+    ------
+    BrowserError
+        ``page`` is not a file, Chromium is missing or fails, ``png`` cannot be written.
+    """
     page, png = Path(page), Path(png)
     if not page.is_file():
         raise BrowserError(f"REPORT '{page}' is not a file (give OUT/report.html)")

@@ -32,7 +32,7 @@ def blocks(tmp_path):
         ("list", ["one", "two"]),
         ("video", tmp_path / "CASE" / "video.mp4", "a video"),
         ("details", "1. evidence", [("table", ["group", "value"],
-                                     [["a|b", ["line 1", "line 2"]]])]),
+                                     [["a|b", ["line 1", "line 2"]], [0.25, 3]])]),
     ]
 
 
@@ -44,7 +44,8 @@ def test_markdown_of_every_block_kind_synthetic(blocks, tmp_path):
     assert "![Figure 2: pixel](fig.png)" in md
     assert "- one\n- two" in md
     assert "[a video](CASE/video.mp4)" in md
-    assert "### 1. evidence\n\n| group | value |\n|---|---|\n| a\\|b | line 1<br>line 2 |" in md
+    assert ("### 1. evidence\n\n| group | value |\n|---|---|\n"
+            "| a\\|b | line 1<br>line 2 |\n| 0.25 | 3 |") in md
     assert "\n\n\n" not in md
 
 
@@ -60,6 +61,7 @@ def test_html_of_every_block_kind_synthetic(blocks, tmp_path):
     assert '<video controls preload="auto" src="CASE/video.mp4"></video>' in page
     assert '<details id="1-evidence"><summary>1. evidence</summary>' in page
     assert "<td>line 1<br>line 2</td>" in page
+    assert "<tr><td>0.25</td><td>3</td></tr>" in page  # numbers as they are
     # the columns hold the summary on the left and the figure on the right
     left, right = page.split('<div class="columns">')[1].split('<div class="column">')[1:3]
     assert "findings-summary" in left and "Figure 2: pixel" in right
