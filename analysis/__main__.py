@@ -1,4 +1,4 @@
-"""Command line: ``python -m analysis report OUT [options]``.
+"""Command line: ``python -m analysis report OUT [options]``, ``compare``, ``screenshot``.
 
 Bad input ends with a one-line error naming the field and what is allowed,
 exit status 2, no traceback.
@@ -44,6 +44,14 @@ def _parser() -> argparse.ArgumentParser:
                                                    "case: its scatter is the pilot")
     src.add_argument("--pilot", metavar="FILE", help="a pilot CSV (doc/protocol_pilot.csv)")
     w.add_argument("--write-pilot", metavar="FILE", help="with --out: also write its pilot CSV")
+    s = sub.add_parser("screenshot", help="the first screen of a report.html, by headless "
+                                          "chromium, as PNG")
+    s.add_argument("page", metavar="REPORT", help="OUT/report.html")
+    s.add_argument("png", metavar="PNG", help="the screenshot to write")
+    s.add_argument("--width", type=at_least(200, "need at least 200"), default=1400,
+                   help="window width in pixels (default 1400)")
+    s.add_argument("--height", type=at_least(200, "need at least 200"), default=1000,
+                   help="window height in pixels (default 1000)")
     return p
 
 
@@ -77,6 +85,18 @@ def _power(args) -> int:
     return 0
 
 
+def _screenshot(args) -> int:
+    from .browser import BrowserError, describe, screenshot  # noqa: PLC0415
+
+    try:
+        state = screenshot(args.page, args.png, args.width, args.height)
+    except BrowserError as exc:
+        print(f"analysis screenshot: {exc}", file=sys.stderr)
+        return 2
+    print(f"screenshot: {args.png}: {describe(state)}")
+    return 0
+
+
 def _compare(args) -> int:
     from .compare import CompareError, compare, family_agrees, table, write_csv  # noqa: PLC0415
 
@@ -102,6 +122,8 @@ def main(argv=None) -> int:
         return _compare(args)
     if args.command == "power":
         return _power(args)
+    if args.command == "screenshot":
+        return _screenshot(args)
     from pathlib import Path  # noqa: PLC0415
 
     out = Path(args.out)
