@@ -150,6 +150,13 @@ def nonzero_and_holds(ci: Interval, expected: float) -> str:
     return NOT_RESOLVED
 
 
+def interval_text(ci: Interval, spec: str = ".4g") -> str:
+    """``value [lo, hi]`` (just the value when undefined): the report's short form."""
+    if not ci.defined:
+        return fmt(ci.value, spec)
+    return f"{fmt(ci.value, spec)} [{fmt(ci.lo, spec)}, {fmt(ci.hi, spec)}]"
+
+
 def sign_of(d: Interval) -> str:
     """Claim ``D > 0``: interval above 0 reproduced, below 0 not reproduced, else not resolved."""
     if not d.defined:
@@ -398,7 +405,7 @@ def judge_delta_p(members: list[Group], groups, level: float = 0.95):
             row["holds N m g / L"] += " (C_I = 0: no steady state, not judged)"
             shown.append((NOT_RESOLVED, text + " (C_I = 0: no steady state, not judged)", row))
     pooled = pooled_delta_p(members, level)
-    summary = f"{ci_text(pooled)} from {pooled.n} runs at C_I > 0; {law} = {fmt(th)}"
+    summary = f"{interval_text(pooled)}, {pooled.n} runs"
     lines = [f"pooled: P_B - P_A = {summary}"] + [c[1] for c in shown + cases]
     rows = [c[2] for c in shown + cases]
     evidence = (list(rows[0]), [list(r.values()) for r in rows])
@@ -440,7 +447,7 @@ def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
             y.append(c.value("analysis.delta_p"))
             sig.append(c.value("delta_p_err"))
     ci = weighted_slope_interval(x, y, sig, level)
-    summary = f"slope {ci_text(ci)} from {ci.n} runs at {len(levels(x))} gravities"
+    summary = f"slope {interval_text(ci, '.3g')}, {ci.n} runs"
     lines = [summary]
     unsteady = [g for g in members if not steady_enough(g)[0]]
     if unsteady:
@@ -477,10 +484,10 @@ def judge_free_flight(g: Group, groups, level: float = 0.95):
 
 def r2_row(g: Group, v: str, level: float, extra: dict | None = None) -> dict:
     ci = r2_interval(g, level)
-    return case_row(g, v, {"R^2": fmt(ci.value, ".4f"),
+    return case_row(g, v, {**(extra or {}), "R^2": fmt(ci.value, ".4f"),
                            f"{100 * level:.4g}% interval": (f"[{fmt(ci.lo, '.4f')}, "
                                                             f"{fmt(ci.hi, '.4f')}]"),
-                           "perfect MB, 5%": fmt(r2_null_p05(g), ".4f"), **(extra or {})})
+                           "perfect MB, 5%": fmt(r2_null_p05(g), ".4f")})
 
 
 def judge_r2_poor(g: Group, groups, level: float = 0.95):
@@ -518,8 +525,8 @@ def judge_r2_low(g: Group, groups: list[Group], level: float = 0.95):
     a, b = r2_interval(g, level), r2_interval(ref, level)
     pair = f"{r2_text(g, level)} vs {r2_text(ref, level)}"
     d = welch_interval(ref.values("mb.r2"), g.values("mb.r2"), level)
-    row = {"reference C_I": fmt(ref.C_I, "g"), "R^2 at the reference": ci_text(b, ".4f"),
-           "deficit (Welch)": ci_text(d, ".4f")}
+    row = {"R^2 deficit": ci_text(d, ".4f"), "reference C_I": fmt(ref.C_I, "g"),
+           "R^2 at the reference": ci_text(b, ".4f")}
     ref_ok, why = relaxed(ref)
     if not ref_ok:
         v, text = then(NOT_RESOLVED, f"{pair}; reference {why}")
@@ -545,10 +552,10 @@ def judge_unsteady(g: Group, groups: list[Group], level: float = 0.95):
     v = sign_of(d)
     return (*then(v, f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
                      f"{ci_text(b, '.3g')}; excess {ci_text(d, '.3g')}"),
-            case_row(g, v, {"running-pressure range": ci_text(a, ".3g"),
+            case_row(g, v, {"range excess": ci_text(d, ".3g"),
+                            "running-pressure range": ci_text(a, ".3g"),
                             "reference C_I": fmt(ref.C_I, "g"),
-                            "range at the reference": ci_text(b, ".3g"),
-                            "excess (Welch)": ci_text(d, ".3g")}))
+                            "range at the reference": ci_text(b, ".3g")}))
 
 
 def r2_change(members: list[Group], level: float) -> tuple[Interval, list[float]]:
@@ -577,7 +584,7 @@ def judge_gravity_helps(members: list[Group], groups, level: float = 0.95):
     text = (f"R^2 change over C_E {fmt(ces[0] if ces else math.nan, 'g')}-"
             f"{fmt(ces[-1] if ces else math.nan, 'g')} at C_I = 0.1: {ci_text(eff, '.3g')} "
             f"from {eff.n} runs")
-    return v, text, text
+    return v, text, f"change {interval_text(eff, '.3g')}, {eff.n} runs"
 
 
 def several_gravities_with_dumps(groups: list[Group]) -> list[list[Group]]:
@@ -591,8 +598,8 @@ def judge_gravity_independent(members: list[Group], groups, level: float = 0.95)
     v = within(eff, -R2_SAME, R2_SAME)
     text = (f"C_I = {members[0].C_I:g}: R^2 change over C_E {ces[0]:g}-{ces[-1]:g}: "
             f"{ci_text(eff, '.3g')}")
-    return (*then(v, text), {"C_I": fmt(members[0].C_I, "g"), "runs": str(eff.n),
-                             "R^2 change": fmt(eff.value, ".3g"),
+    return (*then(v, text), {"C_I": fmt(members[0].C_I, "g"),
+                             "R^2 change": fmt(eff.value, ".3g"), "runs": str(eff.n),
                              f"{100 * level:.4g}% interval": f"[{fmt(eff.lo, '.3g')}, "
                                                              f"{fmt(eff.hi, '.3g')}]",
                              "verdict": v})
@@ -662,6 +669,13 @@ def _dims(groups: list[Group]) -> list[int]:
 
 def delta_p_key(members: list[Group]) -> str:
     return f"delta_p_CE{members[0].C_E:g}"
+
+
+def delta_p_short(members: list[Group]) -> str:
+    ce = members[0].C_E if members else math.nan
+    if ce == 0:
+        return "C_E = 0: P_B = P_A"
+    return f"C_E = {ce:g}: P_B - P_A = {_PER_WALL[_dims(members)[0]] if members else ''}"
 
 
 def delta_p_claim(members: list[Group]) -> str:
@@ -737,9 +751,10 @@ class Claim:
     rule: Text
     none: str | None = None
     scopes: Callable[[list], list] = one_scope
+    short: Text = ""
 
     def __post_init__(self):
-        for name in ("key", "claim", "paper", "rule", "none"):
+        for name in ("key", "claim", "paper", "rule", "none", "short"):
             value = getattr(self, name)
             if isinstance(value, str):
                 object.__setattr__(self, name, " ".join(value.split()))
@@ -778,14 +793,16 @@ def default_summary(rows: list[dict], verdicts: list[str]) -> str:
         return ""
     main = next((k for k in rows[0] if k not in ("C_E", "C_I", "seeds", "verdict")), None)
     vals = np.array([_number(r.get(main, "")) for r in rows], dtype=float) if main else []
-    counts = ", ".join(f"{verdicts.count(v)} {v}" for v in (REPRODUCED, NOT_REPRODUCED,
-                                                             NOT_RESOLVED) if v in verdicts)
     what = f"{len(rows)} cases" if "C_I" in rows[0] else f"{len(rows)} items"
+    mixed = len(set(verdicts)) > 1
+    counts = "; " + ", ".join(f"{verdicts.count(v)} {v}" for v in (
+        REPRODUCED, NOT_REPRODUCED, NOT_RESOLVED) if v in verdicts) if mixed else ""
     if main and np.isfinite(vals).any():
         lo, hi = np.nanmin(vals), np.nanmax(vals)
         span = fmt(lo, ".4g") if lo == hi else f"{fmt(lo, '.4g')} to {fmt(hi, '.4g')}"
-        return f"{main} {span} over {what} ({counts})"
-    return f"{what}: {counts}"
+        name = f"{main} " if len(main) <= 12 else ""
+        return f"{name}{span} ({what}{counts})"
+    return f"{what}{counts}"
 
 
 def judge_claim(c: Claim, groups: list[Group]) -> Finding:
@@ -796,7 +813,7 @@ def judge_claim(c: Claim, groups: list[Group]) -> Finding:
     family, instead of failing on the one item in twenty that a 95% interval misses.
     """
     f = Finding(_text(c.key, groups), _text(c.claim, groups), _text(c.paper, groups),
-                rule=_text(c.rule, groups))
+                rule=_text(c.rule, groups), short=_text(c.short, groups))
     items = c.select(groups)
     level = family_level(len(items))
     verdicts, rows, summaries, evidence = [], [], [], None
@@ -840,6 +857,7 @@ NO_CI_HIGH = "no case at C_I = 0.5 or 0.7"
 #: the paper's findings in the report's order
 CLAIMS = (
     Claim(delta_p_key, one_scope, judge_delta_p, scopes=by_gravity,
+          short=delta_p_short,
           claim=delta_p_claim, paper=delta_p_paper,
           rule="""if the steady window starts >= one free-flight round trip 2 (L - 2r) / v0
                   after t = 0 and lasts as long (else not resolved): P_B - P_A pooled over
@@ -853,6 +871,7 @@ CLAIMS = (
                   interval) at the family-wise level over the cases may exclude N m g / L
                   (else not reproduced: the law would depend on C_I)"""),
     Claim("delta_p_slope", one_scope, judge_delta_p_slope,
+          short="P_B - P_A grows as N m g / L",
           claim="""(a) P_B - P_A grows with C_E (panels A, F, K, P and the rest): measured
                    P_B - P_A against N m g / L has slope 1 (Figure 5)""",
           paper="slope 1 (theory)",
@@ -862,6 +881,7 @@ CLAIMS = (
                   gravities or a window too early or short for a steady state, not
                   resolved"""),
     Claim("periodic", at(0.0), partial(judge_memory, above), none=NO_CI_0,
+          short="C_I = 0: periodic pressure",
           claim="""(b) C_I = 0: the wall pressure varies periodically (particles return
                    every free-flight round trip 2 (L - 2r) / v0)""",
           paper="periodic (Figure 2 A, F, K, P)",
@@ -871,6 +891,7 @@ CLAIMS = (
                   below it -> not reproduced; window under three round trips -> not
                   resolved"""),
     Claim("free_flight", at(0.0), judge_free_flight, none=NO_CI_0,
+          short="C_I = 0: |v_x| stays v0",
           claim="""(b) C_I = 0: deterministic; each particle keeps its initial |v_x| = v0
                    (bent by gravity), v_x stays bimodal""",
           paper="all particles +-1",
@@ -878,11 +899,13 @@ CLAIMS = (
                   (gravity's 2 g L, plus 1e-3 v0): min over seeds >= 0.99 -> reproduced,
                   < 0.99 -> not reproduced; no dump -> not resolved"""),
     Claim("r2_poor", at(0.0), judge_r2_poor, none=NO_CI_0,
+          short="C_I = 0: not Maxwellian",
           claim="(b) C_I = 0: the v_x distribution is not Maxwell-Boltzmann (R^2 poor)",
           paper="R^2 poor (Figure 4 at C_I = 0)",
           rule="""R^2 (interval over seeds, or the single value) below 0.5 -> reproduced;
                   at or above 0.5 -> not reproduced"""),
     Claim("steady", at(0.5, 0.7), partial(judge_memory, below), none=NO_CI_HIGH,
+          short="C_I = 0.5, 0.7: steady pressure",
           claim="""(b) C_I = 0.5, 0.7: the pressure approaches a steady state (no periodic
                    oscillation)""",
           paper="steady (Figure 2 D, E, ...)",
@@ -890,6 +913,7 @@ CLAIMS = (
                   above -> not reproduced; window under three round trips -> not
                   resolved"""),
     Claim("r2_high", at(0.5, 0.7), judge_r2_high, none=NO_CI_HIGH,
+          short="C_I = 0.5, 0.7: R^2 >= 0.99",
           claim="""(b), (d) C_I = 0.5, 0.7: v_x follows Maxwell-Boltzmann, R^2 >= 0.99,
                    with or without gravity""",
           paper="R^2 >= 0.99 in all cases",
@@ -898,6 +922,7 @@ CLAIMS = (
                   times in) and a perfect Maxwellian with the same data gives R^2 >= 0.99
                   in 95% of draws, else not resolved (sampling noise only lowers R^2)"""),
     Claim("r2_mid", at(0.3), judge_r2_mid, none="no case at C_I = 0.3",
+          short="C_I = 0.3: R^2 about 0.98",
           claim="(b) C_I = 0.3: R^2 deteriorates to about 0.98, whatever C_E",
           paper="R^2 about 0.98",
           rule="""R^2 interval above 0.99 -> not reproduced; otherwise, in a relaxed window
@@ -905,6 +930,7 @@ CLAIMS = (
                   draws: inside [0.97, 0.99] -> reproduced, below it -> not reproduced;
                   else not resolved"""),
     Claim("r2_low", at(0.1), judge_r2_low, none=NO_CI_01,
+          short="C_I = 0.1: R^2 clearly lower",
           claim="""(b), (c) C_I = 0.1: transition from deterministic to statistical; R^2
                    clearly lower than at C_I >= 0.5""",
           paper="R^2 deteriorates significantly",
@@ -916,6 +942,7 @@ CLAIMS = (
                   Maxwellian gives with its data (5% R^2) and the reference is not, not
                   lower -> not reproduced; otherwise not resolved"""),
     Claim("unsteady", at(0.1), judge_unsteady, none=NO_CI_01,
+          short="C_I = 0.1: pressure unsettled",
           claim="""(c) C_I = 0.1: the pressure stays unstable (does not settle) while
                    C_I = 0.5, 0.7 settle""",
           paper="unstable (Figure 2 B, G, L, Q)",
@@ -925,6 +952,7 @@ CLAIMS = (
                   interval: above 0 -> reproduced, below 0 -> not reproduced; holding 0, or
                   one seed, not resolved"""),
     Claim("gravity_helps", lambda groups: [with_dumps(at(0.1)(groups))], judge_gravity_helps,
+          short="C_I = 0.1: gravity raises R^2",
           claim="""(e) C_I = 0.1: a larger C_E stabilises the system and raises R^2
                    towards Maxwell-Boltzmann""",
           paper="R^2 rises with C_E (Figure 4 b, C_I = 0.1)",
@@ -934,6 +962,7 @@ CLAIMS = (
                   gravity_independent calls the same R^2) -> not reproduced; else, or fewer
                   than 2 gravities, not resolved"""),
     Claim("gravity_independent", several_gravities_with_dumps, judge_gravity_independent,
+          short="C_I >= 0.3: R^2 same for all C_E",
           none="fewer than two C_E with dumps at any C_I >= 0.3",
           claim="""(d) For C_I >= 0.3 the MB agreement does not depend on the gravity C_E
                    (0-5 %)""",
@@ -942,6 +971,7 @@ CLAIMS = (
                   +-0.01 -> reproduced; disjoint from +-0.01 -> not reproduced; else not
                   resolved"""),
     Claim("energy", at(0.0), judge_energy, none=NO_CI_0,
+          short="C_I = 0: energy error <= 5e-6",
           claim="""Relative total-energy error after the whole 500-time-unit run (5e7 steps
                    of 1e-5) at C_I = 0""",
           paper="<= 5e-6 (0.0005 %)",
@@ -949,6 +979,7 @@ CLAIMS = (
                   <= 5e-6 -> reproduced if the run lasts the paper's 500 time units,
                   otherwise not resolved"""),
     Claim("collision_probability", interacting, judge_collision_probability,
+          short="interacting fraction = C_I^2",
           none="no case with C_I > 0",
           claim="""p = C_I^2 of the encounters interact (paper: '49 % ... collided on
                    average when C_I = 0.7')""",
@@ -957,6 +988,7 @@ CLAIMS = (
                   interval: holds C_I^2 -> reproduced, excludes it -> not reproduced, fewer
                   than 30 encounters -> not resolved"""),
     Claim("identity", every, judge_identity,
+          short="exact wall momentum balance",
           claim=identity_claim, paper="exact (round-off)", rule=identity_rule),
 )
 

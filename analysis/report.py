@@ -23,6 +23,7 @@ from .document import MARKS, to_html, to_markdown
 from .ensemble import Group, make_groups
 from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, r2_interval
 from .io import case_folders, read_summary, write_analysis_csv, write_text_atomic
+from .power import protocol_blocks
 from .maxwell import DEFAULT_BINS
 from .stats import ci_text, fmt
 
@@ -317,7 +318,9 @@ def headline(report: AnalysedRun) -> str:
     durations = sorted({float(c.summary["duration"]) for c in cases})
     seeds = sorted({g.n_seeds for g in groups})
     failed = f", {len(report.failed)} failed" if report.failed else ""
-    return (f"Scene {', '.join(scenes)}, preset {', '.join(presets)}: {len(cases)} cases"
+    protocols = sorted({str(c.summary.get("protocol", "none")) for c in cases})
+    return (f"Scene {', '.join(scenes)}, preset {', '.join(presets)}, protocol "
+            f"{', '.join(protocols)}: {len(cases)} cases"
             f"{failed} in {len(groups)} (C_E, C_I) groups, {', '.join(map(str, seeds))} "
             f"seed(s) each, {', '.join(f'{d:g}' for d in durations)} time units. Findings: "
             f"{MARKS[REPRODUCED]} {counts[REPRODUCED]} reproduced, {MARKS[NOT_REPRODUCED]} "
@@ -391,7 +394,10 @@ def rule_blocks(report: AnalysedRun, out: Path) -> list:
         ("h", 2, "How each verdict is decided"),
         ("p", "The paper shows single 500-time-unit runs without error bars; every number "
               "here carries its 95% interval, and a claim the data cannot decide is "
-              "'not resolved'."),
+              "'not resolved'. A finding about m cases puts each case's interval at the "
+              "family-wise level 1 - 0.05 / m (Bonferroni), so that the finding as a whole "
+              "is right with probability >= 95% and a true claim is not failed by the one "
+              "case in twenty that a 95% interval misses."),
         ("list", [f"{i + 1}. {f.key}: {' '.join(f.rule.split())}"
                   for i, f in enumerate(report.findings)]),
         ("p", "Uncertainties: P_B - P_A of one run deviates from N m g / L by exactly "
@@ -420,6 +426,7 @@ def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
     b += figure_blocks(out, video_paths)
     b.append(("h", 2, "Evidence per finding"))
     b += [evidence_blocks(i, f) for i, f in enumerate(report.findings)]
+    b += protocol_blocks(report.groups, report.findings)
     b += case_blocks(report)
     b += rule_blocks(report, out)
     return b
