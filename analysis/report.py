@@ -130,13 +130,14 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
     video_paths = []
     for c in cases:
         ask = wants_video(c.summary) if videos is None else videos
-        if ask and (c.folder / "dump.lammpstrj").is_file():
-            from .video import make_video  # noqa: PLC0415
+        from .video import make_video, video_source  # noqa: PLC0415
 
+        if ask and video_source(c.folder) is not None:
             say(f"video of {c.case_id}")
             video_paths.append(make_video(c.folder, c.summary))
         elif ask:
-            c.notes.append("a video was asked for but the case has no dump.lammpstrj")
+            c.notes.append("a video was asked for but the case has no video.lammpstrj or "
+                           "dump.lammpstrj")
     files += video_paths
     report = AnalysedRun(cases, groups, findings, failed, files)
     blocks = report_blocks(report, out, video_paths)
@@ -293,7 +294,7 @@ def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
         b.append(("figure", out / f"{name}.png", cap))
     if video_paths:
         b.append(("h", 2, "Videos"))
-        b.append(("list", [f"{p.relative_to(out)}: particles coloured red while in contact "
+        b.append(("list", [f"{p.relative_to(out)}: particles red while in an interacting contact "
                            "(v_contacts > 0)" for p in video_paths]))
     if report.failed:
         b.append(("h", 2, "Failed cases"))

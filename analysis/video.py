@@ -1,12 +1,23 @@
-"""MP4 of the particles in the box, coloured by whether they are in contact (the paper's videos).
+"""MP4 of the particles in the box, coloured by whether they are in an interacting contact
+(the paper's videos).
 
-The encoder is the ffmpeg binary that the ``imageio-ffmpeg`` wheel ships
-(``imageio_ffmpeg.get_ffmpeg_exe()``), driven by matplotlib's FFMpegWriter,
-so no system package is needed.
+The frames are the snapshots of ``video.lammpstrj`` (``outputs.video`` of the
+scene: t = 0 to the end of the run, id type x y v_contacts), or, for a case
+without one (``python -m analysis report --videos``), those of
+``dump.lammpstrj``. ``v_contacts`` is the per-atom vector of the pair style,
+the number of spheres the atom overlaps in an encounter drawn to interact
+(doc/pair_harmonic_stochastic.md, "Output info"): red where it is > 0.
+
+Each frame (1280 x 720 pixels) shows the box with its walls A-D, gravity's
+direction, the time, the case and a legend. The static parts are drawn once;
+each frame redraws only the disks and the texts over that background (blitting)
+and sends the pixels to the ffmpeg binary of the ``imageio-ffmpeg`` wheel
+(libx264, yuv420p), so no system package is needed.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -15,65 +26,238 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
+from matplotlib.colors import to_rgba  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 
-from .io import CaseDump  # noqa: E402
+from .io import OutputFormatError  # noqa: E402
 
 IN_CONTACT = "tab:red"
 FREE = "tab:blue"
+#: frame size in pixels (even, a multiple of 16 for libx264's macro blocks): 720p
+WIDTH, HEIGHT = 1280, 720
+DPI = 100
+#: frames per second when the summary does not say (a case without outputs.video)
+DEFAULT_FPS = 16
+#: the ring drawn around a particle in contact, in radii: a single pair is seen at once
+HALO_RADII = 4.0
+VIDEO_DUMP = "video.lammpstrj"
+HISTOGRAM_DUMP = "dump.lammpstrj"
 
 
-def make_video(case_folder: Path, summary: dict, path: Path | None = None, fps: int = 15,
-               max_frames: int = 600) -> Path:
-    """Render ``dump.lammpstrj`` of a case into ``video.mp4`` (beside it unless ``path``).
+@dataclass(frozen=True)
+class Frames:
+    """The snapshots of a dump, atoms sorted by id.
+
+    Attributes
+    ----------
+    times : ndarray, shape (F,)
+        Simulated time of each frame (time).
+    xy : ndarray, shape (F, N, 2)
+        Positions x, y (length).
+    contacts : ndarray, shape (F, N)
+        v_contacts: the number of interacting contacts of each atom.
+    """
+
+    times: np.ndarray
+    xy: np.ndarray
+    contacts: np.ndarray
+
+
+def video_source(case_folder: Path) -> Path | None:
+    """The dump a case's video is drawn from: ``video.lammpstrj``, else ``dump.lammpstrj``,
+    else None."""
+    for name in (VIDEO_DUMP, HISTOGRAM_DUMP):
+        path = Path(case_folder) / name
+        if path.is_file():
+            return path
+    return None
+
+
+def _frame_block(chunk: str, path: Path, dt: float) -> tuple[float, np.ndarray]:
+    """Time and the (N, 3) array x, y, v_contacts of one snapshot's text."""
+    lines = chunk.split("\n")
+    step = int(lines[0])
+    time = float(lines[2]) if lines[1] == "ITEM: TIME" else step * dt
+    k = next((i for i, ln in enumerate(lines) if ln.startswith("ITEM: ATOMS")), None)
+    if k is None:
+        raise OutputFormatError(f"{path}: a snapshot at step {step} has no ITEM: ATOMS")
+    n = int(lines[lines.index("ITEM: NUMBER OF ATOMS") + 1])
+    cols = lines[k].split()[2:]
+    missing = [c for c in ("id", "x", "y", "v_contacts") if c not in cols]
+    if missing:
+        raise OutputFormatError(f"{path}: no column(s) {', '.join(missing)} in ITEM: ATOMS")
+    rows = np.array(" ".join(lines[k + 1:k + 1 + n]).split(), dtype=float)
+    rows = rows.reshape(n, len(cols))[:, [cols.index(c) for c in ("id", "x", "y", "v_contacts")]]
+    return time, rows[np.argsort(rows[:, 0])][:, 1:]
+
+
+def read_frames(path: Path, dt: float) -> Frames:
+    """Read the snapshots of a LAMMPS text dump with columns id, x, y and v_contacts.
+
+    Parameters
+    ----------
+    path : Path
+        ``video.lammpstrj`` or ``dump.lammpstrj``.
+    dt : float
+        The case's timestep (time), for snapshots without ``ITEM: TIME``.
+
+    Raises
+    ------
+    OutputFormatError
+        No snapshot, or a snapshot without those columns.
+    """
+    path = Path(path)
+    chunks = path.read_text().split("ITEM: TIMESTEP\n")[1:]
+    if not chunks:
+        raise OutputFormatError(f"{path}: no ITEM: TIMESTEP, not a LAMMPS dump")
+    times, blocks = zip(*(_frame_block(c, path, dt) for c in chunks))
+    data = np.stack(blocks)
+    return Frames(np.asarray(times), data[:, :, :2], data[:, :, 2])
+
+
+def _draw_walls(ax, L: float) -> None:
+    """The four walls as thick lines, labelled A (x = 0), B (x = L), C (y = 0), D (y = L)."""
+    style = dict(color="0.25", lw=4, solid_capstyle="projecting")
+    ax.plot([0, 0], [0, L], **style)
+    ax.plot([L, L], [0, L], **style)
+    ax.plot([0, L], [0, 0], **style)
+    ax.plot([0, L], [L, L], **style)
+    font = dict(fontsize=15, fontweight="bold", color="0.15")
+    off = 0.035 * L
+    ax.text(-off, L / 2, "A", ha="right", va="center", **font)
+    ax.text(L + off, L / 2, "B", ha="left", va="center", **font)
+    ax.text(L / 2, -off, "C", ha="center", va="top", **font)
+    ax.text(L / 2, L + off, "D", ha="center", va="bottom", **font)
+
+
+def _draw_panel(ax, summary: dict) -> tuple:
+    """The side panel: case, gravity arrow, legend; returns the time and count texts."""
+    ax.set_axis_off()
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    C_E, C_I = float(summary["C_E"]), float(summary["C_I"])
+    ax.text(0.0, 0.97, f"(C_E, C_I) = ({C_E:g}, {C_I:g})", fontsize=20, va="top")
+    ax.text(0.0, 0.89, f"seed {summary.get('seed', '?')},  N = {summary.get('N', '?')},  "
+            f"L = {float(summary['L']):g},  r = {float(summary['r']):g}", fontsize=13, va="top")
+    time_text = ax.text(0.0, 0.80, "", fontsize=18, va="top", family="monospace")
+    time_text.set_animated(True)
+    count_text = ax.text(0.0, 0.71, "", fontsize=13, va="top")
+    count_text.set_animated(True)
+    if C_E > 0:
+        ax.annotate("", xy=(0.55, 0.53), xytext=(0.05, 0.53),
+                    arrowprops=dict(arrowstyle="-|>", lw=3, color="0.2", mutation_scale=30))
+        ax.text(0.62, 0.53, f"gravity along +x\n(A to B), g = {float(summary['g']):.3g}",
+                fontsize=13, va="center")
+    else:
+        ax.text(0.0, 0.53, "no gravity (C_E = 0)", fontsize=13, va="center")
+    handles = [Line2D([], [], ls="", marker="o", markersize=14, markerfacecolor=c,
+                      markeredgecolor=c, label=lab) for c, lab in
+               ((IN_CONTACT, "in an interacting contact (overlapping,\nencounter drawn to "
+                 "interact; ringed)"), (FREE, "not in an interacting contact"))]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, 0.40), fontsize=13,
+              frameon=False, handletextpad=0.6, labelspacing=1.0)
+    ax.text(0.0, 0.06, f"walls A (x = 0), B (x = L), C (y = 0), D (y = L); {summary.get('case_id', '')}",
+            fontsize=10, color="0.35")
+    return time_text, count_text
+
+
+def _disks(ax, xy: np.ndarray, radius: float, **kw) -> EllipseCollection:
+    n = max(len(xy), 1)
+    c = EllipseCollection(np.full(n, 2 * radius), np.full(n, 2 * radius), np.zeros(n),
+                          units="xy", offsets=xy, offset_transform=ax.transData, **kw)
+    c.set_animated(True)
+    ax.add_collection(c)
+    return c
+
+
+def video_fps(summary: dict) -> int:
+    """Frames per second the scene asked for (summary ``video.fps``), else :data:`DEFAULT_FPS`."""
+    video = summary.get("video")
+    return int(video.get("fps", DEFAULT_FPS)) if isinstance(video, dict) else DEFAULT_FPS
+
+
+def make_video(case_folder: Path, summary: dict, path: Path | None = None,
+               fps: int | None = None) -> Path:
+    """Render a case's snapshots (:func:`video_source`) into ``video.mp4`` beside them.
 
     Parameters
     ----------
     case_folder : Path
-        The case folder with ``dump.lammpstrj``.
+        The case folder.
     summary : dict
-        Its summary (``L``, ``r``, ``dt``, ``C_E``, ``C_I``).
-    fps : int
-        Frames per second of the video.
-    max_frames : int
-        At most this many snapshots, evenly spaced, go into the video.
+        Its summary (``L``, ``r``, ``dt``, ``g``, ``C_E``, ``C_I``, ``seed``,
+        ``duration``, and ``video.fps`` if the scene asked for a video).
+    path : Path, optional
+        The MP4 file; default ``case_folder / "video.mp4"``.
+    fps : int, optional
+        Frames per second; default :func:`video_fps` of the summary.
 
     Returns
     -------
     Path
-        The MP4 file.
+        The MP4 file: one frame per snapshot, lasting frames / fps seconds.
+
+    Raises
+    ------
+    OutputFormatError
+        The case has no dump to draw from, or a malformed one.
     """
     import imageio_ffmpeg  # noqa: PLC0415
-    from matplotlib.animation import FFMpegWriter  # noqa: PLC0415
 
-    matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
-    path = Path(path) if path is not None else Path(case_folder) / "video.mp4"
+    case_folder = Path(case_folder)
+    source = video_source(case_folder)
+    if source is None:
+        raise OutputFormatError(f"{case_folder}: no {VIDEO_DUMP} or {HISTOGRAM_DUMP} to draw "
+                                "a video from")
+    frames = read_frames(source, float(summary["dt"]))
+    path = Path(path) if path is not None else case_folder / "video.mp4"
+    fps = video_fps(summary) if fps is None else int(fps)
     L, r = float(summary["L"]), float(summary["r"])
-    with CaseDump(Path(case_folder) / "dump.lammpstrj", float(summary["dt"])) as dump:
-        u = dump.universe
-        n = u.trajectory.n_frames
-        frames = np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
-        fig, ax = plt.subplots(figsize=(5, 5.4))
-        ax.set_xlim(0, L)
-        ax.set_ylim(0, L)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (gravity along +x, wall A at x = 0, B at x = L)")
-        ax.set_ylabel("y")
-        u.trajectory[0]
-        xy = u.atoms.positions[:, :2].astype(float)
-        disks = EllipseCollection(np.full(len(xy), 2 * r), np.full(len(xy), 2 * r),
-                                  np.zeros(len(xy)), units="xy", offsets=xy,
-                                  offset_transform=ax.transData, facecolors=FREE)
-        ax.add_collection(disks)
-        title = ax.set_title("")
-        writer = FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
-        with writer.saving(fig, str(path), dpi=100):
-            for k in frames:
-                ts = u.trajectory[int(k)]
-                disks.set_offsets(u.atoms.positions[:, :2].astype(float))
-                contacts = np.asarray(ts.data.get("v_contacts", np.zeros(len(xy))))
-                disks.set_facecolors(np.where(contacts > 0, IN_CONTACT, FREE))
-                title.set_text(f"(C_E, C_I) = ({summary['C_E']:g}, {summary['C_I']:g})  "
-                               f"t = {dump.times[k]:.4g}   red: in contact")
-                writer.grab_frame()
+    duration = float(summary.get("duration", frames.times[-1]))
+
+    spacing = float(np.min(np.diff(frames.times))) if len(frames.times) > 1 else 1.0
+    decimals = max(1, -int(np.floor(np.log10(spacing)))) if spacing > 0 else 1
+    fig = plt.figure(figsize=(WIDTH / DPI, HEIGHT / DPI), dpi=DPI)
+    side = 0.84  # the box's height in figure fractions; its width in pixels is the same
+    ax = fig.add_axes((0.05, 0.08, side * HEIGHT / WIDTH, side))
+    ax.set_xlim(0, L)
+    ax.set_ylim(0, L)
+    ax.set_aspect("equal")
+    ax.set_xticks(np.linspace(0, L, 5))
+    ax.set_yticks(np.linspace(0, L, 5))
+    ax.tick_params(labelsize=10, color="0.5", labelcolor="0.4")
+    for spine in ax.spines.values():
+        spine.set_visible(False)
+    _draw_walls(ax, L)
+    panel = fig.add_axes((0.62, 0.08, 0.36, 0.84))
+    time_text, count_text = _draw_panel(panel, summary)
+    disks = _disks(ax, frames.xy[0], r, facecolors=FREE, edgecolors="none")
+    halo = _disks(ax, frames.xy[0][:1], HALO_RADII * r, facecolors="none",
+                  edgecolors=IN_CONTACT, linewidths=1.5)
+    fig.canvas.draw()
+    background = fig.canvas.copy_from_bbox(fig.bbox)
+    red, blue = np.array(to_rgba(IN_CONTACT)), np.array(to_rgba(FREE))
+
+    writer = imageio_ffmpeg.write_frames(str(path), (WIDTH, HEIGHT), pix_fmt_in="rgba",
+                                         pix_fmt_out="yuv420p", fps=fps, codec="libx264",
+                                         macro_block_size=16,
+                                         output_params=["-preset", "veryfast"])
+    writer.send(None)
+    try:
+        for t, xy, contacts in zip(frames.times, frames.xy, frames.contacts):
+            hit = contacts > 0
+            fig.canvas.restore_region(background)
+            disks.set_offsets(xy)
+            disks.set_facecolors(np.where(hit[:, None], red, blue))
+            halo.set_offsets(xy[hit] if hit.any() else np.empty((0, 2)))
+            time_text.set_text(f"t = {t:.{decimals}f} of {duration:g}")
+            count_text.set_text(f"{int(hit.sum())} particles in an interacting contact")
+            for artist in (disks, halo):
+                ax.draw_artist(artist)
+            for artist in (time_text, count_text):
+                panel.draw_artist(artist)
+            writer.send(np.asarray(fig.canvas.buffer_rgba()))
+    finally:
+        writer.close()
         plt.close(fig)
     return path

@@ -179,6 +179,8 @@ def min_bytes(rendered: Rendered) -> int:
     if d.dump_every is not None:
         frames = (d.dump_last - d.dump_first) // d.dump_every + 1
         total += frames * d.N * 2 * 9  # id type x y z vx vy vz contacts
+    if d.video_frames is not None:
+        total += d.video_frames * d.N * 2 * 5  # video.lammpstrj: id type x y contacts
     return total
 
 

@@ -78,6 +78,11 @@ class Derived:
     subcycle : bool
         True if fix nve/subcycle integrates (run.integrator = "subcycle"):
         walls_raw.csv then has its counts too (:func:`wall_columns`).
+    video_every : int or None
+        Steps between the frames of the video (video.lammpstrj), if the case
+        has one (outputs.video).
+    video_frames : int or None
+        Its number of frames: t = 0 to the end of the run, steps / video_every + 1.
     """
 
     N: int
@@ -95,6 +100,8 @@ class Derived:
     adaptive: bool = False
     max_steps: int = 0
     subcycle: bool = False
+    video_every: int | None = None
+    video_frames: int | None = None
 
 
 def derive(scene: Scene) -> Derived:
@@ -122,11 +129,16 @@ def derive(scene: Scene) -> Derived:
         dump_first = round(d.window[0] * steps)
         dump_last = round(d.window[1] * steps)
         dump_every = max(1, round(d.interval / step))
+    video_every = video_frames = None
+    if scene.outputs.video is not None:
+        video_every = max(1, round(scene.outputs.video.interval / step))
+        video_frames = steps // video_every + 1
     return Derived(N=scene.N, r=r, g=g, delta_max=delta_max, K=K, steps=steps,
                    wall_every=wall_every, walls=walls, dump_first=dump_first,
                    dump_last=dump_last, dump_every=dump_every,
                    contact_time=contact_time(scene), adaptive=run.adaptive is not None,
-                   max_steps=max_steps, subcycle=run.integrator == "subcycle")
+                   max_steps=max_steps, subcycle=run.integrator == "subcycle",
+                   video_every=video_every, video_frames=video_frames)
 
 
 def _block(name: str, **values) -> str:
@@ -262,6 +274,9 @@ def render_input(case: Case) -> str:
             t_first=num(_clean(dumps.window[0] * s.run.duration)),
             t_last=num(_clean(dumps.window[1] * s.run.duration)),
             window="-".join(num(x) for x in dumps.window)))
+    if d.video_every is not None:
+        blocks.append(_block("video", video_every=d.video_every, frames=d.video_frames,
+                             interval=num(s.outputs.video.interval)))
     blocks.append(_block("run", steps=d.max_steps))
     return "".join(blocks)
 

@@ -201,7 +201,9 @@ def parameters(case: Case, rendered) -> dict:
         "dumps": None if s.outputs.dumps is None else {
             "window": [w * s.run.duration for w in s.outputs.dumps.window],
             "interval": s.outputs.dumps.interval},
-        "video": s.outputs.video,
+        "video": None if d.video_every is None else {
+            "interval": s.outputs.video.interval, "fps": s.outputs.video.fps,
+            "frames": d.video_frames},
         "contact_time": d.contact_time,
         # a contact can begin on the longest step (schema.check_contact_resolution);
         # fix nve/subcycle integrates each contact in run.substeps RK4 sub-steps

@@ -66,13 +66,18 @@ class Range:
 
 
 def spec(unit: str, doc: str, *, range: Range | None = None, choices: tuple | None = None,
-         length: int | None = None) -> dict:
+         length: int | None = None, item_length: int | None = None,
+         switch: bool = False) -> dict:
     """Field metadata: unit, one-line description, allowed range or choices.
 
     For a list field, ``range`` and ``choices`` apply to each element and
-    ``length`` (if given) is the required number of elements.
+    ``length`` (if given) is the required number of elements; for a list of
+    lists, ``item_length`` is the required length of each inner list. A table
+    field with ``switch`` also takes ``true`` (the table with its defaults) or
+    ``false`` (no table).
     """
-    return {"unit": unit, "doc": doc, "range": range, "choices": choices, "length": length}
+    return {"unit": unit, "doc": doc, "range": range, "choices": choices, "length": length,
+            "item_length": item_length, "switch": switch}
 
 
 def _f(default, unit: str, doc: str, **kw):
@@ -173,13 +178,41 @@ class Dumps:
 
 
 @dataclass(frozen=True)
+class Video:
+    """An MP4 of the whole run (the paper's videos), drawn by ``python -m analysis report``.
+
+    Its frames are their own snapshots, ``video.lammpstrj`` (id, type, x, y and
+    the number of interacting contacts of each particle), from t = 0 to the end
+    of the run, written only for the chosen cases; ``dump.lammpstrj`` is not
+    touched. ``outputs.video = true`` is this table with its defaults (every
+    case), ``false`` no video.
+    """
+
+    cases: list[list[float]] | None = _f(None, "-", "the [C_E, C_I] pairs that get a video, "
+                                         "each a case of the scene file or of the run; "
+                                         "null: every case (as outputs.video = true)",
+                                         range=Range(0.0, None),
+                                         item_length=2)
+    seeds: list[int] | None = _f(None, "-", "the seeds of the chosen pairs that get a video, "
+                                 "each a seed of the scene file or of the run; null: the "
+                                 "first seed of the run if cases are named, else every "
+                                 "seed", range=Range(1, 2**31 - 1))
+    interval: float = _f(0.5, "time", "time between frames (t = 0 to run.duration, "
+                         "duration / interval + 1 frames); a whole number of the case's "
+                         "timestep (run.free_flight_dt at C_I = 0 with subcycle)",
+                         range=POSITIVE)
+    fps: int = _f(16, "frames/s", "frames per second of the MP4: it lasts frames / fps "
+                  "seconds (1001 frames at 16: 62.6 s)", range=Range(1, 120))
+
+
+@dataclass(frozen=True)
 class Outputs:
     """What a case records besides walls.csv and summary.json."""
 
     wall_interval: float = _f(0.1, "time", "time between rows of walls.csv", range=POSITIVE)
     dumps: Dumps | None = _f(None, "-", "snapshots, only if this table is given")
-    video: bool = _f(False, "-", "ask the analysis for a video from the snapshots "
-                     "(needs outputs.dumps)")
+    video: Video | None = _f(None, "-", "a video of the chosen cases, only if this table is "
+                             "given (or true: every case)", switch=True)
     penetration: bool = _f(False, "-", "record the largest penetration of an interacting "
                            "contact (summary.json max_penetration); costs about 15% more "
                            "per step")
@@ -324,7 +357,7 @@ PRESETS: dict[str, dict[str, object]] = {
               "outputs.wall_interval": 0.1, "outputs.dumps.interval": 1.0},
     # seconds per case, for tests: 5000 steps
     "smoke": {"run.dt": 1e-4, "run.duration": 0.5, "outputs.wall_interval": 0.01,
-              "outputs.dumps.interval": 0.05},
+              "outputs.dumps.interval": 0.05, "outputs.video.interval": 0.05},
 }
 
 # ---------------------------------------------------------------------------
@@ -411,21 +444,37 @@ def _build(cls, data, path: str):
         tp, optional = _strip_optional(hints[name])
         value = data[name]
         dotted = _join(path, name)
-        if dataclasses.is_dataclass(tp):
+        if dataclasses.is_dataclass(tp) and fld.metadata.get("switch") and \
+                isinstance(value, bool):
+            kwargs[name] = tp() if value else None
+        elif dataclasses.is_dataclass(tp):
             kwargs[name] = _build(tp, value, dotted)
         elif typing.get_origin(tp) is list:
-            (elem,) = typing.get_args(tp)
-            if not isinstance(value, list):
-                raise SceneError(f"{dotted} = {value!r}: must be {_type_name(tp)}"
-                                 + _allowed(fld.metadata, "each"))
-            length = fld.metadata.get("length")
-            if length is not None and len(value) != length:
-                raise SceneError(f"{dotted} = {value!r}: must have {length} elements")
-            kwargs[name] = [_scalar(v, elem, fld.metadata, f"{dotted}[{i}]", name)
-                            for i, v in enumerate(value)]
+            kwargs[name] = _list(value, tp, fld.metadata, dotted, name)
         else:
             kwargs[name] = _scalar(value, tp, fld.metadata, dotted, name)
     return cls(**kwargs)
+
+
+def _list(value, tp, meta: dict, dotted: str, name: str) -> list:
+    """A list field (``list[x]``, or ``list[list[x]]`` with ``item_length``) from TOML."""
+    (elem,) = typing.get_args(tp)
+    if not isinstance(value, list):
+        raise SceneError(f"{dotted} = {value!r}: must be {_type_name(tp)}"
+                         + _allowed(meta, "each"))
+    length = meta.get("length")
+    if length is not None and len(value) != length:
+        raise SceneError(f"{dotted} = {value!r}: must have {length} elements")
+    if typing.get_origin(elem) is list:
+        inner = meta.get("item_length")
+        out = []
+        for i, item in enumerate(value):
+            if not isinstance(item, list) or (inner is not None and len(item) != inner):
+                raise SceneError(f"{dotted}[{i}] = {item!r}: must be a list of {inner} "
+                                 f"numbers (e.g. {dotted} = [[0.05, 0.5]])")
+            out.append(_list(item, elem, {**meta, "length": None}, f"{dotted}[{i}]", name))
+        return out
+    return [_scalar(v, elem, meta, f"{dotted}[{i}]", name) for i, v in enumerate(value)]
 
 
 def _join(path: str, key: str) -> str:
@@ -508,7 +557,7 @@ def check_scene(scene: Scene) -> None:
 
 def _check_snapshots(scene: Scene, on_steps: bool) -> None:
     """The dump window and interval fit the run (``on_steps``: a fixed-step run, whose
-    snapshots fall on whole steps), and a video has snapshots."""
+    snapshots fall on whole steps)."""
     run, out = scene.run, scene.outputs
     if out.dumps is not None:
         start, end = out.dumps.window
@@ -521,9 +570,26 @@ def _check_snapshots(scene: Scene, on_steps: bool) -> None:
         if out.dumps.interval > (end - start) * run.duration:
             raise SceneError(f"outputs.dumps.interval = {out.dumps.interval:g} is longer than "
                              f"the window ({(end - start) * run.duration:g}): no snapshot")
-    if out.video and out.dumps is None:
-        raise SceneError("outputs.video = true needs an outputs.dumps table (the snapshots "
-                         "the video is made of)")
+
+
+def check_video(scene: Scene) -> None:
+    """The frames of a case's video fall on whole steps and end at the end of the run."""
+    run, video = scene.run, scene.outputs.video
+    if video is None:
+        return
+    if run.adaptive is not None:
+        raise SceneError("outputs.video with a run.adaptive table: the frames go on whole "
+                         "steps of a fixed run.dt: allowed outputs.video without run.adaptive")
+    if _multiple(video.interval, run.dt) is None:
+        raise SceneError(f"outputs.video.interval = {video.interval:g} must be a whole number "
+                         f"of the case's timestep {run.dt:g}" + (
+                             " (run.free_flight_dt at C_I = 0)"
+                             if run.integrator == "subcycle" and run.free_flight_dt is not None
+                             and scene.effects.collisions.C_I == 0 else " (run.dt)"))
+    if _multiple(run.duration, video.interval) is None:
+        raise SceneError(f"run.duration = {run.duration:g} must be a whole number of "
+                         f"outputs.video.interval = {video.interval:g} (the last frame is the "
+                         "end of the run)")
 
 
 def stiffness(scene: Scene) -> tuple[float, float]:
@@ -684,7 +750,8 @@ def _check_key(key: str, origin: str) -> str:
                              f"{', '.join(SHORT_NAMES)}; or a dotted path like "
                              "effects.collisions.vicinity)")
         tp, _ = _strip_optional(hints[part])
-        if dataclasses.is_dataclass(tp) and i == len(parts) - 1:
+        switch = {f.name: f for f in dataclasses.fields(node)}[part].metadata.get("switch")
+        if dataclasses.is_dataclass(tp) and i == len(parts) - 1 and not switch:
             raise SceneError(f"{origin}: {key} is a table, not a value")
         node = tp
     return key
@@ -775,6 +842,9 @@ class SceneFile:
     preset: str
     base: dict
     sweep: dict  # key -> list of values, in file order
+    # C_E, C_I and seed -> their values in the scene file itself (before --set), which
+    # outputs.video.cases and .seeds may name
+    file_values: dict = field(default_factory=dict)
 
     def cases(self) -> list[Case]:
         """Every case of the sweep, validated; the first key of the sweep varies slowest."""
@@ -803,11 +873,112 @@ class SceneFile:
                 raise SceneError(f"sweep: two cases have the same id {cid}")
             seen.add(cid)
             cases.append(Case(cid, scene.name or self.name, self.preset, swept, scene))
-        return cases
+        return choose_videos(cases, self.file_values)
 
     def open_keys(self) -> list[str]:
         """Sweep keys with more than one value."""
         return [k for k, v in self.sweep.items() if len(v) > 1]
+
+
+VIDEO_KEYS = ("C_E", "C_I", "seed")
+
+
+def _numbers(values) -> set:
+    """The numbers among ``values`` (a sweep not yet validated may hold anything)."""
+    out = set()
+    for v in values:
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+            out.add(float(v))
+    return out
+
+
+def _file_values(raw: dict, sweep: dict) -> dict:
+    """C_E, C_I and seed -> the set of their values in a scene file (its sweep, or its value)."""
+    defaults = {dotted: fld.default for dotted, fld, _ in iter_fields()}
+    out = {}
+    for short in VIDEO_KEYS:
+        dotted = SHORT_NAMES[short]
+        swept = [v for k, v in sweep.items() if SHORT_NAMES.get(k, k) == dotted]
+        if swept:
+            out[short] = _numbers(swept[0])
+            continue
+        node = raw
+        for k in dotted.split("."):
+            node = node.get(k, None) if isinstance(node, dict) else None
+        out[short] = _numbers([defaults[dotted] if node is None else node])
+    return out
+
+
+def _show(values) -> str:
+    return ", ".join(f"{v:g}" for v in sorted(values))
+
+
+def choose_videos(cases: list[Case], file_values: dict) -> list[Case]:
+    """Keep ``outputs.video`` in the cases it chooses only, and check their frames.
+
+    A case is chosen if its (C_E, C_I) is in ``outputs.video.cases`` (or that
+    is null) and its seed in ``outputs.video.seeds`` (null: the first seed of
+    the run if cases are named, every seed if not). A named pair or seed must
+    be a value of the scene file (``file_values``) or of the run.
+
+    Raises
+    ------
+    SceneError
+        A pair or seed that is no case's, or a chosen case whose frames do not
+        fall on whole steps (:func:`check_video`).
+    """
+    if not cases:
+        return cases
+    run_values = {"C_E": {c.scene.effects.gravity.C_E for c in cases},
+                  "C_I": {c.scene.effects.collisions.C_I for c in cases},
+                  "seed": {float(c.scene.particles.seed) for c in cases}}
+    known = {k: run_values[k] | file_values.get(k, set()) for k in VIDEO_KEYS}
+    first_seed = cases[0].scene.particles.seed
+    out = []
+    for case in cases:
+        s = case.scene
+        video = s.outputs.video
+        if video is None:
+            out.append(case)
+            continue
+        for pair in video.cases or []:
+            if pair[0] not in known["C_E"] or pair[1] not in known["C_I"]:
+                raise SceneError(f"outputs.video.cases: [{pair[0]:g}, {pair[1]:g}] is not a "
+                                 f"case of the scene: allowed [C_E, C_I] with C_E in "
+                                 f"{_show(known['C_E'])} and C_I in {_show(known['C_I'])}")
+        for seed in video.seeds or []:
+            if seed not in known["seed"]:
+                raise SceneError(f"outputs.video.seeds: {seed} is not a seed of the scene: "
+                                 f"allowed {_show(known['seed'])}")
+        pair = [s.effects.gravity.C_E, s.effects.collisions.C_I]
+        seeds = video.seeds if video.seeds is not None else (
+            [first_seed] if video.cases is not None else None)
+        chosen = ((video.cases is None or pair in video.cases)
+                  and (seeds is None or s.particles.seed in seeds))
+        if not chosen:
+            s = dataclasses.replace(s, outputs=dataclasses.replace(s.outputs, video=None))
+            out.append(dataclasses.replace(case, scene=s))
+            continue
+        try:
+            check_video(s)
+        except SceneError as err:
+            raise SceneError(f"{err} (in the case {case.case_id})") from None
+        out.append(case)
+    return out
+
+
+def _video_table(raw: dict, preset: str | None) -> None:
+    """``outputs.video = true`` -> the table (so a preset can tune it), ``false`` -> none."""
+    out = raw.get("outputs")
+    if not isinstance(out, dict) or not isinstance(out.get("video"), bool):
+        return
+    if not out["video"]:
+        del out["video"]
+        return
+    out["video"] = {}
+    for dotted, value in PRESETS.get(preset, {}).items():
+        if dotted.startswith("outputs.video."):
+            out["video"][dotted.rsplit(".", 1)[1]] = value
 
 
 def load_scene(path: str | Path, preset: str | None = None,
@@ -867,6 +1038,8 @@ def load_scene(path: str | Path, preset: str | None = None,
         sweep[key] = values
     # the scene must be valid by itself, whatever a preset or --set changes later
     build_scene(copy.deepcopy(raw))
+    file_values = _file_values(raw, sweep)
+    _video_table(raw, None)
     if preset is not None:
         if preset not in PRESETS:
             raise SceneError(f"--preset {preset}: unknown preset (allowed: "
@@ -876,7 +1049,7 @@ def load_scene(path: str | Path, preset: str | None = None,
             if dotted in sweep or any(s in sweep for s in short):
                 continue  # a sweep is explicit intent: the preset does not override it
             parent = dotted.rsplit(".", 1)[0]
-            if parent == "outputs.dumps" and not _has_path(raw, parent):
+            if parent in ("outputs.dumps", "outputs.video") and not _has_path(raw, parent):
                 continue
             if dotted == "effects.collisions.delta_max_over_r" and \
                     _has_path(raw, "effects.collisions.K"):
@@ -890,7 +1063,9 @@ def load_scene(path: str | Path, preset: str | None = None,
         for swept in [k for k in sweep if SHORT_NAMES.get(k, k) == canonical]:
             del sweep[swept]
         if isinstance(value, list) and key not in ("particles.grid", "effects.walls.faces",
-                                                    "outputs.dumps.window"):
+                                                    "outputs.dumps.window",
+                                                    "outputs.video.cases",
+                                                    "outputs.video.seeds"):
             if not value:
                 raise SceneError(f"{origin}: empty list: allowed a value or a non-empty list "
                                  "(e.g. --set C_I=0.3,0.5)")
@@ -898,10 +1073,12 @@ def load_scene(path: str | Path, preset: str | None = None,
         else:
             _apply(raw, key, value, origin)
 
+    _video_table(raw, preset)
     # and with them (a sweep's values are checked case by case)
     build_scene(copy.deepcopy(raw))
     name = raw.get("name") or path.stem
-    return SceneFile(name=name, preset=preset or "none", base=raw, sweep=sweep)
+    return SceneFile(name=name, preset=preset or "none", base=raw, sweep=sweep,
+                     file_values=file_values)
 
 
 def iter_fields(cls=Scene, path: str = ""):
