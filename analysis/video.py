@@ -12,7 +12,7 @@ Each frame (1280 x 720 pixels) shows the box with its walls A-D, gravity's
 direction, the time, the case and a legend. The static parts are drawn once;
 each frame redraws only the disks and the texts over that background (blitting)
 and sends the pixels to the ffmpeg binary of the ``imageio-ffmpeg`` wheel
-(libx264, yuv420p), so no system package is needed.
+(libx264 preset superfast, yuv420p), so no system package is needed.
 """
 
 from __future__ import annotations
@@ -25,8 +25,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.collections import EllipseCollection  # noqa: E402
-from matplotlib.colors import to_rgba  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from .io import OutputFormatError  # noqa: E402
@@ -139,10 +137,8 @@ def _draw_panel(ax, summary: dict) -> tuple:
     ax.text(0.0, 0.97, f"(C_E, C_I) = ({C_E:g}, {C_I:g})", fontsize=20, va="top")
     ax.text(0.0, 0.89, f"seed {summary.get('seed', '?')},  N = {summary.get('N', '?')},  "
             f"L = {float(summary['L']):g},  r = {float(summary['r']):g}", fontsize=13, va="top")
-    time_text = ax.text(0.0, 0.80, "", fontsize=18, va="top", family="monospace")
-    time_text.set_animated(True)
-    count_text = ax.text(0.0, 0.71, "", fontsize=13, va="top")
-    count_text.set_animated(True)
+    time_text = _Stamp(ax, (0.0, 0.80), 18, "DejaVu Sans Mono")
+    count_text = _Stamp(ax, (0.0, 0.71), 13, "DejaVu Sans")
     if C_E > 0:
         ax.annotate("", xy=(0.55, 0.53), xytext=(0.05, 0.53),
                     arrowprops=dict(arrowstyle="-|>", lw=3, color="0.2", mutation_scale=30))
@@ -161,13 +157,55 @@ def _draw_panel(ax, summary: dict) -> tuple:
     return time_text, count_text
 
 
-def _disks(ax, xy: np.ndarray, radius: float, **kw) -> EllipseCollection:
-    n = max(len(xy), 1)
-    c = EllipseCollection(np.full(n, 2 * radius), np.full(n, 2 * radius), np.zeros(n),
-                          units="xy", offsets=xy, offset_transform=ax.transData, **kw)
-    c.set_animated(True)
-    ax.add_collection(c)
-    return c
+class _Stamp:
+    """A text that changes every frame, drawn by Pillow straight into the frame's pixels.
+
+    Matplotlib's text layout costs more than the 400 disks of a frame; a Pillow
+    stamp on a white box (the panel's background) costs a few microseconds.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        The panel (white, without axes).
+    at : (float, float)
+        Top-left corner of the text in the panel's axes coordinates.
+    size : float
+        Font size (points, as matplotlib's).
+    family : str
+        A font family matplotlib finds (its own DejaVu fonts).
+    """
+
+    def __init__(self, ax, at: tuple[float, float], size: float, family: str):
+        from matplotlib import font_manager  # noqa: PLC0415
+        from PIL import ImageFont  # noqa: PLC0415
+
+        self.ax, self.at = ax, at
+        px = round(size * DPI / 72)
+        self.font = ImageFont.truetype(font_manager.findfont(family), px)
+        self.height = round(1.4 * px)
+
+    def draw(self, frame: np.ndarray, text: str) -> None:
+        """Write ``text`` into ``frame`` (HEIGHT x WIDTH x 4, top row first) over white."""
+        from PIL import Image, ImageDraw  # noqa: PLC0415
+
+        x, y = self.ax.transAxes.transform(self.at)
+        left, top = int(round(x)), int(round(HEIGHT - y))
+        width = WIDTH - left
+        img = Image.new("RGBA", (width, self.height), (255, 255, 255, 255))
+        ImageDraw.Draw(img).text((0, 0), text, font=self.font, fill=(0, 0, 0, 255))
+        frame[top:top + self.height, left:] = np.asarray(img)
+
+
+def _markers(ax, radius: float, **kw):
+    """An empty marker artist whose disks have ``radius`` (length) in ``ax``'s data units.
+
+    Markers are rasterized once and stamped at each position (Agg's draw_markers):
+    much cheaper per frame than a collection of ellipses.
+    """
+    (box_px,) = np.diff(ax.transData.transform([(0, 0), (radius, 0)])[:, 0])
+    (line,) = ax.plot([], [], ls="", marker="o", markersize=2 * box_px * 72 / DPI, **kw)
+    line.set_animated(True)
+    return line
 
 
 def video_fps(summary: dict) -> int:
@@ -231,32 +269,31 @@ def make_video(case_folder: Path, summary: dict, path: Path | None = None,
     _draw_walls(ax, L)
     panel = fig.add_axes((0.62, 0.08, 0.36, 0.84))
     time_text, count_text = _draw_panel(panel, summary)
-    disks = _disks(ax, frames.xy[0], r, facecolors=FREE, edgecolors="none")
-    halo = _disks(ax, frames.xy[0][:1], HALO_RADII * r, facecolors="none",
-                  edgecolors=IN_CONTACT, linewidths=1.5)
+    free = _markers(ax, r, color=FREE, markeredgewidth=0)
+    touching = _markers(ax, r, color=IN_CONTACT, markeredgewidth=0)
+    halo = _markers(ax, HALO_RADII * r, markerfacecolor="none", markeredgecolor=IN_CONTACT,
+                    markeredgewidth=1.5)
     fig.canvas.draw()
     background = fig.canvas.copy_from_bbox(fig.bbox)
-    red, blue = np.array(to_rgba(IN_CONTACT)), np.array(to_rgba(FREE))
 
     writer = imageio_ffmpeg.write_frames(str(path), (WIDTH, HEIGHT), pix_fmt_in="rgba",
                                          pix_fmt_out="yuv420p", fps=fps, codec="libx264",
                                          macro_block_size=16,
-                                         output_params=["-preset", "veryfast"])
+                                         output_params=["-preset", "superfast"])
     writer.send(None)
     try:
         for t, xy, contacts in zip(frames.times, frames.xy, frames.contacts):
             hit = contacts > 0
             fig.canvas.restore_region(background)
-            disks.set_offsets(xy)
-            disks.set_facecolors(np.where(hit[:, None], red, blue))
-            halo.set_offsets(xy[hit] if hit.any() else np.empty((0, 2)))
-            time_text.set_text(f"t = {t:.{decimals}f} of {duration:g}")
-            count_text.set_text(f"{int(hit.sum())} particles in an interacting contact")
-            for artist in (disks, halo):
+            free.set_data(xy[~hit, 0], xy[~hit, 1])
+            touching.set_data(xy[hit, 0], xy[hit, 1])
+            halo.set_data(xy[hit, 0], xy[hit, 1])
+            for artist in (free, touching, halo):
                 ax.draw_artist(artist)
-            for artist in (time_text, count_text):
-                panel.draw_artist(artist)
-            writer.send(np.asarray(fig.canvas.buffer_rgba()))
+            frame = np.asarray(fig.canvas.buffer_rgba())
+            time_text.draw(frame, f"t = {t:.{decimals}f} of {duration:g}")
+            count_text.draw(frame, f"{int(hit.sum())} particles in an interacting contact")
+            writer.send(frame)
     finally:
         writer.close()
         plt.close(fig)
