@@ -445,7 +445,10 @@ def _build(cls, data, path: str):
         value = data[name]
         dotted = _join(path, name)
         if dataclasses.is_dataclass(tp) and fld.metadata.get("switch") and \
-                isinstance(value, bool):
+                not isinstance(value, dict):
+            if not isinstance(value, bool):
+                raise SceneError(f"{dotted} = {value!r}: must be a table, true (every case, "
+                                 "the table's defaults) or false")
             kwargs[name] = tp() if value else None
         elif dataclasses.is_dataclass(tp):
             kwargs[name] = _build(tp, value, dotted)
