@@ -94,8 +94,34 @@ SCENE_CASES = {
     "more steps than LAMMPS runs": (
         "[run]\ndt = 1e-6\nduration = 1e4\n", [],
         ["run.duration / run.dt = 10000 / 1e-06 = 1e+10 steps", "allowed at most 2147483647"]),
-    "video without snapshots": ("[outputs]\nvideo = true\n", [],
-                                ["outputs.video = true needs an outputs.dumps table"]),
+    "video of an unknown case": (
+        "[outputs.video]\ncases = [[0.04, 0.5]]\n[sweep]\nC_E = [0.0, 0.05]\nC_I = [0.5]\n", [],
+        ["outputs.video.cases: [0.04, 0.5] is not a case of the scene: allowed [C_E, C_I] "
+         "with C_E in 0, 0.05 and C_I in 0.5"]),
+    "video case that is not a pair": (
+        "[outputs.video]\ncases = [0.05, 0.5]\n", [],
+        ["outputs.video.cases[0] = 0.05: must be a list of 2 numbers"]),
+    "video of an unknown seed": (
+        "[outputs.video]\ncases = [[0.0, 0.0]]\nseeds = [7]\n", [],
+        ["outputs.video.seeds: 7 is not a seed of the scene: allowed 1"]),
+    "video interval off the steps": (
+        "[outputs.video]\n", ["--set", "outputs.video.interval=0.00015"],
+        ["outputs.video.interval = 0.00015 must be a whole number of the case's timestep "
+         "0.0001 (run.dt)"]),
+    "video interval that does not end the run": (
+        "[outputs.video]\n", ["--set", "outputs.video.interval=0.3"],
+        ["run.duration = 0.5 must be a whole number of outputs.video.interval = 0.3"]),
+    "video fps out of range": (
+        "[outputs.video]\nfps = 0\n", [],
+        ["outputs.video.fps = 0 is out of range: allowed 1 <= fps <= 120"]),
+    "video neither a table nor true/false": (
+        "[outputs]\nvideo = \"yes\"\n", [],
+        ["outputs.video = 'yes': must be a table, true (every case, the table's defaults) "
+         "or false"]),
+    "video with an adaptive timestep": (
+        "[outputs]\nvideo = true\n[run.adaptive]\ndt_max = 2e-4\n", [],
+        ["outputs.video with a run.adaptive table", "allowed outputs.video without "
+         "run.adaptive"]),
     "subcycle with an adaptive timestep": (
         "[run]\nintegrator = \"subcycle\"\n[run.adaptive]\ndt_max = 2e-4\n", [],
         ["run.integrator = 'subcycle' with a run.adaptive table",
