@@ -28,7 +28,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="synthetic Maxwellian histograms for the R^2 band (default 200, 0: none)")
     v = r.add_mutually_exclusive_group()
     v.add_argument("--videos", dest="videos", action="store_true", default=None,
-                   help="a video of every case with a dump")
+                   help="a video of every case with video.lammpstrj or dump.lammpstrj")
     v.add_argument("--no-videos", dest="videos", action="store_false",
                    help="no videos, even where the scene asks")
     r.add_argument("--quiet", action="store_true", help="no progress lines")

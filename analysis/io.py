@@ -1,8 +1,9 @@
 """Reading a finished run output folder (doc/output_format.md) and writing results back.
 
-A case folder ``OUT/<case_id>/`` holds ``walls.csv``, ``summary.json`` and,
-when the scene asked for a histogram or video, ``dump.lammpstrj``. Nothing
-here runs LAMMPS.
+A case folder ``OUT/<case_id>/`` holds ``walls.csv``, ``summary.json``,
+``dump.lammpstrj`` when the scene asked for snapshots (the histograms), and
+``video.lammpstrj`` when it chose the case for a video (read by
+:mod:`analysis.video`). Nothing here runs LAMMPS.
 """
 
 from __future__ import annotations
