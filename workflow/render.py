@@ -276,7 +276,8 @@ def render_input(case: Case) -> str:
             window="-".join(num(x) for x in dumps.window)))
     if d.video_every is not None:
         blocks.append(_block("video", video_every=d.video_every, frames=d.video_frames,
-                             interval=num(s.outputs.video.interval)))
+                             interval=num(s.outputs.video.interval),
+                             fps=s.outputs.video.fps))
     blocks.append(_block("run", steps=d.max_steps))
     return "".join(blocks)
 
