@@ -40,6 +40,7 @@ run: setup
 	$(PY) -m analysis report $(OUT)
 	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, analysis.json, dump.lammpstrj), $(OUT)/summary.csv, $(OUT)/analysis.csv"
 	@echo "report:  $(OUT)/report.md, $(OUT)/report.html, figures $(OUT)/fig2_pressure.png ... fig5_delta_p.png"
+	@echo "videos:  $(OUT)/CE0.03_CI0_seed1/video.mp4, $(OUT)/CE0.05_CI0.5_seed1/video.mp4 (scenes/paper.toml, outputs.video)"
 
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS)
