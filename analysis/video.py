@@ -152,8 +152,8 @@ def _draw_panel(ax, summary: dict) -> tuple:
                  "interact; ringed)"), (FREE, "not in an interacting contact"))]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, 0.40), fontsize=13,
               frameon=False, handletextpad=0.6, labelspacing=1.0)
-    ax.text(0.0, 0.06, f"walls A (x = 0), B (x = L), C (y = 0), D (y = L); {summary.get('case_id', '')}",
-            fontsize=10, color="0.35")
+    ax.text(0.0, 0.06, "walls A (x = 0), B (x = L), C (y = 0), D (y = L); "
+            f"{summary.get('case_id', '')}", fontsize=10, color="0.35")
     return time_text, count_text
 
 
@@ -240,8 +240,6 @@ def make_video(case_folder: Path, summary: dict, path: Path | None = None,
     OutputFormatError
         The case has no dump to draw from, or a malformed one.
     """
-    import imageio_ffmpeg  # noqa: PLC0415
-
     case_folder = Path(case_folder)
     source = video_source(case_folder)
     if source is None:
@@ -250,32 +248,64 @@ def make_video(case_folder: Path, summary: dict, path: Path | None = None,
     frames = read_frames(source, float(summary["dt"]))
     path = Path(path) if path is not None else case_folder / "video.mp4"
     fps = video_fps(summary) if fps is None else int(fps)
-    L, r = float(summary["L"]), float(summary["r"])
-    duration = float(summary.get("duration", frames.times[-1]))
+    scene = _Scene(summary)
+    try:
+        _encode(scene, frames, float(summary.get("duration", frames.times[-1])), path, fps)
+    finally:
+        plt.close(scene.fig)
+    return path
+
+
+class _Scene:
+    """The figure of a frame: the box and the panel drawn once (the background), and the
+    artists that change (free and touching disks, rings, time and count stamps)."""
+
+    def __init__(self, summary: dict):
+        L, r = float(summary["L"]), float(summary["r"])
+        self.fig = plt.figure(figsize=(WIDTH / DPI, HEIGHT / DPI), dpi=DPI)
+        side = 0.84  # the box's height in figure fractions; its width in pixels is the same
+        ax = self.fig.add_axes((0.05, 0.08, side * HEIGHT / WIDTH, side))
+        ax.set_xlim(0, L)
+        ax.set_ylim(0, L)
+        ax.set_aspect("equal")
+        ax.set_xticks(np.linspace(0, L, 5))
+        ax.set_yticks(np.linspace(0, L, 5))
+        ax.tick_params(labelsize=10, color="0.5", labelcolor="0.4")
+        for spine in ax.spines.values():
+            spine.set_visible(False)
+        _draw_walls(ax, L)
+        panel = self.fig.add_axes((0.62, 0.08, 0.36, 0.84))
+        self.time_text, self.count_text = _draw_panel(panel, summary)
+        self.ax = ax
+        self.free = _markers(ax, r, color=FREE, markeredgewidth=0)
+        self.touching = _markers(ax, r, color=IN_CONTACT, markeredgewidth=0)
+        self.halo = _markers(ax, HALO_RADII * r, markerfacecolor="none",
+                             markeredgecolor=IN_CONTACT, markeredgewidth=1.5)
+        self.fig.canvas.draw()
+        self.background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+
+    def frame(self, xy: np.ndarray, contacts: np.ndarray, time_label: str) -> np.ndarray:
+        """The pixels (HEIGHT x WIDTH x 4) of one snapshot: the background, then the disks
+        (red where ``contacts > 0``), their rings and the two stamps."""
+        hit = contacts > 0
+        self.fig.canvas.restore_region(self.background)
+        self.free.set_data(xy[~hit, 0], xy[~hit, 1])
+        self.touching.set_data(xy[hit, 0], xy[hit, 1])
+        self.halo.set_data(xy[hit, 0], xy[hit, 1])
+        for artist in (self.free, self.touching, self.halo):
+            self.ax.draw_artist(artist)
+        pixels = np.asarray(self.fig.canvas.buffer_rgba())
+        self.time_text.draw(pixels, time_label)
+        self.count_text.draw(pixels, f"{int(hit.sum())} particles in an interacting contact")
+        return pixels
+
+
+def _encode(scene: _Scene, frames: Frames, duration: float, path: Path, fps: int) -> None:
+    """Draw every snapshot and pipe it to ffmpeg (libx264 superfast, yuv420p) into ``path``."""
+    import imageio_ffmpeg  # noqa: PLC0415
 
     spacing = float(np.min(np.diff(frames.times))) if len(frames.times) > 1 else 1.0
     decimals = max(1, -int(np.floor(np.log10(spacing)))) if spacing > 0 else 1
-    fig = plt.figure(figsize=(WIDTH / DPI, HEIGHT / DPI), dpi=DPI)
-    side = 0.84  # the box's height in figure fractions; its width in pixels is the same
-    ax = fig.add_axes((0.05, 0.08, side * HEIGHT / WIDTH, side))
-    ax.set_xlim(0, L)
-    ax.set_ylim(0, L)
-    ax.set_aspect("equal")
-    ax.set_xticks(np.linspace(0, L, 5))
-    ax.set_yticks(np.linspace(0, L, 5))
-    ax.tick_params(labelsize=10, color="0.5", labelcolor="0.4")
-    for spine in ax.spines.values():
-        spine.set_visible(False)
-    _draw_walls(ax, L)
-    panel = fig.add_axes((0.62, 0.08, 0.36, 0.84))
-    time_text, count_text = _draw_panel(panel, summary)
-    free = _markers(ax, r, color=FREE, markeredgewidth=0)
-    touching = _markers(ax, r, color=IN_CONTACT, markeredgewidth=0)
-    halo = _markers(ax, HALO_RADII * r, markerfacecolor="none", markeredgecolor=IN_CONTACT,
-                    markeredgewidth=1.5)
-    fig.canvas.draw()
-    background = fig.canvas.copy_from_bbox(fig.bbox)
-
     writer = imageio_ffmpeg.write_frames(str(path), (WIDTH, HEIGHT), pix_fmt_in="rgba",
                                          pix_fmt_out="yuv420p", fps=fps, codec="libx264",
                                          macro_block_size=16,
@@ -283,18 +313,6 @@ def make_video(case_folder: Path, summary: dict, path: Path | None = None,
     writer.send(None)
     try:
         for t, xy, contacts in zip(frames.times, frames.xy, frames.contacts):
-            hit = contacts > 0
-            fig.canvas.restore_region(background)
-            free.set_data(xy[~hit, 0], xy[~hit, 1])
-            touching.set_data(xy[hit, 0], xy[hit, 1])
-            halo.set_data(xy[hit, 0], xy[hit, 1])
-            for artist in (free, touching, halo):
-                ax.draw_artist(artist)
-            frame = np.asarray(fig.canvas.buffer_rgba())
-            time_text.draw(frame, f"t = {t:.{decimals}f} of {duration:g}")
-            count_text.draw(frame, f"{int(hit.sum())} particles in an interacting contact")
-            writer.send(frame)
+            writer.send(scene.frame(xy, contacts, f"t = {t:.{decimals}f} of {duration:g}"))
     finally:
         writer.close()
-        plt.close(fig)
-    return path
