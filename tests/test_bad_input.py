@@ -118,6 +118,9 @@ SCENE_CASES = {
         "[outputs]\nvideo = \"yes\"\n", [],
         ["outputs.video = 'yes': must be a table, true (every case, the table's defaults) "
          "or false"]),
+    "video of a 3D box": (
+        "[box]\ndimension = 3\n[particles]\ngrid = [4, 4, 4]\n[outputs]\nvideo = true\n", [],
+        ["outputs.video with box.dimension = 3", "allowed box.dimension = 2"]),
     "video with an adaptive timestep": (
         "[outputs]\nvideo = true\n[run.adaptive]\ndt_max = 2e-4\n", [],
         ["outputs.video with a run.adaptive table", "allowed outputs.video without "

@@ -580,6 +580,10 @@ def check_video(scene: Scene) -> None:
     run, video = scene.run, scene.outputs.video
     if video is None:
         return
+    if scene.box.dimension != 2:
+        raise SceneError(f"outputs.video with box.dimension = {scene.box.dimension}: the "
+                         "frames draw the square box and its walls A-D: allowed "
+                         "box.dimension = 2")
     if run.adaptive is not None:
         raise SceneError("outputs.video with a run.adaptive table: the frames go on whole "
                          "steps of a fixed run.dt: allowed outputs.video without run.adaptive")
