@@ -33,10 +33,11 @@ $(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
 	@echo "built $(PLUGIN)"
 
 # the paper's 20 cases (scenes/paper.toml) with the exact preset (the paper's springs,
-# every contact resolved inside the step by fix nve/subcycle); cached: a second
-# `make run` (or one after an interruption) computes only the missing cases
+# every contact resolved inside the step by fix nve/subcycle) under the protocol
+# decisive (five seeds per case, ten at C_I = 0.1: 120 runs; doc/protocol.md); cached:
+# a second `make run` (or one after an interruption) computes only the missing cases
 run: setup
-	$(PY) -m workflow run scenes/paper.toml --preset exact --out $(OUT)
+	$(PY) -m workflow run scenes/paper.toml --preset exact --protocol decisive --out $(OUT)
 	$(PY) -m analysis report $(OUT)
 	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, analysis.json, dump.lammpstrj), $(OUT)/summary.csv, $(OUT)/analysis.csv"
 	@echo "report:  $(OUT)/report.md, $(OUT)/report.html, figures $(OUT)/fig2_pressure.png ... fig5_delta_p.png"
