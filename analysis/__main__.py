@@ -31,6 +31,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="a video of every case with video.lammpstrj or dump.lammpstrj")
     v.add_argument("--no-videos", dest="videos", action="store_false",
                    help="no videos, even where the scene asks")
+    r.add_argument("--jobs", type=at_least(1, "need at least 1"), default=None,
+                   help="cases analysed at a time (default: one per core)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     c = sub.add_parser("compare", help="two analysed OUT folders of the same settings, compared "
                                        "over seeds (Welch's t-test per quantity)")
@@ -144,7 +146,8 @@ def main(argv=None) -> int:
 
     try:
         report = make_report(args.out, window=args.window, bins=args.bins,
-                             n_null=args.null_draws, videos=args.videos, progress=say)
+                             n_null=args.null_draws, videos=args.videos, progress=say,
+                             jobs=args.jobs)
     except (ReportError, OutputFormatError) as exc:
         print(f"analysis report: {exc}", file=sys.stderr)
         return 2

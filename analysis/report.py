@@ -9,7 +9,10 @@ cases whose scene asked for one (``<case>/video.mp4``), ``report.md`` and
 
 from __future__ import annotations
 
+import concurrent.futures
 import math
+import multiprocessing
+import os
 import re
 import textwrap
 from collections import Counter
@@ -23,8 +26,8 @@ from .document import MARKS, to_html, to_markdown
 from .ensemble import Group, make_groups
 from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, r2_interval
 from .io import case_folders, read_summary, write_analysis_csv, write_text_atomic
-from .power import protocol_blocks
 from .maxwell import DEFAULT_BINS
+from .power import protocol_blocks
 from .stats import ci_text, fmt
 
 
@@ -68,8 +71,35 @@ def wants_video(summary: dict) -> bool:
     return bool(v)
 
 
+def analyse_all(folders: list[Path], options: dict, jobs: int | None, say) -> list[CaseResult]:
+    """:func:`analyse_case` of every folder, ``jobs`` at a time in child processes (None:
+    one per core; 1: in this process), in the folders' order."""
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(folders)))
+    if jobs == 1:
+        out = []
+        for folder in folders:
+            say(f"analysing {folder.name}")
+            out.append(analyse_case(folder, **options))
+        return out
+    results: dict[Path, CaseResult] = {}
+    ctx = multiprocessing.get_context("fork")
+    with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=ctx) as pool:
+        futures = {pool.submit(analyse_case, folder, **options): folder for folder in folders}
+        try:
+            for fut in concurrent.futures.as_completed(futures):
+                folder = futures[fut]
+                results[folder] = fut.result()  # a bad file: its error, here
+                say(f"analysed {folder.name} ({len(results)} of {len(folders)})")
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+    return [results[f] for f in folders]
+
+
 def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 200,
-                videos: bool | None = None, progress=None) -> AnalysedRun:
+                videos: bool | None = None, progress=None, jobs: int | None = None
+                ) -> AnalysedRun:
     """Analyse every completed case of ``out`` and write figures and report.
 
     Parameters
@@ -88,6 +118,8 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
         the cases whose scene asked for one.
     progress : callable, optional
         Called with a one-line message per step.
+    jobs : int, optional
+        Cases analysed at a time, in child processes (default: one per core).
 
     Raises
     ------
@@ -108,18 +140,19 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
     if not folders:
         raise ReportError(f"OUT '{out}' holds no case folder with a summary.json "
                           "(doc/output_format.md)")
-    cases: list[CaseResult] = []
     failed = []
+    completed = []
     for folder in folders:
         summary = read_summary(folder / "summary.json")
         if summary.get("status") != "completed":
             failed.append((str(summary.get("case_id", folder.name)),
                            str(summary.get("error", f"status {summary.get('status')!r}"))))
             continue
-        say(f"analysing {folder.name}")
-        # written only once every case has been read: a bad file stops the
-        # report before anything that looks like a result is written
-        cases.append(analyse_case(folder, window=window, bins=bins, n_null=n_null, write=False))
+        completed.append(folder)
+    # written only once every case has been read: a bad file stops the
+    # report before anything that looks like a result is written
+    cases = analyse_all(completed, dict(window=window, bins=bins, n_null=n_null, write=False),
+                        jobs, say)
     if not cases:
         raise ReportError(f"OUT '{out}' holds no completed case ({len(failed)} failed)")
     files = [write_results(c) for c in cases]

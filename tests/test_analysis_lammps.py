@@ -332,8 +332,11 @@ def test_report_from_tiny_real_case(tiny_case, tmp_path):
     # the report is filled from this run's numbers
     md = (out / "report.md").read_text()
     assert case.name in md
-    assert f"of {s['encounters']} encounters" in md
-    assert f"{s['interacting_fraction']:.4f}" in md
+    # the evidence of p = C_I^2: the case's interacting fraction and encounters in columns
+    section = next(sec for sec in md.split("\n### ") if "interacting fraction = C_I^2" in
+                   sec.splitlines()[0])
+    row = next(ln for ln in section.splitlines() if ln.startswith(f"| {s['C_E']:g} |"))
+    assert f"| {s['interacting_fraction']:.4f} |" in row and f"| {s['encounters']} |" in row
     assert "reproduced" in md and "not resolved" in md
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == 4
