@@ -31,6 +31,7 @@ import physics
 import numpy as np
 
 from .ensemble import Group
+from .eos import EOS_CLAIM, EOS_PAPER, EOS_RULE, eos_scope, judge_excess_pressure
 from .stats import Interval, ci_text, fmt, slope_interval, weighted_slope_interval
 
 REPRODUCED = "reproduced"
@@ -620,7 +621,10 @@ def judge_claim(c: Claim, groups: list[Group]) -> Finding:
                 rule=_text(c.rule, groups))
     verdicts = []
     for item in c.select(groups):
-        v, lines = c.judge(item, groups)
+        v, lines, *extra = c.judge(item, groups)
+        # a judge may also give the Finding's summary, evidence and protocol
+        for name, value in (extra[0] if extra else {}).items():
+            setattr(f, name, value)
         verdicts.append(v)
         f.ours += [lines] if isinstance(lines, str) else lines
     if not verdicts and c.none is not None:
@@ -748,6 +752,8 @@ CLAIMS = (
                   not resolved"""),
     Claim("identity", every, judge_identity,
           claim=identity_claim, paper="exact (round-off)", rule=identity_rule),
+    Claim("excess_pressure", eos_scope, judge_excess_pressure, none="no 2D case",
+          claim=EOS_CLAIM, paper=EOS_PAPER, rule=EOS_RULE),
 )
 
 

@@ -9,8 +9,10 @@ Functions take plain numbers or arrays over the rows of ``walls.csv``.
 from .quantities import (  # noqa: F401
     AXES,
     box_volume,
+    compressibility_factor,
     delta_p_theory,
     energy_rel_error,
+    excess_pressure_hypothesis,
     hard_disk_wall_pressure,
     henderson_z,
     ideal_gas_pressure,
@@ -22,6 +24,7 @@ from .quantities import (  # noqa: F401
     mean_speed,
     modified_eos_pressure_b,
     momentum_residual,
+    packing_fraction,
     round_trip_time,
     running_pressure,
     wall_extent,

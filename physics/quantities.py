@@ -288,3 +288,41 @@ def hard_disk_wall_pressure(N: int, kT: float, L: float, r: float) -> float:
     """
     eta = N * math.pi * r**2 / L**2
     return N * kT * henderson_z(eta) / (L * (L - 2.0 * r))
+
+
+def packing_fraction(N: int, r: float, L: float) -> float:
+    """Area fraction of N disks of radius r in the square box of side L, ``N pi r^2 / L^2`` (-).
+
+    The whole box area L^2, not the area (L - 2 r)^2 the centres reach: with
+    it Henderson's Z matches the wall pressure of the finite box at C_I = 1
+    (doc/eos.md, "Which area").
+    """
+    return N * math.pi * r**2 / float(L) ** 2
+
+
+def compressibility_factor(P: float, N: int, kT: float, L: float, r: float) -> float:
+    """Wall pressure over the ideal wall pressure, ``Z = P L (L - 2 r) / (N kT)`` (-) (2D).
+
+    The ideal gas of point centres that reach a square of side ``L - 2 r``
+    presses a wall of length L with ``N kT / (L (L - 2 r))``
+    (:func:`hard_disk_wall_pressure` with Z = 1); ``Z - 1`` is the excess
+    (collisional, virial) part (doc/eos.md).
+
+    Parameters
+    ----------
+    P : float
+        Wall pressure (force / length).
+    kT : float
+        Temperature (energy), e.g. ``2 <ke> / (2 N)``.
+    """
+    return P * L * (L - 2.0 * r) / (N * kT)
+
+
+def excess_pressure_hypothesis(C_I: float, eta: float) -> float:
+    """Excess pressure of the stochastic gas if a fraction C_I^2 of encounters act as hard disks.
+
+    ``Z - 1 = C_I^2 (Z_HD(eta) - 1)``, Z_HD :func:`henderson_z` (doc/eos.md):
+    exact at second-virial order (each pair collides with probability C_I^2),
+    an assumption beyond it.
+    """
+    return float(C_I) ** 2 * (henderson_z(eta) - 1.0)

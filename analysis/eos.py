@@ -1,0 +1,328 @@
+"""The equation of state beyond the paper: the excess pressure Z - 1 against C_I (doc/eos.md).
+
+The paper's modified equation of state ``P_B L^2 = N kT + N m g L`` leaves out
+the many-body (virial) pressure of the collisions. Here it is measured: per
+case the compressibility factor
+
+    Z = P L (L - 2 r) / (N kT),   P the mean of the four walls' steady pressures,
+
+(:func:`physics.compressibility_factor`; kT = 2 <ke> / (2 N) over the same
+window), so that ``Z - 1`` is the excess over the ideal wall pressure. The mean
+over the four walls removes gravity's term: P_B - P_A = N m g / L is shared
+out as +- N m g / (2 L) between B and A, and walls C and D see the mean density,
+so the four-wall mean differs from the C_E = 0 pressure only at second order
+in m g L / kT (C_E / 2 = 0.025 at most in the paper: 5e-5 of Z). At C_E = 0
+all four walls are equivalent and the mean is their plain average.
+
+Every case of one C_I (every seed, and every C_E) is one measurement of
+``Z - 1`` at that C_I; their mean has a Student-t interval. Two laws are
+tested against it:
+
+- the hypothesis ``Z - 1 = C_I^2 (Z_HD(eta) - 1)``
+  (:func:`physics.excess_pressure_hypothesis`; Z_HD Henderson's hard-disk
+  equation of state, eta = N pi r^2 / L^2, :func:`physics.packing_fraction`);
+- a free power law ``Z - 1 = a C_I^b`` fitted by weighted least squares to the
+  means over C_I > 0, with the 95% interval of b (is 2 inside?).
+
+The finding (:func:`judge_excess_pressure`, a row of
+:data:`analysis.findings.CLAIMS`) holds the hypothesis at every C_I tested,
+family-wise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+from scipy import stats as _stats
+
+import physics
+
+from .ensemble import Group
+from .stats import Interval, ci_text, fmt, normal_interval, t_interval
+
+#: the walls whose mean pressure enters Z (2D box)
+WALLS_2D = ("A", "B", "C", "D")
+#: family-wise confidence level of the finding (Bonferroni over the C_I tested)
+FAMILY_LEVEL = 0.95
+
+
+def case_pressure(c) -> float:
+    """Mean of the four walls' steady pressures of one 2D case (force / length); nan if one is missing.
+    """
+    steady = c.pressure.steady
+    values = [steady.get(w, math.nan) for w in WALLS_2D]
+    return float(np.mean(values)) if all(np.isfinite(values)) else math.nan
+
+
+def case_excess(c) -> float:
+    """``Z - 1 = P L (L - 2 r) / (N kT) - 1`` of one 2D case (-), P the four-wall mean.
+
+    kT is the kinetic temperature over the steady window, ``2 <ke> / (2 N)``
+    (:class:`analysis.pressure.WallPressure`); nan for a 3D case or without
+    the four walls.
+    """
+    s = c.summary
+    if int(s.get("dimension", 2)) != 2:
+        return math.nan
+    P = case_pressure(c)
+    kT = c.pressure.kT_kinetic
+    if not (np.isfinite(P) and np.isfinite(kT) and kT > 0):
+        return math.nan
+    return physics.compressibility_factor(P, int(s["N"]), kT, float(s["L"]), float(s["r"])) - 1.0
+
+
+def case_eta(c) -> float:
+    """Packing fraction of a case, :func:`physics.packing_fraction` (-)."""
+    s = c.summary
+    return physics.packing_fraction(int(s["N"]), float(s["r"]), float(s["L"]))
+
+
+@dataclass
+class EOSPoint:
+    """The excess pressure at one C_I, over every case (seeds and C_E) there.
+
+    Attributes
+    ----------
+    C_I : float
+    values : ndarray
+        Z - 1 of each case (-).
+    interval : Interval
+        Their mean with its Student-t interval at the level asked (-).
+    eta : float
+        Packing fraction (-).
+    hypothesis : float
+        ``C_I^2 (Z_HD(eta) - 1)`` (-).
+    n_gravities : int
+        Distinct C_E among the cases.
+    """
+
+    C_I: float
+    values: np.ndarray
+    interval: Interval
+    eta: float
+    hypothesis: float
+    n_gravities: int
+
+    @property
+    def sem(self) -> float:
+        """Standard error of the mean over the cases (nan with one case)."""
+        v = self.values[np.isfinite(self.values)]
+        return float(v.std(ddof=1) / math.sqrt(v.size)) if v.size >= 2 else math.nan
+
+
+def two_d(groups: list[Group]) -> list[Group]:
+    """The 2D groups (Henderson's law is for disks)."""
+    return [g for g in groups if int(g.first.summary.get("dimension", 2)) == 2]
+
+
+def eos_points(groups: list[Group], level: float = 0.95) -> list[EOSPoint]:
+    """One :class:`EOSPoint` per C_I of the 2D groups, C_I rising, intervals at ``level``."""
+    from .findings import levels, same  # noqa: PLC0415 (findings imports this module)
+
+    groups = two_d(groups)
+    points = []
+    for ci in levels(g.C_I for g in groups):
+        members = [g for g in groups if same(g.C_I, ci)]
+        cases = [c for g in members for c in g.cases]
+        values = np.array([case_excess(c) for c in cases], dtype=float)
+        eta = case_eta(cases[0])
+        points.append(EOSPoint(ci, values, t_interval(values, level), eta,
+                               physics.excess_pressure_hypothesis(ci, eta),
+                               len(levels(g.C_E for g in members))))
+    return points
+
+
+@dataclass
+class PowerLaw:
+    """``Z - 1 = a C_I^b`` fitted to the means over C_I > 0.
+
+    Attributes
+    ----------
+    a, b : Interval
+        The coefficients with their intervals (normal, from the weighted
+        least-squares covariance with each mean's own standard error).
+    chi2 : float
+        Sum of squared normalised residuals.
+    dof : int
+        Points minus 2.
+    p_value : float
+        Probability of a chi2 this large if the power law holds (nan at dof 0).
+    """
+
+    a: Interval
+    b: Interval
+    chi2: float
+    dof: int
+    p_value: float
+
+
+def fit_power_law(C_I, y, sigma, level: float = 0.95) -> PowerLaw:
+    """Weighted least-squares fit of ``y = a C_I^b`` with known standard errors ``sigma``.
+
+    Parameters
+    ----------
+    C_I, y, sigma : array_like
+        C_I > 0, the mean excess pressure there and its standard error;
+        points with a nan or a non-positive ``sigma`` are dropped.
+    level : float
+        Level of the intervals of a and b.
+
+    Returns
+    -------
+    PowerLaw
+        Undefined intervals (nan) with fewer than two points.
+    """
+    x, y, s = (np.asarray(v, dtype=float) for v in (C_I, y, sigma))
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(s) & (s > 0) & (x > 0)
+    x, y, s = x[ok], y[ok], s[ok]
+    nan = Interval(math.nan, math.nan, math.nan, int(x.size), "weighted least squares")
+    if x.size < 2 or np.unique(x).size < 2:
+        return PowerLaw(nan, nan, math.nan, 0, math.nan)
+    # start from the straight line through the logarithms of the positive points
+    pos = y > 0
+    if pos.sum() >= 2 and np.unique(x[pos]).size >= 2:
+        b0, la0 = np.polyfit(np.log(x[pos]), np.log(y[pos]), 1)
+        p0 = [math.exp(la0), b0]
+    else:
+        p0 = [float(np.max(np.abs(y))) or 1.0, 2.0]
+    try:
+        popt, pcov = optimize.curve_fit(lambda c, a, b: a * c**b, x, y, p0=p0, sigma=s,
+                                        absolute_sigma=True, maxfev=10000)
+    except (RuntimeError, ValueError):
+        return PowerLaw(nan, nan, math.nan, 0, math.nan)
+    err = np.sqrt(np.diag(pcov))
+    chi2 = float(np.sum(((y - popt[0] * x ** popt[1]) / s) ** 2))
+    dof = int(x.size) - 2
+    p = float(_stats.chi2.sf(chi2, dof)) if dof > 0 else math.nan
+    a = normal_interval(float(popt[0]), float(err[0]), level, n=int(x.size),
+                        method="weighted least squares")
+    b = normal_interval(float(popt[1]), float(err[1]), level, n=int(x.size),
+                        method="weighted least squares")
+    return PowerLaw(a, b, chi2, dof, p)
+
+
+def power_law_of(points: list[EOSPoint], level: float = 0.95) -> PowerLaw:
+    """:func:`fit_power_law` over the points at C_I > 0 with a standard error."""
+    pts = [p for p in points if p.C_I > 0]
+    return fit_power_law([p.C_I for p in pts], [p.interval.value for p in pts],
+                         [p.sem for p in pts], level)
+
+
+# --------------------------------------------------------------------------
+# the finding
+
+
+def family_level(points: list[EOSPoint]) -> float:
+    """Per-C_I level of a family-wise 95% over the C_I tested (Bonferroni)."""
+    return 1.0 - (1.0 - FAMILY_LEVEL) / max(1, len(points))
+
+
+def point_verdict(p: EOSPoint) -> str:
+    """The hypothesis at one C_I: inside the interval reproduced, outside not; too few not resolved.
+
+    At C_I > 0 the interval must also exclude 0 (an excess pressure seen) to
+    count as reproduced; at C_I = 0 the hypothesis is Z - 1 = 0.
+    """
+    from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED  # noqa: PLC0415
+
+    ci = p.interval
+    if not ci.defined:
+        return NOT_RESOLVED
+    if not ci.contains(p.hypothesis):
+        return NOT_REPRODUCED
+    if p.C_I > 0 and ci.lo <= 0.0:
+        return NOT_RESOLVED
+    return REPRODUCED
+
+
+def eos_scope(groups: list[Group]) -> list[list[Group]]:
+    """The 2D groups as one item (the finding is about all of them), none without any."""
+    g2 = two_d(groups)
+    return [g2] if g2 else []
+
+
+def evidence(points: list[EOSPoint], level: float) -> tuple[list, list]:
+    """The finding's table: one row per C_I."""
+    header = ["C_I", "cases", "C_E values", f"Z - 1 [{100 * level:.2f}% t]",
+              "C_I^2 (Z_HD - 1)", "measured / hypothesis", "verdict"]
+    rows = []
+    for p in points:
+        ci = p.interval
+        ratio = ci.value / p.hypothesis if p.hypothesis > 0 else math.nan
+        rows.append([f"{p.C_I:g}", str(ci.n), str(p.n_gravities), ci_text(ci, ".4f"),
+                     fmt(p.hypothesis, ".4f"), fmt(ratio, ".4f"), point_verdict(p)])
+    return header, rows
+
+
+def henderson_text(points: list[EOSPoint], level: float) -> str:
+    """Z - 1 at C_I = 1 against Henderson, or why there is none."""
+    from .findings import same  # noqa: PLC0415
+
+    one = [p for p in points if same(p.C_I, 1.0)]
+    if not one:
+        return "no C_I = 1 case for Henderson"
+    p = one[0]
+    return (f"Z-1 at C_I=1 {ci_text(p.interval, '.4f')} vs Henderson {fmt(p.hypothesis, '.4f')} "
+            f"(eta = {fmt(p.eta, '.4f')})")
+
+
+def law_text(law: PowerLaw) -> str:
+    """b with its interval and the power law's goodness of fit."""
+    if not law.b.defined:
+        return "b: fewer than two C_I > 0 with an interval"
+    fit = f"chi2/dof = {fmt(law.chi2, '.3g')}/{law.dof}" + (
+        f", p = {fmt(law.p_value, '.2g')}" if np.isfinite(law.p_value) else "")
+    return (f"b = {fmt(law.b.value, '.3f')} [{fmt(law.b.lo, '.3f')}, {fmt(law.b.hi, '.3f')}], "
+            f"a = {fmt(law.a.value, '.4f')} [{fmt(law.a.lo, '.4f')}, {fmt(law.a.hi, '.4f')}] "
+            f"({fit})")
+
+
+def judge_excess_pressure(members: list[Group], groups) -> tuple[str, list[str], dict]:
+    """The finding: Z - 1 = C_I^2 (Z_HD - 1) at every C_I tested, family-wise.
+
+    Returns
+    -------
+    (str, list of str, dict)
+        The verdict, its lines, and the Finding's ``summary``, ``evidence``
+        and ``protocol``.
+    """
+    from .findings import NOT_RESOLVED, combine, levels  # noqa: PLC0415
+
+    points = eos_points(members)
+    level = family_level(points)
+    points = eos_points(members, level)
+    law = power_law_of(points)
+    verdicts = [point_verdict(p) for p in points]
+    verdict = combine(verdicts)
+    positive = [p for p in points if p.C_I > 0]
+    lines = [f"C_I = {p.C_I:g}: Z - 1 = {ci_text(p.interval, '.4f')}, C_I^2 (Z_HD - 1) = "
+             f"{fmt(p.hypothesis, '.4f')} -> {v}" for p, v in zip(points, verdicts)]
+    lines.append(f"power law a C_I^b over C_I > 0 (95%): {law_text(law)}")
+    lines.append(henderson_text(points, level))
+    if len(positive) < 2:
+        verdict = NOT_RESOLVED
+        lines.append("fewer than two C_I > 0: the law in C_I cannot be tested")
+    summary = f"{law_text(law).split(', a =')[0]}; {henderson_text(points, level)}"
+    seeds = levels(c.seed for g in members for c in g.cases if isinstance(c.seed, (int, float)))
+    protocol = (f"{sum(len(p.values) for p in points)} cases, seeds {len(seeds)} per (C_E, C_I), "
+                f"steady window {fmt(members[0].first.pressure.steady_window[0], 'g')}-"
+                f"{fmt(members[0].first.pressure.steady_window[1], 'g')}; intervals Student t at "
+                f"{100 * level:.2f}% each (family-wise 95% over {len(points)} C_I)")
+    return verdict, lines, {"summary": summary, "evidence": evidence(points, level),
+                            "protocol": protocol}
+
+
+EOS_RULE = """per C_I, Z - 1 = P L (L - 2r) / (N kT) - 1 (P the mean of the four walls' steady
+              pressures, kT = <ke> / N) over every case there (seeds and C_E), Student-t
+              interval at the family-wise 95% level (Bonferroni over the m C_I tested: each
+              at 1 - 0.05/m): holds C_I^2 (Z_HD(eta) - 1) (and, at C_I > 0, excludes 0) at
+              every C_I -> reproduced; excludes it at one C_I -> not reproduced; fewer than
+              two cases at a C_I, or fewer than two C_I > 0 -> not resolved. Also given: the
+              free power law a C_I^b (weighted least squares, 95%)"""
+EOS_CLAIM = """Beyond the paper: excess pressure Z - 1 = C_I^2 (Z_HD - 1), Z_HD Henderson's
+               hard-disk equation of state (Mol. Phys. 30, 971 (1975)) at eta = N pi r^2 / L^2;
+               the many-body term the modified equation of state leaves out"""
+EOS_PAPER = "not in the paper (its modified EOS has no virial term)"
