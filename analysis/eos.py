@@ -97,6 +97,9 @@ class EOSPoint:
         ``C_I^2 (Z_HD(eta) - 1)`` (-).
     n_gravities : int
         Distinct C_E among the cases.
+    virial : float
+        The second-order virial law of the stochastic gas,
+        :func:`physics.stochastic_virial_excess` (-).
     """
 
     C_I: float
@@ -105,6 +108,7 @@ class EOSPoint:
     eta: float
     hypothesis: float
     n_gravities: int
+    virial: float = math.nan
 
     @property
     def sem(self) -> float:
@@ -118,6 +122,22 @@ def two_d(groups: list[Group]) -> list[Group]:
     return [g for g in groups if int(g.first.summary.get("dimension", 2)) == 2]
 
 
+#: what makes two cases of one C_I the same run (a seed given twice, e.g. by two scenes)
+RUN_KEYS = ("C_E", "seed", "preset", "N", "L", "r", "dt", "duration", "K", "integrator")
+
+
+def distinct_cases(groups: list[Group]) -> list:
+    """The cases of these groups, each run (:data:`RUN_KEYS`) once, the first kept."""
+    seen, out = set(), []
+    for g in groups:
+        for c in g.cases:
+            key = tuple(str(c.summary.get(k)) for k in RUN_KEYS)
+            if key not in seen:
+                seen.add(key)
+                out.append(c)
+    return out
+
+
 def eos_points(groups: list[Group], level: float = 0.95) -> list[EOSPoint]:
     """One :class:`EOSPoint` per C_I of the 2D groups, C_I rising, intervals at ``level``."""
     from .findings import levels, same  # noqa: PLC0415 (findings imports this module)
@@ -126,12 +146,13 @@ def eos_points(groups: list[Group], level: float = 0.95) -> list[EOSPoint]:
     points = []
     for ci in levels(g.C_I for g in groups):
         members = [g for g in groups if same(g.C_I, ci)]
-        cases = [c for g in members for c in g.cases]
+        cases = distinct_cases(members)
         values = np.array([case_excess(c) for c in cases], dtype=float)
         eta = case_eta(cases[0])
         points.append(EOSPoint(ci, values, t_interval(values, level), eta,
                                physics.excess_pressure_hypothesis(ci, eta),
-                               len(levels(g.C_E for g in members))))
+                               len(levels(g.C_E for g in members)),
+                               physics.stochastic_virial_excess(ci, eta)))
     return points
 
 
@@ -220,18 +241,20 @@ def family_level(points: list[EOSPoint]) -> float:
     return 1.0 - (1.0 - FAMILY_LEVEL) / max(1, len(points))
 
 
-def point_verdict(p: EOSPoint) -> str:
-    """The hypothesis at one C_I: inside the interval reproduced, outside not; too few not resolved.
+def point_verdict(p: EOSPoint, law: str = "hypothesis") -> str:
+    """A law at one C_I: inside the interval reproduced, outside not; too few not resolved.
 
-    At C_I > 0 the interval must also exclude 0 (an excess pressure seen) to
-    count as reproduced; at C_I = 0 the hypothesis is Z - 1 = 0.
+    ``law`` is the attribute of the point holding the law's value
+    (``"hypothesis"``, ``"virial"``). At C_I > 0 the interval must also
+    exclude 0 (an excess pressure seen) to count as reproduced; at C_I = 0
+    both laws are Z - 1 = 0.
     """
     from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED  # noqa: PLC0415
 
     ci = p.interval
     if not ci.defined:
         return NOT_RESOLVED
-    if not ci.contains(p.hypothesis):
+    if not ci.contains(getattr(p, law)):
         return NOT_REPRODUCED
     if p.C_I > 0 and ci.lo <= 0.0:
         return NOT_RESOLVED
@@ -247,13 +270,16 @@ def eos_scope(groups: list[Group]) -> list[list[Group]]:
 def evidence(points: list[EOSPoint], level: float) -> tuple[list, list]:
     """The finding's table: one row per C_I."""
     header = ["C_I", "cases", "C_E values", f"Z - 1 [{100 * level:.2f}% t]",
-              "C_I^2 (Z_HD - 1)", "measured / hypothesis", "verdict"]
+              "C_I^2 (Z_HD - 1)", "measured / hypothesis", "verdict",
+              "virial law C_I^2 2 eta + C_I^6 (25/8) eta^2", "measured / virial law", "verdict"]
     rows = []
     for p in points:
         ci = p.interval
         ratio = ci.value / p.hypothesis if p.hypothesis > 0 else math.nan
+        vratio = ci.value / p.virial if p.virial > 0 else math.nan
         rows.append([f"{p.C_I:g}", str(ci.n), str(p.n_gravities), ci_text(ci, ".4f"),
-                     fmt(p.hypothesis, ".4f"), fmt(ratio, ".4f"), point_verdict(p)])
+                     fmt(p.hypothesis, ".4f"), fmt(ratio, ".3f"), point_verdict(p),
+                     fmt(p.virial, ".4f"), fmt(vratio, ".3f"), point_verdict(p, "virial")])
     return header, rows
 
 
@@ -301,6 +327,8 @@ def judge_excess_pressure(members: list[Group], groups) -> tuple[str, list[str],
     lines = [f"C_I = {p.C_I:g}: Z - 1 = {ci_text(p.interval, '.4f')}, C_I^2 (Z_HD - 1) = "
              f"{fmt(p.hypothesis, '.4f')} -> {v}" for p, v in zip(points, verdicts)]
     lines.append(f"power law a C_I^b over C_I > 0 (95%): {law_text(law)}")
+    lines += [f"C_I = {p.C_I:g}: second-order virial law C_I^2 2 eta + C_I^6 (25/8) eta^2 = "
+              f"{fmt(p.virial, '.4f')} -> {point_verdict(p, 'virial')}" for p in points]
     lines.append(henderson_text(points, level))
     if len(positive) < 2:
         verdict = NOT_RESOLVED

@@ -8,6 +8,7 @@ Functions take plain numbers or arrays over the rows of ``walls.csv``.
 
 from .quantities import (  # noqa: F401
     AXES,
+    HENDERSON_SERIES,
     box_volume,
     compressibility_factor,
     delta_p_theory,
@@ -26,6 +27,7 @@ from .quantities import (  # noqa: F401
     momentum_residual,
     packing_fraction,
     round_trip_time,
+    stochastic_virial_excess,
     running_pressure,
     wall_extent,
     window_pressure,

@@ -326,3 +326,25 @@ def excess_pressure_hypothesis(C_I: float, eta: float) -> float:
     an assumption beyond it.
     """
     return float(C_I) ** 2 * (henderson_z(eta) - 1.0)
+
+
+#: Henderson's Z expanded in eta: Z = 1 + 2 eta + (25/8) eta^2 + ...; the exact
+#: hard-disk values are 2 and 4 (4/3 - sqrt(3)/pi) = 3.1280
+HENDERSON_SERIES = (2.0, 25.0 / 8.0)
+
+
+def stochastic_virial_excess(C_I: float, eta: float) -> float:
+    """Excess pressure of the stochastic gas to second order in density, ``Z - 1`` (-) (2D).
+
+    Each pair that meets interacts with probability p = C_I^2, independently
+    of the other pairs (every encounter draws its own dice), so every Mayer
+    bond of the hard-disk virial series is weighted by p (an equilibrium gas
+    of penetrable disks of Boltzmann factor 1 - p in the core):
+    B_2 -> p B_2 (one bond), B_3 -> p^3 B_3 (the triangle of three bonds),
+    so ``Z - 1 = p 2 eta + p^3 (25/8) eta^2 + O(eta^3)``, the hard-disk
+    coefficients of :data:`HENDERSON_SERIES` (doc/eos.md). At C_I = 1 the
+    neglected terms are Henderson's remaining ``Z_HD - 1 - 2 eta - (25/8) eta^2``.
+    """
+    p = float(C_I) ** 2
+    c1, c2 = HENDERSON_SERIES
+    return p * c1 * eta + p**3 * c2 * eta**2
