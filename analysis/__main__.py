@@ -37,7 +37,46 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("out_a", metavar="OUT_A", help="analysed folder (python -m analysis report)")
     c.add_argument("out_b", metavar="OUT_B", help="analysed folder of the same settings")
     c.add_argument("--csv", metavar="FILE", help="also write the comparison as CSV")
+    s = sub.add_parser("r2-sensitivity", help="R^2 of the v_x fit at C_I = 0.3 (0.5, 0.7) under "
+                                              "readings of the paper's method (doc/r2_sensitivity.md)")
+    s.add_argument("out", metavar="OUT", help="folder written by python -m workflow run, with dumps")
+    s.add_argument("--quiet", action="store_true", help="no progress lines")
     return p
+
+
+def _r2_sensitivity(args) -> int:
+    from pathlib import Path  # noqa: PLC0415
+
+    out = Path(args.out)
+    if not out.is_dir():
+        what = "does not exist" if not out.exists() else "is not a folder"
+        print(f"analysis r2-sensitivity: OUT '{out}' {what} (give a folder written by python -m "
+              "workflow run)", file=sys.stderr)
+        return 2
+    from .case import analyse_case  # noqa: PLC0415 (keep --help fast)
+    from .ensemble import make_groups  # noqa: PLC0415
+    from .io import OutputFormatError, case_folders, read_summary  # noqa: PLC0415
+    from .r2_sensitivity import mid_groups, write_outputs  # noqa: PLC0415
+
+    try:
+        cases = []
+        for folder in case_folders(out):
+            if read_summary(folder / "summary.json").get("status") != "completed":
+                continue
+            if not args.quiet:
+                print(f"reading {folder.name}", flush=True)
+            cases.append(analyse_case(folder, n_null=0, write=False))
+    except OutputFormatError as exc:
+        print(f"analysis r2-sensitivity: {exc}", file=sys.stderr)
+        return 2
+    groups = make_groups(cases, n_null=0)
+    if not mid_groups(groups):
+        print(f"analysis r2-sensitivity: OUT '{out}' has no completed 2D case at C_I = 0.3, 0.5 "
+              "or 0.7 with a dump (run the scene with [outputs.dumps])", file=sys.stderr)
+        return 2
+    files = write_outputs(out, groups)
+    print(f"r2-sensitivity: {', '.join(str(f) for f in files)}")
+    return 0
 
 
 def _compare(args) -> int:
@@ -63,6 +102,8 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "compare":
         return _compare(args)
+    if args.command == "r2-sensitivity":
+        return _r2_sensitivity(args)
     from pathlib import Path  # noqa: PLC0415
 
     out = Path(args.out)
