@@ -61,9 +61,14 @@ def test_fewer_snapshots_lower_r2_matching_null_band_synthetic():
     # one snapshot of 400 independent samples: inside the band analysis/maxwell.py gives
     lo, mid, hi = null_r2_band(fit_maxwell_boltzmann(vx[0]), ATOMS, n_draws=200)
     assert lo < r_single < hi and mid > 0.9
-    # and what null_r2 predicts for each reading, within the draws' spread
-    assert r_single == pytest.approx(rs.null_r2(single, ATOMS * 251, ATOMS, 1.0), abs=0.005)
-    assert r_ten == pytest.approx(rs.null_r2(ten, ATOMS * 10, ATOMS, 1.0), abs=0.01)
+    # and what null_r2 predicts for each reading: the means of 251 snapshots and of
+    # 251 draws, whose single values spread by about 0.03, agree within 3 standard errors
+    spread = np.std([rs.histogram_r2(f, rs.edges_for(f, single), single) for f in vx])
+    assert 0.01 < spread < 0.05
+    tol = 3 * math.sqrt(2) * spread / math.sqrt(251)
+    assert r_single == pytest.approx(rs.null_r2(single, ATOMS * 251, ATOMS, 1.0, draws=251),
+                                     abs=tol)
+    assert r_ten == pytest.approx(rs.null_r2(ten, ATOMS * 10, ATOMS, 1.0, draws=100), abs=0.005)
 
 
 def test_bimodal_gas_has_low_r2_under_every_histogram_reading_synthetic():
