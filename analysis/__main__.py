@@ -41,61 +41,88 @@ def _parser() -> argparse.ArgumentParser:
                                               "readings of the paper's method (doc/r2_sensitivity.md)")
     s.add_argument("out", metavar="OUT", help="folder written by python -m workflow run, with dumps")
     s.add_argument("--quiet", action="store_true", help="no progress lines")
+    e = sub.add_parser("eos", help="the excess pressure Z - 1 against C_I over one or more OUT "
+                                   "folders (doc/eos.md)")
+    e.add_argument("outs", metavar="OUT", nargs="+", help="folders written by python -m workflow run")
+    e.add_argument("--csv", metavar="FILE", help="also write one row per C_I as CSV")
+    e.add_argument("--figure", metavar="FILE", help="also draw Z - 1 against C_I (FILE.png, .svg)")
     return p
 
 
-def _r2_sensitivity(args) -> int:
+def _read_cases(outs, command: str, quiet: bool = True):
+    """The completed cases of OUT folders, analysed without writing; None after a one-line error."""
     from pathlib import Path  # noqa: PLC0415
 
-    out = Path(args.out)
-    if not out.is_dir():
-        what = "does not exist" if not out.exists() else "is not a folder"
-        print(f"analysis r2-sensitivity: OUT '{out}' {what} (give a folder written by python -m "
-              "workflow run)", file=sys.stderr)
-        return 2
+    for out in map(Path, outs):
+        if not out.is_dir():
+            what = "does not exist" if not out.exists() else "is not a folder"
+            print(f"analysis {command}: OUT '{out}' {what} (give a folder written by python -m "
+                  "workflow run)", file=sys.stderr)
+            return None
     from .case import analyse_case  # noqa: PLC0415 (keep --help fast)
-    from .ensemble import make_groups  # noqa: PLC0415
     from .io import OutputFormatError, case_folders, read_summary  # noqa: PLC0415
-    from .r2_sensitivity import mid_groups, write_outputs  # noqa: PLC0415
 
+    cases = []
     try:
-        cases = []
-        for folder in case_folders(out):
+        for folder in (f for out in outs for f in case_folders(out)):
             if read_summary(folder / "summary.json").get("status") != "completed":
                 continue
-            if not args.quiet:
+            if not quiet:
                 print(f"reading {folder.name}", flush=True)
             cases.append(analyse_case(folder, n_null=0, write=False))
     except OutputFormatError as exc:
-        print(f"analysis r2-sensitivity: {exc}", file=sys.stderr)
+        print(f"analysis {command}: {exc}", file=sys.stderr)
+        return None
+    return cases
+
+
+def _eos(args) -> int:
+    cases = _read_cases(args.outs, "eos")
+    if cases is None:
         return 2
-    groups = make_groups(cases, n_null=0)
-    if not mid_groups(groups):
-        print(f"analysis r2-sensitivity: OUT '{out}' has no completed 2D case at C_I = 0.3, 0.5 "
-              "or 0.7 with a dump (run the scene with [outputs.dumps])", file=sys.stderr)
+    from .ensemble import make_groups  # noqa: PLC0415
+    from .eos import eos_csv_rows, eos_figure, eos_points, judge_excess_pressure, two_d  # noqa: PLC0415
+
+    groups = two_d(make_groups(cases, n_null=0))
+    if not groups:
+        print(f"analysis eos: no completed 2D case in {', '.join(args.outs)}", file=sys.stderr)
         return 2
-    files = write_outputs(out, groups)
-    print(f"r2-sensitivity: {', '.join(str(f) for f in files)}")
+    verdict, lines, extra = judge_excess_pressure(groups, groups)
+    header, rows = extra["evidence"]
+    print(" | ".join(header))
+    for r in rows:
+        print(" | ".join(r))
+    print("\n".join(lines))
+    print(f"finding: {verdict}; {extra['summary']}; {extra['protocol']}")
+    points = eos_points(groups)
+    try:
+        if args.csv:
+            from workflow.files import write_table_csv  # noqa: PLC0415
+
+            write_table_csv(args.csv, eos_csv_rows(points))
+        if args.figure:
+            eos_figure(points, args.figure)
+    except OSError as exc:
+        print(f"analysis eos: cannot write ({exc.strerror}: {exc.filename})", file=sys.stderr)
+        return 2
     return 0
 
 
-def _compare(args) -> int:
-    from .compare import CompareError, compare, family_agrees, table, write_csv  # noqa: PLC0415
-
-    try:
-        rows = compare(args.out_a, args.out_b)
-    except CompareError as exc:
-        print(f"analysis compare: {exc}", file=sys.stderr)
+def _r2_sensitivity(args) -> int:
+    cases = _read_cases([args.out], "r2-sensitivity", args.quiet)
+    if cases is None:
         return 2
-    print(table(rows, args.out_a, args.out_b))
-    if args.csv:
-        try:
-            write_csv(rows, args.csv)
-        except OSError as exc:
-            print(f"analysis compare: --csv {args.csv}: cannot write ({exc.strerror})",
-                  file=sys.stderr)
-            return 2
-    return 0 if family_agrees(rows) else 1
+    from .ensemble import make_groups  # noqa: PLC0415
+    from .r2_sensitivity import mid_groups, write_outputs  # noqa: PLC0415
+
+    groups = make_groups(cases, n_null=0)
+    if not mid_groups(groups):
+        print(f"analysis r2-sensitivity: OUT '{args.out}' has no completed 2D case at C_I = 0.3, "
+              "0.5 or 0.7 with a dump (run the scene with [outputs.dumps])", file=sys.stderr)
+        return 2
+    files = write_outputs(args.out, groups)
+    print(f"r2-sensitivity: {', '.join(str(f) for f in files)}")
+    return 0
 
 
 def main(argv=None) -> int:
@@ -104,6 +131,8 @@ def main(argv=None) -> int:
         return _compare(args)
     if args.command == "r2-sensitivity":
         return _r2_sensitivity(args)
+    if args.command == "eos":
+        return _eos(args)
     from pathlib import Path  # noqa: PLC0415
 
     out = Path(args.out)

@@ -17,7 +17,8 @@ project's reading (:data:`BASE`: every snapshot 250-500 pooled, 41 bins over
   10, 50 evenly spaced, all; and the time mean of the snapshots' normalised
   histograms (identical to the pooled histogram when every snapshot has the
   same particles and bins);
-- window: 0-500, 100-500 (needs dumps over the whole run).
+- window: 0-500, 100-500 (needs dumps over the whole run), and 0-500 with
+  80 bins.
 
 Each variant gives R^2 per case, then a mean with its Student-t interval over
 the seeds of a group (C_E, C_I). The fits are those of analysis/maxwell.py
@@ -115,6 +116,8 @@ def variants() -> list[Variant]:
           replace(BASE, aspect="snapshots", label="1 snapshot, 20 bins", mode="single", bins=20)]
     v += [replace(BASE, aspect="window", label=f"{500 * w[0]:g}-{500 * w[1]:g} (of 500)",
                   window=w) for w in ((0.0, 1.0), (0.2, 1.0))]
+    v += [replace(BASE, aspect="combined", label="0-500 (of 500), 80 bins", window=(0.0, 1.0),
+                  bins=80)]
     return v
 
 
