@@ -233,6 +233,67 @@ def power_law_of(points: list[EOSPoint], level: float = 0.95) -> PowerLaw:
                          [p.sem for p in pts], level)
 
 
+#: the C_I range of the two-term fit: relaxed in the paper's window (C_I = 0.1 is
+#: not, doc/eos.md) and where the neglected O(eta^3) terms stay below the noise
+TWO_TERM_RANGE = (0.3, 0.7)
+
+
+@dataclass
+class TwoTerm:
+    """``Z - 1 = c1 C_I^2 + c3 C_I^6`` fitted by weighted least squares (doc/eos.md).
+
+    Attributes
+    ----------
+    c1, c3 : Interval
+        Coefficients with normal intervals from the covariance (each mean's own
+        standard error); the virial law predicts ``2 eta`` and ``(25/8) eta^2``.
+    chi2 : float
+    dof : int
+    """
+
+    c1: Interval
+    c3: Interval
+    chi2: float
+    dof: int
+
+
+def fit_two_term(C_I, y, sigma, level: float = 0.95) -> TwoTerm:
+    """Weighted linear least squares of ``y = c1 C_I^2 + c3 C_I^6``; nan with fewer than 2 points."""
+    x, y, s = (np.asarray(v, dtype=float) for v in (C_I, y, sigma))
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(s) & (s > 0)
+    x, y, s = x[ok], y[ok], s[ok]
+    nan = Interval(math.nan, math.nan, math.nan, int(x.size), "weighted least squares")
+    if np.unique(x).size < 2:
+        return TwoTerm(nan, nan, math.nan, 0)
+    design = np.column_stack([x**2, x**6]) / s[:, None]
+    coef, *_ = np.linalg.lstsq(design, y / s, rcond=None)
+    cov = np.linalg.inv(design.T @ design)
+    chi2 = float(np.sum((design @ coef - y / s) ** 2))
+    c1, c3 = (normal_interval(float(coef[i]), math.sqrt(cov[i, i]), level, n=int(x.size),
+                              method="weighted least squares") for i in (0, 1))
+    return TwoTerm(c1, c3, chi2, int(x.size) - 2)
+
+
+def two_term_of(points: list[EOSPoint], level: float = 0.95) -> TwoTerm:
+    """:func:`fit_two_term` over the points in :data:`TWO_TERM_RANGE`."""
+    lo, hi = TWO_TERM_RANGE
+    pts = [p for p in points if lo - 1e-9 <= p.C_I <= hi + 1e-9]
+    return fit_two_term([p.C_I for p in pts], [p.interval.value for p in pts],
+                        [p.sem for p in pts], level)
+
+
+def two_term_text(fit: TwoTerm, eta: float) -> str:
+    """The two coefficients with their intervals, against the virial law's."""
+    if not fit.c1.defined:
+        return (f"c1 C_I^2 + c3 C_I^6: fewer than two C_I in {TWO_TERM_RANGE[0]:g}-"
+                f"{TWO_TERM_RANGE[1]:g} with an interval")
+    return (f"Z - 1 = c1 C_I^2 + c3 C_I^6 over C_I {TWO_TERM_RANGE[0]:g}-{TWO_TERM_RANGE[1]:g} "
+            f"(95%): c1 = {ci_text(fit.c1, '.4f')} vs 2 eta = {fmt(2 * eta, '.4f')}, "
+            f"c3 = {ci_text(fit.c3, '.4f')} vs (25/8) eta^2 = "
+            f"{fmt(physics.HENDERSON_SERIES[1] * eta**2, '.4f')} (chi2/dof = "
+            f"{fmt(fit.chi2, '.3g')}/{fit.dof})")
+
+
 # --------------------------------------------------------------------------
 # the finding
 
@@ -296,6 +357,15 @@ def henderson_text(points: list[EOSPoint], level: float) -> str:
             f"(eta = {fmt(p.eta, '.4f')})")
 
 
+def ratio_text(points: list[EOSPoint]) -> str:
+    """Range of measured / hypothesis over 0 < C_I < 1."""
+    r = [p.interval.value / p.hypothesis for p in points
+         if 0 < p.C_I < 1 and p.hypothesis > 0 and np.isfinite(p.interval.value)]
+    if not r:
+        return "no 0 < C_I < 1"
+    return f"(Z-1) / [C_I^2 (Z_HD-1)] = {min(r):.3f}-{max(r):.3f} at 0 < C_I < 1"
+
+
 def law_text(law: PowerLaw) -> str:
     """b with its interval and the power law's goodness of fit."""
     if not law.b.defined:
@@ -330,11 +400,16 @@ def judge_excess_pressure(members: list[Group], groups) -> tuple[str, list[str],
     lines.append(f"power law a C_I^b over C_I > 0 (95%): {law_text(law)}")
     lines += [f"C_I = {p.C_I:g}: second-order virial law C_I^2 2 eta + C_I^6 (25/8) eta^2 = "
               f"{fmt(p.virial, '.4f')} -> {point_verdict(p, 'virial')}" for p in points]
+    if points:
+        lines.append(two_term_text(two_term_of(eos_points(members)), points[0].eta))
     lines.append(henderson_text(points, level))
     if len(positive) < 2:
         verdict = NOT_RESOLVED
         lines.append("fewer than two C_I > 0: the law in C_I cannot be tested")
-    summary = f"{law_text(law).split(', a =')[0]}; {henderson_text(points, level)}"
+    summary = "; ".join([law_text(law).split(", a =")[0], ratio_text(points),
+                         two_term_text(two_term_of(eos_points(members)),
+                                       points[0].eta).split(" (95%): ")[-1].split(", c3")[0]
+                         if points else "", henderson_text(points, level)])
     seeds = levels(c.seed for g in members for c in g.cases if isinstance(c.seed, (int, float)))
     protocol = (f"{sum(len(p.values) for p in points)} cases, seeds {len(seeds)} per (C_E, C_I), "
                 f"steady window {fmt(members[0].first.pressure.steady_window[0], 'g')}-"

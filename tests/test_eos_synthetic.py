@@ -168,3 +168,23 @@ def test_finding_row_is_last_and_fills_summary_synthetic():
             c.summary["dimension"] = 3
     f3 = judge_claim(CLAIMS[-1], groups)
     assert f3.verdict == NOT_RESOLVED and f3.ours == ["no 2D case"]
+
+
+def test_two_term_fit_recovers_virial_coefficients_synthetic():
+    # Z - 1 = c1 C_I^2 + c3 C_I^6 with the virial law's coefficients, noise 0.0005
+    rng = np.random.default_rng(11)
+    ci = np.array([0.3, 0.5, 0.7])
+    sigma = np.full(3, 0.0005)
+    truth = np.array([physics.stochastic_virial_excess(c, ETA) for c in ci])
+    fit = eos.fit_two_term(ci, truth + sigma * rng.standard_normal(3), sigma)
+    assert fit.c1.contains(2 * ETA) and fit.c3.contains(25 / 8 * ETA**2)
+    assert fit.dof == 1
+    # the C_I^2 (Z_HD - 1) hypothesis has c1 = Z_HD - 1, outside the interval of 2 eta
+    assert not fit.c1.contains(physics.henderson_z(ETA) - 1)
+    # the fit of the points in TWO_TERM_RANGE from groups, and its text
+    groups = synthetic_groups(lambda c: physics.stochastic_virial_excess(c, ETA),
+                              (0.1, 0.3, 0.5, 0.7, 1.0), noise=5e-4)
+    two = eos.two_term_of(eos.eos_points(groups))
+    assert two.c1.n == 3 and two.c1.contains(2 * ETA)
+    assert "vs 2 eta = 0.2513" in eos.two_term_text(two, ETA)
+    assert not eos.fit_two_term([0.5], [0.06], [0.001]).c1.defined
