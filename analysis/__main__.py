@@ -37,13 +37,16 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("out_a", metavar="OUT_A", help="analysed folder (python -m analysis report)")
     c.add_argument("out_b", metavar="OUT_B", help="analysed folder of the same settings")
     c.add_argument("--csv", metavar="FILE", help="also write the comparison as CSV")
-    s = sub.add_parser("r2-sensitivity", help="R^2 of the v_x fit at C_I = 0.3 (0.5, 0.7) under "
-                                              "readings of the paper's method (doc/r2_sensitivity.md)")
-    s.add_argument("out", metavar="OUT", help="folder written by python -m workflow run, with dumps")
+    s = sub.add_parser("r2-sensitivity",
+                       help="R^2 of the v_x fit at C_I = 0.3 (0.5, 0.7) under readings of the "
+                            "paper's method (doc/r2_sensitivity.md)")
+    s.add_argument("out", metavar="OUT",
+                   help="folder written by python -m workflow run, with dumps")
     s.add_argument("--quiet", action="store_true", help="no progress lines")
     e = sub.add_parser("eos", help="the excess pressure Z - 1 against C_I over one or more OUT "
                                    "folders (doc/eos.md)")
-    e.add_argument("outs", metavar="OUT", nargs="+", help="folders written by python -m workflow run")
+    e.add_argument("outs", metavar="OUT", nargs="+",
+                   help="folders written by python -m workflow run")
     e.add_argument("--csv", metavar="FILE", help="also write one row per C_I as CSV")
     e.add_argument("--figure", metavar="FILE", help="also draw Z - 1 against C_I (FILE.png, .svg)")
     return p
@@ -81,7 +84,8 @@ def _eos(args) -> int:
     if cases is None:
         return 2
     from .ensemble import make_groups  # noqa: PLC0415
-    from .eos import eos_csv_rows, eos_figure, eos_points, judge_excess_pressure, two_d  # noqa: PLC0415
+    from .eos import (eos_csv_rows, eos_figure, eos_points,  # noqa: PLC0415
+                      judge_excess_pressure, two_d)
 
     groups = two_d(make_groups(cases, n_null=0))
     if not groups:

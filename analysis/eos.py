@@ -51,9 +51,11 @@ FAMILY_LEVEL = 0.95
 
 
 def case_pressure(c) -> float:
-    """Mean of the four walls' steady pressures of one 2D case (force / length); nan if one is missing.
+    """Mean of the four walls' steady pressures of one 2D case (force / length).
+
+    nan when a wall's pressure is missing.
     """
-    steady = c.pressure.steady
+    steady = getattr(c.pressure, "steady", None) or {}
     values = [steady.get(w, math.nan) for w in WALLS_2D]
     return float(np.mean(values)) if all(np.isfinite(values)) else math.nan
 
@@ -69,7 +71,7 @@ def case_excess(c) -> float:
     if int(s.get("dimension", 2)) != 2:
         return math.nan
     P = case_pressure(c)
-    kT = c.pressure.kT_kinetic
+    kT = getattr(c.pressure, "kT_kinetic", math.nan)
     if not (np.isfinite(P) and np.isfinite(kT) and kT > 0):
         return math.nan
     return physics.compressibility_factor(P, int(s["N"]), kT, float(s["L"]), float(s["r"])) - 1.0
@@ -258,7 +260,7 @@ class TwoTerm:
 
 
 def fit_two_term(C_I, y, sigma, level: float = 0.95) -> TwoTerm:
-    """Weighted linear least squares of ``y = c1 C_I^2 + c3 C_I^6``; nan with fewer than 2 points."""
+    """Weighted linear least squares of ``y = c1 C_I^2 + c3 C_I^6``; nan below 2 points."""
     x, y, s = (np.asarray(v, dtype=float) for v in (C_I, y, sigma))
     ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(s) & (s > 0)
     x, y, s = x[ok], y[ok], s[ok]

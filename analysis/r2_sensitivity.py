@@ -1,4 +1,7 @@
-"""How R^2 of the Maxwell-Boltzmann fit of v_x depends on the reading of the paper's method (doc/r2_sensitivity.md).
+"""R^2 of the Maxwell-Boltzmann fit of v_x under readings of the paper's method.
+
+doc/r2_sensitivity.md has the numbers and the reading adopted.
+
 
 The paper fits "the arithmetic mean of spatial distribution between 250 and
 500" of v_x and reports R^2 of a least-squares MB fit (about 0.98 at
@@ -48,8 +51,7 @@ from .maxwell import (COMPONENT_SPAN, DEFAULT_BINS, component_cdf, component_pdf
 from .stats import ci_text, fmt, integrated_autocorrelation_time, t_interval
 from .velocity import PAPER_WINDOW
 
-#: the paper's value at C_I = 0.3 and the band counted as "about 0.98"
-PAPER_R2_MID = 0.98
+#: the band counted as the paper's "about 0.98" at C_I = 0.3
 ABOUT_BAND = (0.975, 0.985)
 #: the paper's claim at C_I = 0.5 and 0.7
 PAPER_R2_HIGH = 0.99
@@ -93,8 +95,8 @@ class Variant:
     fit: str = "free"
 
 
-BASE = Variant("base", "project: 250-500 (second half), all snapshots pooled, 41 bins +-4 rms, density, "
-                       "kT free, bin-averaged PDF")
+BASE = Variant("base", "project: 250-500 (second half), all snapshots pooled, 41 bins +-4 rms, "
+                       "density, kT free, bin-averaged PDF")
 
 
 def variants() -> list[Variant]:
@@ -136,7 +138,7 @@ def case_frames(folder: Path, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def select_frames(times: np.ndarray, window, snapshots: int | None) -> np.ndarray | None:
-    """Indices of the snapshots in ``window`` (``snapshots`` evenly spaced); None if it is not covered.
+    """Indices of the snapshots in ``window`` (``snapshots`` evenly spaced); None if not covered.
 
     The window counts as covered when the dump's first and last snapshots
     lie within one snapshot interval of its ends.
@@ -416,7 +418,7 @@ def verdict_text(rows: list[Row]) -> str:
 
 
 def r2_section(groups: list[Group], rows: list[Row] | None = None) -> list:
-    """The report's section on the R^2 sensitivity: blocks ``("h", ...)``, ``("p", ...)``, ``("table", ...)``.
+    """The report's section on the R^2 sensitivity: blocks ``("h" | "p" | "table", ...)``.
 
     Parameters
     ----------

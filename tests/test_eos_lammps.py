@@ -2,13 +2,14 @@
 
 Three seeds at C_I = 0.5 and 1 (C_E = 0), 100 time units each: every case's
 Z - 1 from its four walls (steady window 50-100) against the laws of
-doc/eos.md, and the finding's row on the real groups. Per case the noise of
+doc/eos.md, the finding's row on the real groups, and ``python -m analysis eos``. Per case the noise of
 Z - 1 over 50 time units is about 0.007 (doc/eos.md); the bounds are 5 to 6
 times that.
 """
 
 from __future__ import annotations
 
+import csv
 import subprocess
 import sys
 from pathlib import Path
@@ -26,14 +27,19 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def groups(tmp_path_factory):
+def run_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("eos") / "OUT"
     run = subprocess.run([sys.executable, "-m", "workflow", "run", "scenes/paper.toml",
                           "--preset", "exact", "--set", "C_E=0", "--set", "C_I=0.5,1",
                           "--set", "seed=1,2,3", "--set", "duration=100", "--out", str(out),
                           "--no-bars"], cwd=REPO, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
-    cases = [analyse_case(f, n_null=0, write=False) for f in case_folders(out)]
+    return out
+
+
+@pytest.fixture(scope="module")
+def groups(run_out):
+    cases = [analyse_case(f, n_null=0, write=False) for f in case_folders(run_out)]
     return make_groups(cases, n_null=0)
 
 
@@ -61,3 +67,24 @@ def test_finding_on_real_groups(groups):
     assert "family-wise 95% over 2 C_I" in f.protocol
     z = [float(r[3].split()[0]) for r in rows]
     assert 0.04 < z[0] < 0.09 and 0.27 < z[1] < 0.35
+
+
+@pytest.mark.lammps
+def test_eos_command(run_out, groups, tmp_path):
+    cmd = [sys.executable, "-m", "analysis", "eos", str(run_out), "--csv",
+           str(tmp_path / "eos.csv"), "--figure", str(tmp_path / "eos")]
+    res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert "finding: " in res.stdout and "vs Henderson 0.3107" in res.stdout
+    rows = list(csv.DictReader((tmp_path / "eos.csv").open()))
+    assert [(float(r["C_I"]), int(r["cases"])) for r in rows] == [(0.5, 3), (1.0, 3)]
+    # the CSV holds the same means as the finding's points
+    means = [p.interval.value for p in eos.eos_points(groups)]
+    assert [float(r["z_minus_1"]) for r in rows] == pytest.approx(means, rel=1e-12)
+    assert (tmp_path / "eos.png").stat().st_size > 10_000
+    assert (tmp_path / "eos.svg").stat().st_size > 10_000
+    bad = subprocess.run([sys.executable, "-m", "analysis", "eos", str(run_out),
+                          str(tmp_path / "missing")], cwd=REPO, capture_output=True, text=True,
+                         timeout=600)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert "does not exist" in bad.stderr

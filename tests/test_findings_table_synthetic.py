@@ -127,6 +127,8 @@ EXPECTED = {
     # C_I = 0.7, C_E = 0.05: 0.6 of 20000 encounters excludes 0.49
     "collision_probability": NOT_REPRODUCED,
     "identity": REPRODUCED,
+    # no wall pressures in these cases: no excess pressure to judge
+    "excess_pressure": NOT_RESOLVED,
 }
 
 
@@ -192,7 +194,7 @@ def test_findings_table_synthetic_rows():
     assert [c.key for c in CLAIMS if isinstance(c.key, str)] == [
         "delta_p_slope", "periodic", "free_flight", "r2_poor", "steady", "r2_high", "r2_mid",
         "r2_low", "unsteady", "gravity_helps", "gravity_independent", "energy",
-        "collision_probability", "identity"]
+        "collision_probability", "identity", "excess_pressure"]
     groups = paper_grid()
     for c in CLAIMS:
         f = judge_claim(c, groups)

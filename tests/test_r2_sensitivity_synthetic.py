@@ -76,8 +76,8 @@ def test_bimodal_gas_has_low_r2_under_every_histogram_reading_synthetic():
     times = np.linspace(250.0, 500.0, 251)
     vx = rng.choice([-1.0, 1.0], size=(251, ATOMS))
     for v in rs.variants():
-        if v.fit in ("cdf",) or v.aspect == "window" or v.span == "minmax":
-            continue  # a CDF of two steps, or two bins at the extremes, fit differently
+        if v.fit == "cdf" or v.window != rs.BASE.window or v.span == "minmax":
+            continue  # a CDF of two steps, two bins at the extremes, a window not in the data
         assert rs.variant_r2(times, vx, v) < 0.6, v.label
 
 
