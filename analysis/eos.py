@@ -11,8 +11,10 @@ window), so that ``Z - 1`` is the excess over the ideal wall pressure. The mean
 over the four walls removes gravity's term: P_B - P_A = N m g / L is shared
 out as +- N m g / (2 L) between B and A, and walls C and D see the mean density,
 so the four-wall mean differs from the C_E = 0 pressure only at second order
-in m g L / kT (C_E / 2 = 0.025 at most in the paper: 5e-5 of Z). At C_E = 0
-all four walls are equivalent and the mean is their plain average.
+in m g L / kT: (m g L / kT)^2 / 24 of the ideal part (C_E / 2 = 0.025 at most
+in the paper: 3e-5 of Z). Groups with m g L / kT above :data:`MAX_GRAVITY`
+are left out. At C_E = 0 all four walls are equivalent and the mean is their
+plain average.
 
 Every case of one C_I (every seed, and every C_E) is one measurement of
 ``Z - 1`` at that C_I; their mean has a Student-t interval. Two laws are
@@ -125,6 +127,25 @@ def two_d(groups: list[Group]) -> list[Group]:
     return [g for g in groups if int(g.first.summary.get("dimension", 2)) == 2]
 
 
+#: largest m g L / kT whose second-order share of the four-wall mean, (m g L / kT)^2 / 24
+#: of Z for the ideal part, stays below 5e-4 (half the per-case noise over 250 time units)
+MAX_GRAVITY = 0.1
+
+
+def gravity_parameter(g: Group) -> float:
+    """``m g L / kT`` of a group (its first case; kT from the kinetic energy) (-)."""
+    c = g.first
+    s = c.summary
+    kT = getattr(c.pressure, "kT_kinetic", math.nan)
+    kT = kT if np.isfinite(kT) and kT > 0 else float(s.get("v0", 1.0)) ** 2
+    return float(s["m"]) * float(s.get("g", 0.0)) * float(s["L"]) / kT
+
+
+def weak_gravity(groups: list[Group]) -> list[Group]:
+    """The groups whose gravity leaves the four-wall mean unchanged to :data:`MAX_GRAVITY`."""
+    return [g for g in groups if abs(gravity_parameter(g)) <= MAX_GRAVITY]
+
+
 #: what makes two cases of one C_I the same run (a seed given twice, e.g. by two scenes)
 RUN_KEYS = ("C_E", "seed", "preset", "N", "L", "r", "dt", "duration", "K", "integrator")
 
@@ -145,7 +166,7 @@ def eos_points(groups: list[Group], level: float = 0.95) -> list[EOSPoint]:
     """One :class:`EOSPoint` per C_I of the 2D groups, C_I rising, intervals at ``level``."""
     from .findings import levels, same  # noqa: PLC0415 (findings imports this module)
 
-    groups = two_d(groups)
+    groups = weak_gravity(two_d(groups))
     points = []
     for ci in levels(g.C_I for g in groups):
         members = [g for g in groups if same(g.C_I, ci)]
@@ -405,6 +426,10 @@ def judge_excess_pressure(members: list[Group], groups) -> tuple[str, list[str],
     if points:
         lines.append(two_term_text(two_term_of(eos_points(members)), points[0].eta))
     lines.append(henderson_text(points, level))
+    strong = [g for g in members if abs(gravity_parameter(g)) > MAX_GRAVITY]
+    if strong:
+        lines.append(f"left out, m g L / kT > {MAX_GRAVITY:g} (gravity's second-order term): "
+                     + ", ".join(g.label for g in strong))
     if len(positive) < 2:
         verdict = NOT_RESOLVED
         lines.append("fewer than two C_I > 0: the law in C_I cannot be tested")

@@ -34,7 +34,8 @@ def synthetic_case(C_E: float, C_I: float, seed: int, z_minus_1: float, kT: floa
     half = physics.delta_p_theory(N, M, g, L) / 2
     steady = {"A": p0 - half, "B": p0 + half, "C": p0, "D": p0}
     summary = {"N": N, "L": L, "r": R, "m": M, "C_E": C_E, "C_I": C_I, "seed": seed,
-               "dimension": 2, "preset": "exact", "dt": 0.01, "duration": 500.0, "K": 1e6}
+               "dimension": 2, "preset": "exact", "dt": 0.01, "duration": 500.0, "K": 1e6,
+               "g": g}
     pressure = SimpleNamespace(steady=steady, kT_kinetic=kT, steady_window=(250.0, 500.0))
     return SimpleNamespace(summary=summary, pressure=pressure, seed=seed, C_E=C_E, C_I=C_I)
 
@@ -188,3 +189,15 @@ def test_two_term_fit_recovers_virial_coefficients_synthetic():
     assert two.c1.n == 3 and two.c1.contains(2 * ETA)
     assert "vs 2 eta = 0.2513" in eos.two_term_text(two, ETA)
     assert not eos.fit_two_term([0.5], [0.06], [0.001]).c1.defined
+
+
+def test_strong_gravity_left_out_synthetic():
+    # C_E = 1: m g L / kT = 0.5, whose second-order term (1%) the four-wall mean keeps
+    groups = synthetic_groups(hypothesis, (0.3, 0.7), C_E_values=(0.0, 0.05, 1.0))
+    assert [round(eos.gravity_parameter(g), 6) for g in groups[::2]] == [0.0, 0.025, 0.5]
+    assert [g.C_E for g in groups][2:4] == [0.05, 0.05]
+    points = eos.eos_points(groups)
+    assert [p.interval.n for p in points] == [10, 10]  # C_E = 0 and 0.05 only
+    verdict, lines, _ = eos.judge_excess_pressure(groups, groups)
+    assert lines[-1] == ("left out, m g L / kT > 0.1 (gravity's second-order term): "
+                         "(C_E, C_I) = (1, 0.3), (C_E, C_I) = (1, 0.7)")
