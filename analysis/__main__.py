@@ -129,6 +129,25 @@ def _r2_sensitivity(args) -> int:
     return 0
 
 
+def _compare(args) -> int:
+    from .compare import CompareError, compare, family_agrees, table, write_csv  # noqa: PLC0415
+
+    try:
+        rows = compare(args.out_a, args.out_b)
+    except CompareError as exc:
+        print(f"analysis compare: {exc}", file=sys.stderr)
+        return 2
+    print(table(rows, args.out_a, args.out_b))
+    if args.csv:
+        try:
+            write_csv(rows, args.csv)
+        except OSError as exc:
+            print(f"analysis compare: --csv {args.csv}: cannot write ({exc.strerror})",
+                  file=sys.stderr)
+            return 2
+    return 0 if family_agrees(rows) else 1
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "compare":
