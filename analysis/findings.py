@@ -34,6 +34,7 @@ import physics
 import numpy as np
 
 from .ensemble import Group
+from .eos import EOS_CLAIM, EOS_PAPER, EOS_RULE, EOS_SHORT, eos_scope, judge_excess_pressure
 from .stats import (Interval, ci_text, family_level, fmt, normal_interval, slope_interval,
                     weighted_mean_interval, weighted_slope_interval, welch_interval)
 
@@ -765,19 +766,22 @@ def _text(t: Text, groups: list[Group]) -> str:
 
 
 def _unpack(result: tuple):
-    """A judge's ``(verdict, lines[, row | summary | evidence ...])``, its parts by type:
-    a dict is the item's row of the evidence table, a str the finding's summary, a tuple
-    the whole evidence table ``(header, rows)``."""
+    """A judge's ``(verdict, lines[, ...])``; its other parts by type: a dict of the
+    Finding's own fields (only the keys summary, evidence, protocol), any other dict the
+    item's row of the evidence table, a str the finding's summary, a tuple the whole
+    evidence table ``(header, rows)``. Returns (verdict, lines, row, fields)."""
     verdict, lines, *rest = result
-    row = summary = evidence = None
+    row, fields = None, {}
     for x in rest:
-        if isinstance(x, dict):
+        if isinstance(x, dict) and x and set(x) <= {"summary", "evidence", "protocol"}:
+            fields.update(x)
+        elif isinstance(x, dict):
             row = x
         elif isinstance(x, str):
-            summary = x
+            fields["summary"] = x
         elif isinstance(x, tuple):
-            evidence = x
-    return verdict, [lines] if isinstance(lines, str) else list(lines), row, summary, evidence
+            fields["evidence"] = x
+    return verdict, [lines] if isinstance(lines, str) else list(lines), row, fields
 
 
 def _number(text: str) -> float:
@@ -816,16 +820,17 @@ def judge_claim(c: Claim, groups: list[Group]) -> Finding:
                 rule=_text(c.rule, groups), short=_text(c.short, groups))
     items = c.select(groups)
     level = family_level(len(items))
-    verdicts, rows, summaries, evidence = [], [], [], None
+    verdicts, rows, summaries, evidence, protocol = [], [], [], None, None
     for item in items:
-        v, lines, row, summary, ev = _unpack(c.judge(item, groups, level))
+        v, lines, row, fields = _unpack(c.judge(item, groups, level))
         verdicts.append(v)
         f.ours += lines
         if row is not None:
             rows.append(row)
-        if summary:
-            summaries.append(summary)
-        evidence = ev if ev is not None else evidence
+        if fields.get("summary"):
+            summaries.append(fields["summary"])
+        evidence = fields.get("evidence", evidence)
+        protocol = fields.get("protocol", protocol)
     if not verdicts and c.none is not None:
         f.ours.append(c.none)
     f.verdict = combine(verdicts)
@@ -837,8 +842,8 @@ def judge_claim(c: Claim, groups: list[Group]) -> Finding:
     f.summary = summaries[0] if len(items) == 1 and summaries else \
         default_summary(rows, verdicts) or (f.ours[0] if f.ours else "")
     seeds = levels(g.n_seeds for g in scope_groups(items))
-    f.protocol = (f"{'/'.join(str(int(n)) for n in seeds) or 0} seed(s) per case; "
-                  f"{len(items)} item(s), each at {100 * level:.4g}%")
+    f.protocol = protocol or (f"{'/'.join(str(int(n)) for n in seeds) or 0} seed(s) per "
+                              f"case; {len(items)} item(s), each at {100 * level:.4g}%")
     return f
 
 
@@ -990,6 +995,8 @@ CLAIMS = (
     Claim("identity", every, judge_identity,
           short="exact wall momentum balance",
           claim=identity_claim, paper="exact (round-off)", rule=identity_rule),
+    Claim("excess_pressure", eos_scope, judge_excess_pressure, none="no 2D case",
+          claim=EOS_CLAIM, paper=EOS_PAPER, rule=EOS_RULE, short=EOS_SHORT),
 )
 
 

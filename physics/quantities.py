@@ -288,3 +288,63 @@ def hard_disk_wall_pressure(N: int, kT: float, L: float, r: float) -> float:
     """
     eta = N * math.pi * r**2 / L**2
     return N * kT * henderson_z(eta) / (L * (L - 2.0 * r))
+
+
+def packing_fraction(N: int, r: float, L: float) -> float:
+    """Area fraction of N disks of radius r in the square box of side L, ``N pi r^2 / L^2`` (-).
+
+    The whole box area L^2, not the area (L - 2 r)^2 the centres reach: with
+    it Henderson's Z matches the wall pressure of the finite box at C_I = 1
+    (doc/eos.md, "Which area").
+    """
+    return N * math.pi * r**2 / float(L) ** 2
+
+
+def compressibility_factor(P: float, N: int, kT: float, L: float, r: float) -> float:
+    """Wall pressure over the ideal wall pressure, ``Z = P L (L - 2 r) / (N kT)`` (-) (2D).
+
+    The ideal gas of point centres that reach a square of side ``L - 2 r``
+    presses a wall of length L with ``N kT / (L (L - 2 r))``
+    (:func:`hard_disk_wall_pressure` with Z = 1); ``Z - 1`` is the excess
+    (collisional, virial) part (doc/eos.md).
+
+    Parameters
+    ----------
+    P : float
+        Wall pressure (force / length).
+    kT : float
+        Temperature (energy), e.g. ``2 <ke> / (2 N)``.
+    """
+    return P * L * (L - 2.0 * r) / (N * kT)
+
+
+def excess_pressure_hypothesis(C_I: float, eta: float) -> float:
+    """Excess pressure of the stochastic gas if a fraction C_I^2 of encounters act as hard disks.
+
+    ``Z - 1 = C_I^2 (Z_HD(eta) - 1)``, Z_HD :func:`henderson_z` (doc/eos.md):
+    exact at second-virial order (each pair collides with probability C_I^2),
+    an assumption beyond it.
+    """
+    return float(C_I) ** 2 * (henderson_z(eta) - 1.0)
+
+
+#: Henderson's Z expanded in eta: Z = 1 + 2 eta + (25/8) eta^2 + ...; the exact
+#: hard-disk values are 2 and 4 (4/3 - sqrt(3)/pi) = 3.1280
+HENDERSON_SERIES = (2.0, 25.0 / 8.0)
+
+
+def stochastic_virial_excess(C_I: float, eta: float) -> float:
+    """Excess pressure of the stochastic gas to second order in density, ``Z - 1`` (-) (2D).
+
+    Each pair that meets interacts with probability p = C_I^2, independently
+    of the other pairs (every encounter draws its own dice), so every Mayer
+    bond of the hard-disk virial series is weighted by p (an equilibrium gas
+    of penetrable disks of Boltzmann factor 1 - p in the core):
+    B_2 -> p B_2 (one bond), B_3 -> p^3 B_3 (the triangle of three bonds),
+    so ``Z - 1 = p 2 eta + p^3 (25/8) eta^2 + O(eta^3)``, the hard-disk
+    coefficients of :data:`HENDERSON_SERIES` (doc/eos.md). At C_I = 1 the
+    neglected terms are Henderson's remaining ``Z_HD - 1 - 2 eta - (25/8) eta^2``.
+    """
+    p = float(C_I) ** 2
+    c1, c2 = HENDERSON_SERIES
+    return p * c1 * eta + p**3 * c2 * eta**2
