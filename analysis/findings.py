@@ -407,7 +407,8 @@ def judge_delta_p(members: list[Group], groups, level: float = 0.95):
             shown.append((NOT_RESOLVED, text + " (C_I = 0: no steady state, not judged)", row))
     pooled = pooled_delta_p(members, level)
     summary = f"{interval_text(pooled)}, {pooled.n} runs"
-    lines = [f"pooled: P_B - P_A = {summary}"] + [c[1] for c in shown + cases]
+    lines = [f"pooled over C_I > 0: P_B - P_A = {ci_text(pooled)} from {pooled.n} runs; "
+             f"{law} = {fmt(th)}"] + [c[1] for c in shown + cases]
     rows = [c[2] for c in shown + cases]
     evidence = (list(rows[0]), [list(r.values()) for r in rows])
     if not judged:

@@ -336,6 +336,9 @@ def evidence_blocks(i: int, f) -> tuple:
     if f.evidence:
         header, rows = f.evidence
         inner.append(("table", list(header), [list(r) for r in rows]))
+        # the same numbers in words, with what the table cannot say (why a case is not
+        # resolved, the pooled estimate, the fits)
+        inner.append(("list", list(f.ours)))
     elif f.ours:
         inner.append(("table", ["case group", "this run", "verdict"], ours_rows(f)))
     if f.protocol:

@@ -74,11 +74,11 @@ def test_identity_checked_on_each_axis_including_z(cube_out, case_id):
 def test_report_judges_the_identity_with_the_z_axis(cube_out):
     md = (cube_out / "report.md").read_text()
     number = next(int(ln.split(".")[0][4:]) for ln in md.splitlines()
-                  if ln.startswith("### ") and "Exact momentum balance" in ln)
+                  if ln.startswith("### ") and "momentum balance" in ln.lower())
     assert summary_row(md, number)[-1] == "● reproduced"
     section = evidence(md, number)
     assert "in 3D also I_F - I_E = -(Pz(t) - Pz(0))" in section
-    assert "| (C_E, C_I) = (0.05, 0.7) (3D) | residual" in section
+    assert "- (C_E, C_I) = (0.05, 0.7) (3D): residual" in section
 
 
 def test_report_compares_with_the_papers_3d_forms(cube_out):
@@ -89,7 +89,7 @@ def test_report_compares_with_the_papers_3d_forms(cube_out):
     assert theory == pytest.approx(0.003125)
     section = evidence(md, 1)
     assert "P_B - P_A = N m g / L^2 in steady state" in section and "P_B L^3 = N kT" in section
-    assert f"theory N m g / L^2 = {theory:.4g}" in section
+    assert f"N m g / L^2 = {theory:.4g}" in section
     table = [ln for ln in md.split("## 3D cases")[1].splitlines() if ln.startswith("| CE")]
     assert [ln.split("|")[1].strip() for ln in table] == CASES
     for case_id, line in zip(CASES, table):
