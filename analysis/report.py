@@ -452,6 +452,25 @@ def rule_blocks(report: AnalysedRun, out: Path) -> list:
     ]
 
 
+#: seeds per case the report's R^2 sensitivity section reads again (each dump is read once
+#: more; the full study over every seed: python -m analysis r2-sensitivity OUT)
+R2_SENSITIVITY_SEEDS = 2
+
+
+def r2_blocks(groups: list[Group]) -> list:
+    """The R^2 sensitivity section (analysis.r2_sensitivity) over the first
+    :data:`R2_SENSITIVITY_SEEDS` seeds of each case."""
+    from .r2_sensitivity import r2_section  # noqa: PLC0415
+
+    few = [Group(g.C_E, g.C_I, g.cases[:R2_SENSITIVITY_SEEDS]) for g in groups]
+    blocks = r2_section(few)
+    seeds = max((g.n_seeds for g in groups), default=1)
+    if seeds > R2_SENSITIVITY_SEEDS:
+        blocks.insert(1, ("p", f"Over the first {R2_SENSITIVITY_SEEDS} seeds of each case (of "
+                               f"{seeds}); every seed: python -m analysis r2-sensitivity OUT."))
+    return blocks
+
+
 def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
     """The report as blocks of :mod:`analysis.document`, in reading order.
 
@@ -465,6 +484,7 @@ def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
     b.append(("h", 2, "Evidence per finding"))
     b += [evidence_blocks(i, f) for i, f in enumerate(report.findings)]
     b += protocol_blocks(report.groups, report.findings)
+    b += r2_blocks(report.groups)
     b += case_blocks(report)
     b += rule_blocks(report, out)
     return b
