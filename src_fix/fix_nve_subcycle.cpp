@@ -52,6 +52,16 @@ inline double dot3(const double *a, const double *b)
   return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
+// the dot product over the first D components (D = 2: the plane of a 2D run,
+// where the z components are zero and dot3 gives the same number)
+template <int D> inline double dot(const double *a, const double *b)
+{
+  if constexpr (D == 2)
+    return a[0] * b[0] + a[1] * b[1];
+  else
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
 /* first time s in [0, T] at which c + b s + q s^2 (c >= 0 at s = 0) reaches
    zero while decreasing: a sphere's gap to a wall plane on its parabola.
    Roots from the cancellation-safe form of the quadratic formula. */
@@ -108,13 +118,18 @@ struct FixNVESubcycle::Link {
   int active;    // 1 while the pair overlaps (force on)
 };
 
+struct FixNVESubcycle::Event {
+  int kind;    // 0 none, 1 link (entry or exit), 2 wall
+  int id, dim, side;    // link, or member, dimension and side (-1 lower, 1 upper) of a wall
+};
+
 /* ----------------------------------------------------------------------
    fix ID group nve/subcycle [substeps N]
 ------------------------------------------------------------------------- */
 
 FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), substeps(200), pair(nullptr), walls(nullptr), vicinity(2.0),
-    min_radius(0.0), total_step(-1)
+    min_radius(0.0), total_step(-1), nclusters(0)
 {
   if (!atom->radius_flag || !atom->rmass_flag)
     error->all(FLERR,
@@ -292,31 +307,39 @@ void FixNVESubcycle::initial_integrate(int)
   // the signed impulse that keeps the momentum balance exact
   if (walls) walls->reflect_beyond();
 
+  // resize() keeps the capacity: the per-atom arrays are allocated once
   vel.resize(3 * (std::size_t) nall);
   acc.resize(3 * (std::size_t) nall);
-  partner_tags.resize(nall);
+  npartner.resize(nall);
+  partner_tag.resize((std::size_t) nall * MAXPARTNER);
   for (int i = 0; i < nlocal; i++) {
     for (int d = 0; d < 3; d++) {
       vel[3 * i + d] = v[i][d];
       acc[3 * i + d] = f[i][d] / rmass[i];
     }
-    partner_tags[i].clear();
+    int count = 0;
     if (pair) {
-      for (const auto &e : pair->encounter_fix()->encounters[i])
-        if (e.decision == ENCOUNTER_INTERACT) partner_tags[i].push_back(e.partner);
-      if ((int) partner_tags[i].size() > MAXPARTNER)
+      tagint *slots = &partner_tag[(std::size_t) i * MAXPARTNER];
+      for (const auto &e : pair->encounter_fix()->encounters[i]) {
+        if (e.decision != ENCOUNTER_INTERACT) continue;
+        if (count < MAXPARTNER) slots[count] = e.partner;
+        count++;
+      }
+      if (count > MAXPARTNER)
         error->one(FLERR, "Fix nve/subcycle: atom {} has {} interacting encounters, more than {}",
-                   tag[i], partner_tags[i].size(), MAXPARTNER);
+                   tag[i], count, MAXPARTNER);
     }
+    npartner[i] = count;
   }
-  comm->forward_comm(this);
+  // ghosts need their velocities, accelerations and partners only when a
+  // cluster may reach them; without ghosts (one rank, no periodic images)
+  // there is nothing to send
+  if (comm->nprocs > 1 || atom->nghost > 0) comm->forward_comm(this);
 
   // path bound and deviation from free flight of each atom over the step
   reach.assign(nall, 0.0);
   deviation.assign(nall, 0.0);
-  parent.resize(nall);
   for (int i = 0; i < nall; i++) {
-    parent[i] = i;
     const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
     const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
     reach[i] = speed * dt + 0.5 * a * dt * dt;
@@ -329,98 +352,13 @@ void FixNVESubcycle::initial_integrate(int)
     }
   }
 
-  std::vector<std::vector<int>> clusters;
-  std::vector<int> partner_index;    // MAXPARTNER slots per atom, -1 if absent
-  std::vector<char> missing;
-  if (pair) {
-    partner_index.assign((std::size_t) nall * MAXPARTNER, -1);
-    missing.assign(nall, 0);
-    for (int i = 0; i < nall; i++) {
-      const auto &ptags = partner_tags[i];
-      for (std::size_t k = 0; k < ptags.size(); k++) {
-        int j = atom->map(ptags[k]);
-        if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
-        if (j < 0) missing[i] = 1;
-        partner_index[(std::size_t) i * MAXPARTNER + k] = j;
-      }
-    }
-
-    // clusters: the least set of joined pairs that is closed under "may touch"
-    std::vector<int> root_of(nall);
-    std::vector<int> slot(nall, -1);    // root atom -> its cluster
-    for (int pass = 0; pass < 1000; pass++) {
-      bool changed = false;
-      for (int i = 0; i < nall; i++) {
-        const auto &ptags = partner_tags[i];
-        for (std::size_t k = 0; k < ptags.size(); k++) {
-          const int j = partner_index[(std::size_t) i * MAXPARTNER + k];
-          if (j < 0 || tag[j] < tag[i]) continue;
-          if (find(i) == find(j)) continue;
-          const double R = radius[i] + radius[j];
-          if (min_free_distance(i, j, dt) < R + deviation[i] + deviation[j]) {
-            unite(i, j);
-            changed = true;
-          }
-        }
-      }
-      // the deviation of a cluster member, from the cluster's energy
-      for (auto &members : clusters)    // forget the roots of the last pass
-        for (int i : members) slot[root_of[i]] = -1;
-      clusters.clear();
-      for (int i = 0; i < nall; i++) {
-        const int r = find(i);
-        root_of[i] = r;
-        if (r == i) continue;
-        if (slot[r] < 0) {
-          slot[r] = clusters.size();
-          clusters.push_back({r});
-        }
-        clusters[slot[r]].push_back(i);
-      }
-      for (auto &members : clusters) {
-        std::sort(members.begin(), members.end(),
-                  [&](int p, int q) { return tag[p] < tag[q]; });
-        double energy = 0.0;
-        for (int i : members) energy += 0.5 * rmass[i] * dot3(&vel[3 * i], &vel[3 * i]);
-        for (int i : members) {
-          const auto &ptags = partner_tags[i];
-          for (std::size_t k = 0; k < ptags.size(); k++) {
-            const int j = partner_index[(std::size_t) i * MAXPARTNER + k];
-            if (j < 0 || tag[j] < tag[i] || root_of[j] != root_of[i]) continue;
-            double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-            const double overlap = radius[i] + radius[j] - sqrt(dot3(del, del));
-            if (overlap > 0.0)
-              energy += 0.5 * pair->stiffness(atom->type[i], atom->type[j]) * overlap * overlap;
-          }
-        }
-        // work of the external forces over the step, bounded with a speed cap
-        double work = 0.0;
-        for (int i : members) {
-          const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
-          const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
-          work += rmass[i] * a * dt * (speed + sqrt(2.0 * energy / rmass[i]) + a * dt);
-        }
-        energy += 2.0 * work;
-        for (int i : members) {
-          const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
-          const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
-          const double cap = sqrt(2.0 * energy / rmass[i]);
-          const double bound = (cap + speed + a * dt) * dt * (1.0 + 1e-9);
-          if (bound > deviation[i]) {
-            deviation[i] = bound;
-            changed = true;
-          }
-        }
-      }
-      if (!changed) break;
-      if (pass == 999) error->one(FLERR, "Fix nve/subcycle: the contact clusters did not settle");
-    }
-
-  }
+  nclusters = 0;
+  if (pair) build_clusters(dt);
 
   // integrate the clusters this rank owns a member of, then the free atoms
-  std::vector<char> in_cluster(nall, 0);
-  for (auto &members : clusters) {
+  in_cluster.assign(nall, 0);
+  for (int c = 0; c < nclusters; c++) {
+    auto &members = clusters[c];
     bool owned = false;
     for (int i : members) {
       in_cluster[i] = 1;
@@ -433,7 +371,10 @@ void FixNVESubcycle::initial_integrate(int)
                    "Fix nve/subcycle: a contact cluster with atom {} reaches beyond the ghost "
                    "atoms of this rank; enlarge comm_modify cutoff",
                    tag[i]);
-    integrate_cluster(members);
+    if (ndim == 2)
+      integrate_cluster<2>(members);
+    else
+      integrate_cluster<3>(members);
   }
   for (int i = 0; i < nlocal; i++)
     if (!in_cluster[i]) integrate_free(i, dt);
@@ -455,6 +396,118 @@ void FixNVESubcycle::initial_integrate(int)
                  "move {:.6g} in one step, more than half the encounter margin (F - 1)(r_i + r_j) "
                  "= {:.6g}; use a timestep below {:.6g}",
                  dt, largest, margin, dt / ratio);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   the contact clusters of the step: the least set of joined pairs that is
+   closed under "may touch" (the first nclusters of clusters, members sorted
+   by ID). Only the interacting pairs are looked at, each pair's free-flight
+   distance computed once; the union-find roots are the smallest IDs, so the
+   clusters do not depend on the order of the atoms or ranks.
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::build_clusters(double dt)
+{
+  double **x = atom->x;
+  double *rmass = atom->rmass;
+  double *radius = atom->radius;
+  tagint *tag = atom->tag;
+  const int nall = atom->nlocal + atom->nghost;
+
+  partner_index.resize((std::size_t) nall * MAXPARTNER);
+  parent.resize(nall);
+  missing.assign(nall, 0);
+  involved.assign(nall, 0);
+  root_of.resize(nall);
+  slot.assign(nall, -1);
+  joinable.clear();
+  for (int i = 0; i < nall; i++) {
+    parent[i] = i;
+    const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
+    int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
+    for (int k = 0; k < npartner[i]; k++) {
+      int j = atom->map(ptags[k]);
+      if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
+      pindex[k] = j;
+      if (j < 0) {
+        missing[i] = 1;
+        continue;
+      }
+      if (tag[j] < tag[i]) continue;
+      joinable.push_back({i, j, radius[i] + radius[j], min_free_distance(i, j, dt)});
+      involved[i] = involved[j] = 1;
+    }
+  }
+  if (joinable.empty()) return;
+  involved_atoms.clear();
+  for (int i = 0; i < nall; i++)
+    if (involved[i]) involved_atoms.push_back(i);
+
+  for (int pass = 0; pass < 1000; pass++) {
+    bool changed = false;
+    for (const auto &c : joinable) {
+      if (find(c.i) == find(c.j)) continue;
+      if (c.dmin < c.R + deviation[c.i] + deviation[c.j]) {
+        unite(c.i, c.j);
+        changed = true;
+      }
+    }
+    // the clusters of this pass, in the order of their first non-root member
+    for (int c = 0; c < nclusters; c++)    // forget the roots of the last pass
+      for (int i : clusters[c]) slot[root_of[i]] = -1;
+    nclusters = 0;
+    for (int i : involved_atoms) {
+      const int r = find(i);
+      root_of[i] = r;
+      if (r == i) continue;
+      if (slot[r] < 0) {
+        slot[r] = nclusters;
+        if ((int) clusters.size() <= nclusters) clusters.emplace_back();
+        clusters[nclusters].clear();
+        clusters[nclusters].push_back(r);
+        nclusters++;
+      }
+      clusters[slot[r]].push_back(i);
+    }
+    // the deviation of a cluster member, from the cluster's energy
+    for (int c = 0; c < nclusters; c++) {
+      auto &members = clusters[c];
+      std::sort(members.begin(), members.end(), [&](int p, int q) { return tag[p] < tag[q]; });
+      double energy = 0.0;
+      for (int i : members) energy += 0.5 * rmass[i] * dot3(&vel[3 * i], &vel[3 * i]);
+      for (int i : members) {
+        const int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
+        for (int k = 0; k < npartner[i]; k++) {
+          const int j = pindex[k];
+          if (j < 0 || tag[j] < tag[i] || root_of[j] != root_of[i]) continue;
+          double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+          const double overlap = radius[i] + radius[j] - sqrt(dot3(del, del));
+          if (overlap > 0.0)
+            energy += 0.5 * pair->stiffness(atom->type[i], atom->type[j]) * overlap * overlap;
+        }
+      }
+      // work of the external forces over the step, bounded with a speed cap
+      double work_bound = 0.0;
+      for (int i : members) {
+        const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
+        const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
+        work_bound += rmass[i] * a * dt * (speed + sqrt(2.0 * energy / rmass[i]) + a * dt);
+      }
+      energy += 2.0 * work_bound;
+      for (int i : members) {
+        const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
+        const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
+        const double cap = sqrt(2.0 * energy / rmass[i]);
+        const double bound = (cap + speed + a * dt) * dt * (1.0 + 1e-9);
+        if (bound > deviation[i]) {
+          deviation[i] = bound;
+          changed = true;
+        }
+      }
+    }
+    if (!changed) break;
+    if (pass == 999) error->one(FLERR, "Fix nve/subcycle: the contact clusters did not settle");
   }
 }
 
@@ -530,27 +583,34 @@ void FixNVESubcycle::integrate_free(int i, double T)
 /* ----------------------------------------------------------------------
    one cluster over the whole step: analytic jumps between events while no
    pair overlaps, RK4 sub-steps of t_c / substeps while one does; members
-   sorted by ID, so every rank that integrates it gets the same numbers
+   sorted by ID, so every rank that integrates it gets the same numbers.
+   D = the dimension: in 2D the z components (zero) are not carried.
 ------------------------------------------------------------------------- */
 
-void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
+template <int D> void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
 {
   const double T = update->dt;
   const int nlocal = atom->nlocal;
-  const int ndim = domain->dimension;
   tagint *tag = atom->tag;
   const int n = atoms.size();
+  const int nc = D * n;
 
-  std::vector<Member> mem(n);
-  std::vector<double> X(3 * n), V(3 * n), A(3 * n);
+  // scratch, grown once: X V A X1 V1 Xa Va k1 k2 k3 k4 Y (nc each), vmax dvmax (n)
+  if ((int) work.size() < 12 * nc + 2 * n) work.resize(12 * nc + 2 * n);
+  double *X = work.data(), *V = X + nc, *A = V + nc, *X1 = A + nc, *V1 = X1 + nc,
+         *Xa = V1 + nc, *Va = Xa + nc, *k1 = Va + nc, *k2 = k1 + nc, *k3 = k2 + nc,
+         *k4 = k3 + nc, *Y = k4 + nc, *vmax2 = Y + nc, *dvmax2 = vmax2 + n;
+
+  auto &mem = cluster_members;
+  mem.resize(n);
   for (int p = 0; p < n; p++) {
     const int i = atoms[p];
     mem[p] = {i, atom->rmass[i], atom->radius[i],
               walls && (atom->mask[i] & walls->groupbit) ? 1 : 0};
-    for (int d = 0; d < 3; d++) {
-      X[3 * p + d] = atom->x[i][d];
-      V[3 * p + d] = vel[3 * i + d];
-      A[3 * p + d] = acc[3 * i + d];
+    for (int d = 0; d < D; d++) {
+      X[D * p + d] = atom->x[i][d];
+      V[D * p + d] = vel[3 * i + d];
+      A[D * p + d] = acc[3 * i + d];
     }
   }
   auto member_of = [&](int i) {
@@ -559,16 +619,19 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
     return -1;
   };
 
-  // the interacting pairs among the members
-  std::vector<Link> links;
+  // the interacting pairs among the members (partner indices of build_clusters)
+  auto &links = cluster_links;
+  links.clear();
   double hsub = INFINITY;
   bool linear = true;
+  int nactive = 0;
   for (int p = 0; p < n; p++) {
     const int i = atoms[p];
-    for (tagint ptag : partner_tags[i]) {
-      if (ptag < tag[i]) continue;
-      int j = atom->map(ptag);
-      if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
+    const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
+    const int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
+    for (int k = 0; k < npartner[i]; k++) {
+      if (ptags[k] < tag[i]) continue;
+      const int j = pindex[k];
       const int q = j >= 0 ? member_of(j) : -1;
       if (q < 0) continue;
       Link l;
@@ -576,133 +639,142 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
       l.b = q;
       l.R = mem[p].radius + mem[q].radius;
       l.k = pair->stiffness(atom->type[i], atom->type[j]);
-      double del[3];
-      for (int d = 0; d < 3; d++) del[d] = X[3 * p + d] - X[3 * q + d];
+      double del[3] = {0.0, 0.0, 0.0};
+      for (int d = 0; d < D; d++) del[d] = X[D * p + d] - X[D * q + d];
       l.active = dot3(del, del) < l.R * l.R ? 1 : 0;
+      nactive += l.active;
       links.push_back(l);
       const double mu = mem[p].m * mem[q].m / (mem[p].m + mem[q].m);
       hsub = std::min(hsub, M_PI * sqrt(mu / l.k) / substeps);
-      double w[3];
-      for (int d = 0; d < 3; d++) w[d] = A[3 * p + d] - A[3 * q + d];
+      double w[3] = {0.0, 0.0, 0.0};
+      for (int d = 0; d < D; d++) w[d] = A[D * p + d] - A[D * q + d];
       if (0.5 * sqrt(dot3(w, w)) * T * T > 1e-13 * l.R) linear = false;
     }
   }
   const int nlink = links.size();
+  const Link *L = links.data();
+  const Member *M = mem.data();
   const bool owner = atoms[0] < nlocal;
   if (owner) {
     stat[CLUSTERS] += 1.0;
     stat[LARGEST_CLUSTER] = std::max(stat[LARGEST_CLUSTER], (double) n);
   }
 
-  // accelerations of the members at positions Y (forces of the active links)
-  std::vector<double> F(3 * n);
-  auto accel = [&](const double *Y, double *out) {
-    for (int c = 0; c < 3 * n; c++) out[c] = A[c];
-    for (const auto &l : links) {
+  // accelerations of the members at positions P (forces of the active links)
+  auto accel = [&](const double *P, double *out) {
+    for (int c = 0; c < nc; c++) out[c] = A[c];
+    for (int li = 0; li < nlink; li++) {
+      const Link &l = L[li];
       if (!l.active) continue;
-      double del[3];
-      for (int d = 0; d < 3; d++) del[d] = Y[3 * l.a + d] - Y[3 * l.b + d];
-      const double r = sqrt(dot3(del, del));
+      double del[D];
+      for (int d = 0; d < D; d++) del[d] = P[D * l.a + d] - P[D * l.b + d];
+      const double r = sqrt(dot<D>(del, del));
       if (r == 0.0) continue;
       // the spring of the contact (paper, eq. springfrommd), continued smoothly
       // past r_i + r_j until the exit is located
       const double fpair = l.k * (l.R - r) / r;
-      for (int d = 0; d < 3; d++) {
-        out[3 * l.a + d] += fpair * del[d] / mem[l.a].m;
-        out[3 * l.b + d] -= fpair * del[d] / mem[l.b].m;
+      const double ma = M[l.a].m, mb = M[l.b].m;
+      if (ma == 1.0 && mb == 1.0) {
+        // x / 1 is x exactly: the same numbers without two divisions on the
+        // critical path of every stage (the paper's unit masses)
+        for (int d = 0; d < D; d++) {
+          out[D * l.a + d] += fpair * del[d];
+          out[D * l.b + d] -= fpair * del[d];
+        }
+      } else {
+        for (int d = 0; d < D; d++) {
+          out[D * l.a + d] += fpair * del[d] / ma;
+          out[D * l.b + d] -= fpair * del[d] / mb;
+        }
       }
     }
   };
-  std::vector<double> k1(3 * n), k2(3 * n), k3(3 * n), k4(3 * n), Y(3 * n), W(3 * n);
-  auto rk4 = [&](const double *X0, const double *V0, double h, double *X1, double *V1) {
-    accel(X0, k1.data());
-    for (int c = 0; c < 3 * n; c++) Y[c] = X0[c] + 0.5 * h * V0[c];
-    accel(Y.data(), k2.data());
-    for (int c = 0; c < 3 * n; c++) Y[c] = X0[c] + 0.5 * h * V0[c] + 0.25 * h * h * k1[c];
-    accel(Y.data(), k3.data());
-    for (int c = 0; c < 3 * n; c++) Y[c] = X0[c] + h * V0[c] + 0.5 * h * h * k2[c];
-    accel(Y.data(), k4.data());
-    for (int c = 0; c < 3 * n; c++) {
-      X1[c] = X0[c] + h * V0[c] + h * h / 6.0 * (k1[c] + k2[c] + k3[c]);
-      V1[c] = V0[c] + h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+  auto rk4 = [&](const double *X0, const double *V0, double h, double *Xo, double *Vo) {
+    accel(X0, k1);
+    for (int c = 0; c < nc; c++) Y[c] = X0[c] + 0.5 * h * V0[c];
+    accel(Y, k2);
+    for (int c = 0; c < nc; c++) Y[c] = X0[c] + 0.5 * h * V0[c] + 0.25 * h * h * k1[c];
+    accel(Y, k3);
+    for (int c = 0; c < nc; c++) Y[c] = X0[c] + h * V0[c] + 0.5 * h * h * k2[c];
+    accel(Y, k4);
+    for (int c = 0; c < nc; c++) {
+      Xo[c] = X0[c] + h * V0[c] + h * h / 6.0 * (k1[c] + k2[c] + k3[c]);
+      Vo[c] = V0[c] + h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
     }
   };
 
   // events: link l (entry or exit), or wall (member p, dim d, side)
-  struct Event {
-    int kind;    // 0 none, 1 link, 2 wall
-    int id, dim, side;
-  };
   auto gap = [&](const Event &e, const double *P) {
     if (e.kind == 1) {
-      const auto &l = links[e.id];
-      double del[3];
-      for (int d = 0; d < 3; d++) del[d] = P[3 * l.a + d] - P[3 * l.b + d];
-      const double g = sqrt(dot3(del, del)) - l.R;
+      const auto &l = L[e.id];
+      double del[D];
+      for (int d = 0; d < D; d++) del[d] = P[D * l.a + d] - P[D * l.b + d];
+      const double g = sqrt(dot<D>(del, del)) - l.R;
       return l.active ? -g : g;    // > 0 before the event, <= 0 once it happened
     }
-    const double plane = e.side < 0 ? lo[e.dim] + mem[e.id].radius : hi[e.dim] - mem[e.id].radius;
-    return e.side < 0 ? P[3 * e.id + e.dim] - plane : plane - P[3 * e.id + e.dim];
+    const double plane = e.side < 0 ? lo[e.dim] + M[e.id].radius : hi[e.dim] - M[e.id].radius;
+    return e.side < 0 ? P[D * e.id + e.dim] - plane : plane - P[D * e.id + e.dim];
   };
-  std::vector<Event> candidates;
   // a wall plane farther than the member's free path plus its deviation bound
   // cannot be reached within the step (the bounds of initial_integrate)
-  std::vector<int> reaches(n * 6, 0);
-  auto collect = [&]() {
-    candidates.clear();
-    for (int l = 0; l < nlink; l++) candidates.push_back({1, l, 0, 0});
-    for (int p = 0; p < n; p++) {
-      if (!mem[p].walled) continue;
-      const double span = reach[atoms[p]] + deviation[atoms[p]] + mem[p].radius;
-      for (int d = 0; d < ndim; d++) {
-        if (lo_face[d] >= 0 && X[3 * p + d] - lo[d] <= span) {
-          candidates.push_back({2, p, d, -1});
-          reaches[6 * p + 2 * d] = 1;
-        }
-        if (hi_face[d] >= 0 && hi[d] - X[3 * p + d] <= span) {
-          candidates.push_back({2, p, d, 1});
-          reaches[6 * p + 2 * d + 1] = 1;
-        }
+  auto &candidates = cluster_events;
+  candidates.clear();
+  wall_reach.assign(6 * n, 0);
+  int *reaches = wall_reach.data();
+  for (int l = 0; l < nlink; l++) candidates.push_back({1, l, 0, 0});
+  for (int p = 0; p < n; p++) {
+    if (!mem[p].walled) continue;
+    const double span = reach[atoms[p]] + deviation[atoms[p]] + mem[p].radius;
+    for (int d = 0; d < D; d++) {
+      if (lo_face[d] >= 0 && X[D * p + d] - lo[d] <= span) {
+        candidates.push_back({2, p, d, -1});
+        reaches[6 * p + 2 * d] = 1;
+      }
+      if (hi_face[d] >= 0 && hi[d] - X[D * p + d] <= span) {
+        candidates.push_back({2, p, d, 1});
+        reaches[6 * p + 2 * d + 1] = 1;
       }
     }
-  };
-  collect();
+  }
+  const int ncand = candidates.size();
+  const Event *E = candidates.data();
 
-  auto apply = [&](const Event &e, double t) {
+  auto apply = [&](const Event &e) {
     if (e.kind == 1) {
       auto &l = links[e.id];
       l.active = !l.active;
+      nactive += l.active ? 1 : -1;
       if (l.active && atoms[l.a] < nlocal) stat[CONTACTS] += 1.0;
-      (void) t;
     } else if (e.kind == 2) {
       const int p = e.id, d = e.dim;
-      X[3 * p + d] = e.side < 0 ? lo[d] + mem[p].radius : hi[d] - mem[p].radius;
+      X[D * p + d] = e.side < 0 ? lo[d] + mem[p].radius : hi[d] - mem[p].radius;
       if (atoms[p] < nlocal) {
         walls->record_hit(e.side < 0 ? lo_face[d] : hi_face[d],
-                          2.0 * mem[p].m * fabs(V[3 * p + d]));
+                          2.0 * mem[p].m * fabs(V[D * p + d]));
         stat[WALL_HITS] += 1.0;
       }
-      V[3 * p + d] = -V[3 * p + d];
+      V[D * p + d] = -V[D * p + d];
     }
   };
 
   // penetration: the smallest centre distance of an active link over a
   // sub-step, from the cubic Hermite interpolant of r(t) and dr/dt
-  auto track_penetration = [&](const double *X0, const double *V0, const double *X1,
-                               const double *V1, double h) {
-    for (const auto &l : links) {
+  auto track_penetration = [&](const double *X0, const double *V0, const double *Xe,
+                               const double *Ve, double h) {
+    for (int li = 0; li < nlink; li++) {
+      const Link &l = L[li];
       if (!l.active || atoms[l.a] >= nlocal) continue;
-      double p0[3], u0[3], p1[3], u1[3];
-      for (int d = 0; d < 3; d++) {
-        p0[d] = X0[3 * l.a + d] - X0[3 * l.b + d];
-        u0[d] = V0[3 * l.a + d] - V0[3 * l.b + d];
-        p1[d] = X1[3 * l.a + d] - X1[3 * l.b + d];
-        u1[d] = V1[3 * l.a + d] - V1[3 * l.b + d];
+      double p0[D], u0[D], p1[D], u1[D];
+      for (int d = 0; d < D; d++) {
+        p0[d] = X0[D * l.a + d] - X0[D * l.b + d];
+        u0[d] = V0[D * l.a + d] - V0[D * l.b + d];
+        p1[d] = Xe[D * l.a + d] - Xe[D * l.b + d];
+        u1[d] = Ve[D * l.a + d] - Ve[D * l.b + d];
       }
-      const double r0 = sqrt(dot3(p0, p0)), r1 = sqrt(dot3(p1, p1));
+      const double r0 = sqrt(dot<D>(p0, p0)), r1 = sqrt(dot<D>(p1, p1));
       double rmin = std::min(r0, r1);
       if (r0 > 0.0 && r1 > 0.0) {
-        const double d0 = dot3(p0, u0) / r0 * h, d1 = dot3(p1, u1) / r1 * h;
+        const double d0 = dot<D>(p0, u0) / r0 * h, d1 = dot<D>(p1, u1) / r1 * h;
         if (d0 < 0.0 && d1 > 0.0) {
           // p'(s) = qa s^2 + qb s + qc on s in [0, 1]
           const double qa = 6.0 * r0 + 3.0 * d0 - 6.0 * r1 + 3.0 * d1;
@@ -732,11 +804,11 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
     }
   };
 
-  std::vector<double> X1(3 * n), V1(3 * n), Xa(3 * n), Va(3 * n);
-  // largest speed of each member, sampled at every state it passes
-  std::vector<double> vmax(n, 0.0), dvmax(n, 0.0);
+  // largest speed of each member, sampled at every state it passes (squared:
+  // the square root of the largest square is the largest root)
+  for (int p = 0; p < n; p++) vmax2[p] = dvmax2[p] = 0.0;
   auto sample_speeds = [&]() {
-    for (int p = 0; p < n; p++) vmax[p] = std::max(vmax[p], sqrt(dot3(&V[3 * p], &V[3 * p])));
+    for (int p = 0; p < n; p++) vmax2[p] = std::max(vmax2[p], dot<D>(&V[D * p], &V[D * p]));
   };
   sample_speeds();
   double t = 0.0;
@@ -746,19 +818,17 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
       error->one(FLERR, "Fix nve/subcycle: a contact cluster of atom {} did not finish its step",
                  tag[atoms[0]]);
     const double rest = T - t;
-    bool any_active = false;
-    for (const auto &l : links) any_active |= (l.active != 0);
 
-    if (!any_active && linear) {
+    if (nactive == 0 && linear) {
       // exact free flight to the next entry or wall
       double s = rest;
       Event next{0, 0, 0, 0};
       for (int li = 0; li < nlink; li++) {
-        const auto &l = links[li];
-        double p[3], u[3];
-        for (int d = 0; d < 3; d++) {
-          p[d] = X[3 * l.a + d] - X[3 * l.b + d];
-          u[d] = V[3 * l.a + d] - V[3 * l.b + d];
+        const auto &l = L[li];
+        double p[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0};
+        for (int d = 0; d < D; d++) {
+          p[d] = X[D * l.a + d] - X[D * l.b + d];
+          u[d] = V[D * l.a + d] - V[D * l.b + d];
         }
         const double se = contact_entry(p, u, l.R, rest);
         if (se < s) s = se, next = {1, li, 0, 0};
@@ -766,16 +836,16 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
       for (int p = 0; p < n; p++) {
         if (!mem[p].walled) continue;
         int dim, side;
-        const double sw = next_wall(&X[3 * p], &V[3 * p], &A[3 * p], mem[p].radius, rest,
+        const double sw = next_wall(&X[D * p], &V[D * p], &A[D * p], mem[p].radius, rest,
                                     &reaches[6 * p], dim, side);
         if (sw < s) s = sw, next = {2, p, dim, side};
       }
-      for (int c = 0; c < 3 * n; c++) {
+      for (int c = 0; c < nc; c++) {
         X[c] += (V[c] + 0.5 * A[c] * s) * s;
         V[c] += A[c] * s;
       }
       t = (next.kind == 0) ? T : t + s;
-      apply(next, t);
+      apply(next);
       sample_speeds();
       continue;
     }
@@ -783,19 +853,20 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
     // an RK4 sub-step, cut at the first event inside it
     const double htrial = std::min(hsub, rest);
     double h = htrial;
-    rk4(X.data(), V.data(), htrial, X1.data(), V1.data());
+    rk4(X, V, htrial, X1, V1);
     Event first{0, 0, 0, 0};
-    for (const auto &e : candidates) {
-      const double g1 = gap(e, X1.data());
+    for (int ci = 0; ci < ncand; ci++) {
+      const Event &e = E[ci];
+      const double g1 = gap(e, X1);
       if (!(g1 <= 0.0)) continue;
       // [ha, hb] brackets the event: gap > 0 at ha, <= 0 at hb. Just after an
       // entry the gap starts at 0: halve until it is positive (a graze
       // shorter than the sub-step ends inside it)
-      double ha = 0.0, ga = gap(e, X.data()), hb = htrial, gb = g1;
+      double ha = 0.0, ga = gap(e, X), hb = htrial, gb = g1;
       for (int halve = 0; !(ga > 0.0) && halve < 60; halve++) {
         const double hm = 0.5 * hb;
-        rk4(X.data(), V.data(), hm, Xa.data(), Va.data());
-        const double gm = gap(e, Xa.data());
+        rk4(X, V, hm, Xa, Va);
+        const double gm = gap(e, Xa);
         if (gm > 0.0) {
           ha = hm;
           ga = gm;
@@ -810,8 +881,8 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
       for (int it = 0; it < 200 && ga > 0.0 && hb - ha > 1e-15 * htrial; it++) {
         double hc = (ga - gb != 0.0) ? hb - gb * (hb - ha) / (gb - ga) : 0.5 * (ha + hb);
         if (!(hc > ha && hc < hb)) hc = 0.5 * (ha + hb);
-        rk4(X.data(), V.data(), hc, Xa.data(), Va.data());
-        const double gc = gap(e, Xa.data());
+        rk4(X, V, hc, Xa, Va);
+        const double gc = gap(e, Xa);
         if (gc <= 0.0) {
           hb = hc;
           gb = gc;
@@ -829,20 +900,20 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
         first = e;
       }
     }
-    if (first.kind != 0) rk4(X.data(), V.data(), h, X1.data(), V1.data());
-    track_penetration(X.data(), V.data(), X1.data(), V1.data(), h);
+    if (first.kind != 0) rk4(X, V, h, X1, V1);
+    track_penetration(X, V, X1, V1, h);
     for (int p = 0; p < n; p++) {
-      double dv[3];
-      for (int d = 0; d < 3; d++) dv[d] = V1[3 * p + d] - V[3 * p + d];
-      dvmax[p] = std::max(dvmax[p], sqrt(dot3(dv, dv)));
+      double dv[D];
+      for (int d = 0; d < D; d++) dv[d] = V1[D * p + d] - V[D * p + d];
+      dvmax2[p] = std::max(dvmax2[p], dot<D>(dv, dv));
     }
-    for (const auto &l : links)
-      if (l.active && atoms[l.a] < nlocal) stat[CONTACT_TIME] += h;
+    for (int li = 0; li < nlink; li++)
+      if (L[li].active && atoms[L[li].a] < nlocal) stat[CONTACT_TIME] += h;
     if (owner) stat[SUBSTEPS] += 1.0;
-    X.swap(X1);
-    V.swap(V1);
+    std::swap(X, X1);
+    std::swap(V, V1);
     t = (first.kind == 0 && htrial >= rest) ? T : t + h;
-    apply(first, t);
+    apply(first);
     sample_speeds();
   }
 
@@ -852,13 +923,16 @@ void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
     // the path over the step: between two samples the speed exceeds theirs by
     // at most about the velocity change of a sub-step (the force is smooth
     // within it), counted twice
-    reach[i] = (vmax[p] + 2.0 * dvmax[p]) * T * (1.0 + 1e-9);
-    for (int d = 0; d < 3; d++) {
-      atom->x[i][d] = X[3 * p + d];
-      atom->v[i][d] = V[3 * p + d];
+    reach[i] = (sqrt(vmax2[p]) + 2.0 * sqrt(dvmax2[p])) * T * (1.0 + 1e-9);
+    for (int d = 0; d < D; d++) {
+      atom->x[i][d] = X[D * p + d];
+      atom->v[i][d] = V[D * p + d];
     }
   }
 }
+
+template void FixNVESubcycle::integrate_cluster<2>(std::vector<int> &);
+template void FixNVESubcycle::integrate_cluster<3>(std::vector<int> &);
 
 /* ---------------------------------------------------------------------- */
 
@@ -869,9 +943,10 @@ int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int, int *)
     const int j = list[k];
     for (int d = 0; d < 3; d++) buf[m++] = vel[3 * j + d];
     for (int d = 0; d < 3; d++) buf[m++] = acc[3 * j + d];
-    const auto &ptags = partner_tags[j];
-    buf[m++] = (double) ptags.size();
-    for (int p = 0; p < MAXPARTNER; p++) buf[m++] = p < (int) ptags.size() ? (double) ptags[p] : 0.0;
+    const int count = npartner[j];
+    const tagint *ptags = &partner_tag[(std::size_t) j * MAXPARTNER];
+    buf[m++] = (double) count;
+    for (int p = 0; p < MAXPARTNER; p++) buf[m++] = p < count ? (double) ptags[p] : 0.0;
   }
   return m;
 }
@@ -885,10 +960,10 @@ void FixNVESubcycle::unpack_forward_comm(int n, int first, double *buf)
     for (int d = 0; d < 3; d++) vel[3 * j + d] = buf[m++];
     for (int d = 0; d < 3; d++) acc[3 * j + d] = buf[m++];
     const int count = (int) buf[m++];
-    auto &ptags = partner_tags[j];
-    ptags.clear();
+    tagint *ptags = &partner_tag[(std::size_t) j * MAXPARTNER];
+    npartner[j] = count;
     for (int p = 0; p < MAXPARTNER; p++) {
-      if (p < count) ptags.push_back((tagint) buf[m]);
+      if (p < count) ptags[p] = (tagint) buf[m];
       m++;
     }
   }
@@ -944,7 +1019,13 @@ double FixNVESubcycle::memory_usage()
 {
   double bytes = (double) (vel.capacity() + acc.capacity() + deviation.capacity() +
                            reach.capacity()) * sizeof(double);
-  bytes += (double) parent.capacity() * sizeof(int);
-  for (const auto &p : partner_tags) bytes += (double) p.capacity() * sizeof(tagint);
+  bytes += (double) work.capacity() * sizeof(double);
+  bytes += (double) (npartner.capacity() + partner_index.capacity() + parent.capacity() +
+                     root_of.capacity() + slot.capacity() + involved_atoms.capacity() +
+                     wall_reach.capacity()) * sizeof(int);
+  bytes += (double) partner_tag.capacity() * sizeof(tagint);
+  bytes += (double) (missing.capacity() + involved.capacity() + in_cluster.capacity());
+  bytes += (double) joinable.capacity() * sizeof(Candidate);
+  for (const auto &c : clusters) bytes += (double) c.capacity() * sizeof(int);
   return bytes;
 }

@@ -55,6 +55,7 @@ class FixNVESubcycle : public Fix {
 
   struct Member;
   struct Link;
+  struct Event;
 
  protected:
   int substeps;    // RK4 sub-steps per contact time t_c = pi sqrt(mu / K)
@@ -68,12 +69,37 @@ class FixNVESubcycle : public Fix {
   double total[NSTAT];    // summed / maximised over ranks
   bigint total_step;
 
-  // per atom, local and ghost, for one step
+  // per atom, local and ghost, for one step (kept between steps: no allocation
+  // once they have grown to the largest count of atoms)
   std::vector<double> vel, acc;    // velocity and constant acceleration f/m
-  std::vector<std::vector<tagint>> partner_tags;    // interacting encounters
-  std::vector<int> parent;                          // union-find of clusters
+  std::vector<int> npartner;       // interacting encounters of each atom
+  std::vector<tagint> partner_tag;     // their partners' IDs, MAXPARTNER slots per atom
+  std::vector<int> partner_index;      // the partners' indices (-1: not on this rank)
+  std::vector<int> parent;             // union-find of clusters
   std::vector<double> deviation;    // bound on |x - free flight| over the step
   std::vector<double> reach;        // bound on the path length over the step
+  std::vector<char> missing;        // a partner of the atom is not on this rank
+  std::vector<char> involved;       // the atom is in a candidate pair
+  std::vector<char> in_cluster;
+  std::vector<int> root_of, slot;    // cluster root of an atom; root -> its cluster
+
+  // the interacting pairs that may join a cluster, with their smallest
+  // free-flight distance over the step (computed once per step)
+  struct Candidate {
+    int i, j;
+    double R, dmin;
+  };
+  std::vector<Candidate> joinable;
+  std::vector<int> involved_atoms;    // the atoms of candidates, ascending index
+  std::vector<std::vector<int>> clusters;    // the first nclusters are this step's
+  int nclusters;
+
+  // scratch of one cluster integration
+  std::vector<double> work;
+  std::vector<int> wall_reach;
+  std::vector<Member> cluster_members;
+  std::vector<Link> cluster_links;
+  std::vector<Event> cluster_events;
 
   // wall planes the surface of a sphere may reach, per dimension
   double lo[3], hi[3];
@@ -85,7 +111,8 @@ class FixNVESubcycle : public Fix {
   double next_wall(const double *, const double *, const double *, double, double,
                    const int *, int &, int &) const;
   void integrate_free(int, double);
-  void integrate_cluster(std::vector<int> &);
+  void build_clusters(double);
+  template <int D> void integrate_cluster(std::vector<int> &);
   void sum_stats();
 };
 
