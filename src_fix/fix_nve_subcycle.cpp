@@ -312,15 +312,23 @@ void FixNVESubcycle::initial_integrate(int)
   acc.resize(3 * (std::size_t) nall);
   npartner.resize(nall);
   partner_tag.resize((std::size_t) nall * MAXPARTNER);
+  const auto *encounters = pair ? pair->encounter_fix()->encounters.data() : nullptr;
   for (int i = 0; i < nlocal; i++) {
-    for (int d = 0; d < 3; d++) {
-      vel[3 * i + d] = v[i][d];
-      acc[3 * i + d] = f[i][d] / rmass[i];
+    if (rmass[i] == 1.0) {    // f / 1 is f exactly, without the divisions
+      for (int d = 0; d < 3; d++) {
+        vel[3 * i + d] = v[i][d];
+        acc[3 * i + d] = f[i][d];
+      }
+    } else {
+      for (int d = 0; d < 3; d++) {
+        vel[3 * i + d] = v[i][d];
+        acc[3 * i + d] = f[i][d] / rmass[i];
+      }
     }
     int count = 0;
-    if (pair) {
+    if (encounters) {
       tagint *slots = &partner_tag[(std::size_t) i * MAXPARTNER];
-      for (const auto &e : pair->encounter_fix()->encounters[i]) {
+      for (const auto &e : encounters[i]) {
         if (e.decision != ENCOUNTER_INTERACT) continue;
         if (count < MAXPARTNER) slots[count] = e.partner;
         count++;
