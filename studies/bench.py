@@ -30,8 +30,11 @@ units, and ``paper`` (Verlet, dt 1e-5, K = 1e6) over a shorter run whose wall
 time is extrapolated (a run's cost is proportional to its duration; the
 factor is printed). It prints steps and wall time side by side and the ratios
 against exact: steps of dt = 1e-5 / steps of exact, wall time fast / exact,
-wall time paper / exact, with the issue's targets (100, 30, 300); its rows
-(``preset-exact``, ``preset-fast``, ``preset-paper``) are merged into bench.csv.
+wall time paper / exact, with the issue's targets (100, 30, 300), and the same
+two ratios in processor time (the wall time times the share of it the case's
+process was on a core: on a shared machine the wall time also counts the waits
+for a core); its rows (``preset-exact``, ``preset-fast``, ``preset-paper``) are
+merged into bench.csv.
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -304,7 +307,8 @@ CSV_COLUMNS = (["variant", "styles", "N", "ranks", "steps", "dt", "steps_per_sec
                + ["integrator", "K", "duration", "wall_seconds", "measured_duration",
                   "measured_wall_seconds", "extrapolation_factor", "energy_rel_error",
                   "momentum_residual", "rk4_substeps", "paper_steps_over_steps",
-                  "fast_wall_over_wall", "paper_wall_over_wall"])
+                  "fast_wall_over_wall", "paper_wall_over_wall", "cpu_seconds",
+                  "measured_cpu_seconds", "fast_cpu_over_cpu", "paper_cpu_over_cpu"])
 
 
 def write_csv(results: list[Measurement], out: Path, merge: bool = False,
@@ -516,6 +520,10 @@ class PresetRun:
 
     ``wall_seconds`` is the median over repeats of the LAMMPS run commands' wall
     time (summary.json ``wall_seconds``: no start-up, no set-up), times ``factor``.
+    ``cpu_seconds`` is the same for their processor time, estimated as the wall
+    time times the share of it the case's process was on a core
+    (:func:`processor_share`): on a shared machine a run waits for a core, which
+    lengthens its wall time but not its processor time.
     """
 
     preset: str
@@ -529,6 +537,7 @@ class PresetRun:
     energy_rel_error: float | None
     momentum_residual: float | None
     rk4_substeps: int | None = None
+    measured_cpu_seconds: list = field(default_factory=list)
 
     @property
     def factor(self) -> float:
@@ -546,6 +555,29 @@ class PresetRun:
     @property
     def wall_seconds(self) -> float:
         return statistics.median(self.measured_wall_seconds) * self.factor
+
+    @property
+    def cpu_seconds(self) -> float | None:
+        """Median processor seconds over repeats, times ``factor`` (None if not measured)."""
+        if not self.measured_cpu_seconds:
+            return None
+        return statistics.median(self.measured_cpu_seconds) * self.factor
+
+
+def processor_share(run, *args, **kwargs):
+    """Call ``run(*args, **kwargs)``, which runs child processes and waits for them;
+    return its result and the fraction of its wall time the children spent on a core
+    (their user + system time over the elapsed time, at most 1)."""
+    import resource
+
+    def used() -> float:
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return usage.ru_utime + usage.ru_stime
+
+    cpu0, wall0 = used(), time.perf_counter()
+    result = run(*args, **kwargs)
+    cpu, wall = used() - cpu0, time.perf_counter() - wall0
+    return result, (min(1.0, cpu / wall) if wall > 0 else 1.0)
 
 
 def preset_case(preset: str, duration: float):
@@ -580,7 +612,8 @@ def measure_presets(duration: float, paper_duration: float, repeats: int,
             for preset, measured in plan:
                 case = cases[preset]
                 out = Path(tmp) / f"{preset}-{rep}"
-                report = run_cases([case], out, jobs=1, bars=False, log=lambda _text: None)
+                report, share = processor_share(run_cases, [case], out, jobs=1, bars=False,
+                                                log=lambda _text: None)
                 folder = out / case.case_id
                 try:
                     data = json.loads((folder / "summary.json").read_text())
@@ -595,8 +628,11 @@ def measure_presets(duration: float, paper_duration: float, repeats: int,
                     data["steps"], [], data["energy_rel_error"], data["momentum_residual"],
                     (data.get("subcycle") or {}).get("rk4_substeps")))
                 run.measured_wall_seconds.append(data["wall_seconds"])
+                cpu = data["wall_seconds"] * share
+                run.measured_cpu_seconds.append(cpu)
                 progress(f"  {preset:6s} repeat {rep + 1}/{repeats}: {data['steps']} steps over "
-                         f"{measured:g} time units in {data['wall_seconds']:.2f} s")
+                         f"{measured:g} time units in {data['wall_seconds']:.2f} s "
+                         f"({share:.0%} on a core: {cpu:.2f} s of processor time)")
     return [runs[p] for p, _ in plan]
 
 
@@ -611,6 +647,15 @@ def preset_ratios(runs: list[PresetRun], base: PresetRun) -> dict[str, float]:
     if "paper" in by:
         out["paper_wall_over_wall"] = by["paper"].wall_seconds / base.wall_seconds
     return out
+
+
+def preset_cpu_ratios(runs: list[PresetRun], base: PresetRun) -> dict[str, float]:
+    """Against ``base``: processor time of fast and of paper (runs without it left out)."""
+    by = {r.preset: r for r in runs}
+    if base.cpu_seconds is None:
+        return {}
+    return {f"{p}_cpu_over_cpu": by[p].cpu_seconds / base.cpu_seconds
+            for p in ("fast", "paper") if p in by and by[p].cpu_seconds is not None}
 
 
 def preset_rows(runs: list[PresetRun], load: str) -> list[dict]:
@@ -631,6 +676,10 @@ def preset_rows(runs: list[PresetRun], load: str) -> list[dict]:
                "momentum_residual": "" if r.momentum_residual is None else f"{r.momentum_residual:.3g}",
                "rk4_substeps": "" if r.rk4_substeps is None else r.rk4_substeps}
         row.update({k: f"{v:.4g}" for k, v in preset_ratios(runs, r).items()})
+        if r.cpu_seconds is not None:
+            row["cpu_seconds"] = f"{r.cpu_seconds:.4g}"
+            row["measured_cpu_seconds"] = " ".join(f"{c:.4g}" for c in r.measured_cpu_seconds)
+        row.update({k: f"{v:.4g}" for k, v in preset_cpu_ratios(runs, r).items()})
         rows.append(row)
     return rows
 
@@ -639,9 +688,9 @@ def format_presets(runs: list[PresetRun]) -> str:
     """The side-by-side table and the issue's ratios against exact."""
     case = f"(C_E, C_I) = ({PRESET_CASE['C_E']:g}, {PRESET_CASE['C_I']:g})"
     lines = [f"presets at {case}, scenes/paper.toml, seed 1, over {runs[0].duration:g} time "
-             "units (wall time: the LAMMPS run commands, median over repeats)",
+             "units (wall and processor time of the LAMMPS run commands, median over repeats)",
              f"{'preset':7s} {'integrator':10s} {'dt':>7s} {'K':>7s} {'steps':>12s} "
-             f"{'wall s':>9s} {'steps/s':>9s} {'energy err':>15s}  measured"]
+             f"{'wall s':>9s} {'cpu s':>9s} {'steps/s':>9s} {'energy err':>15s}  measured"]
     for r in runs:
         how = (f"extrapolated x{r.factor:g} from {r.measured_duration:g} time units "
                f"({r.measured_steps:,} steps in {statistics.median(r.measured_wall_seconds):.2f} s)"
@@ -650,8 +699,9 @@ def format_presets(runs: list[PresetRun]) -> str:
         if r.extrapolated:  # not extrapolated: the error over the measured run
             err += f" (over {r.measured_duration:g})"
         rate = r.measured_steps / statistics.median(r.measured_wall_seconds)
+        cpu = "-" if r.cpu_seconds is None else f"{r.cpu_seconds:.2f}"
         lines.append(f"{r.preset:7s} {r.integrator:10s} {r.dt:7g} {r.K:7.0e} {r.steps:12,d} "
-                     f"{r.wall_seconds:9.2f} {rate:9.3g} {err:>15s}  {how}")
+                     f"{r.wall_seconds:9.2f} {cpu:>9s} {rate:9.3g} {err:>15s}  {how}")
     exact = next(r for r in runs if r.preset == "exact")
     names = {"paper_steps_over_steps": "steps of dt = 1e-5 / steps of exact",
              "fast_wall_over_wall": "wall time fast / exact",
@@ -661,6 +711,12 @@ def format_presets(runs: list[PresetRun]) -> str:
         target = PRESET_TARGETS[key]
         lines.append(f"  {names[key]} = {value:.4g} (target >= {target:g}: "
                      f"{'met' if value >= target else 'not met'})")
+    cpu = preset_cpu_ratios(runs, exact)
+    if cpu:
+        # the same comparison in processor time, which waiting for a core does not lengthen
+        lines.append("  processor time: " + ", ".join(
+            f"{p} / exact = {cpu[f'{p}_cpu_over_cpu']:.4g}" for p in ("fast", "paper")
+            if f"{p}_cpu_over_cpu" in cpu))
     return "\n".join(lines)
 
 
