@@ -379,10 +379,11 @@ void FixNVESubcycle::initial_integrate(int)
                    "Fix nve/subcycle: a contact cluster with atom {} reaches beyond the ghost "
                    "atoms of this rank; enlarge comm_modify cutoff",
                    tag[i]);
+    const bool binary = members.size() == 2;
     if (ndim == 2)
-      integrate_cluster<2>(members);
+      binary ? integrate_cluster<2, 2>(members) : integrate_cluster<2, 0>(members);
     else
-      integrate_cluster<3>(members);
+      binary ? integrate_cluster<3, 2>(members) : integrate_cluster<3, 0>(members);
   }
   for (int i = 0; i < nlocal; i++)
     if (!in_cluster[i]) integrate_free(i, dt);
@@ -593,14 +594,16 @@ void FixNVESubcycle::integrate_free(int i, double T)
    pair overlaps, RK4 sub-steps of t_c / substeps while one does; members
    sorted by ID, so every rank that integrates it gets the same numbers.
    D = the dimension: in 2D the z components (zero) are not carried.
+   NM = the number of members if known at compile time (2: a binary contact,
+   the usual cluster, whose loops the compiler then unrolls), else 0.
 ------------------------------------------------------------------------- */
 
-template <int D> void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
+template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
 {
   const double T = update->dt;
   const int nlocal = atom->nlocal;
   tagint *tag = atom->tag;
-  const int n = atoms.size();
+  const int n = NM > 0 ? NM : (int) atoms.size();
   const int nc = D * n;
 
   // scratch, grown once: X V A X1 V1 Xa Va k1 k2 k3 k4 Y (nc each), vmax dvmax (n)
@@ -669,7 +672,7 @@ template <int D> void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
   }
 
   // accelerations of the members at positions P (forces of the active links)
-  auto accel = [&](const double *P, double *out) {
+  auto accel = [&](const double *P, double *out) __attribute__((always_inline)) {
     for (int c = 0; c < nc; c++) out[c] = A[c];
     for (int li = 0; li < nlink; li++) {
       const Link &l = L[li];
@@ -939,8 +942,10 @@ template <int D> void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
   }
 }
 
-template void FixNVESubcycle::integrate_cluster<2>(std::vector<int> &);
-template void FixNVESubcycle::integrate_cluster<3>(std::vector<int> &);
+template void FixNVESubcycle::integrate_cluster<2, 2>(std::vector<int> &);
+template void FixNVESubcycle::integrate_cluster<2, 0>(std::vector<int> &);
+template void FixNVESubcycle::integrate_cluster<3, 2>(std::vector<int> &);
+template void FixNVESubcycle::integrate_cluster<3, 0>(std::vector<int> &);
 
 /* ---------------------------------------------------------------------- */
 

@@ -112,7 +112,7 @@ class FixNVESubcycle : public Fix {
                    const int *, int &, int &) const;
   void integrate_free(int, double);
   void build_clusters(double);
-  template <int D> void integrate_cluster(std::vector<int> &);
+  template <int D, int NM> void integrate_cluster(std::vector<int> &);
   void sum_stats();
 };
 
