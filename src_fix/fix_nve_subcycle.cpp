@@ -444,7 +444,8 @@ void FixNVESubcycle::build_clusters(double dt)
         continue;
       }
       if (tag[j] < tag[i]) continue;
-      joinable.push_back({i, j, radius[i] + radius[j], min_free_distance(i, j, dt)});
+      double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
+      joinable.push_back({i, j, radius[i] + radius[j], NAN, dot3(del, del), reach[i] + reach[j]});
       involved[i] = involved[j] = 1;
     }
   }
@@ -455,9 +456,16 @@ void FixNVESubcycle::build_clusters(double dt)
 
   for (int pass = 0; pass < 1000; pass++) {
     bool changed = false;
-    for (const auto &c : joinable) {
+    for (auto &c : joinable) {
       if (find(c.i) == find(c.j)) continue;
-      if (c.dmin < c.R + deviation[c.i] + deviation[c.j]) {
+      const double limit = c.R + deviation[c.i] + deviation[c.j];
+      // the free-flight distance is at least |x_i - x_j| - (reach_i + reach_j): a pair
+      // farther apart than limit plus that (and a margin for round-off) cannot join,
+      // and its distance is computed only once it might
+      const double bound = limit * (1.0 + 1e-9) + c.reach;
+      if (c.distsq >= bound * bound) continue;
+      if (std::isnan(c.dmin)) c.dmin = min_free_distance(c.i, c.j, dt);
+      if (c.dmin < limit) {
         unite(c.i, c.j);
         changed = true;
       }

@@ -83,11 +83,12 @@ class FixNVESubcycle : public Fix {
   std::vector<char> in_cluster;
   std::vector<int> root_of, slot;    // cluster root of an atom; root -> its cluster
 
-  // the interacting pairs that may join a cluster, with their smallest
-  // free-flight distance over the step (computed once per step)
+  // the interacting pairs that may join a cluster: their smallest free-flight
+  // distance over the step (computed at most once per step, NaN until then),
+  // squared distance at the step start and the sum of their path bounds
   struct Candidate {
     int i, j;
-    double R, dmin;
+    double R, dmin, distsq, reach;
   };
   std::vector<Candidate> joinable;
   std::vector<int> involved_atoms;    // the atoms of candidates, ascending index
