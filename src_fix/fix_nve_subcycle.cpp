@@ -554,6 +554,18 @@ double FixNVESubcycle::next_wall(const double *x, const double *u, const double 
 }
 
 /* ----------------------------------------------------------------------
+   whether a face of the walls is within span of the centre x (per dimension)
+------------------------------------------------------------------------- */
+
+bool FixNVESubcycle::near_wall(const double *x, double span) const
+{
+  for (int d = 0; d < domain->dimension; d++)
+    if ((lo_face[d] >= 0 && x[d] - lo[d] <= span) || (hi_face[d] >= 0 && hi[d] - x[d] <= span))
+      return true;
+  return false;
+}
+
+/* ----------------------------------------------------------------------
    exact free flight of local atom i over T, with its wall hits
 ------------------------------------------------------------------------- */
 
@@ -569,6 +581,16 @@ void FixNVESubcycle::integrate_free(int i, double T)
   const bool walled = walls && (atom->mask[i] & walls->groupbit);
 
   const double path = reach[i];
+  if (!walled || !near_wall(x, rad + path)) {
+    // no plane within reach: the whole step on the parabola (what the loop below
+    // does when next_wall finds nothing)
+    for (int d = 0; d < 3; d++) {
+      x[d] += (u[d] + 0.5 * a[d] * T) * T;
+      u[d] += a[d] * T;
+      v[d] = u[d];
+    }
+    return;
+  }
   double t = 0.0;
   for (int hit = 0;; hit++) {
     const double rest = T - t;

@@ -111,6 +111,7 @@ class FixNVESubcycle : public Fix {
   double min_free_distance(int, int, double) const;
   double next_wall(const double *, const double *, const double *, double, double,
                    const int *, int &, int &) const;
+  bool near_wall(const double *, double) const;
   void integrate_free(int, double);
   void build_clusters(double);
   template <int D, int NM> void integrate_cluster(std::vector<int> &);
