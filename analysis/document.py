@@ -68,7 +68,8 @@ def md_cell(cell) -> str:
 def relative(path, base: Path | None) -> str:
     """``path`` relative to ``base`` when it lies below it, else as given (POSIX form)."""
     p = Path(path)
-    if base is not None and p.is_absolute() and p.is_relative_to(base):
+    if base is not None and p.is_absolute() == Path(base).is_absolute() and \
+            p.is_relative_to(base):
         p = p.relative_to(base)
     return p.as_posix()
 

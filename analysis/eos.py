@@ -321,9 +321,19 @@ def two_term_text(fit: TwoTerm, eta: float) -> str:
 # the finding
 
 
+NOT_JUDGED = "not judged (C_I = 0: no steady state)"
+
+
+def judged(p: EOSPoint) -> bool:
+    """Whether the finding judges a C_I: only where collisions give a steady state (C_I > 0).
+    At C_I = 0 the gas bounces coherently with one period: the window's wall pressure is set
+    by the phase of that bounce (as P_B - P_A is, analysis.findings.steady_state_groups)."""
+    return p.C_I > 0
+
+
 def family_level(points: list[EOSPoint]) -> float:
-    """Per-C_I level of a family-wise 95% over the C_I tested (Bonferroni)."""
-    return 1.0 - (1.0 - FAMILY_LEVEL) / max(1, len(points))
+    """Per-C_I level of a family-wise 95% over the C_I judged (Bonferroni)."""
+    return 1.0 - (1.0 - FAMILY_LEVEL) / max(1, sum(judged(p) for p in points))
 
 
 def point_verdict(p: EOSPoint, law: str = "hypothesis") -> str:
@@ -362,9 +372,12 @@ def evidence(points: list[EOSPoint], level: float) -> tuple[list, list]:
         ci = p.interval
         ratio = ci.value / p.hypothesis if p.hypothesis > 0 else math.nan
         vratio = ci.value / p.virial if p.virial > 0 else math.nan
+        ok = judged(p)
         rows.append([f"{p.C_I:g}", str(ci.n), str(p.n_gravities), ci_text(ci, ".4f"),
-                     fmt(p.hypothesis, ".4f"), fmt(ratio, ".3f"), point_verdict(p),
-                     fmt(p.virial, ".4f"), fmt(vratio, ".3f"), point_verdict(p, "virial")])
+                     fmt(p.hypothesis, ".4f"), fmt(ratio, ".3f"),
+                     point_verdict(p) if ok else NOT_JUDGED,
+                     fmt(p.virial, ".4f"), fmt(vratio, ".3f"),
+                     point_verdict(p, supported_law(p)) if ok else NOT_JUDGED])
     return header, rows
 
 
@@ -425,7 +438,7 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95
     level = family_level(points)
     points = eos_points(members, level)
     law = power_law_of(points)
-    verdicts = [point_verdict(p, supported_law(p)) for p in points]
+    verdicts = [point_verdict(p, supported_law(p)) for p in points if judged(p)]
     verdict = combine(verdicts)
     positive = [p for p in points if p.C_I > 0]
     lines = [f"C_I = {p.C_I:g}: Z - 1 = {ci_text(p.interval, '.4f')}, C_I^2 (Z_HD - 1) = "
@@ -433,10 +446,12 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95
              for p in points]
     lines.append(f"power law a C_I^b over C_I > 0 (95%): {law_text(law)}")
     lines += [f"C_I = {p.C_I:g}: second-order virial law C_I^2 2 eta + C_I^6 (25/8) eta^2 = "
-              f"{fmt(p.virial, '.4f')} -> {point_verdict(p, 'virial')}" for p in points]
+              f"{fmt(p.virial, '.4f')} -> "
+              f"{point_verdict(p, 'virial') if judged(p) else NOT_JUDGED}" for p in points]
     if points:
         lines.append(two_term_text(two_term_of(eos_points(members)), points[0].eta))
     lines.append(henderson_text(points, level))
+    henderson_at = len(lines) - 1
     strong = [g for g in members if abs(gravity_parameter(g)) > MAX_GRAVITY]
     if strong:
         lines.append(f"left out, m g L / kT > {MAX_GRAVITY:g} (gravity's second-order term): "
@@ -444,15 +459,22 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95
     if len(positive) < 2:
         verdict = NOT_RESOLVED
         lines.append("fewer than two C_I > 0: the law in C_I cannot be tested")
-    summary = "; ".join([law_text(law).split(", a =")[0], ratio_text(points),
+    details = "; ".join([law_text(law).split(", a =")[0], ratio_text(points),
                          two_term_text(two_term_of(eos_points(members)),
                                        points[0].eta).split(" (95%): ")[-1].split(", c3")[0]
                          if points else "", henderson_text(points, level)])
+    lines.insert(henderson_at + 1, f"in short: {details}")
+    # the first screen: measured / the law over the C_I judged, and b
+    ratios = [p.interval.value / getattr(p, supported_law(p)) for p in points
+              if judged(p) and getattr(p, supported_law(p)) > 0]
+    summary = (f"(Z - 1) / law {fmt(min(ratios), '.3f')} to {fmt(max(ratios), '.3f')} over "
+               f"{len(ratios)} C_I; b = {fmt(law.b.value, '.3f')}" if ratios else details)
     seeds = levels(c.seed for g in members for c in g.cases if isinstance(c.seed, (int, float)))
     protocol = (f"{sum(len(p.values) for p in points)} cases, seeds {len(seeds)} per (C_E, C_I), "
                 f"steady window {fmt(members[0].first.pressure.steady_window[0], 'g')}-"
                 f"{fmt(members[0].first.pressure.steady_window[1], 'g')}; intervals Student t at "
-                f"{100 * level:.2f}% each (family-wise 95% over {len(points)} C_I)")
+                f"{100 * level:.2f}% each (family-wise 95% over "
+                f"{sum(map(judged, points))} C_I > 0)")
     return verdict, lines, {"summary": summary, "evidence": evidence(points, level),
                             "protocol": protocol}
 
@@ -460,7 +482,8 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95
 EOS_RULE = """per C_I, Z - 1 = P L (L - 2r) / (N kT) - 1 (P the mean of the four walls' steady
               pressures, kT = <ke> / N) over every case there (seeds and C_E), Student-t
               interval at the family-wise 95% level (Bonferroni over the m C_I tested: each
-              at 1 - 0.05/m): holds the law (C_I^2 2 eta + C_I^6 (25/8) eta^2 below C_I = 1,
+              at 1 - 0.05/m, m the C_I > 0 tested; at C_I = 0 there is no steady state: shown,
+              not judged): holds the law (C_I^2 2 eta + C_I^6 (25/8) eta^2 below C_I = 1,
               Henderson's Z_HD - 1 at C_I = 1; and, at C_I > 0, excludes 0) at every C_I ->
               reproduced; excludes it at one C_I -> not reproduced; fewer than two cases at a
               C_I, or fewer than two C_I > 0 -> not resolved. Also given: the simple scaling

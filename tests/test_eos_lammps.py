@@ -63,7 +63,8 @@ def test_finding_on_real_groups(groups):
     header, rows = f.evidence
     assert [r[:2] for r in rows] == [["0.5", "3"], ["1", "3"]]
     # the C_I = 1 row is the Henderson comparison of the summary line
-    assert "vs Henderson 0.3107" in f.summary and f.summary.startswith("b = ")
+    assert any("vs Henderson 0.3107" in ln for ln in f.ours)
+    assert f.summary.startswith("(Z - 1) / law ")
     assert "family-wise 95% over 2 C_I" in f.protocol
     z = [float(r[3].split()[0]) for r in rows]
     assert 0.04 < z[0] < 0.09 and 0.27 < z[1] < 0.35

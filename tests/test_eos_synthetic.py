@@ -129,12 +129,16 @@ def test_judge_supported_law_holds_synthetic():
     assert verdict == REPRODUCED, lines
     header, rows = extra["evidence"]
     assert [r[0] for r in rows] == ["0", "0.3", "0.5", "0.7", "1"]
-    assert all(r[9] == REPRODUCED for r in rows[:4])  # the virial law below C_I = 1
+    assert all(r[9] == REPRODUCED for r in rows[1:])  # the virial law, Henderson at 1
     assert [r[6] for r in rows[1:4]] == [NOT_REPRODUCED] * 3  # not the simple scaling
     assert rows[4][6] == REPRODUCED  # at C_I = 1 the scaling is Henderson itself
-    assert "Henderson 0.3107" in extra["summary"] and extra["summary"].startswith("b = ")
-    # Bonferroni over the five C_I: each interval at 99%
-    assert "99.00%" in header[3] and "family-wise 95% over 5 C_I" in extra["protocol"]
+    # C_I = 0: no steady state, shown but not judged; the level is over the 4 C_I > 0
+    assert rows[0][6] == rows[0][9] == eos.NOT_JUDGED
+    assert "98.75%" in header[3]
+    assert any("Henderson 0.3107" in ln and ln.startswith("in short: b = ") for ln in lines)
+    assert extra["summary"].startswith("(Z - 1) / law ") and "over 4 C_I" in extra["summary"]
+    # Bonferroni over the four C_I > 0: each interval at 98.75%
+    assert "family-wise 95% over 4 C_I > 0" in extra["protocol"]
 
 
 def test_judge_simple_scaling_refutes_the_law_synthetic():
@@ -145,7 +149,7 @@ def test_judge_simple_scaling_refutes_the_law_synthetic():
     assert verdict == NOT_REPRODUCED
     assert [r[9] for r in extra["evidence"][1]] == [NOT_REPRODUCED] * 3
     assert [r[6] for r in extra["evidence"][1]] == [REPRODUCED] * 3
-    assert "no C_I = 1 case for Henderson" in extra["summary"]
+    assert any("no C_I = 1 case for Henderson" in ln for ln in lines)
 
 
 def test_judge_pools_gravities_and_drops_repeated_runs_synthetic():

@@ -101,3 +101,15 @@ def test_first_screen_texts_from_a_finding_synthetic():
     assert short_claim(finding(short="a short claim")) == "a short claim"
     row = summary_rows([finding(verdict="reproduced", ours=groups)])[0]
     assert row[0] == "1" and row[2] == "1" and row[4] == "reproduced"
+
+
+def test_markdown_links_figures_relative_to_a_relative_out_synthetic():
+    """`make run` gives OUT as a relative path: report.md links fig2_pressure.png, not
+    OUT/fig2_pressure.png (which would not resolve from the report's own folder)."""
+    from pathlib import Path
+
+    from analysis.document import relative
+
+    assert relative(Path("OUT") / "fig2_pressure.png", Path("OUT")) == "fig2_pressure.png"
+    assert relative(Path("/x/OUT/fig2.png"), Path("/x/OUT")) == "fig2.png"
+    assert relative(Path("CASE/video.mp4"), Path("OUT")) == "CASE/video.mp4"
