@@ -3,7 +3,8 @@
 ::
 
     python -m workflow run SCENE [--preset P] [--out DIR] [--jobs N] [--ranks K] [--set key=value ...]
-                               [--executor local|dask] [--scheduler ADDRESS]
+                               [--executor local|dask|slurm] [--scheduler ADDRESS]
+                               [--partition P] [--time T] [--cores C] [--memory M]
     python -m workflow render SCENE [--preset P] [--set key=value ...] [--dir DIR]
     python -m workflow list SCENE [--preset P] [--set key=value ...]
     python -m workflow schema
@@ -31,6 +32,15 @@ from .cli_base import OneLineParser, at_least
 from .schema import PRESETS, SceneError, describe_schema, load_scene, parse_sets
 
 
+#: the options of --executor slurm: flag, metavar, help (workflow.slurm_executor.SlurmOptions)
+SLURM_FLAGS = [
+    ("--partition", "P", "sbatch -p (default: the cluster's default partition)"),
+    ("--time", "T", "sbatch -t, the job's time limit (default 01:00:00)"),
+    ("--cores", "C", "CPUs of a job; it runs C / ranks cases at a time (default: --ranks)"),
+    ("--memory", "M", "memory of a job, e.g. 2GB (default 2GB)"),
+]
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="workflow", hint=" (see python -m workflow --help)",
                            description="Scenes -> LAMMPS runs of the rarefied gas.")
@@ -55,12 +65,17 @@ def _parser() -> argparse.ArgumentParser:
                      help="cases at a time (default: cores / ranks)")
     run.add_argument("--ranks", type=at_least(1), default=1, help="MPI ranks per case (1)")
     run.add_argument("--no-bars", action="store_true", help="one line per case, no bars")
-    run.add_argument("--executor", choices=["local", "dask"], default="local",
+    run.add_argument("--executor", choices=["local", "dask", "slurm"], default="local",
                      help="local: child processes of this one (default); dask: one "
-                     "dask.distributed task per case (doc/scaling.md)")
+                     "dask.distributed task per case; slurm: the same tasks on dask workers "
+                     "that are Slurm batch jobs, --jobs of them (doc/scaling.md)")
     run.add_argument("--scheduler", default=None, metavar="ADDRESS",
                      help="with --executor dask: tcp://host:port of a running dask scheduler, "
                      "or its scheduler file (.json); default: a LocalCluster of --jobs workers")
+    slurm = run.add_argument_group("--executor slurm (each worker job)")
+    for flag, meta, what in SLURM_FLAGS:
+        slurm.add_argument(flag, default=None, metavar=meta, help=what,
+                           type=at_least(1) if flag == "--cores" else str)
 
     render = sub.add_parser("render", help="print the LAMMPS input of one case")
     scene_args(render)
@@ -151,6 +166,10 @@ def cmd_render(args) -> int:
 def cmd_run(args) -> int:
     if args.scheduler is not None and args.executor != "dask":
         raise SceneError(f"--scheduler {args.scheduler}: needs --executor dask")
+    given = [flag for flag, _, _ in SLURM_FLAGS if getattr(args, flag[2:]) is not None]
+    if given and args.executor != "slurm":
+        flag = given[0]
+        raise SceneError(f"{flag} {getattr(args, flag[2:])}: needs --executor slurm")
     if args.scheduler is not None and args.jobs is not None:
         raise SceneError(f"--jobs {args.jobs} with --scheduler: the cluster's workers decide "
                          "how many cases run at a time; allowed --jobs without --scheduler")
@@ -160,7 +179,14 @@ def cmd_run(args) -> int:
     # a plain kill stops the children too, as Ctrl-C does
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     bars = False if args.no_bars else None
-    if args.executor == "dask":
+    if args.executor == "slurm":
+        from .slurm_executor import SlurmOptions, run_cases_slurm
+
+        given = {flag[2:]: getattr(args, flag[2:]) for flag, _, _ in SLURM_FLAGS
+                 if getattr(args, flag[2:]) is not None}
+        report = run_cases_slurm(cases, args.out, SlurmOptions(jobs=args.jobs or 1, **given),
+                                 ranks=args.ranks, bars=bars)
+    elif args.executor == "dask":
         from .dask_executor import run_cases_dask
 
         report = run_cases_dask(cases, args.out, ranks=args.ranks, scheduler=args.scheduler,

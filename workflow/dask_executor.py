@@ -126,7 +126,9 @@ def run_case_task(case: Case, cache_key: str, out: str, ranks: int, token: str) 
         raise
     summary, message = execute.conclude_case(out_path, rendered, folder, proc.returncode,
                                              folder / "runner.err")
-    return {"outcome": summary["status"], "message": message, "worker": where}
+    # a worker that is a batch job (--executor slurm) says which
+    return {"outcome": summary["status"], "message": message, "worker": where,
+            "job": os.environ.get("SLURM_JOB_ID")}
 
 
 def _abandoned() -> bool:
@@ -280,7 +282,8 @@ class DaskBackend(Backend):
         status = result.get("outcome")
         message = result.get("message", "")
         if status == "completed":
-            message += f" [worker {result['worker']}]"
+            job = f", slurm job {result['job']}" if result.get("job") else ""
+            message += f" [worker {result['worker']}{job}]"
         return Outcome(status, message, result.get("error", f"task outcome {status!r}"))
 
     def stop(self, futures: list) -> dict:

@@ -1,0 +1,291 @@
+"""``--executor slurm`` on a real one-node Slurm cluster: the local executor's results.
+
+The session fixture starts Slurm on this machine with the project's own script
+(tests/slurm/start.sh: munged, slurmctld and slurmd with 2 CPUs, run directly,
+state in /tmp/rarefied-slurm; the Debian packages come from system-packages.txt
+through ``make setup``) and stops it at the end if it started it. If Slurm
+cannot start, the tests fail with the script's reason and its daemon's log.
+
+Every sweep is ``python -m workflow run ... --executor slurm``: the client
+starts a dask scheduler and submits worker jobs with sbatch (dask-jobqueue's
+SLURMCluster); the cases are dask tasks on those workers, each running the
+real LAMMPS and plugin. The tests check that a 4-case smoke sweep gives the
+local executor's numbers and files and ran inside its Slurm job, that a second
+run submits no job, that ``scancel`` of the worker job in mid-case leaves only
+complete case folders and that the same command then completes the sweep with
+the local numbers, that a case with ``--ranks 2`` runs on 2 MPI ranks inside
+its job with the 1-rank case's counts, and that bad options are one line.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from process_support import processes_mentioning
+from test_dask_executor import TIMING, summary, summary_rows, workflow
+
+pytestmark = [pytest.mark.lammps, pytest.mark.slurm]
+
+REPO = Path(__file__).resolve().parent.parent
+START, STOP = REPO / "tests" / "slurm" / "start.sh", REPO / "tests" / "slurm" / "stop.sh"
+PAPER = REPO / "scenes" / "paper.toml"
+TWO = REPO / "tests" / "golden" / "two_cases.toml"
+SMOKE4 = ["--set", "C_E=0,0.05", "--set", "C_I=0,0.5"]
+CASES4 = ["CE0_CI0_seed1", "CE0_CI0.5_seed1", "CE0.05_CI0_seed1", "CE0.05_CI0.5_seed1"]
+SLURM = ["--executor", "slurm", "--cores", "2"]
+#: a "done" line of a case run on a Slurm worker
+DONE = re.compile(r"^done (\S+): .* \[worker ([^:\]]+):(\d+), slurm job (\d+)\]$")
+#: job states after which a job holds no CPU
+ENDED = {"CANCELLED", "COMPLETED", "FAILED", "TIMEOUT", "ENDED"}
+
+
+@pytest.fixture(scope="session")
+def slurm():
+    """A running one-node Slurm (tests/slurm/start.sh), its SLURM_CONF in os.environ.
+
+    Yields
+    ------
+    str
+        The output of start.sh ("started ..." or "already up ...").
+    """
+    started = subprocess.run(["sh", str(START)], capture_output=True, text=True, timeout=180)
+    if started.returncode != 0:
+        pytest.fail(f"Slurm did not start: {started.stderr.strip()}", pytrace=False)
+    conf = started.stdout.strip().splitlines()[-1]
+    assert conf.startswith("SLURM_CONF="), started.stdout
+    before = os.environ.get("SLURM_CONF")
+    os.environ["SLURM_CONF"] = conf.removeprefix("SLURM_CONF=")
+    nodes = subprocess.run(["sinfo", "-h", "-N", "-o", "%N %t %c"], capture_output=True,
+                           text=True, timeout=30)
+    assert nodes.returncode == 0 and nodes.stdout.split()[1:] == ["idle", "2"], nodes
+    yield started.stdout
+    if started.stdout.startswith("started"):  # stop only what this session started
+        subprocess.run(["sh", str(STOP)], capture_output=True, text=True, timeout=120)
+    if before is None:
+        os.environ.pop("SLURM_CONF", None)
+    else:
+        os.environ["SLURM_CONF"] = before
+
+
+def run(scene: Path, out: Path, *extra, timeout=240):
+    return workflow("run", scene, "--preset", "smoke", "--out", out, "--no-bars", *extra,
+                    timeout=timeout)
+
+
+def done_lines(stderr: str) -> dict[str, tuple[str, int, str]]:
+    """case id -> (host, worker pid, Slurm job id) of each "done" line."""
+    found = {}
+    for line in stderr.splitlines():
+        m = DONE.match(line)
+        if m:
+            found[m[1]] = (m[2], int(m[3]), m[4])
+    return found
+
+
+def submitted(stderr: str) -> list[str]:
+    """The worker jobs a sweep says it submitted."""
+    m = re.search(r"^slurm: submitted worker jobs? ([\d, ]+);", stderr, re.M)
+    return m[1].replace(" ", "").split(",") if m else []
+
+
+def job_state(job: str) -> str:
+    from workflow.slurm_executor import job_states
+
+    return job_states([job])[job]
+
+
+def same_case(a: Path, b: Path, case_id: str) -> None:
+    """The case's summary (but its cost) and its output files are equal in a and b."""
+    sa, sb = summary(a, case_id), summary(b, case_id)
+    assert sa["status"] == sb["status"] == "completed"
+    assert {k: v for k, v in sa.items() if k not in TIMING} == \
+        {k: v for k, v in sb.items() if k not in TIMING}
+    for name in ("in.lammps", "data.lammps", "walls.csv", "walls_raw.csv"):
+        assert (a / case_id / name).read_bytes() == (b / case_id / name).read_bytes(), name
+
+
+@pytest.fixture(scope="module")
+def four(slurm, tmp_path_factory):
+    where = tmp_path_factory.mktemp("slurm4")
+    local = run(PAPER, where / "local", *SMOKE4, "--jobs", "2")
+    assert local.returncode == 0, local.stdout + local.stderr
+    result = run(PAPER, where / "slurm", *SMOKE4, *SLURM)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return where / "local", where / "slurm", result
+
+
+def test_slurm_sweep_gives_the_local_executors_results(four):
+    local, out, result = four
+    assert "4 of 4 cases completed (0 cached, 4 run), 0 failed" in result.stdout
+    assert "on Slurm: 1 worker job of 2 CPUs (2 cases at a time each)" in result.stderr
+    jobs = submitted(result.stderr)
+    assert len(jobs) == 1
+    for case_id in CASES4:
+        same_case(local, out, case_id)
+        assert min(summary(out, case_id)["hits"].values()) > 0
+    assert summary(out, "CE0.05_CI0.5_seed1")["encounters"] > 100
+    assert summary_rows(local) == summary_rows(out) and len(summary_rows(out)) == 4
+    # each case ran on a dask worker inside the submitted job, on this host
+    done = done_lines(result.stderr)
+    assert sorted(done) == sorted(CASES4)
+    assert {job for _, _, job in done.values()} == set(jobs)
+    assert {host for host, _, _ in done.values()} == {os.uname().nodename.split(".")[0]}
+    # the job's own log: its dask workers started and registered with the client's scheduler
+    log = (out / ".slurm-logs" / f"rarefied-{jobs[0]}.err").read_text()
+    assert log.count("Registered to:") == 2
+    # the sweep's end cancelled its job; no temporary folder or session marker left
+    assert job_state(jobs[0]) in ENDED
+    assert sorted(p.name for p in out.iterdir()) == sorted(CASES4 + [".slurm-logs",
+                                                                     "summary.csv"])
+
+
+def test_second_slurm_run_is_cached_and_submits_no_job(four, tmp_path):
+    out = tmp_path / "OUT"
+    shutil.copytree(four[1], out)
+    stamps = {p: p.stat().st_mtime_ns for p in out.glob("*/*")}
+    again = run(PAPER, out, *SMOKE4, *SLURM)
+    assert again.returncode == 0, again.stderr
+    assert "4 of 4 cases completed (4 cached, 0 run)" in again.stdout
+    assert submitted(again.stderr) == [] and "slurm:" not in again.stderr
+    assert {p: p.stat().st_mtime_ns for p in out.glob("*/*")} == stamps
+
+
+def test_scancel_mid_case_leaves_complete_folders_and_the_rerun_completes(slurm, tmp_path):
+    sets = ["--set", "C_I=0", "--set", "duration=0.5,30"]
+    short, long = "CE0.05_CI0_seed1_T0.5", "CE0.05_CI0_seed1_T30"
+    out = tmp_path / "OUT"
+    args = [sys.executable, "-m", "workflow", "run", str(TWO), "--preset", "smoke", "--out",
+            str(out), "--no-bars", *sets, *SLURM]
+    sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    tmp = out / f".tmp-{long}"
+    deadline = time.monotonic() + 120
+    # the short case done, the long one running (300000 steps: seconds)
+    while not ((out / short / "summary.json").exists() and (tmp / "progress.json").exists()):
+        assert sweep.poll() is None, sweep.communicate()
+        assert time.monotonic() < deadline, "the cases did not start in their Slurm job"
+        time.sleep(0.05)
+    assert processes_mentioning(str(tmp))  # the case's child runs in the job
+    jobs = [p.stem.removeprefix("rarefied-") for p in (out / ".slurm-logs").glob("*.err")]
+    assert len(jobs) == 1 and job_state(jobs[0]) == "RUNNING"
+    cancel = subprocess.run(["scancel", jobs[0]], capture_output=True, text=True, timeout=30)
+    assert cancel.returncode == 0, cancel.stderr
+    stdout, stderr = sweep.communicate(timeout=120)
+    assert sweep.returncode == 1, stdout + stderr
+    assert "Traceback" not in stderr
+    assert f"FAILED {long}: the Slurm worker jobs ended before the case did ({jobs[0]} " \
+           "CANCELLED" in stderr
+    assert "1 of 2 cases completed (0 cached, 1 run), 1 failed" in stdout
+    assert job_state(jobs[0]) == "CANCELLED"
+    # nothing half-written: every case folder is complete (its summary.json written last)
+    # and nothing of the long case runs on
+    assert processes_mentioning(str(tmp)) == [] and not tmp.exists()
+    assert sorted(p.name for p in out.iterdir()) == sorted([short, long, ".slurm-logs",
+                                                            "summary.csv"])
+    assert summary(out, short)["status"] == "completed"
+    lost = summary(out, long)
+    assert lost["status"] == "failed" and "CANCELLED" in lost["error"]
+    assert not (out / long / "walls.csv").exists()
+    assert [r["status"] for r in summary_rows(out)] == ["completed", "failed"]
+    stamp = (out / short / "summary.json").stat().st_mtime_ns
+
+    rerun = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=240)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert "2 of 2 cases completed (1 cached, 1 run), 0 failed" in rerun.stdout
+    assert list(done_lines(rerun.stderr)) == [long]
+    assert (out / short / "summary.json").stat().st_mtime_ns == stamp
+    local = run(TWO, tmp_path / "local", *sets)
+    assert local.returncode == 0, local.stderr
+    assert summary(out, long)["steps"] == 300_000
+    same_case(tmp_path / "local", out, long)
+
+
+@pytest.mark.mpi
+def test_a_case_on_two_ranks_runs_in_its_slurm_job(four, tmp_path):
+    out = tmp_path / "OUT"
+    result = run(PAPER, out, "--set", "C_E=0.05", "--set", "C_I=0.5", "--ranks", "2", *SLURM)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "1 case at a time each" in result.stderr and "2 ranks each" in result.stderr
+    case_id = "CE0.05_CI0.5_seed1"
+    (job,) = submitted(result.stderr)
+    assert done_lines(result.stderr)[case_id][2] == job
+    assert "2 by 1 by 1 MPI processor grid" in (out / case_id / "log.lammps").read_text()
+    two, one = summary(out, case_id), summary(four[0], case_id)
+    assert two["ranks"] == 2 and one["ranks"] == 1
+    assert two["code_version"] == one["code_version"]
+    assert two["momentum_residual"] <= 1e-9
+    assert two["encounters"] == one["encounters"] > 100
+    assert two["interacting_encounters"] == one["interacting_encounters"]
+    assert two["hits"] == one["hits"]
+
+
+@pytest.mark.parametrize("extra, expected", [
+    (["--time", "soon"], "--time soon: not a Slurm time limit: allowed minutes, MM:SS"),
+    (["--memory", "lots"], "--memory lots: not an amount of memory: allowed e.g. 2GB"),
+    (["--cores", "3", "--ranks", "2"], "--cores 3 with --ranks 2: a job runs cores / ranks "
+     "cases of 2 ranks each: allowed a multiple of 2"),
+    (["--partition", "nowhere"], "--partition nowhere: no such Slurm partition: allowed debug"),
+    # the node has 2 CPUs and 8 GB for Slurm (tests/slurm/start.sh): sbatch --test-only refuses
+    (["--cores", "4"], "--executor slurm: Slurm refuses the worker job (allocation failure: "
+     "Requested node configuration is not available): allowed --cores, --memory and --time "
+     "that the partition grants"),
+    (["--memory", "1TB"], "--executor slurm: Slurm refuses the worker job (allocation "
+     "failure: Requested node configuration is not available)"),
+    (["--scheduler", "tcp://127.0.0.1:8786"], "--scheduler tcp://127.0.0.1:8786: needs "
+     "--executor dask"),
+])
+def test_bad_slurm_options_are_one_line_exit_2(slurm, tmp_path, extra, expected):
+    out = tmp_path / "OUT"
+    result = run(TWO, out, "--executor", "slurm", *extra, timeout=60)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr.count("\n") == 1 and result.stderr.startswith("error: ")
+    assert expected in result.stderr and "Traceback" not in result.stderr
+    assert not out.exists()
+
+
+def test_slurm_options_without_executor_slurm_are_refused(tmp_path):
+    out = tmp_path / "OUT"
+    result = run(TWO, out, "--partition", "debug", timeout=60)
+    assert result.returncode == 2
+    assert result.stderr == "error: --partition debug: needs --executor slurm\n"
+    assert not out.exists()
+
+
+def test_executor_slurm_without_sbatch_is_one_line(tmp_path):
+    # a machine without Slurm's commands: only the venv's bin on PATH
+    env = dict(os.environ, PATH=str(Path(sys.executable).parent))
+    out = tmp_path / "OUT"
+    result = workflow("run", TWO, "--preset", "smoke", "--out", out, "--no-bars",
+                      "--executor", "slurm", env=env, timeout=60)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert result.stderr == ("error: --executor slurm: sbatch not found: allowed on a machine "
+                             "with Slurm's client commands (sbatch, squeue, scancel, sinfo)\n")
+    assert not out.exists()
+
+
+def test_slurm_job_script_runs_the_venv_in_the_checkout(tmp_path):
+    """The worker job's script (generated, not submitted): the venv's Python, the checkout."""
+    from workflow.slurm_executor import SlurmOptions, make_cluster
+
+    cluster = make_cluster(SlurmOptions(partition="compute", time="2-00:00", cores=8,
+                                        memory="16GB", jobs=3).checked(2), 2, tmp_path)
+    try:
+        script = cluster.job_script()
+    finally:
+        cluster.close()
+    for line in ("#SBATCH -p compute", "#SBATCH -t 2-00:00", "#SBATCH --cpus-per-task=8",
+                 f"#SBATCH -o {tmp_path}/.slurm-logs/%x-%j.out", f"cd {REPO}",
+                 "export HYDRA_LAUNCHER=fork"):
+        assert line in script.splitlines(), (line, script)
+    assert f"{sys.executable} -m distributed.cli.dask_worker" in script
+    worker = script.splitlines()[-1].split()
+    # 8 CPUs / 2 ranks: 4 cases at a time, a worker process of one thread each
+    assert worker[worker.index("--nworkers") + 1] == "4"
+    assert worker[worker.index("--nthreads") + 1] == "1"
