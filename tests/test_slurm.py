@@ -272,18 +272,29 @@ def test_executor_slurm_without_sbatch_is_one_line(tmp_path):
 
 def test_slurm_job_script_runs_the_venv_in_the_checkout(tmp_path):
     """The worker job's script (generated, not submitted): the venv's Python, the checkout."""
+    import dask
+    import dask_jobqueue  # noqa: F401 (its defaults in dask's configuration before the set)
+
     from workflow.slurm_executor import SlurmOptions, make_cluster
 
-    cluster = make_cluster(SlurmOptions(partition="compute", time="2-00:00", cores=8,
-                                        memory="16GB", jobs=3).checked(2), 2, tmp_path)
-    try:
-        script = cluster.job_script()
-    finally:
-        cluster.close()
+    # what a user's dask configuration adds (~/.config/dask/jobqueue.yaml or DASK_JOBQUEUE__...)
+    user = {"jobqueue.slurm.account": "myproject",
+            "jobqueue.slurm.job-script-prologue": ["module load gcc"],
+            "jobqueue.slurm.job-extra-directives": ["--constraint=amd"]}
+    with dask.config.set(user):
+        cluster = make_cluster(SlurmOptions(partition="compute", time="2-00:00", cores=8,
+                                            memory="16GB", jobs=3).checked(2), 2, tmp_path)
+        try:
+            script = cluster.job_script()
+        finally:
+            cluster.close()
+    lines = script.splitlines()
     for line in ("#SBATCH -p compute", "#SBATCH -t 2-00:00", "#SBATCH --cpus-per-task=8",
                  f"#SBATCH -o {tmp_path}/.slurm-logs/%x-%j.out", f"cd {REPO}",
-                 "export HYDRA_LAUNCHER=fork"):
-        assert line in script.splitlines(), (line, script)
+                 "export HYDRA_LAUNCHER=fork", "#SBATCH -A myproject",
+                 "#SBATCH --constraint=amd", "module load gcc"):
+        assert line in lines, (line, script)
+    assert lines.index("module load gcc") < lines.index(f"cd {REPO}")
     assert f"{sys.executable} -m distributed.cli.dask_worker" in script
     worker = script.splitlines()[-1].split()
     # 8 CPUs / 2 ranks: 4 cases at a time, a worker process of one thread each

@@ -173,19 +173,26 @@ def make_cluster(options: SlurmOptions, ranks: int, out: Path):
     """
     import logging  # noqa: PLC0415
 
+    import dask  # noqa: PLC0415
     from dask_jobqueue import SLURMCluster  # noqa: PLC0415
 
     per_job = options.cores // ranks
     logs = out / LOG_FOLDER
+
+    def configured(key: str) -> list[str]:  # the user's lines of dask's configuration first
+        return list(dask.config.get(f"jobqueue.slurm.{key}", None) or [])
+
     logging.getLogger("distributed.deploy.spec").setLevel(logging.CRITICAL)
     return SLURMCluster(
         cores=per_job, processes=per_job, job_cpu=options.cores, memory=options.memory,
         walltime=options.time, queue=options.partition, job_name="rarefied",
         python=sys.executable,
-        job_script_prologue=[f"cd {REPO_ROOT}", "export HYDRA_LAUNCHER=fork",
-                             "export OMP_NUM_THREADS=1"],
-        job_extra_directives=[f"-o {logs}/%x-%j.out", f"-e {logs}/%x-%j.err"],
-        scheduler_options={"dashboard_address": None},
+        job_script_prologue=configured("job-script-prologue") + [
+            f"cd {REPO_ROOT}", "export HYDRA_LAUNCHER=fork", "export OMP_NUM_THREADS=1"],
+        job_extra_directives=configured("job-extra-directives") + [
+            f"-o {logs}/%x-%j.out", f"-e {logs}/%x-%j.err"],
+        scheduler_options={"dashboard_address": None, **(
+            dask.config.get("jobqueue.slurm.scheduler-options", None) or {})},
     )
 
 
