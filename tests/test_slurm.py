@@ -13,8 +13,9 @@ real LAMMPS and plugin. The tests check that a 4-case smoke sweep gives the
 local executor's numbers and files and ran inside its Slurm job, that a second
 run submits no job, that ``scancel`` of the worker job in mid-case leaves only
 complete case folders and that the same command then completes the sweep with
-the local numbers, that a case with ``--ranks 2`` runs on 2 MPI ranks inside
-its job with the 1-rank case's counts, and that bad options are one line.
+the local numbers, that a client killed outright (kill -9) takes its case and
+its job with it, that a case with ``--ranks 2`` runs on 2 MPI ranks inside its
+job with the 1-rank case's counts, and that bad options are one line.
 """
 
 from __future__ import annotations
@@ -205,6 +206,30 @@ def test_scancel_mid_case_leaves_complete_folders_and_the_rerun_completes(slurm,
     assert local.returncode == 0, local.stderr
     assert summary(out, long)["steps"] == 300_000
     same_case(tmp_path / "local", out, long)
+
+
+def test_client_killed_outright_ends_its_worker_job_and_case(slurm, tmp_path):
+    out = tmp_path / "OUT"
+    args = [sys.executable, "-m", "workflow", "run", str(TWO), "--preset", "smoke", "--out",
+            str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=300", *SLURM]
+    client = subprocess.Popen(args, cwd=REPO, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    tmp = out / ".tmp-CE0.05_CI0_seed1"
+    deadline = time.monotonic() + 120
+    while not (tmp / "progress.json").exists():
+        assert client.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    (job,) = [p.stem.removeprefix("rarefied-") for p in (out / ".slurm-logs").glob("*.err")]
+    assert processes_mentioning(str(tmp)) and job_state(job) == "RUNNING"
+    client.kill()  # kill -9: it cannot cancel its job
+    client.wait()
+    # the workers lose their scheduler and stop the case; the job script then ends
+    # (3000000 steps would take minutes more)
+    deadline = time.monotonic() + 90
+    while processes_mentioning(str(tmp)) or tmp.exists() or job_state(job) not in ENDED:
+        assert time.monotonic() < deadline, "the case or its job ran on after the client died"
+        time.sleep(0.5)
+    assert not (out / "CE0.05_CI0_seed1").exists()
 
 
 @pytest.mark.mpi
