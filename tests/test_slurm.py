@@ -13,7 +13,8 @@ real LAMMPS and plugin. The tests check that a 4-case smoke sweep gives the
 local executor's numbers and files and ran inside its Slurm job, that a second
 run submits no job, that ``scancel`` of the worker job in mid-case leaves only
 complete case folders and that the same command then completes the sweep with
-the local numbers, that a client killed outright (kill -9) takes its case and
+the local numbers, that with two jobs the case of a cancelled job goes to the
+other one, that a client killed outright (kill -9) takes its case and
 its job with it, that a case with ``--ranks 2`` runs on 2 MPI ranks inside its
 job with the 1-rank case's counts, and that bad options are one line.
 """
@@ -206,6 +207,48 @@ def test_scancel_mid_case_leaves_complete_folders_and_the_rerun_completes(slurm,
     assert local.returncode == 0, local.stderr
     assert summary(out, long)["steps"] == 300_000
     same_case(tmp_path / "local", out, long)
+
+
+def environ(pid: int) -> dict[str, str]:
+    """The environment of a process (Linux /proc)."""
+    raw = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+    return dict(item.decode().split("=", 1) for item in raw if b"=" in item)
+
+
+def test_a_case_of_a_cancelled_job_goes_to_the_other_job(slurm, tmp_path):
+    # two jobs of 1 CPU each; the long case's job is cancelled: its case runs again on the
+    # other job, and the sweep completes in one command
+    sets = ["--set", "C_I=0", "--set", "duration=0.5,30"]
+    short, long = "CE0.05_CI0_seed1_T0.5", "CE0.05_CI0_seed1_T30"
+    out = tmp_path / "OUT"
+    args = [sys.executable, "-m", "workflow", "run", str(TWO), "--preset", "smoke", "--out",
+            str(out), "--no-bars", *sets, "--executor", "slurm", "--cores", "1", "--jobs", "2"]
+    sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    tmp = out / f".tmp-{long}"
+    deadline = time.monotonic() + 120
+    while not ((out / short / "summary.json").exists() and (tmp / "progress.json").exists()):
+        assert sweep.poll() is None, sweep.communicate()
+        assert time.monotonic() < deadline, "the cases did not start in their Slurm jobs"
+        time.sleep(0.05)
+    # the child of the long case: its job is the one of its worker (SLURM_JOB_ID inherited)
+    (child,) = [pid for pid in processes_mentioning(str(tmp))
+                if "workflow.runner" in Path(f"/proc/{pid}/cmdline").read_text()]
+    job = environ(child)["SLURM_JOB_ID"]
+    assert job_state(job) == "RUNNING"
+    cancel = subprocess.run(["scancel", job], capture_output=True, text=True, timeout=30)
+    assert cancel.returncode == 0, cancel.stderr
+    stdout, stderr = sweep.communicate(timeout=180)
+    assert sweep.returncode == 0, stdout + stderr
+    assert "2 of 2 cases completed (0 cached, 2 run), 0 failed" in stdout
+    jobs = submitted(stderr)
+    assert len(jobs) == 2 and job in jobs
+    (other,) = set(jobs) - {job}
+    assert done_lines(stderr)[long][2] == other
+    assert job_state(job) == "CANCELLED"
+    assert summary(out, long)["steps"] == 300_000
+    assert sorted(p.name for p in out.iterdir()) == sorted([short, long, ".slurm-logs",
+                                                            "summary.csv"])
 
 
 def test_client_killed_outright_ends_its_worker_job_and_case(slurm, tmp_path):
