@@ -14,7 +14,7 @@ local executor's numbers and files and ran inside its Slurm job, that a second
 run submits no job, that ``scancel`` of the worker job in mid-case leaves only
 complete case folders and that the same command then completes the sweep with
 the local numbers, that with two jobs the case of a cancelled job goes to the
-other one, that a client killed outright (kill -9) takes its case and
+other one, that Ctrl-C stops the case and cancels the job, that a client killed outright (kill -9) takes its case and
 its job with it, that a case with ``--ranks 2`` runs on 2 MPI ranks inside its
 job with the 1-rank case's counts, and that bad options are one line.
 """
@@ -24,13 +24,14 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
-from process_support import processes_mentioning
+from process_support import processes_mentioning, wait_for_progress
 from test_dask_executor import TIMING, summary, summary_rows, workflow
 
 pytestmark = [pytest.mark.lammps, pytest.mark.slurm]
@@ -249,6 +250,26 @@ def test_a_case_of_a_cancelled_job_goes_to_the_other_job(slurm, tmp_path):
     assert summary(out, long)["steps"] == 300_000
     assert sorted(p.name for p in out.iterdir()) == sorted([short, long, ".slurm-logs",
                                                             "summary.csv"])
+
+
+def test_interrupted_slurm_sweep_stops_its_case_and_cancels_its_job(slurm, tmp_path):
+    out = tmp_path / "OUT"
+    args = [sys.executable, "-m", "workflow", "run", str(TWO), "--preset", "smoke", "--out",
+            str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=300", *SLURM]
+    sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    tmp = out / ".tmp-CE0.05_CI0_seed1"
+    wait_for_progress(sweep, tmp)
+    (job,) = [p.stem.removeprefix("rarefied-") for p in (out / ".slurm-logs").glob("*.err")]
+    assert processes_mentioning(str(tmp)) and job_state(job) == "RUNNING"
+    sweep.send_signal(signal.SIGINT)  # what Ctrl-C sends
+    stdout, stderr = sweep.communicate(timeout=60)
+    assert sweep.returncode == 130, stdout + stderr
+    assert "interrupted: 1 running or waiting cases not run" in stderr
+    assert "Traceback" not in stderr
+    assert processes_mentioning(str(tmp)) == [] and not tmp.exists()
+    assert not (out / "CE0.05_CI0_seed1").exists()
+    assert job_state(job) in ENDED
 
 
 def test_client_killed_outright_ends_its_worker_job_and_case(slurm, tmp_path):

@@ -176,6 +176,8 @@ def make_cluster(options: SlurmOptions, ranks: int, out: Path):
     import dask  # noqa: PLC0415
     from dask_jobqueue import SLURMCluster  # noqa: PLC0415
 
+    _keep_ctrl_c()
+
     per_job = options.cores // ranks
     logs = out / LOG_FOLDER
 
@@ -194,6 +196,19 @@ def make_cluster(options: SlurmOptions, ranks: int, out: Path):
         scheduler_options={"dashboard_address": None, **(
             dask.config.get("jobqueue.slurm.scheduler-options", None) or {})},
     )
+
+
+def _keep_ctrl_c() -> None:
+    """Give Ctrl-C back to the sweep: importing dask_jobqueue makes SIGINT a silent
+    ``sys.exit()`` (its module ``dask_jobqueue.runner``), which would end the sweep with exit
+    status 0 and its running case left behind instead of the sweep's interrupt."""
+    import signal  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    handler = signal.getsignal(signal.SIGINT)
+    if (threading.current_thread() is threading.main_thread()
+            and getattr(handler, "__module__", "").startswith("dask_jobqueue")):
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 class SlurmBackend(DaskBackend):
