@@ -101,7 +101,9 @@ def submitted(stderr: str) -> list[str]:
 def job_state(job: str) -> str:
     from workflow.slurm_executor import job_states
 
-    return job_states([job])[job]
+    states = job_states([job])
+    assert states is not None, "squeue did not answer"
+    return states[job]
 
 
 def same_case(a: Path, b: Path, case_id: str) -> None:
@@ -389,3 +391,15 @@ def test_slurm_job_script_runs_the_venv_in_the_checkout(tmp_path):
     # 8 CPUs / 2 ranks: 4 cases at a time, a worker process of one thread each
     assert worker[worker.index("--nworkers") + 1] == "4"
     assert worker[worker.index("--nthreads") + 1] == "1"
+
+
+def test_job_states_says_ended_for_a_forgotten_job_and_unknown_without_an_answer(
+        slurm, monkeypatch):
+    from workflow import slurm_executor
+
+    assert slurm_executor.job_states(["999999999"]) == {"999999999": "ENDED"}
+    # the controller cannot be asked (squeue looks for it until its time is up): unknown,
+    # so no case is failed for it
+    monkeypatch.setenv("SLURM_CONF", "/nonexistent/slurm.conf")
+    monkeypatch.setattr(slurm_executor, "COMMAND_TIMEOUT", 2)
+    assert slurm_executor.job_states(["999999999"]) is None

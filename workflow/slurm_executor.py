@@ -305,7 +305,7 @@ class SlurmBackend(DaskBackend):
         if self.client.scheduler_info(n_workers=-1)["workers"]:
             return False
         states = job_states(sorted(self.job_ids, key=int))
-        if any(state in LIVE_STATES for state in states.values()):
+        if states is None or any(state in LIVE_STATES for state in states.values()):
             return False
         ended = ", ".join(f"{job} {states.get(job, 'ended')}" for job in sorted(states, key=int))
         self.gone = (f"the Slurm worker jobs ended before the case did ({ended}; see "
@@ -314,10 +314,21 @@ class SlurmBackend(DaskBackend):
         return True
 
 
-def job_states(job_ids: list[str]) -> dict[str, str]:
-    """Slurm's state of each job (``squeue --states=all``); a job it forgot is ``ENDED``."""
-    proc = _slurm("squeue", "-h", "--states=all", "-j", ",".join(job_ids), "-o", "%i %T",
-                  check=False)
+def job_states(job_ids: list[str]) -> dict[str, str] | None:
+    """Slurm's state of each job (``squeue --states=all``); a job it forgot is ``ENDED``.
+
+    Returns
+    -------
+    dict or None
+        Job id -> state; None if Slurm did not answer (a busy controller): unknown.
+    """
+    try:
+        proc = _slurm("squeue", "-h", "--states=all", "-j", ",".join(job_ids), "-o", "%i %T",
+                      check=False)
+    except ExecutorError:
+        return None
+    if proc.returncode != 0 and "Invalid job id" not in proc.stderr:
+        return None
     states = {job: "ENDED" for job in job_ids}
     for line in proc.stdout.splitlines():
         parts = line.split()
