@@ -298,21 +298,56 @@ def test_client_killed_outright_ends_its_worker_job_and_case(slurm, tmp_path):
     assert not (out / "CE0.05_CI0_seed1").exists()
 
 
+def rank_processes(folder: Path) -> list[int]:
+    """The ranks of a case: its Python processes (``-m workflow.runner FOLDER``), not the
+    ``mpiexec`` that started them."""
+    pids = []
+    for pid in processes_mentioning(str(folder)):
+        try:
+            argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"workflow.runner" in argv and not argv[0].endswith(b"mpiexec"):
+            pids.append(pid)
+    return pids
+
+
 @pytest.mark.mpi
-def test_a_case_on_two_ranks_runs_in_its_slurm_job(four, tmp_path):
-    out = tmp_path / "OUT"
-    result = run(PAPER, out, "--set", "C_E=0.05", "--set", "C_I=0.5", "--ranks", "2", *SLURM)
-    assert result.returncode == 0, result.stdout + result.stderr
-    assert "1 case at a time each" in result.stderr and "2 ranks each" in result.stderr
+def test_a_case_on_two_ranks_runs_in_its_slurm_job(slurm, tmp_path):
+    sets = ["--set", "C_E=0.05", "--set", "C_I=0.5", "--set", "duration=2"]
     case_id = "CE0.05_CI0.5_seed1"
-    (job,) = submitted(result.stderr)
-    assert done_lines(result.stderr)[case_id][2] == job
+    local = run(PAPER, tmp_path / "local", *sets)
+    assert local.returncode == 0, local.stderr
+    out = tmp_path / "OUT"
+    args = [sys.executable, "-m", "workflow", "run", str(PAPER), "--preset", "smoke", "--out",
+            str(out), "--no-bars", *sets, "--ranks", "2", *SLURM]
+    sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    # while the case runs (20000 steps: a second or two), its 2 ranks are processes of the job
+    tmp = out / f".tmp-{case_id}"
+    seen: dict[int, dict[str, str]] = {}
+    while sweep.poll() is None and len(seen) < 2:
+        for pid in rank_processes(tmp):
+            try:
+                seen.setdefault(pid, environ(pid))
+            except OSError:  # it ended meanwhile
+                pass
+        time.sleep(0.05)
+    stdout, stderr = sweep.communicate(timeout=180)
+    assert sweep.returncode == 0, stdout + stderr
+    assert "1 case at a time each" in stderr and "2 ranks each" in stderr
+    (job,) = submitted(stderr)
+    assert done_lines(stderr)[case_id][2] == job
+    assert len(seen) == 2, f"the case's ranks were not seen running: {seen}"
+    assert sorted(env["PMI_RANK"] for env in seen.values()) == ["0", "1"]
+    assert {env["PMI_SIZE"] for env in seen.values()} == {"2"}
+    assert {env["SLURM_JOB_ID"] for env in seen.values()} == {job}
     assert "2 by 1 by 1 MPI processor grid" in (out / case_id / "log.lammps").read_text()
-    two, one = summary(out, case_id), summary(four[0], case_id)
+    two, one = summary(out, case_id), summary(tmp_path / "local", case_id)
     assert two["ranks"] == 2 and one["ranks"] == 1
-    assert two["code_version"] == one["code_version"]
+    assert two["code_version"] == one["code_version"] and two["steps"] == 20_000
     assert two["momentum_residual"] <= 1e-9
-    assert two["encounters"] == one["encounters"] > 100
+    assert two["encounters"] == one["encounters"] > 1000
     assert two["interacting_encounters"] == one["interacting_encounters"]
     assert two["hits"] == one["hits"]
 
