@@ -17,7 +17,8 @@ all: setup
 
 setup: system $(STAMP) $(PLUGIN)
 
-# Debian packages of system-packages.txt (ffprobe, chromium): apt-get only if one is missing
+# Debian packages of system-packages.txt (ffprobe, chromium, slurm, munge): apt-get only if
+# one is missing
 system:
 	@tools/system-packages.sh
 
