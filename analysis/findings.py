@@ -798,7 +798,8 @@ def default_summary(rows: list[dict], verdicts: list[str]) -> str:
         return ""
     main = next((k for k in rows[0] if k not in ("C_E", "C_I", "seeds", "verdict")), None)
     vals = np.array([_number(r.get(main, "")) for r in rows], dtype=float) if main else []
-    what = f"{len(rows)} cases" if "C_I" in rows[0] else f"{len(rows)} items"
+    what = (f"{len(rows)} cases" if "C_E" in rows[0] else
+             f"{len(rows)} C_I" if "C_I" in rows[0] else f"{len(rows)} items")
     mixed = len(set(verdicts)) > 1
     counts = "; " + ", ".join(f"{verdicts.count(v)} {v}" for v in (
         REPRODUCED, NOT_REPRODUCED, NOT_RESOLVED) if v in verdicts) if mixed else ""
