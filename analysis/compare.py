@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +21,7 @@ import numpy as np
 from scipy import stats
 
 from .case import dotted_value
+from .stats import t_interval, welch_interval
 
 #: (key in summary.json, label, unit)
 QUANTITIES = (
@@ -103,13 +103,6 @@ class Comparison:
         return bool(self.diff_lo <= 0.0 <= self.diff_hi)
 
 
-def _half_width(values: np.ndarray, level: float = 0.95) -> float:
-    if len(values) < 2:
-        return math.nan
-    return float(stats.t.ppf(0.5 + level / 2, len(values) - 1) * values.std(ddof=1)
-                 / math.sqrt(len(values)))
-
-
 def compare(out_a: str | Path, out_b: str | Path) -> list[Comparison]:
     """Every quantity of :data:`QUANTITIES` at every setting found in both folders."""
     a, b = read_groups(out_a), read_groups(out_b)
@@ -124,13 +117,12 @@ def compare(out_a: str | Path, out_b: str | Path) -> list[Comparison]:
             va, vb = va[np.isfinite(va)], vb[np.isfinite(vb)]
             if len(va) < 2 or len(vb) < 2:
                 continue
-            test = stats.ttest_ind(va, vb, equal_var=False)
-            ci = test.confidence_interval(0.95)
+            diff = welch_interval(va, vb)
             rows.append(Comparison(key[0], key[1], label, unit,
-                                   float(va.mean()), _half_width(va), len(va),
-                                   float(vb.mean()), _half_width(vb), len(vb),
-                                   float(va.mean() - vb.mean()), float(ci.low), float(ci.high),
-                                   float(test.pvalue)))
+                                   float(va.mean()), t_interval(va).half_width, len(va),
+                                   float(vb.mean()), t_interval(vb).half_width, len(vb),
+                                   diff.value, diff.lo, diff.hi,
+                                   float(stats.ttest_ind(va, vb, equal_var=False).pvalue)))
     if not rows:
         raise CompareError("no quantity has two or more seeds on both sides")
     return rows

@@ -44,7 +44,7 @@ from scipy import stats as _stats
 import physics
 
 from .ensemble import Group
-from .stats import Interval, ci_text, fmt, normal_interval, t_interval
+from .stats import Interval, bounds_text, ci_text, family_level, fmt, normal_interval, t_interval
 
 #: the walls whose mean pressure enters Z (2D box)
 WALLS_2D = ("A", "B", "C", "D")
@@ -331,9 +331,9 @@ def judged(p: EOSPoint) -> bool:
     return p.C_I > 0
 
 
-def family_level(points: list[EOSPoint]) -> float:
+def points_level(points: list[EOSPoint]) -> float:
     """Per-C_I level of a family-wise 95% over the C_I judged (Bonferroni)."""
-    return 1.0 - (1.0 - FAMILY_LEVEL) / max(1, sum(judged(p) for p in points))
+    return family_level(sum(judged(p) for p in points), FAMILY_LEVEL)
 
 
 def point_verdict(p: EOSPoint, law: str = "hypothesis") -> str:
@@ -408,8 +408,8 @@ def law_text(law: PowerLaw) -> str:
         return "b: fewer than two C_I > 0 with an interval"
     fit = f"chi2/dof = {fmt(law.chi2, '.3g')}/{law.dof}" + (
         f", p = {fmt(law.p_value, '.2g')}" if np.isfinite(law.p_value) else "")
-    return (f"b = {fmt(law.b.value, '.3f')} [{fmt(law.b.lo, '.3f')}, {fmt(law.b.hi, '.3f')}], "
-            f"a = {fmt(law.a.value, '.4f')} [{fmt(law.a.lo, '.4f')}, {fmt(law.a.hi, '.4f')}] "
+    return (f"b = {fmt(law.b.value, '.3f')} {bounds_text(law.b, '.3f')}, "
+            f"a = {fmt(law.a.value, '.4f')} {bounds_text(law.a, '.4f')} "
             f"({fit})")
 
 
@@ -435,7 +435,7 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95
     from .findings import NOT_RESOLVED, combine, levels  # noqa: PLC0415
 
     points = eos_points(members)
-    level = family_level(points)
+    level = points_level(points)
     points = eos_points(members, level)
     law = power_law_of(points)
     verdicts = [point_verdict(p, supported_law(p)) for p in points if judged(p)]

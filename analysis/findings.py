@@ -35,8 +35,9 @@ import numpy as np
 
 from .ensemble import Group
 from .eos import EOS_CLAIM, EOS_PAPER, EOS_RULE, EOS_SHORT, eos_scope, judge_excess_pressure
-from .stats import (Interval, ci_text, family_level, fmt, normal_interval, slope_interval,
-                    weighted_mean_interval, weighted_slope_interval, welch_interval)
+from .stats import (Interval, bounds_text, ci_short, ci_text, family_level, fmt, normal_interval,
+                    slope_interval, weighted_mean_interval, weighted_slope_interval,
+                    welch_interval)
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
@@ -149,13 +150,6 @@ def nonzero_and_holds(ci: Interval, expected: float) -> str:
     if ci.lo > 0:
         return REPRODUCED
     return NOT_RESOLVED
-
-
-def interval_text(ci: Interval, spec: str = ".4g") -> str:
-    """``value [lo, hi]`` (just the value when undefined): the report's short form."""
-    if not ci.defined:
-        return fmt(ci.value, spec)
-    return f"{fmt(ci.value, spec)} [{fmt(ci.lo, spec)}, {fmt(ci.hi, spec)}]"
 
 
 def sign_of(d: Interval) -> str:
@@ -384,7 +378,7 @@ def judge_delta_p_case(g: Group, level: float) -> tuple[str, str, dict]:
     th = g.delta_p_theory()
     v = NOT_RESOLVED if not ci.defined else (REPRODUCED if ci.contains(th) else NOT_REPRODUCED)
     row = {"C_I": fmt(g.C_I, "g"), "seeds": str(g.n_seeds), "P_B - P_A": fmt(ci.value),
-           f"{100 * level:.4g}% interval": f"[{fmt(ci.lo)}, {fmt(ci.hi)}]",
+           f"{100 * level:.4g}% interval": bounds_text(ci),
            "holds N m g / L": "yes" if v == REPRODUCED else ("no" if v == NOT_REPRODUCED
                                                              else "n/a")}
     return v, f"{g.label}: P_B - P_A = {ci_text(ci)} at {100 * level:.4g}%", row
@@ -406,7 +400,7 @@ def judge_delta_p(members: list[Group], groups, level: float = 0.95):
             row["holds N m g / L"] += " (C_I = 0: no steady state, not judged)"
             shown.append((NOT_RESOLVED, text + " (C_I = 0: no steady state, not judged)", row))
     pooled = pooled_delta_p(members, level)
-    summary = f"{interval_text(pooled)}, {pooled.n} runs"
+    summary = f"{ci_short(pooled)}, {pooled.n} runs"
     lines = [f"pooled over C_I > 0: P_B - P_A = {ci_text(pooled)} from {pooled.n} runs; "
              f"{law} = {fmt(th)}"] + [c[1] for c in shown + cases]
     rows = [c[2] for c in shown + cases]
@@ -449,7 +443,7 @@ def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
             y.append(c.value("analysis.delta_p"))
             sig.append(c.value("delta_p_err"))
     ci = weighted_slope_interval(x, y, sig, level)
-    summary = f"slope {interval_text(ci, '.3g')}, {ci.n} runs"
+    summary = f"slope {ci_short(ci, '.3g')}, {ci.n} runs"
     lines = [summary]
     unsteady = [g for g in members if not steady_enough(g)[0]]
     if unsteady:
@@ -487,8 +481,7 @@ def judge_free_flight(g: Group, groups, level: float = 0.95):
 def r2_row(g: Group, v: str, level: float, extra: dict | None = None) -> dict:
     ci = r2_interval(g, level)
     return case_row(g, v, {**(extra or {}), "R^2": fmt(ci.value, ".4f"),
-                           f"{100 * level:.4g}% interval": (f"[{fmt(ci.lo, '.4f')}, "
-                                                            f"{fmt(ci.hi, '.4f')}]"),
+                           f"{100 * level:.4g}% interval": bounds_text(ci, ".4f"),
                            "perfect MB, 5%": fmt(r2_null_p05(g), ".4f")})
 
 
@@ -586,7 +579,7 @@ def judge_gravity_helps(members: list[Group], groups, level: float = 0.95):
     text = (f"R^2 change over C_E {fmt(ces[0] if ces else math.nan, 'g')}-"
             f"{fmt(ces[-1] if ces else math.nan, 'g')} at C_I = 0.1: {ci_text(eff, '.3g')} "
             f"from {eff.n} runs")
-    return v, text, f"change {interval_text(eff, '.3g')}, {eff.n} runs"
+    return v, text, f"change {ci_short(eff, '.3g')}, {eff.n} runs"
 
 
 def several_gravities_with_dumps(groups: list[Group]) -> list[list[Group]]:
@@ -602,8 +595,7 @@ def judge_gravity_independent(members: list[Group], groups, level: float = 0.95)
             f"{ci_text(eff, '.3g')}")
     return (*then(v, text), {"C_I": fmt(members[0].C_I, "g"),
                              "R^2 change": fmt(eff.value, ".3g"), "runs": str(eff.n),
-                             f"{100 * level:.4g}% interval": f"[{fmt(eff.lo, '.3g')}, "
-                                                             f"{fmt(eff.hi, '.3g')}]",
+                             f"{100 * level:.4g}% interval": bounds_text(eff, ".3g"),
                              "verdict": v})
 
 
@@ -635,8 +627,7 @@ def judge_collision_probability(g: Group, groups: list[Group], level: float = 0.
     return (*then(v, f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.4g}% of {ci.n} "
                      f"encounters, C_I^2 = {p:.4g}"),
             case_row(g, v, {"interacting / encounters": fmt(ci.value, ".4f"),
-                            f"{100 * level:.4g}% interval": f"[{fmt(ci.lo, '.4f')}, "
-                                                            f"{fmt(ci.hi, '.4f')}]",
+                            f"{100 * level:.4g}% interval": bounds_text(ci, ".4f"),
                             "encounters": str(ci.n), "C_I^2": f"{p:.4g}"}))
 
 

@@ -28,7 +28,7 @@ from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, r2
 from .io import case_folders, read_summary, write_analysis_csv, write_text_atomic
 from .maxwell import DEFAULT_BINS
 from .power import protocol_blocks
-from .stats import ci_text, fmt
+from .stats import bounds_text, ci_text, fmt
 
 
 class ReportError(ValueError):
@@ -202,7 +202,7 @@ def case_row(c: CaseResult) -> list:
     return [
         c.case_id, fmt(c.C_E, "g"), fmt(c.C_I, "g"), str(c.seed),
         fmt(p.steady.get("A", math.nan)), fmt(p.steady.get("B", math.nan)),
-        f"{fmt(dp.value)} [{fmt(dp.lo)}, {fmt(dp.hi)}]",
+        f"{fmt(dp.value)} {bounds_text(dp)}",
         fmt(p.delta_p_theory),
         f"{fmt(eos.get('P_B_modified_eos'))} ({fmt(eos.get('P_B_over_eos'), '.4f')})",
         (f"{fmt(r2, '.4f')} (null 5%: {fmt(r2_null, '.4f')})" if r2 is not None else "no dump"),
@@ -247,7 +247,7 @@ def three_d_row(c: CaseResult) -> list:
         c.case_id, str(s["N"]),
         " / ".join(str(p.hits.get(w, 0)) for w in "EF"),
         " / ".join(fmt(axes.get(a), ".1e") for a in "xyz"),
-        f"{fmt(dp.value)} [{fmt(dp.lo)}, {fmt(dp.hi)}]", fmt(p.delta_p_theory),
+        f"{fmt(dp.value)} {bounds_text(dp)}", fmt(p.delta_p_theory),
         fmt(p.steady.get("B", math.nan)), fmt(eos.get("P_B_modified_eos")),
         fmt(eos.get("P_B_over_eos"), ".4f"), fmt(extra, ".3g"),
     ]

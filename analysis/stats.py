@@ -60,6 +60,19 @@ def fmt(x: float | None, spec: str = ".4g") -> str:
     return f"{x:{spec}}"
 
 
+def bounds_text(ci: Interval, spec: str = ".4g") -> str:
+    """``[lo, hi]``."""
+    return f"[{fmt(ci.lo, spec)}, {fmt(ci.hi, spec)}]"
+
+
+def ci_short(ci: Interval, spec: str = ".4g") -> str:
+    """``value [lo, hi]`` without the method (just the value when the interval is undefined):
+    the report's short form."""
+    if not ci.defined:
+        return fmt(ci.value, spec)
+    return f"{fmt(ci.value, spec)} {bounds_text(ci, spec)}"
+
+
 def ci_text(ci: Interval, spec: str = ".4g") -> str:
     """``value [lo, hi] (method)``; ``value (method)`` when zero-width; ``n/a`` without a value."""
     if not np.isfinite(ci.value):
@@ -69,7 +82,7 @@ def ci_text(ci: Interval, spec: str = ".4g") -> str:
     if ci.lo == ci.hi:
         return f"{fmt(ci.value, spec)} ({ci.method})"
     how = f"t over {ci.n} seeds" if ci.method == "student-t" else ci.method
-    return f"{fmt(ci.value, spec)} [{fmt(ci.lo, spec)}, {fmt(ci.hi, spec)}] ({how})"
+    return f"{fmt(ci.value, spec)} {bounds_text(ci, spec)} ({how})"
 
 
 def t_interval(values, level: float = 0.95) -> Interval:
