@@ -71,7 +71,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _power(args) -> int:
     from .compare import CompareError  # noqa: PLC0415
-    from .power import PROTOCOLS, pilot_of_out, read_pilot, table, write_pilot  # noqa: PLC0415
+    from .power import pilot_of_out, protocols, read_pilot, table, write_pilot  # noqa: PLC0415
 
     try:
         pilot = pilot_of_out(args.out) if args.out else read_pilot(args.pilot)
@@ -86,7 +86,7 @@ def _power(args) -> int:
         print("analysis power: the pilot needs >= 2 seeds in every case (a scatter)",
               file=sys.stderr)
         return 2
-    header, rows = table(pilot, PROTOCOLS)
+    header, rows = table(pilot, protocols())
     widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)]
     for line in [header, *rows]:
         print("  ".join(str(x).ljust(w) for x, w in zip(line, widths)).rstrip())

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -260,9 +261,9 @@ def predict(pilot: list[dict], seeds) -> list[Prediction]:
     return out
 
 
-def seeds_of_protocol(n: int, n_transition: int | None = None):
-    """``seeds(C_E, C_I)``: n everywhere, ``n_transition`` at C_I = 0.1 if given."""
-    return lambda ce, ci: n_transition if (n_transition and math.isclose(ci, 0.1)) else n
+def seeds_of_protocol(n: int):
+    """``seeds(C_E, C_I)``: n everywhere."""
+    return lambda ce, ci: n
 
 
 def table(pilot: list[dict], protocols: dict) -> tuple[list[str], list[list[str]]]:
@@ -309,10 +310,33 @@ def pilot_of_out(out: Path) -> list[dict]:
 
 
 #: the protocols the doc and the report compare: seeds per case (and at C_I = 0.1)
-PROTOCOLS = {"paper (1 seed)": seeds_of_protocol(1), "3 seeds": seeds_of_protocol(3),
-             "5 seeds": seeds_of_protocol(5),
-             "decisive (5, 10 at C_I = 0.1)": seeds_of_protocol(5, 10),
-             "10 seeds": seeds_of_protocol(10)}
+#: the scene whose named protocols the table shows
+PAPER_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "paper.toml"
+
+
+def seeds_per_case(counts: dict):
+    """``seeds(C_E, C_I)`` from ``(C_E, C_I) -> seeds`` (1 where there is no such case)."""
+    return lambda ce, ci: next((k for (e, i), k in counts.items() if math.isclose(e, ce) and
+                                math.isclose(i, ci)), 1)
+
+
+def seeds_of_scene_protocol(name: str, scene: Path = PAPER_SCENE):
+    """``seeds(C_E, C_I)`` of a named protocol of a scene, read from the scene itself (its
+    sweep with ``--protocol name``), so the table shows what ``make run`` runs."""
+    from workflow.schema import load_scene  # noqa: PLC0415
+
+    cases = load_scene(scene, protocol=name).cases()
+    return seeds_per_case(Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
+                                  for c in cases))
+
+
+def protocols() -> dict:
+    """The protocols the doc and the report compare: seeds per case (and at C_I = 0.1); the
+    scene's own ``paper`` and ``decisive`` beside uniform seed counts."""
+    return {"paper (1 seed)": seeds_of_scene_protocol("paper"), "3 seeds": seeds_of_protocol(3),
+            "5 seeds": seeds_of_protocol(5),
+            "decisive (5, 10 at C_I = 0.1)": seeds_of_scene_protocol("decisive"),
+            "10 seeds": seeds_of_protocol(10)}
 
 
 #: the pilot the report predicts from: 5 seeds per case (10 at C_I = 0.1) of the exact
@@ -322,9 +346,7 @@ PILOT = Path(__file__).with_name("protocol_pilot.csv")
 
 def seeds_of_groups(groups):
     """``seeds(C_E, C_I)`` of a run: its seeds per case (1 where it has no such case)."""
-    n = {(g.C_E, g.C_I): g.n_seeds for g in groups}
-    return lambda ce, ci: next((k for (e, i), k in n.items() if math.isclose(e, ce) and
-                                math.isclose(i, ci)), 1)
+    return seeds_per_case({(g.C_E, g.C_I): g.n_seeds for g in groups})
 
 
 def protocol_blocks(groups, findings, pilot_path: Path = PILOT) -> list:

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from scipy import stats as sps
 
-from analysis.power import PILOT, PROTOCOLS, predict, read_pilot, seeds_of_protocol, write_pilot
+from analysis.power import PILOT, predict, protocols, read_pilot, seeds_of_protocol, write_pilot
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -80,10 +80,10 @@ def test_power_project_pilot_decides_every_finding_under_make_runs_protocol():
     assert {(r["C_E"], r["C_I"]) for r in pilot} == {(ce, ci) for ce in (0.0, 0.01, 0.03, 0.05)
                                                     for ci in (0.0, 0.1, 0.3, 0.5, 0.7)}
     assert min(r["seeds"] for r in pilot) >= 5
-    decisive = predict(pilot, PROTOCOLS["decisive (5, 10 at C_I = 0.1)"])
+    decisive = predict(pilot, protocols()["decisive (5, 10 at C_I = 0.1)"])
     undecided = [p.key for p in decisive if not p.decided]
     assert not undecided, undecided
-    paper = predict(pilot, PROTOCOLS["paper (1 seed)"])
+    paper = predict(pilot, protocols()["paper (1 seed)"])
     assert sum(not p.decided for p in paper) >= 5
 
 
