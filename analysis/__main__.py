@@ -121,21 +121,19 @@ def _read_cases(outs, command: str, quiet: bool = True):
             print(f"analysis {command}: OUT '{out}' {what} (give a folder written by python -m "
                   "workflow run)", file=sys.stderr)
             return None
-    from .case import analyse_case  # noqa: PLC0415 (keep --help fast)
-    from .io import OutputFormatError, case_folders, read_summary  # noqa: PLC0415
+    from .io import OutputFormatError, case_folders  # noqa: PLC0415 (keep --help fast)
+    from .report import analyse_all, split_completed  # noqa: PLC0415
 
-    cases = []
+    def say(msg):
+        if not quiet:
+            print(msg, flush=True)
+
     try:
-        for folder in (f for out in outs for f in case_folders(out)):
-            if read_summary(folder / "summary.json").get("status") != "completed":
-                continue
-            if not quiet:
-                print(f"reading {folder.name}", flush=True)
-            cases.append(analyse_case(folder, n_null=0, write=False))
+        completed, _ = split_completed([f for out in outs for f in case_folders(out)])
+        return analyse_all(completed, dict(n_null=0, write=False), None, say)
     except OutputFormatError as exc:
         print(f"analysis {command}: {exc}", file=sys.stderr)
         return None
-    return cases
 
 
 def _eos(args) -> int:

@@ -71,6 +71,19 @@ def wants_video(summary: dict) -> bool:
     return bool(v)
 
 
+def split_completed(folders: list[Path]) -> tuple[list[Path], list[tuple[str, str]]]:
+    """The completed case folders, and ``(case_id, error)`` of the others (summary.json)."""
+    completed, failed = [], []
+    for folder in folders:
+        summary = read_summary(folder / "summary.json")
+        if summary.get("status") != "completed":
+            failed.append((str(summary.get("case_id", folder.name)),
+                           str(summary.get("error", f"status {summary.get('status')!r}"))))
+            continue
+        completed.append(folder)
+    return completed, failed
+
+
 def analyse_all(folders: list[Path], options: dict, jobs: int | None, say) -> list[CaseResult]:
     """:func:`analyse_case` of every folder, ``jobs`` at a time in child processes (None:
     one per core; 1: in this process), in the folders' order."""
@@ -140,15 +153,7 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
     if not folders:
         raise ReportError(f"OUT '{out}' holds no case folder with a summary.json "
                           "(doc/output_format.md)")
-    failed = []
-    completed = []
-    for folder in folders:
-        summary = read_summary(folder / "summary.json")
-        if summary.get("status") != "completed":
-            failed.append((str(summary.get("case_id", folder.name)),
-                           str(summary.get("error", f"status {summary.get('status')!r}"))))
-            continue
-        completed.append(folder)
+    completed, failed = split_completed(folders)
     # written only once every case has been read: a bad file stops the
     # report before anything that looks like a result is written
     cases = analyse_all(completed, dict(window=window, bins=bins, n_null=n_null, write=False),
