@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from process_support import run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -23,12 +24,9 @@ def reported_smoke_run(tmp_path_factory):
     (Path, str)
         OUT and the report's standard output.
     """
-    out = tmp_path_factory.mktemp("smoke") / "OUT"
-    run = subprocess.run([sys.executable, "-m", "workflow", "run", "scenes/paper.toml",
-                          "--preset", "smoke", "--set", "C_E=0.05", "--set", "C_I=0.5",
-                          "--set", "seed=1,2", "--set", "outputs.video=true", "--out", str(out),
-                          "--no-bars"], cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, run.stderr
+    out = run_sweep(tmp_path_factory.mktemp("smoke") / "OUT", "--preset", "smoke",
+                    "--set", "C_E=0.05", "--set", "C_I=0.5", "--set", "seed=1,2",
+                    "--set", "outputs.video=true", timeout=300)
     report = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
                              "--null-draws", "50"], cwd=REPO, capture_output=True, text=True,
                             timeout=300)

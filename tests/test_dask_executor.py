@@ -213,10 +213,7 @@ def test_client_killed_outright_takes_its_running_case_with_it(cluster, tmp_path
     client = subprocess.Popen(args, cwd=REPO, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
     tmp = out / ".tmp-CE0.05_CI0_seed1"
-    deadline = time.monotonic() + 120
-    while not (tmp / "progress.json").exists():
-        assert client.poll() is None and time.monotonic() < deadline
-        time.sleep(0.02)
+    wait_for_progress(client, tmp)
     assert processes_mentioning(str(tmp))  # the case's child runs on the worker
     client.kill()  # kill -9: no chance to stop anything itself
     client.wait()

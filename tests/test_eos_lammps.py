@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from process_support import run_sweep
 
 import physics
 from analysis import eos
@@ -28,13 +29,9 @@ REPO = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="module")
 def run_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("eos") / "OUT"
-    run = subprocess.run([sys.executable, "-m", "workflow", "run", "scenes/paper.toml",
-                          "--preset", "exact", "--set", "C_E=0", "--set", "C_I=0.5,1",
-                          "--set", "seed=1,2,3", "--set", "duration=100", "--out", str(out),
-                          "--no-bars"], cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr
-    return out
+    return run_sweep(tmp_path_factory.mktemp("eos") / "OUT", "--preset", "exact",
+                     "--set", "C_E=0", "--set", "C_I=0.5,1", "--set", "seed=1,2,3",
+                     "--set", "duration=100")
 
 
 @pytest.fixture(scope="module")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from process_support import run_sweep
 
 from analysis.case import analyse_case
 from analysis.io import case_folders
@@ -28,13 +29,9 @@ def analysis_cli(*args):
 
 @pytest.fixture(scope="module")
 def out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("r2") / "OUT"
-    run = subprocess.run([sys.executable, "-m", "workflow", "run", "scenes/paper.toml",
-                          "--preset", "exact", "--set", "C_E=0", "--set", "C_I=0.3,0.7",
-                          "--set", "seed=1,2", "--set", "duration=40", "--out", str(out),
-                          "--no-bars"], cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr
-    return out
+    return run_sweep(tmp_path_factory.mktemp("r2") / "OUT", "--preset", "exact",
+                     "--set", "C_E=0", "--set", "C_I=0.3,0.7", "--set", "seed=1,2",
+                     "--set", "duration=40")
 
 
 @pytest.mark.lammps

@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 import pytest
-from process_support import processes_mentioning, wait_for_progress
+from process_support import processes_mentioning, wait_for_progress, wait_until
 from test_dask_executor import TIMING, summary, summary_rows, workflow
 
 pytestmark = [pytest.mark.lammps, pytest.mark.slurm]
@@ -171,12 +171,9 @@ def test_scancel_mid_case_leaves_complete_folders_and_the_rerun_completes(slurm,
     sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True)
     tmp = out / f".tmp-{long}"
-    deadline = time.monotonic() + 120
     # the short case done, the long one running (300000 steps: seconds)
-    while not ((out / short / "summary.json").exists() and (tmp / "progress.json").exists()):
-        assert sweep.poll() is None, sweep.communicate()
-        assert time.monotonic() < deadline, "the cases did not start in their Slurm job"
-        time.sleep(0.05)
+    wait_until(sweep, lambda: (out / short / "summary.json").exists() and
+               (tmp / "progress.json").exists(), "the cases did not start in their Slurm job")
     assert processes_mentioning(str(tmp))  # the case's child runs in the job
     jobs = [p.stem.removeprefix("rarefied-") for p in (out / ".slurm-logs").glob("*.err")]
     assert len(jobs) == 1 and job_state(jobs[0]) == "RUNNING"
@@ -229,11 +226,8 @@ def test_a_case_of_a_cancelled_job_goes_to_the_other_job(slurm, tmp_path):
     sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True)
     tmp = out / f".tmp-{long}"
-    deadline = time.monotonic() + 120
-    while not ((out / short / "summary.json").exists() and (tmp / "progress.json").exists()):
-        assert sweep.poll() is None, sweep.communicate()
-        assert time.monotonic() < deadline, "the cases did not start in their Slurm jobs"
-        time.sleep(0.05)
+    wait_until(sweep, lambda: (out / short / "summary.json").exists() and
+               (tmp / "progress.json").exists(), "the cases did not start in their Slurm jobs")
     # the child of the long case: its job is the one of its worker (SLURM_JOB_ID inherited)
     (child,) = [pid for pid in processes_mentioning(str(tmp))
                 if "workflow.runner" in Path(f"/proc/{pid}/cmdline").read_text()]
@@ -281,10 +275,7 @@ def test_client_killed_outright_ends_its_worker_job_and_case(slurm, tmp_path):
     client = subprocess.Popen(args, cwd=REPO, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
     tmp = out / ".tmp-CE0.05_CI0_seed1"
-    deadline = time.monotonic() + 120
-    while not (tmp / "progress.json").exists():
-        assert client.poll() is None and time.monotonic() < deadline
-        time.sleep(0.05)
+    wait_for_progress(client, tmp)
     (job,) = [p.stem.removeprefix("rarefied-") for p in (out / ".slurm-logs").glob("*.err")]
     assert processes_mentioning(str(tmp)) and job_state(job) == "RUNNING"
     client.kill()  # kill -9: it cannot cancel its job

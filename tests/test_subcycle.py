@@ -470,6 +470,15 @@ def check_box_run(s, n, g, dt, e0, p0, radius=RADIUS, box=BOX):
     }
 
 
+def assert_box_held(fix: dict, checks: dict) -> None:
+    """What every box run must keep: a safe step, every atom inside, the energy to 1e-6 and
+    the momentum identity to 1e-10 on both axes (check_box_run's numbers)."""
+    assert 0 < fix["safety"] < 1
+    assert checks["outside"] <= 1e-12
+    assert checks["energy"] <= 1e-6, checks
+    assert checks["rx"] <= 1e-10 and checks["ry"] <= 1e-10, checks
+
+
 def run_box(tmp_path, x, v, steps, every, *, ci, seed, g, box=BOX):
     """A gas in a walled box, sampled with BOX_COLUMNS every `every` steps: the samples, the
     counts, the walls, the end positions and check_box_run's numbers."""
@@ -667,10 +676,7 @@ def test_energy_and_momentum_identity_in_the_paper_box(tmp_path):
     # a cluster of n atoms holds at most n (n - 1) / 2 contacts
     n = fix["largest_cluster"]
     assert n >= 2 and fix["clusters"] * n * (n - 1) / 2 >= fix["contacts"], fix
-    assert 0 < fix["safety"] < 1
-    assert checks["outside"] <= 1e-12
-    assert checks["energy"] <= 1e-6, checks
-    assert checks["rx"] <= 1e-10 and checks["ry"] <= 1e-10, checks
+    assert_box_held(fix, checks)
 
 
 # --- 3. hard cases ---------------------------------------------------------
@@ -881,10 +887,7 @@ def test_strong_gravity(tmp_path, c_e):
     assert walls["B"]["impulse"] - walls["A"]["impulse"] > weight - 100
     if c_e == 10.0:
         assert (x_end[:, 0] > 10.0).mean() >= 0.65  # piled up against wall B
-    assert 0 < fix["safety"] < 1
-    assert checks["outside"] <= 1e-12
-    assert checks["energy"] <= 1e-6, checks
-    assert checks["rx"] <= 1e-10 and checks["ry"] <= 1e-10, checks
+    assert_box_held(fix, checks)
 
 
 @pytest.mark.lammps
@@ -905,10 +908,7 @@ def test_packing_fraction_one_half(tmp_path, nx):
     assert fix["contacts"] >= 5 * nx * nx and counts[2] == 0, (fix, counts)
     assert fix["largest_cluster"] >= 3
     assert fix["wall_hits"] == sum(walls[w]["hits"] for w in "ABCD") > 0
-    assert 0 < fix["safety"] < 1
-    assert checks["outside"] <= 1e-12
-    assert checks["energy"] <= 1e-6, checks
-    assert checks["rx"] <= 1e-10 and checks["ry"] <= 1e-10, checks
+    assert_box_held(fix, checks)
 
 
 @pytest.mark.lammps
