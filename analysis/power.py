@@ -282,31 +282,16 @@ def table(pilot: list[dict], protocols: dict) -> tuple[list[str], list[list[str]
     return header, rows
 
 
-class _Analysed:
-    """The cases of one (C_E, C_I) of an analysed OUT (analysis.compare.read_groups), with
-    the few methods of :class:`analysis.ensemble.Group` that :func:`pilot_rows` reads."""
-
-    def __init__(self, key, cases):
-        self.C_E, self.C_I = key
-        self.cases = cases
-        self.n_seeds = len(cases)
-
-    def values(self, dotted: str) -> np.ndarray:
-        from .case import dotted_value  # noqa: PLC0415
-        vals = []
-        for c in self.cases:
-            v = dotted_value(c, dotted)
-            vals.append(math.nan if v is None else float(v))
-        return np.array(vals, dtype=float)
-
-    def delta_p_theory(self) -> float:
-        return float(self.cases[0]["delta_p_theory"])
-
-
 def pilot_of_out(out: Path) -> list[dict]:
-    """The pilot of an analysed OUT folder (python -m analysis report OUT first)."""
+    """The pilot of an analysed OUT folder (python -m analysis report OUT first): its cases'
+    summary.json with analysis.json over them, grouped over seeds, not analysed again."""
+    from .case import CaseResult  # noqa: PLC0415
     from .compare import read_groups  # noqa: PLC0415
-    return pilot_rows([_Analysed(k, v) for k, v in sorted(read_groups(out).items())])
+    from .ensemble import make_groups  # noqa: PLC0415
+
+    cases = [CaseResult(Path(str(s.get("case_id"))), s, None, None, None)
+             for records in read_groups(out).values() for s in records]
+    return pilot_rows(make_groups(cases, n_null=0))
 
 
 #: the protocols the doc and the report compare: seeds per case (and at C_I = 0.1)
