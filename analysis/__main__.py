@@ -148,13 +148,13 @@ def _eos(args) -> int:
     if not groups:
         print(f"analysis eos: no completed 2D case in {', '.join(args.outs)}", file=sys.stderr)
         return 2
-    verdict, lines, extra = judge_excess_pressure(groups, groups)
-    header, rows = extra["evidence"]
+    j = judge_excess_pressure(groups, groups)
+    header, rows = j.evidence
     print(" | ".join(header))
     for r in rows:
         print(" | ".join(r))
-    print("\n".join(lines))
-    print(f"finding: {verdict}; {extra['summary']}; {extra['protocol']}")
+    print("\n".join(j.lines))
+    print(f"finding: {j.verdict}; {j.summary}; {j.protocol}")
     points = eos_points(groups)
     try:
         if args.csv:

@@ -420,19 +420,18 @@ def supported_law(p: EOSPoint) -> str:
     return "hypothesis" if math.isclose(p.C_I, 1.0) else "virial"
 
 
-def judge_excess_pressure(members: list[Group], groups, level: float = 0.95
-                          ) -> tuple[str, list[str], dict]:
+def judge_excess_pressure(members: list[Group], groups, level: float = 0.95):
     """The finding: the excess pressure follows the stochastic virial law (Henderson at
     C_I = 1) at every C_I tested, family-wise over the C_I (``level``, the driver's level
     over items, is not used: the finding is one item of m C_I).
 
     Returns
     -------
-    (str, list of str, dict)
+    analysis.findings.Judged
         The verdict, its lines, and the Finding's ``summary``, ``evidence``
         and ``protocol``.
     """
-    from .findings import NOT_RESOLVED, combine, levels  # noqa: PLC0415
+    from .findings import NOT_RESOLVED, Judged, combine, levels  # noqa: PLC0415
 
     points = eos_points(members)
     level = points_level(points)
@@ -475,8 +474,8 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95
                 f"{fmt(members[0].first.pressure.steady_window[1], 'g')}; intervals Student t at "
                 f"{100 * level:.2f}% each (family-wise 95% over "
                 f"{sum(map(judged, points))} C_I > 0)")
-    return verdict, lines, {"summary": summary, "evidence": evidence(points, level),
-                            "protocol": protocol}
+    return Judged(verdict, lines, summary=summary, evidence=evidence(points, level),
+                  protocol=protocol)
 
 
 EOS_RULE = """per C_I, Z - 1 = P L (L - 2r) / (N kT) - 1 (P the mean of the four walls' steady

@@ -97,6 +97,37 @@ class Finding:
     short: str = ""
 
 
+@dataclass
+class Judged:
+    """What a judge says of one item of a finding.
+
+    Attributes
+    ----------
+    verdict : str
+        The item's verdict.
+    lines : list of str
+        Its numbers in words (a single str is one line).
+    row : dict or None
+        Its row of the finding's evidence table, column -> text.
+    summary, evidence, protocol
+        The finding's own summary line, whole evidence table ``(header, rows)`` and
+        protocol, for a judge of a finding's single item (empty: made by the driver).
+    """
+
+    verdict: str
+    lines: list
+    row: dict | None = None
+    summary: str = ""
+    evidence: tuple | None = None
+    protocol: str = ""
+
+    def __post_init__(self):
+        if isinstance(self.lines, str):
+            self.lines = [self.lines]
+        else:
+            self.lines = list(self.lines)
+
+
 def combine(verdicts: list[str]) -> str:
     """All reproduced -> reproduced; any not reproduced -> not reproduced; else not resolved."""
     if not verdicts:
@@ -372,7 +403,7 @@ def pooled_delta_p(members: list[Group], level: float = 0.95) -> Interval:
     return weighted_mean_interval(y, sig, level, method="pooled over C_I and seeds")
 
 
-def judge_delta_p_case(g: Group, level: float) -> tuple[str, str, dict]:
+def judge_delta_p_case(g: Group, level: float) -> Judged:
     """One group's P_B - P_A at the family-wise level: excluding N m g / L refutes."""
     ci = g.delta_p(level)
     th = g.delta_p_theory()
@@ -381,7 +412,7 @@ def judge_delta_p_case(g: Group, level: float) -> tuple[str, str, dict]:
            f"{100 * level:.4g}% interval": bounds_text(ci),
            "holds N m g / L": "yes" if v == REPRODUCED else ("no" if v == NOT_REPRODUCED
                                                              else "n/a")}
-    return v, f"{g.label}: P_B - P_A = {ci_text(ci)} at {100 * level:.4g}%", row
+    return Judged(v, f"{g.label}: P_B - P_A = {ci_text(ci)} at {100 * level:.4g}%", row)
 
 
 def judge_delta_p(members: list[Group], groups, level: float = 0.95):
@@ -396,27 +427,27 @@ def judge_delta_p(members: list[Group], groups, level: float = 0.95):
     shown = []  # C_I = 0: in the table, not judged
     for g in members:
         if g not in judged:
-            _, text, row = judge_delta_p_case(g, case_level)
-            row["holds N m g / L"] += " (C_I = 0: no steady state, not judged)"
-            shown.append((NOT_RESOLVED, text + " (C_I = 0: no steady state, not judged)", row))
+            c = judge_delta_p_case(g, case_level)
+            c.row["holds N m g / L"] += " (C_I = 0: no steady state, not judged)"
+            shown.append(Judged(NOT_RESOLVED, c.lines[0] + " (C_I = 0: no steady state, not "
+                                "judged)", c.row))
     pooled = pooled_delta_p(members, level)
-    summary = f"{ci_short(pooled)}, {pooled.n} runs"
     lines = [f"pooled over C_I > 0: P_B - P_A = {ci_text(pooled)} from {pooled.n} runs; "
-             f"{law} = {fmt(th)}"] + [c[1] for c in shown + cases]
-    rows = [c[2] for c in shown + cases]
-    evidence = (list(rows[0]), [list(r.values()) for r in rows])
+             f"{law} = {fmt(th)}"] + [c.lines[0] for c in shown + cases]
+    rows = [c.row for c in shown + cases]
+
+    def result(verdict: str, *why: str) -> Judged:
+        return Judged(verdict, lines + list(why), summary=f"{ci_short(pooled)}, {pooled.n} runs",
+                      evidence=(list(rows[0]), [list(r.values()) for r in rows]))
     if not judged:
-        return NOT_RESOLVED, lines + ["no case with collisions (C_I > 0): no steady state"], \
-            summary, evidence
+        return result(NOT_RESOLVED, "no case with collisions (C_I > 0): no steady state")
     ok, why = steady_enough(members[0])
     if not pooled.defined:
-        return NOT_RESOLVED, lines, summary, evidence
+        return result(NOT_RESOLVED)
     if not ok:
-        return (NOT_RESOLVED, lines + [f"too early or too short for a steady state ({why})"],
-                summary, evidence)
-    if any(c[0] == NOT_REPRODUCED for c in cases):
-        return NOT_REPRODUCED, lines + ["a case excludes the theory at the family-wise level"], \
-            summary, evidence
+        return result(NOT_RESOLVED, f"too early or too short for a steady state ({why})")
+    if any(c.verdict == NOT_REPRODUCED for c in cases):
+        return result(NOT_REPRODUCED, "a case excludes the theory at the family-wise level")
     if th == 0.0:
         res = smallest_gravity_effect(members[0])
         if not pooled.contains(0.0):
@@ -424,14 +455,11 @@ def judge_delta_p(members: list[Group], groups, level: float = 0.95):
         elif pooled.half_width <= res:
             v = REPRODUCED
         else:
-            v = NOT_RESOLVED
-            lines.append(f"pooled half-width {fmt(pooled.half_width)} > {fmt(res)} "
-                         "(N m g / L at C_E = 0.01)")
-        return v, lines, summary, evidence
+            return result(NOT_RESOLVED, f"pooled half-width {fmt(pooled.half_width)} > "
+                                        f"{fmt(res)} (N m g / L at C_E = 0.01)")
+        return result(v)
     v = nonzero_and_holds(pooled, th)
-    if v == NOT_RESOLVED:
-        lines.append("the pooled interval includes 0")
-    return v, lines, summary, evidence
+    return result(v, "the pooled interval includes 0") if v == NOT_RESOLVED else result(v)
 
 
 def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
@@ -448,8 +476,8 @@ def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
     unsteady = [g for g in members if not steady_enough(g)[0]]
     if unsteady:
         lines.append(f"too early or too short for a steady state: {steady_enough(unsteady[0])[1]}")
-        return NOT_RESOLVED, lines, summary
-    return nonzero_and_holds(ci, 1.0), lines, summary
+        return Judged(NOT_RESOLVED, lines, summary=summary)
+    return Judged(nonzero_and_holds(ci, 1.0), lines, summary=summary)
 
 
 def judge_memory(side, g: Group, groups, level: float = 0.95):
@@ -457,10 +485,10 @@ def judge_memory(side, g: Group, groups, level: float = 0.95):
     ci = memory_interval(g, level)
     noise = g.first.value("periodic_memory_noise")
     v = side(ci, 3 * noise) if np.isfinite(noise) else NOT_RESOLVED
-    return (*then(v, f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread "
-                     f"{fmt(3 * noise, '.3f')}"),
-            case_row(g, v, {"memory": ci_text(ci, ".3f"), "3 x no-memory spread":
-                            fmt(3 * noise, ".3f")}))
+    text = f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread {fmt(3 * noise, '.3f')}"
+    return Judged(*then(v, text), row=case_row(g, v, {"memory": ci_text(ci, ".3f"),
+                                                     "3 x no-memory spread":
+                                                     fmt(3 * noise, ".3f")}))
 
 
 def case_row(g: Group, verdict: str, values: dict) -> dict:
@@ -474,8 +502,9 @@ def judge_free_flight(g: Group, groups, level: float = 0.95):
         return NOT_RESOLVED, f"{g.label}: no dump"
     frac = float(np.nanmin(g.values("free_flight_fraction")))
     v = REPRODUCED if frac >= 0.99 else NOT_REPRODUCED
-    return (*then(v, f"{g.label}: free-flight fraction {fmt(frac, '.4f')}"),
-            case_row(g, v, {"free-flight fraction (min over seeds)": fmt(frac, ".4f")}))
+    return Judged(*then(v, f"{g.label}: free-flight fraction {fmt(frac, '.4f')}"),
+                  row=case_row(g, v, {"free-flight fraction (min over seeds)":
+                                      fmt(frac, ".4f")}))
 
 
 def r2_row(g: Group, v: str, level: float, extra: dict | None = None) -> dict:
@@ -489,12 +518,12 @@ def judge_r2_poor(g: Group, groups, level: float = 0.95):
     if not g.has_velocity():
         return NOT_RESOLVED, f"{g.label}: no dump"
     v = below(r2_interval(g, level), 0.5)
-    return (*then(v, r2_text(g, level)), r2_row(g, v, level))
+    return Judged(*then(v, r2_text(g, level)), row=r2_row(g, v, level))
 
 
 def judge_r2_high(g: Group, groups, level: float = 0.95):
     v, text = then(*judge_r2_at_least(g, 0.99, level))
-    return v, text, r2_row(g, v, level)
+    return Judged(v, text, row=r2_row(g, v, level))
 
 
 def judge_r2_mid(g: Group, groups, level: float = 0.95):
@@ -510,7 +539,7 @@ def judge_r2_mid(g: Group, groups, level: float = 0.95):
         ok, why = r2_sufficient(g, 0.99)
         if not ok:
             v, text = NOT_RESOLVED, f"{text}; {why}"
-    return (*then(v, text), r2_row(g, v, level))
+    return Judged(*then(v, text), row=r2_row(g, v, level))
 
 
 def judge_r2_low(g: Group, groups: list[Group], level: float = 0.95):
@@ -535,7 +564,7 @@ def judge_r2_low(g: Group, groups: list[Group], level: float = 0.95):
         v, text = then(REPRODUCED, pair)
     else:
         v, text = then(NOT_RESOLVED, pair)
-    return v, text, r2_row(g, v, level, row)
+    return Judged(v, text, row=r2_row(g, v, level, row))
 
 
 def judge_unsteady(g: Group, groups: list[Group], level: float = 0.95):
@@ -545,12 +574,11 @@ def judge_unsteady(g: Group, groups: list[Group], level: float = 0.95):
     a, b = g.interval("running_range", level), ref.interval("running_range", level)
     d = welch_interval(g.values("running_range"), ref.values("running_range"), level)
     v = sign_of(d)
-    return (*then(v, f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
-                     f"{ci_text(b, '.3g')}; excess {ci_text(d, '.3g')}"),
-            case_row(g, v, {"range excess": ci_text(d, ".3g"),
-                            "running-pressure range": ci_text(a, ".3g"),
-                            "reference C_I": fmt(ref.C_I, "g"),
-                            "range at the reference": ci_text(b, ".3g")}))
+    text = (f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
+            f"{ci_text(b, '.3g')}; excess {ci_text(d, '.3g')}")
+    return Judged(*then(v, text), row=case_row(g, v, {
+        "range excess": ci_text(d, ".3g"), "running-pressure range": ci_text(a, ".3g"),
+        "reference C_I": fmt(ref.C_I, "g"), "range at the reference": ci_text(b, ".3g")}))
 
 
 def r2_change(members: list[Group], level: float) -> tuple[Interval, list[float]]:
@@ -579,7 +607,7 @@ def judge_gravity_helps(members: list[Group], groups, level: float = 0.95):
     text = (f"R^2 change over C_E {fmt(ces[0] if ces else math.nan, 'g')}-"
             f"{fmt(ces[-1] if ces else math.nan, 'g')} at C_I = 0.1: {ci_text(eff, '.3g')} "
             f"from {eff.n} runs")
-    return v, text, f"change {ci_short(eff, '.3g')}, {eff.n} runs"
+    return Judged(v, text, summary=f"change {ci_short(eff, '.3g')}, {eff.n} runs")
 
 
 def several_gravities_with_dumps(groups: list[Group]) -> list[list[Group]]:
@@ -593,10 +621,10 @@ def judge_gravity_independent(members: list[Group], groups, level: float = 0.95)
     v = within(eff, -R2_SAME, R2_SAME)
     text = (f"C_I = {members[0].C_I:g}: R^2 change over C_E {ces[0]:g}-{ces[-1]:g}: "
             f"{ci_text(eff, '.3g')}")
-    return (*then(v, text), {"C_I": fmt(members[0].C_I, "g"),
-                             "R^2 change": fmt(eff.value, ".3g"), "runs": str(eff.n),
-                             f"{100 * level:.4g}% interval": bounds_text(eff, ".3g"),
-                             "verdict": v})
+    return Judged(*then(v, text), row={
+        "C_I": fmt(members[0].C_I, "g"), "R^2 change": fmt(eff.value, ".3g"),
+        "runs": str(eff.n), f"{100 * level:.4g}% interval": bounds_text(eff, ".3g"),
+        "verdict": v})
 
 
 def judge_energy(g: Group, groups, level: float = 0.95):
@@ -611,10 +639,11 @@ def judge_energy(g: Group, groups, level: float = 0.95):
         v = REPRODUCED
     else:
         v = NOT_RESOLVED
-    return (*then(v, f"{g.label}: {fmt(err, '.2e')} after {fmt(duration, 'g')} time units "
-                     f"({steps} steps of {fmt(g.first.value('dt'), 'g')})"),
-            case_row(g, v, {"energy error (max)": fmt(err, ".2e"),
-                            "time units": fmt(duration, "g"), "steps": str(steps)}))
+    text = (f"{g.label}: {fmt(err, '.2e')} after {fmt(duration, 'g')} time units "
+            f"({steps} steps of {fmt(g.first.value('dt'), 'g')})")
+    return Judged(*then(v, text), row=case_row(g, v, {
+        "energy error (max)": fmt(err, ".2e"), "time units": fmt(duration, "g"),
+        "steps": str(steps)}))
 
 
 def judge_collision_probability(g: Group, groups: list[Group], level: float = 0.95):
@@ -624,11 +653,12 @@ def judge_collision_probability(g: Group, groups: list[Group], level: float = 0.
         v = NOT_RESOLVED
     else:
         v = REPRODUCED if ci.contains(p) else NOT_REPRODUCED
-    return (*then(v, f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.4g}% of {ci.n} "
-                     f"encounters, C_I^2 = {p:.4g}"),
-            case_row(g, v, {"interacting / encounters": fmt(ci.value, ".4f"),
-                            f"{100 * level:.4g}% interval": bounds_text(ci, ".4f"),
-                            "encounters": str(ci.n), "C_I^2": f"{p:.4g}"}))
+    text = (f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.4g}% of {ci.n} encounters, "
+            f"C_I^2 = {p:.4g}")
+    return Judged(*then(v, text), row=case_row(g, v, {
+        "interacting / encounters": fmt(ci.value, ".4f"),
+        f"{100 * level:.4g}% interval": bounds_text(ci, ".4f"), "encounters": str(ci.n),
+        "C_I^2": f"{p:.4g}"}))
 
 
 def judge_identity(g: Group, groups, level: float = 0.95):
@@ -643,9 +673,9 @@ def judge_identity(g: Group, groups, level: float = 0.95):
     if hits == 0 or not np.isfinite(worst):
         return NOT_RESOLVED, f"{g.label}: no hits on wall {' or '.join(walls)}"
     v = REPRODUCED if worst <= IDENTITY_TOLERANCE else NOT_REPRODUCED
-    return (v, f"{g.label}{' (3D)' if is_3d(g) else ''}: residual {fmt(worst, '.2e')}",
-            case_row(g, v, {"residual (max)": fmt(worst, ".2e"),
-                            f"hits on {'/'.join(walls)} (min)": str(hits)}))
+    text = f"{g.label}{' (3D)' if is_3d(g) else ''}: residual {fmt(worst, '.2e')}"
+    return Judged(v, text, row=case_row(g, v, {"residual (max)": fmt(worst, ".2e"),
+                                               f"hits on {'/'.join(walls)} (min)": str(hits)}))
 
 
 # --------------------------------------------------------------------------
@@ -725,7 +755,8 @@ class Claim:
     select : callable
         Groups in scope -> the items judged: groups, or lists of groups.
     judge : callable
-        ``judge(item, groups in scope) -> (verdict, line or lines)``.
+        ``judge(item, groups in scope, level) -> Judged`` (or a ``(verdict, line or
+        lines)`` pair), ``level`` the family-wise level of each item.
     claim, paper, rule : str or callable
         The paper's claim, the paper's value and the rule of the verdict; a
         callable gets the groups in scope. A string is prose: its runs of
@@ -757,23 +788,12 @@ def _text(t: Text, groups: list[Group]) -> str:
     return t(groups) if callable(t) else t
 
 
-def _unpack(result: tuple):
-    """A judge's ``(verdict, lines[, ...])``; its other parts by type: a dict of the
-    Finding's own fields (only the keys summary, evidence, protocol), any other dict the
-    item's row of the evidence table, a str the finding's summary, a tuple the whole
-    evidence table ``(header, rows)``. Returns (verdict, lines, row, fields)."""
-    verdict, lines, *rest = result
-    row, fields = None, {}
-    for x in rest:
-        if isinstance(x, dict) and x and set(x) <= {"summary", "evidence", "protocol"}:
-            fields.update(x)
-        elif isinstance(x, dict):
-            row = x
-        elif isinstance(x, str):
-            fields["summary"] = x
-        elif isinstance(x, tuple):
-            fields["evidence"] = x
-    return verdict, [lines] if isinstance(lines, str) else list(lines), row, fields
+def _judged(result) -> Judged:
+    """A judge's result: a :class:`Judged`, or a plain ``(verdict, line or lines)`` pair."""
+    if isinstance(result, Judged):
+        return result
+    verdict, lines = result
+    return Judged(verdict, lines)
 
 
 def _number(text: str) -> float:
@@ -815,15 +835,15 @@ def judge_claim(c: Claim, groups: list[Group]) -> Finding:
     level = family_level(len(items))
     verdicts, rows, summaries, evidence, protocol = [], [], [], None, None
     for item in items:
-        v, lines, row, fields = _unpack(c.judge(item, groups, level))
-        verdicts.append(v)
-        f.ours += lines
-        if row is not None:
-            rows.append(row)
-        if fields.get("summary"):
-            summaries.append(fields["summary"])
-        evidence = fields.get("evidence", evidence)
-        protocol = fields.get("protocol", protocol)
+        j = _judged(c.judge(item, groups, level))
+        verdicts.append(j.verdict)
+        f.ours += j.lines
+        if j.row is not None:
+            rows.append(j.row)
+        if j.summary:
+            summaries.append(j.summary)
+        evidence = j.evidence if j.evidence is not None else evidence
+        protocol = j.protocol or protocol
     if not verdicts and c.none is not None:
         f.ours.append(c.none)
     f.verdict = combine(verdicts)
@@ -860,8 +880,9 @@ CLAIMS = (
           rule="""if the steady window starts >= one free-flight round trip 2 (L - 2r) / v0
                   after t = 0 and lasts as long (else not resolved): P_B - P_A pooled over
                   every C_I > 0 and seed at this C_E (at C_I = 0 the gas bounces coherently
-                  and has no steady state: shown, not judged) (inverse-variance mean of the runs, each
-                  with its momentum-fluctuation error; the theory does not depend on C_I),
+                  and has no steady state: shown, not judged) (inverse-variance mean of the
+                  runs, each with its momentum-fluctuation error; the theory does not depend
+                  on C_I),
                   95% interval: holds N m g / L and excludes 0 -> reproduced; excludes
                   N m g / L -> not reproduced; holds both -> not resolved. At C_E = 0:
                   holds 0 and half-width <= N m g / L at C_E = 0.01 -> reproduced. And no

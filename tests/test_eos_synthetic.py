@@ -125,7 +125,8 @@ def supported(ci: float) -> float:
 
 def test_judge_supported_law_holds_synthetic():
     groups = synthetic_groups(supported, (0.0, 0.3, 0.5, 0.7, 1.0))
-    verdict, lines, extra = eos.judge_excess_pressure(groups, groups)
+    j = eos.judge_excess_pressure(groups, groups)
+    verdict, lines, extra = j.verdict, j.lines, vars(j)
     assert verdict == REPRODUCED, lines
     header, rows = extra["evidence"]
     assert [r[0] for r in rows] == ["0", "0.3", "0.5", "0.7", "1"]
@@ -145,7 +146,8 @@ def test_judge_simple_scaling_refutes_the_law_synthetic():
     # a gas that followed the simple scaling C_I^2 (Z_HD - 1): the virial law, about 1 / 0.83
     # of it, is refuted at every C_I
     groups = synthetic_groups(hypothesis, (0.3, 0.5, 0.7))
-    verdict, lines, extra = eos.judge_excess_pressure(groups, groups)
+    j = eos.judge_excess_pressure(groups, groups)
+    verdict, lines, extra = j.verdict, j.lines, vars(j)
     assert verdict == NOT_REPRODUCED
     assert [r[9] for r in extra["evidence"][1]] == [NOT_REPRODUCED] * 3
     assert [r[6] for r in extra["evidence"][1]] == [REPRODUCED] * 3
@@ -162,10 +164,12 @@ def test_judge_pools_gravities_and_drops_repeated_runs_synthetic():
 
 def test_judge_not_resolved_without_data_synthetic():
     one_seed = synthetic_groups(hypothesis, (0.3, 0.7), seeds=(1,))
-    verdict, lines, _ = eos.judge_excess_pressure(one_seed, one_seed)
+    j = eos.judge_excess_pressure(one_seed, one_seed)
+    verdict, lines = j.verdict, j.lines
     assert verdict == NOT_RESOLVED  # one case per C_I: no interval
     single = synthetic_groups(hypothesis, (0.5,))
-    verdict, lines, _ = eos.judge_excess_pressure(single, single)
+    j = eos.judge_excess_pressure(single, single)
+    verdict, lines = j.verdict, j.lines
     assert verdict == NOT_RESOLVED
     assert any("fewer than two C_I > 0" in line for line in lines)
 
@@ -211,6 +215,7 @@ def test_strong_gravity_left_out_synthetic():
     assert [g.C_E for g in groups][2:4] == [0.05, 0.05]
     points = eos.eos_points(groups)
     assert [p.interval.n for p in points] == [10, 10]  # C_E = 0 and 0.05 only
-    verdict, lines, _ = eos.judge_excess_pressure(groups, groups)
+    j = eos.judge_excess_pressure(groups, groups)
+    verdict, lines = j.verdict, j.lines
     assert lines[-1] == ("left out, m g L / kT > 0.1 (gravity's second-order term): "
                          "(C_E, C_I) = (1, 0.3), (C_E, C_I) = (1, 0.7)")
