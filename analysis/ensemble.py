@@ -105,6 +105,14 @@ class Group:
             self.pooled_r2_null = null_r2_band(self.pooled, n_eff, n_null)
 
 
+def has_steady_state(C_I: float) -> bool:
+    """Whether a gas at this C_I reaches a steady state: only with collisions (C_I > 0). At
+    C_I = 0 it bounces coherently with one period, so a window's wall pressures, and its
+    P_B - P_A, are set by the phase of that bounce at the window's ends, the same for every
+    seed (doc/model.md)."""
+    return C_I > 1e-12
+
+
 def group_key(case: CaseResult) -> tuple:
     return tuple(case.summary.get(k) for k in GROUP_KEYS)
 

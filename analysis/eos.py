@@ -43,7 +43,7 @@ from scipy import stats as _stats
 
 import physics
 
-from .ensemble import Group
+from .ensemble import Group, has_steady_state
 from .stats import Interval, bounds_text, ci_text, family_level, fmt, normal_interval, t_interval
 
 #: the walls whose mean pressure enters Z (2D box)
@@ -325,10 +325,9 @@ NOT_JUDGED = "not judged (C_I = 0: no steady state)"
 
 
 def judged(p: EOSPoint) -> bool:
-    """Whether the finding judges a C_I: only where collisions give a steady state (C_I > 0).
-    At C_I = 0 the gas bounces coherently with one period: the window's wall pressure is set
-    by the phase of that bounce (as P_B - P_A is, analysis.findings.steady_state_groups)."""
-    return p.C_I > 0
+    """Whether the finding judges a C_I: only where the gas reaches a steady state
+    (:func:`analysis.ensemble.has_steady_state`, as for P_B - P_A)."""
+    return has_steady_state(p.C_I)
 
 
 def points_level(points: list[EOSPoint]) -> float:

@@ -33,7 +33,7 @@ from functools import partial
 import physics
 import numpy as np
 
-from .ensemble import Group
+from .ensemble import Group, has_steady_state
 from .eos import EOS_CLAIM, EOS_PAPER, EOS_RULE, EOS_SHORT, eos_scope, judge_excess_pressure
 from .stats import (Interval, bounds_text, ci_short, ci_text, family_level, fmt, normal_interval,
                     slope_interval, weighted_mean_interval, weighted_slope_interval,
@@ -384,11 +384,9 @@ def memory_interval(g: Group, level: float = 0.95) -> Interval:
 
 
 def steady_state_groups(members: list[Group]) -> list[Group]:
-    """The groups with collisions (C_I > 0): only they reach a steady state. At C_I = 0 the
-    gas bounces coherently with one period (finding periodic), so the gas momentum at the
-    window's ends, and with it the window's P_B - P_A, is set by the phase of the bounce,
-    the same for every seed: no steady state, not judged."""
-    return [g for g in members if g.C_I > 0 and not same(g.C_I, 0.0)]
+    """The groups that reach a steady state (:func:`analysis.ensemble.has_steady_state`):
+    the others are shown, not judged."""
+    return [g for g in members if has_steady_state(g.C_I)]
 
 
 def pooled_delta_p(members: list[Group], level: float = 0.95) -> Interval:
