@@ -30,6 +30,7 @@
 #include "error.h"
 #include "force.h"
 #include "modify.h"
+#include "neigh_list.h"
 #include "neighbor.h"
 #include "update.h"
 
@@ -103,6 +104,92 @@ double contact_entry(const double *p, const double *u, double R, double T)
   return s <= T ? s : INFINITY;
 }
 
+
+/* Gauss-Legendre nodes and weights of 24 points on [-1, 1], the 12 positive
+   ones: for an even integrand f, the integral of f over [0, 1] is the sum of
+   w f(x) over them */
+constexpr double GL_NODE[12] = {
+    0.06405689286260563, 0.1911188674736163, 0.3150426796961634, 0.4337935076260451,
+    0.5454214713888396,  0.6480936519369755, 0.7401241915785544, 0.820001985973903,
+    0.8864155270044011,  0.9382745520027328, 0.9747285559713095, 0.9951872199970213};
+constexpr double GL_WEIGHT[12] = {
+    0.12793819534675202, 0.12583745634682825, 0.1216704729278033,  0.11550566805372552,
+    0.10744427011596556, 0.09761865210411393, 0.0861901615319532,  0.07334648141108016,
+    0.05929858491543636, 0.04427743881741941, 0.02853138862893356, 0.01234122979998869};
+
+/* The exact binary contact of the harmonic repulsion (doc/fix_nve_subcycle.md,
+   "Binary contacts"). At entry the relative coordinate p has |p| = R and the
+   relative velocity u approaches; inside, the relative motion is the central
+   force problem mu r'' = K (R - r) + L^2 / (mu r^3), whose energy and angular
+   momentum are conserved. With delta = R - r_min the depth and
+   r = r_min + delta s^2, the time and the angle from r_min to R are
+       t = 2 sqrt(delta) int_0^1 ds / sqrt(g),
+       phi = 2 sqrt(delta) int_0^1 l / r^2 ds / sqrt(g),
+       g = l^2 (r + r_min) / (r_min^2 r^2) + omega^2 delta (2 - s^2)
+   (l = |p x u| per unit reduced mass, omega^2 = K / mu): g is smooth and
+   positive, so 24-point Gauss-Legendre is exact to round-off. The exit is the
+   entry mirrored about the direction of r_min: at angle 2 phi from p, radial
+   speed reversed. Returns false (and leaves the outputs alone) if the contact
+   would reach half the contact distance, which the sub-steps then resolve. */
+template <int D>
+bool exact_contact(const double *p, const double *u, double R, double omega2, double *pout,
+                   double *uout, double &duration, double &depth)
+{
+  const double rho = sqrt(dot<D>(p, p));
+  double e_r[3] = {0.0, 0.0, 0.0}, e_t[3] = {0.0, 0.0, 0.0};
+  for (int d = 0; d < D; d++) e_r[d] = p[d] / rho;
+  const double vr = dot<D>(u, e_r);
+  if (!(vr < 0.0)) return false;
+  double ut = 0.0;
+  for (int d = 0; d < D; d++) e_t[d] = u[d] - vr * e_r[d];
+  ut = sqrt(dot<D>(e_t, e_t));
+  if (ut > 0.0)
+    for (int d = 0; d < D; d++) e_t[d] /= ut;
+  const double l = R * ut, l2 = l * l;
+  const double omega = sqrt(omega2);
+
+  // depth: F(delta) = delta (A(delta) + omega^2 delta / 2) - vr^2 / 2 = 0, A the
+  // centrifugal part; F is increasing and convex, so Newton from the head-on
+  // depth |vr| / omega (where F >= 0) falls monotonically onto the root
+  double delta = -vr / omega;
+  if (!(delta < 0.5 * R)) return false;
+  const double c = l2 / (2.0 * R * R);
+  for (int it = 0; it < 100; it++) {
+    const double rm = R - delta;
+    const double A = c * (2.0 * R - delta) / (rm * rm);
+    const double dA = c * (3.0 * R - delta) / (rm * rm * rm);
+    const double F = delta * (A + 0.5 * omega2 * delta) - 0.5 * vr * vr;
+    const double dF = A + delta * dA + omega2 * delta;
+    const double step = F / dF;
+    if (!(step > 0.0)) break;
+    delta -= step;
+    if (step <= 1e-16 * delta) break;
+  }
+  if (!(delta > 0.0)) return false;
+  const double rmin = R - delta;
+  double time = 0.0, angle = 0.0;
+  for (int q = 0; q < 12; q++) {
+    const double s2 = GL_NODE[q] * GL_NODE[q];
+    const double r = rmin + delta * s2;
+    const double g = l2 * (r + rmin) / (rmin * rmin * r * r) + omega2 * delta * (2.0 - s2);
+    const double w = GL_WEIGHT[q] / sqrt(g);
+    time += w;
+    angle += w * l / (r * r);
+  }
+  const double scale = 2.0 * sqrt(delta);
+  duration = 2.0 * scale * time;
+  const double theta = 2.0 * scale * angle;
+  const double ct = cos(theta), st = sin(theta);
+  for (int d = 0; d < D; d++) {
+    const double out_r = ct * e_r[d] + st * e_t[d];     // exit direction
+    const double out_t = -st * e_r[d] + ct * e_t[d];    // tangent there
+    pout[d] = R * out_r;
+    uout[d] = -vr * out_r + ut * out_t;
+  }
+  depth = delta;
+  return true;
+}
+
 }    // namespace
 
 /* per-cluster arrays of fix nve/subcycle */
@@ -115,7 +202,9 @@ struct FixNVESubcycle::Member {
 struct FixNVESubcycle::Link {
   int a, b;    // member indices, tag of a < tag of b
   double R, k;
-  int active;    // 1 while the pair overlaps (force on)
+  int active;     // 1 while the pair overlaps (force on)
+  int fresh;      // 1: an encounter drawn ahead (outside the vicinity at the step start)
+  int touched;    // 1 once a contact began within the step
 };
 
 struct FixNVESubcycle::Event {
@@ -124,12 +213,14 @@ struct FixNVESubcycle::Event {
 };
 
 /* ----------------------------------------------------------------------
-   fix ID group nve/subcycle [substeps N]
+   fix ID group nve/subcycle [substeps N] [binary exact|rk4]
 ------------------------------------------------------------------------- */
 
 FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), substeps(200), pair(nullptr), walls(nullptr), vicinity(2.0),
-    min_radius(0.0), total_step(-1), nclusters(0)
+    Fix(lmp, narg, arg), substeps(200), binary_exact(1), pair(nullptr), walls(nullptr), vicinity(2.0),
+    min_radius(0.0), max_radius(0.0), total_step(-1), cell_size(0.0), cells_from(-1),
+    disp_ghost(0.0), rmax_all(0.0), disp_known(0), use_list(0), want_rebuild(0),
+    comm_mode(COMM_STEP), nclusters(0)
 {
   if (!atom->radius_flag || !atom->rmass_flag)
     error->all(FLERR,
@@ -145,12 +236,25 @@ FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
         error->all(FLERR, "Fix nve/subcycle substeps must be in [4, 1000000], got {}",
                    arg[iarg + 1]);
       iarg += 2;
+    } else if (strcmp(arg[iarg], "binary") == 0) {
+      if (iarg + 2 > narg) utils::missing_cmd_args(FLERR, "fix nve/subcycle binary", error);
+      if (strcmp(arg[iarg + 1], "exact") == 0)
+        binary_exact = 1;
+      else if (strcmp(arg[iarg + 1], "rk4") == 0)
+        binary_exact = 0;
+      else
+        error->all(FLERR, "Fix nve/subcycle binary must be exact or rk4, got {}", arg[iarg + 1]);
+      iarg += 2;
     } else {
-      error->all(FLERR, "Unknown fix nve/subcycle keyword: {} (allowed: substeps)", arg[iarg]);
+      error->all(FLERR, "Unknown fix nve/subcycle keyword: {} (allowed: substeps, binary)",
+                 arg[iarg]);
     }
   }
 
   time_integrate = 1;
+  // the search ahead asks for a new neighbor list when the old one may miss a pair
+  force_reneighbor = 1;
+  next_reneighbor = -1;
   vector_flag = 1;
   size_vector = NSTAT;
   global_freq = 1;
@@ -238,6 +342,9 @@ void FixNVESubcycle::init()
   double rmin = INFINITY;
   for (int i = 0; i < atom->nlocal; i++) rmin = std::min(rmin, atom->radius[i]);
   MPI_Allreduce(&rmin, &min_radius, 1, MPI_DOUBLE, MPI_MIN, world);
+  double rmax = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) rmax = std::max(rmax, atom->radius[i]);
+  MPI_Allreduce(&rmax, &max_radius, 1, MPI_DOUBLE, MPI_MAX, world);
   if (pair && !(min_radius > 0.0))
     error->all(FLERR, "Fix nve/subcycle requires atoms of positive radius with pair style "
                       "harmonic/stochastic");
@@ -262,6 +369,19 @@ void FixNVESubcycle::unite(int i, int j)
   // the root is the atom of smaller ID, whatever the rank
   if (atom->tag[j] < atom->tag[i]) std::swap(i, j);
   parent[j] = i;
+}
+
+/* ----------------------------------------------------------------------
+   the squared distance of atoms i and j at the step start, computed as the
+   pair style computes it (its test of the vicinity, on the same numbers)
+------------------------------------------------------------------------- */
+
+double FixNVESubcycle::start_distsq(int i, int j) const
+{
+  const double delx = x0[3 * i] - x0[3 * j];
+  const double dely = x0[3 * i + 1] - x0[3 * j + 1];
+  const double delz = x0[3 * i + 2] - x0[3 * j + 2];
+  return delx * delx + dely * dely + delz * delz;
 }
 
 /* ----------------------------------------------------------------------
@@ -295,17 +415,15 @@ void FixNVESubcycle::initial_integrate(int)
   double **v = atom->v;
   double **f = atom->f;
   double *rmass = atom->rmass;
-  double *radius = atom->radius;
-  int *mask = atom->mask;
   tagint *tag = atom->tag;
   const int nlocal = atom->nlocal;
   const int nall = nlocal + atom->nghost;
-  const int ndim = domain->dimension;
-  const int wallbit = walls ? walls->groupbit : 0;
 
   // a sphere placed beyond a wall plane is mirrored back by the wall fix, with
   // the signed impulse that keeps the momentum balance exact
   if (walls) walls->reflect_beyond();
+  if (pair) pair->carried.clear();
+  want_rebuild = 0;
 
   // resize() keeps the capacity: the per-atom arrays are allocated once
   vel.resize(3 * (std::size_t) nall);
@@ -344,24 +462,112 @@ void FixNVESubcycle::initial_integrate(int)
   // there is nothing to send
   if (comm->nprocs > 1 || atom->nghost > 0) comm->forward_comm(this);
 
+  // the positions at the step start: a pair closer than the vicinity there has
+  // an encounter of the pair style for the whole step (draw_ahead)
+  x0.resize(3 * (std::size_t) nall);
+  for (int i = 0; i < nall; i++)
+    for (int d = 0; d < 3; d++) x0[3 * i + d] = x[i][d];
+  path.assign(nall, 0.0);
+  integrate_span(dt, 0);
+
+  if (pair) {
+    // every encounter that reaches contact must be inside the vicinity at a
+    // step end, where the pair style sees it (and draws its decision, which the
+    // search ahead drew for a contact within the step it began): a pair that
+    // enters the vicinity, touches and leaves it again travels at least
+    // 2 (F - 1)(r_i + r_j) relative to each other, and a pair crossing the
+    // vicinity head-on 2 F (r_i + r_j). Checked on the paths the atoms
+    // actually took (reach, set by the integration), so that the run stops
+    // on the step that could miss one
+    // (with it, whether any rank's search ahead wants a new neighbor list: all
+    // ranks must agree to rebuild)
+    double local[2] = {0.0, want_rebuild ? 1.0 : 0.0}, global[2] = {0.0, 0.0};
+    for (int i = 0; i < nlocal; i++) local[0] = std::max(local[0], path[i]);
+    MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_MAX, world);
+    const double largest = global[0];
+    if (global[1] > 0.0) next_reneighbor = update->ntimestep;
+    const double margin = std::min(vicinity, 2.0 * (vicinity - 1.0)) * 2.0 * min_radius;
+    const double ratio = 2.0 * largest / margin;
+    stat[SAFETY] = std::max(stat[SAFETY], ratio);
+    if (ratio >= 1.0)
+      error->all(FLERR,
+                 "Fix nve/subcycle: timestep {} too large for encounter detection: an atom may "
+                 "move {:.6g} in one step, more than half of min(F, 2 (F - 1)) (r_i + r_j) = "
+                 "{:.6g} (an encounter could begin, touch and end between two step ends); use "
+                 "a timestep below {:.6g}",
+                 dt, largest, margin, dt / ratio);
+  }
+}
+
+/* ----------------------------------------------------------------------
+   one span of length h of the step (the whole step, or a half of a span
+   whose clusters grew too large): path bounds, clusters, their integration
+   and the free flight of the other atoms
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::integrate_span(double h, int depth)
+{
+  double **x = atom->x;
+  double *radius = atom->radius;
+  int *mask = atom->mask;
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int ndim = domain->dimension;
+  const int wallbit = walls ? walls->groupbit : 0;
+
   // path bound and deviation from free flight of each atom over the step
   reach.assign(nall, 0.0);
   deviation.assign(nall, 0.0);
   for (int i = 0; i < nall; i++) {
     const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
     const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
-    reach[i] = speed * dt + 0.5 * a * dt * dt;
+    reach[i] = speed * h + 0.5 * a * h * h;
     if (walls && (mask[i] & wallbit)) {
       for (int d = 0; d < ndim; d++) {
         const double gap = std::min(x[i][d] - (lo[d] + radius[i]), (hi[d] - radius[i]) - x[i][d]);
-        // a reflection moves the sphere off its parabola by at most 2 |v_n| over the step
-        if (gap <= reach[i]) deviation[i] = 2.0 * (speed + a * dt) * dt;
+        // a reflection moves the sphere off its parabola by at most twice its path
+        // after the first hit, which comes after a path of at least the gap
+        const double flight = (speed + a * h) * h;
+        if (gap <= reach[i])
+          deviation[i] = std::max(deviation[i], 2.0 * (flight - std::max(gap, 0.0)));
       }
     }
   }
 
   nclusters = 0;
-  if (pair) build_clusters(dt);
+  if (pair) build_clusters(h);
+
+  // a cluster of more than SPLIT_SIZE atoms costs more than halving the span:
+  // the deviation bounds, and with them the clusters, shrink with the span.
+  // Decided from the clusters with an atom of this rank (the same on every
+  // rank that has one), so every rank splits alike.
+  if (pair && depth < MAX_SPLIT) {
+    int largest = 0;
+    for (int c = 0; c < nclusters; c++) {
+      bool owned = false;
+      for (int i : clusters[c]) owned = owned || i < nlocal;
+      if (owned) largest = std::max(largest, (int) clusters[c].size());
+    }
+    int all_largest = largest;
+    if (comm->nprocs > 1) MPI_Allreduce(&largest, &all_largest, 1, MPI_INT, MPI_MAX, world);
+    if (all_largest > SPLIT_SIZE) {
+      stat[SPLITS] += comm->me == 0 ? 1.0 : 0.0;
+      integrate_span(0.5 * h, depth + 1);
+      // the second half starts from the first's end: the velocities of the
+      // local atoms, and the positions and velocities of the ghosts
+      for (int i = 0; i < nlocal; i++)
+        for (int d = 0; d < 3; d++) vel[3 * i + d] = atom->v[i][d];
+      if (comm->nprocs > 1 || atom->nghost > 0) {
+        comm_mode = COMM_STATE;
+        comm->forward_comm(this, 6);
+        comm_mode = COMM_STEP;
+      }
+      integrate_span(0.5 * h, depth + 1);
+      return;
+    }
+  }
+  if (pair) pair->carried.clear();
 
   // integrate the clusters this rank owns a member of, then the free atoms
   in_cluster.assign(nall, 0);
@@ -374,85 +580,313 @@ void FixNVESubcycle::initial_integrate(int)
     }
     if (!owned) continue;
     for (int i : members)
-      if (missing[i])
+      if (missing[i] > 0.0)
         error->one(FLERR,
                    "Fix nve/subcycle: a contact cluster with atom {} reaches beyond the ghost "
-                   "atoms of this rank; enlarge comm_modify cutoff",
-                   tag[i]);
+                   "atoms of this rank (it needs a ghost cutoff of {:.4g}, the cutoff is {:.4g}); "
+                   "enlarge comm_modify cutoff",
+                   tag[i], missing[i], comm->cutghost[0]);
     const bool binary = members.size() == 2;
     if (ndim == 2)
-      binary ? integrate_cluster<2, 2>(members) : integrate_cluster<2, 0>(members);
+      binary ? integrate_cluster<2, 2>(members, h) : integrate_cluster<2, 0>(members, h);
     else
-      binary ? integrate_cluster<3, 2>(members) : integrate_cluster<3, 0>(members);
+      binary ? integrate_cluster<3, 2>(members, h) : integrate_cluster<3, 0>(members, h);
   }
   for (int i = 0; i < nlocal; i++)
-    if (!in_cluster[i]) integrate_free(i, dt);
+    if (!in_cluster[i]) integrate_free(i, h);
+  for (int i = 0; i < nlocal; i++) path[i] += reach[i];
 
-  if (pair) {
-    // no pair outside the vicinity at the step start may have touched within
-    // it: checked on the paths the atoms actually took (reach, set by the
-    // integration), so that the run stops on the step that could miss one
-    double local_reach = 0.0;
-    for (int i = 0; i < nlocal; i++) local_reach = std::max(local_reach, reach[i]);
-    double largest = 0.0;
-    MPI_Allreduce(&local_reach, &largest, 1, MPI_DOUBLE, MPI_MAX, world);
-    const double margin = (vicinity - 1.0) * 2.0 * min_radius;
-    const double ratio = 2.0 * largest / margin;
-    stat[SAFETY] = std::max(stat[SAFETY], ratio);
-    if (ratio >= 1.0)
-      error->all(FLERR,
-                 "Fix nve/subcycle: timestep {} too large for encounter detection: an atom may "
-                 "move {:.6g} in one step, more than half the encounter margin (F - 1)(r_i + r_j) "
-                 "= {:.6g}; use a timestep below {:.6g}",
-                 dt, largest, margin, dt / ratio);
-  }
 }
 
 /* ----------------------------------------------------------------------
    the contact clusters of the step: the least set of joined pairs that is
    closed under "may touch" (the first nclusters of clusters, members sorted
-   by ID). Only the interacting pairs are looked at, each pair's free-flight
-   distance computed once; the union-find roots are the smallest IDs, so the
-   clusters do not depend on the order of the atoms or ranks.
+   by ID). Only the interacting pairs are looked at: those of the pair
+   style's encounters and those drawn ahead (draw_ahead), each pair's
+   free-flight distance computed once; the union-find roots are the smallest
+   IDs, so the clusters do not depend on the order of the atoms or ranks.
+   The search ahead assumes a bound on each atom's path plus deviation; if a
+   cluster's deviation exceeds it, the bound is raised and the step's
+   clusters are built again (the clusters do not depend on the bound, only
+   the work does).
 ------------------------------------------------------------------------- */
 
 void FixNVESubcycle::build_clusters(double dt)
 {
   double **x = atom->x;
-  double *rmass = atom->rmass;
   double *radius = atom->radius;
   tagint *tag = atom->tag;
   const int nall = atom->nlocal + atom->nghost;
 
   partner_index.resize((std::size_t) nall * MAXPARTNER);
   parent.resize(nall);
-  missing.assign(nall, 0);
-  involved.assign(nall, 0);
+  missing.assign(nall, 0.0);
   root_of.resize(nall);
-  slot.assign(nall, -1);
-  joinable.clear();
+  deviation0 = deviation;
+  ahead.resize(nall);
+  // first guess: the path and wall deviation (a cluster member's is raised)
+  for (int i = 0; i < nall; i++) ahead[i] = reach[i] + deviation0[i];
+
   for (int i = 0; i < nall; i++) {
-    parent[i] = i;
     const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
     int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
     for (int k = 0; k < npartner[i]; k++) {
       int j = atom->map(ptags[k]);
       if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
       pindex[k] = j;
-      if (j < 0) {
-        missing[i] = 1;
-        continue;
-      }
-      if (tag[j] < tag[i]) continue;
+      if (j < 0) missing[i] = INFINITY;
+    }
+  }
+
+  involved.assign(nall, 0);
+  slot.assign(nall, -1);
+  nclusters = 0;
+  joinable.clear();
+  for (int i = 0; i < nall; i++) {
+    parent[i] = i;
+    const int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
+    for (int k = 0; k < npartner[i]; k++) {
+      const int j = pindex[k];
+      if (j < 0 || tag[j] < tag[i]) continue;
       double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
       joinable.push_back({i, j, radius[i] + radius[j], NAN, dot3(del, del), reach[i] + reach[j]});
       involved[i] = involved[j] = 1;
     }
   }
-  if (joinable.empty()) return;
-  involved_atoms.clear();
-  for (int i = 0; i < nall; i++)
-    if (involved[i]) involved_atoms.push_back(i);
+  // how far each atom moved since the neighbor list was built (draw_ahead)
+  rmax_all = 0.0;
+  for (int i = 0; i < nall; i++) rmax_all = std::max(rmax_all, radius[i]);
+  double **xhold = neighbor->get_xhold();
+  disp_known = xhold != nullptr && neighbor->ago >= 0;
+  disp.resize(atom->nlocal);
+  double dmax = 0.0;
+  for (int i = 0; i < atom->nlocal && disp_known; i++) {
+    double del[3] = {x[i][0] - xhold[i][0], x[i][1] - xhold[i][1], x[i][2] - xhold[i][2]};
+    disp[i] = sqrt(dot3(del, del));
+    dmax = std::max(dmax, disp[i]);
+  }
+  int known = disp_known ? 1 : 0, all_known = known;
+  disp_ghost = dmax;
+  if (comm->nprocs > 1) {
+    MPI_Allreduce(&dmax, &disp_ghost, 1, MPI_DOUBLE, MPI_MAX, world);
+    MPI_Allreduce(&known, &all_known, 1, MPI_INT, MPI_MIN, world);
+  }
+  disp_known = all_known != 0;
+  draw_ahead(nullptr);
+  for (int attempt = 0; !joinable.empty(); attempt++) {
+    if (attempt > 100) error->one(FLERR, "Fix nve/subcycle: the search ahead did not settle");
+    involved_atoms.clear();
+    for (int i = 0; i < nall; i++)
+      if (involved[i]) involved_atoms.push_back(i);
+    close_clusters(dt);
+    // the search covered every pair that could join if no atom's path plus
+    // deviation exceeds its bound; else the atoms that exceed it search again
+    // with a larger one, and the closure goes on from where it stands (it is
+    // monotone, so it still ends at the least closed set)
+    raised.clear();
+    for (int i : involved_atoms) {
+      const double need = reach[i] + deviation[i];
+      if (need > ahead[i]) raised.push_back(i);
+    }
+    if (raised.empty()) break;
+    ahead_before = ahead;
+    for (int i : raised) ahead[i] = 1.1 * (reach[i] + deviation[i]);
+    draw_ahead(&raised);
+  }
+  // a ghost member of a cluster whose partners may lie beyond the ghost region:
+  // its joining pairs are closer than r_i + r_j + q_i + q_j (q = path plus
+  // deviation, at most the largest q of any rank for an atom not on this one)
+  if (atom->nghost > 0) {
+    double qmax = 0.0;
+    for (int i = 0; i < atom->nlocal; i++) qmax = std::max(qmax, reach[i] + deviation[i]);
+    double qall = qmax;
+    if (comm->nprocs > 1) MPI_Allreduce(&qmax, &qall, 1, MPI_DOUBLE, MPI_MAX, world);
+    for (int i = atom->nlocal; i < nall; i++) {
+      const double range = 2.0 * max_radius + reach[i] + deviation[i] + qall;
+      for (int d = 0; d < domain->dimension; d++) {
+        const double out = std::max(domain->sublo[d] - x[i][d], x[i][d] - domain->subhi[d]);
+        if (out > comm->cutghost[d] - range) missing[i] = std::max(missing[i], out + range);
+      }
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   the search ahead: the pairs outside the vicinity at the step start (so
+   without an encounter of the pair style) that may come closer than
+   r_i + r_j + ahead_i + ahead_j within the step. Their encounter would begin
+   within the step, and the pair style would see it begin at the step end:
+   their decision is draw_interaction at the step end's number, drawn now.
+   Those drawn to interact are candidates to join a cluster.
+   from = nullptr: every pair; else the pairs of the atoms in *from that have
+   become candidates since their bound was ahead_before.
+   The pairs with a local atom come from the pair style's neighbor list while
+   it holds them all: every pair closer than its cutoff at its build, since
+   when each atom moved by disp_i (a ghost: by the largest of any rank), so it
+   holds every candidate while ahead_i + disp_i <= (cutoff - 2 r_max) / 2 for
+   all atoms; else, and for the pairs of two ghosts, a cell list of cells of
+   the vicinity's size. A search that falls back to the cell list asks for a
+   new neighbor list at this step's end.
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
+{
+  double **x = atom->x;
+  double *radius = atom->radius;
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int ndim = domain->dimension;
+  const bigint step = update->ntimestep;
+  if (nall < 2) return;
+
+  double amax = 0.0;
+  for (int i = 0; i < nall; i++) amax = std::max(amax, ahead[i]);
+  const double *_noalias const ahead_v = ahead.data();
+  const double half = 0.5 * (neighbor->cutneighmax - 2.0 * rmax_all);
+  auto list_holds = [&](int i) { return ahead[i] + (i < nlocal ? disp[i] : disp_ghost) <= half; };
+
+  // cells over the atoms from `first` on (0: all, nlocal: the ghosts)
+  auto build_cells = [&](int first) {
+    cells_from = first;
+    for (int d = 0; d < 3; d++) cell_lo[d] = INFINITY, cell_hi[d] = -INFINITY;
+    for (int i = first; i < nall; i++)
+      for (int d = 0; d < ndim; d++) {
+        cell_lo[d] = std::min(cell_lo[d], x[i][d]);
+        cell_hi[d] = std::max(cell_hi[d], x[i][d]);
+      }
+    // cells of the vicinity's size, at most about 2 per atom per dimension
+    const int count = std::max(nall - first, 1);
+    cell_size = std::max(vicinity * 2.0 * rmax_all, 1e-300);
+    const double limit = ndim == 2 ? 2.0 * sqrt((double) count) : 2.0 * cbrt((double) count);
+    for (int d = 0; d < ndim; d++) cell_size = std::max(cell_size, (cell_hi[d] - cell_lo[d]) / limit);
+    for (int d = 0; d < 3; d++)
+      ncell[d] = d < ndim ? std::max(1, (int) ((cell_hi[d] - cell_lo[d]) / cell_size) + 1) : 1;
+    cell_head.assign(ncell[0] * ncell[1] * ncell[2], -1);
+    cell_next.resize(nall);
+    cell_of.resize(3 * (std::size_t) nall);
+    // atoms in descending index into each cell's list: walked in ascending index
+    for (int i = nall - 1; i >= first; i--) {
+      int *c = &cell_of[3 * (std::size_t) i];
+      for (int d = 0; d < 3; d++)
+        c[d] = d < ndim ? std::min((int) ((x[i][d] - cell_lo[d]) / cell_size), ncell[d] - 1) : 0;
+      const int id = (c[2] * ncell[1] + c[1]) * ncell[0] + c[0];
+      cell_next[i] = cell_head[id];
+      cell_head[id] = i;
+    }
+  };
+  auto visit = [&](int i, double span, auto &&take) {
+    const int *c = &cell_of[3 * (std::size_t) i];
+    const int k = std::max(1, (int) ceil(span / cell_size));
+    int lo3[3], hi3[3];
+    for (int d = 0; d < 3; d++) {
+      lo3[d] = std::max(0, c[d] - (d < ndim ? k : 0));
+      hi3[d] = std::min(ncell[d] - 1, c[d] + (d < ndim ? k : 0));
+    }
+    for (int cz = lo3[2]; cz <= hi3[2]; cz++)
+      for (int cy = lo3[1]; cy <= hi3[1]; cy++)
+        for (int cx = lo3[0]; cx <= hi3[0]; cx++)
+          for (int j = cell_head[(cz * ncell[1] + cy) * ncell[0] + cx]; j >= 0; j = cell_next[j])
+            if (j != i) take(j);
+  };
+  // a pair outside the vicinity within the bound (and, searching again, not
+  // within the bound before), drawn to interact
+  auto candidate = [&](int i, int j) {
+    // within the bound now, outside the vicinity at the step start
+    const double delx = x[i][0] - x[j][0];
+    const double dely = x[i][1] - x[j][1];
+    const double delz = x[i][2] - x[j][2];
+    const double rsq = delx * delx + dely * dely + delz * delz;
+    const double radsum = radius[i] + radius[j];
+    const double lim = radsum + ahead_v[i] + ahead_v[j];
+    if (rsq >= lim * lim) return;
+    const double reach_v = vicinity * radsum;
+    if (start_distsq(i, j) < reach_v * reach_v) return;
+    if (from) {
+      const double before = radsum + ahead_before[i] + ahead_before[j];
+      if (rsq < before * before) return;    // found already
+    }
+    if (!pair->draw_interaction(tag[i], tag[j], step)) return;
+    joinable.push_back({i, j, radsum, NAN, rsq, reach[i] + reach[j]});
+    involved[i] = involved[j] = 1;
+  };
+  // every pair of the atoms from `first` on, each found by the atom of the
+  // larger bound, which looks as far as r_i + r_j + 2 ahead_i
+  auto search_all = [&](int first) {
+    build_cells(first);
+    for (int i = first; i < nall; i++) {
+      const double ai = ahead[i];
+      visit(i, 2.0 * rmax_all + 2.0 * ai, [&](int j) {
+        if (ahead[j] > ai || (ahead[j] == ai && j < i)) return;    // j's to find
+        candidate(i, j);
+      });
+    }
+  };
+  // the pairs of the raised atoms from `first` on
+  auto search_raised = [&](int first) {
+    if (cells_from != first) build_cells(first);
+    for (int i : *from) {
+      if (i < first) continue;
+      visit(i, 2.0 * rmax_all + ahead[i] + amax, [&](int j) {
+        if (raised_flag[j] && j < i) return;    // found from j
+        candidate(i, j);
+      });
+    }
+  };
+  auto scan_list = [&]() {
+    const NeighList *nl = pair->list;
+    for (int ii = 0; ii < nl->inum; ii++) {
+      const int i = nl->ilist[ii];
+      const int *jlist = nl->firstneigh[i];
+      for (int jj = 0; jj < nl->numneigh[i]; jj++) {
+        const int j = jlist[jj] & NEIGHMASK;
+        if (from && !raised_flag[i] && !raised_flag[j]) continue;
+        candidate(i, j);
+      }
+    }
+  };
+
+  if (!from) {
+    cells_from = -1;
+    use_list = pair->list && pair->list->inum == nlocal && disp_known;
+    for (int i = 0; i < nall && use_list; i++) use_list = list_holds(i);
+    if (!use_list) {
+      search_all(0);
+      want_rebuild = 1;
+      return;
+    }
+    scan_list();
+    if (atom->nghost > 0) search_all(nlocal);
+    return;
+  }
+
+  raised_flag.assign(nall, 0);
+  for (int i : *from) raised_flag[i] = 1;
+  if (use_list)
+    for (int i : *from)
+      if (!list_holds(i)) use_list = false;
+  if (!use_list) {
+    // the list may now miss some: search the raised atoms among all
+    search_raised(0);
+    want_rebuild = 1;
+    return;
+  }
+  scan_list();
+  if (atom->nghost > 0) search_raised(nlocal);
+}
+
+/* ----------------------------------------------------------------------
+   the closure of build_clusters: join the candidate pairs that may touch,
+   with each member's deviation bounded from its cluster's energy, until no
+   pair joins
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::close_clusters(double dt)
+{
+  double **x = atom->x;
+  double *rmass = atom->rmass;
+  double *radius = atom->radius;
+  tagint *tag = atom->tag;
 
   for (int pass = 0; pass < 1000; pass++) {
     bool changed = false;
@@ -628,19 +1062,19 @@ void FixNVESubcycle::integrate_free(int i, double T)
    the usual cluster, whose loops the compiler then unrolls), else 0.
 ------------------------------------------------------------------------- */
 
-template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms)
+template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms, double T)
 {
-  const double T = update->dt;
   const int nlocal = atom->nlocal;
   tagint *tag = atom->tag;
   const int n = NM > 0 ? NM : (int) atoms.size();
   const int nc = D * n;
 
-  // scratch, grown once: X V A X1 V1 Xa Va k1 k2 k3 k4 Y (nc each), vmax dvmax (n)
-  if ((int) work.size() < 12 * nc + 2 * n) work.resize(12 * nc + 2 * n);
+  // scratch, grown once: X V A X1 V1 Xa Va k1 k2 k3 k4 Y (nc each), vmax dvmax bound (n)
+  if ((int) work.size() < 12 * nc + 3 * n) work.resize(12 * nc + 3 * n);
   double *X = work.data(), *V = X + nc, *A = V + nc, *X1 = A + nc, *V1 = X1 + nc,
          *Xa = V1 + nc, *Va = Xa + nc, *k1 = Va + nc, *k2 = k1 + nc, *k3 = k2 + nc,
-         *k4 = k3 + nc, *Y = k4 + nc, *vmax2 = Y + nc, *dvmax2 = vmax2 + n;
+         *k4 = k3 + nc, *Y = k4 + nc, *vmax2 = Y + nc, *dvmax2 = vmax2 + n,
+         *bound = dvmax2 + n;
 
   auto &mem = cluster_members;
   mem.resize(n);
@@ -660,12 +1094,35 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     return -1;
   };
 
-  // the interacting pairs among the members (partner indices of build_clusters)
+  // the interacting pairs among the members: the pair style's interacting
+  // encounters (partner indices of build_clusters) and the pairs outside the
+  // vicinity at the step start drawn to interact ahead (draw_ahead: a pure
+  // function of the two atoms, so every rank finds the same links)
   auto &links = cluster_links;
   links.clear();
   double hsub = INFINITY;
   bool linear = true;
   int nactive = 0;
+  auto add_link = [&](int p, int q, int fresh) {
+    const int i = atoms[p], j = atoms[q];
+    Link l;
+    l.a = p;
+    l.b = q;
+    l.R = mem[p].radius + mem[q].radius;
+    l.k = pair->stiffness(atom->type[i], atom->type[j]);
+    double del[3] = {0.0, 0.0, 0.0};
+    for (int d = 0; d < D; d++) del[d] = X[D * p + d] - X[D * q + d];
+    l.active = dot3(del, del) < l.R * l.R ? 1 : 0;
+    l.fresh = fresh;
+    l.touched = 0;
+    nactive += l.active;
+    links.push_back(l);
+    const double mu = mem[p].m * mem[q].m / (mem[p].m + mem[q].m);
+    hsub = std::min(hsub, M_PI * sqrt(mu / l.k) / substeps);
+    double w[3] = {0.0, 0.0, 0.0};
+    for (int d = 0; d < D; d++) w[d] = A[D * p + d] - A[D * q + d];
+    if (0.5 * sqrt(dot3(w, w)) * T * T > 1e-13 * l.R) linear = false;
+  };
   for (int p = 0; p < n; p++) {
     const int i = atoms[p];
     const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
@@ -674,22 +1131,30 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
       if (ptags[k] < tag[i]) continue;
       const int j = pindex[k];
       const int q = j >= 0 ? member_of(j) : -1;
-      if (q < 0) continue;
-      Link l;
-      l.a = p;
-      l.b = q;
-      l.R = mem[p].radius + mem[q].radius;
-      l.k = pair->stiffness(atom->type[i], atom->type[j]);
-      double del[3] = {0.0, 0.0, 0.0};
-      for (int d = 0; d < D; d++) del[d] = X[D * p + d] - X[D * q + d];
-      l.active = dot3(del, del) < l.R * l.R ? 1 : 0;
-      nactive += l.active;
-      links.push_back(l);
-      const double mu = mem[p].m * mem[q].m / (mem[p].m + mem[q].m);
-      hsub = std::min(hsub, M_PI * sqrt(mu / l.k) / substeps);
-      double w[3] = {0.0, 0.0, 0.0};
-      for (int d = 0; d < D; d++) w[d] = A[D * p + d] - A[D * q + d];
-      if (0.5 * sqrt(dot3(w, w)) * T * T > 1e-13 * l.R) linear = false;
+      if (q >= 0) add_link(p, q, 0);
+    }
+  }
+  {
+    double **x = atom->x;
+    const bigint step = update->ntimestep;
+    for (int p = 0; p < n; p++) {
+      for (int q = p + 1; q < n; q++) {
+        const int i = atoms[p], j = atoms[q];
+        // within the joining bound now, outside the vicinity at the step start
+        const double delx = x[i][0] - x[j][0];
+        const double dely = x[i][1] - x[j][1];
+        const double delz = x[i][2] - x[j][2];
+        const double rsq = delx * delx + dely * dely + delz * delz;
+        const double radsum = mem[p].radius + mem[q].radius;
+        const double reach_v = vicinity * radsum;
+        if (start_distsq(i, j) < reach_v * reach_v) continue;
+        // only a pair that may touch (the joining test of close_clusters, on
+        // numbers every rank of the cluster has)
+        const double limit = radsum + deviation[i] + deviation[j];
+        const double bound = limit * (1.0 + 1e-9) + reach[i] + reach[j];
+        if (rsq >= bound * bound || min_free_distance(i, j, T) >= limit) continue;
+        if (pair->draw_interaction(tag[i], tag[j], step)) add_link(p, q, 1);
+      }
     }
   }
   const int nlink = links.size();
@@ -784,6 +1249,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     if (e.kind == 1) {
       auto &l = links[e.id];
       l.active = !l.active;
+      if (l.active) l.touched = 1;
       nactive += l.active ? 1 : -1;
       if (l.active && atoms[l.a] < nlocal) stat[CONTACTS] += 1.0;
     } else if (e.kind == 2) {
@@ -885,6 +1351,82 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
         X[c] += (V[c] + 0.5 * A[c] * s) * s;
         V[c] += A[c] * s;
       }
+      if (binary_exact && next.kind == 1) {
+        // a contact begins while no other pair overlaps: solved exactly if it ends
+        // within the step and nothing else can happen in the cluster meanwhile
+        // (else the sub-steps below take it)
+        Link &l = links[next.id];
+        const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
+        double p[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0}, pout[3], uout[3];
+        for (int d = 0; d < D; d++) {
+          p[d] = X[D * l.a + d] - X[D * l.b + d];
+          u[d] = V[D * l.a + d] - V[D * l.b + d];
+        }
+        double duration = 0.0, depth = 0.0;
+        bool alone = exact_contact<D>(p, u, l.R, l.k * mass / (ma * mb), pout, uout, duration,
+                                      depth) &&
+            t + s + duration <= T;
+        if (alone) {
+          // a bound on each member's speed during the contact: the pair's at most
+          // that of its centre of mass plus its share of the relative speed (which
+          // the spring only lowers), the others' that of their parabola
+          const double speed = sqrt(dot<D>(u, u));
+          for (int q = 0; q < n; q++) {
+            double w[3] = {0.0, 0.0, 0.0};
+            double share = 0.0;
+            if (q == l.a || q == l.b) {
+              for (int d = 0; d < D; d++)
+                w[d] = (ma * V[D * l.a + d] + mb * V[D * l.b + d]) / mass;
+              share = (q == l.a ? mb : ma) / mass;
+            } else {
+              for (int d = 0; d < D; d++) w[d] = V[D * q + d];
+            }
+            bound[q] = (sqrt(dot<D>(w, w)) + sqrt(dot<D>(&A[D * q], &A[D * q])) * duration +
+                        share * speed) * (1.0 + 1e-9);
+          }
+          // no other entry or wall within the contact: each gap exceeds the
+          // distance its atoms can close meanwhile
+          for (int ci = 0; ci < ncand && alone; ci++) {
+            const Event &e = E[ci];
+            if (e.kind == 1 && e.id == next.id) continue;
+            const double closing =
+                (e.kind == 1 ? bound[L[e.id].a] + bound[L[e.id].b] : bound[e.id]) * duration;
+            if (!(gap(e, X) > closing + 1e-12 * l.R)) alone = false;
+          }
+        }
+        if (alone) {
+          for (int q = 0; q < n; q++) vmax2[q] = std::max(vmax2[q], bound[q] * bound[q]);
+          for (int q = 0; q < n; q++) {
+            if (q == l.a || q == l.b) continue;
+            for (int d = 0; d < D; d++) {
+              X[D * q + d] += (V[D * q + d] + 0.5 * A[D * q + d] * duration) * duration;
+              V[D * q + d] += A[D * q + d] * duration;
+            }
+          }
+          for (int d = 0; d < D; d++) {
+            const double acm = (ma * A[D * l.a + d] + mb * A[D * l.b + d]) / mass;
+            double xc = (ma * X[D * l.a + d] + mb * X[D * l.b + d]) / mass;
+            double vc = (ma * V[D * l.a + d] + mb * V[D * l.b + d]) / mass;
+            xc += (vc + 0.5 * acm * duration) * duration;
+            vc += acm * duration;
+            X[D * l.a + d] = xc + (mb / mass) * pout[d];
+            X[D * l.b + d] = xc - (ma / mass) * pout[d];
+            V[D * l.a + d] = vc + (mb / mass) * uout[d];
+            V[D * l.b + d] = vc - (ma / mass) * uout[d];
+          }
+          l.touched = 1;
+          if (atoms[l.a] < nlocal) {
+            stat[CONTACTS] += 1.0;
+            stat[EXACT_CONTACTS] += 1.0;
+            stat[CONTACT_TIME] += duration;
+            stat[PENETRATION] = std::max(stat[PENETRATION], depth);
+          }
+          t += s + duration;
+          if (!(t < T)) t = T;
+          sample_speeds();
+          continue;
+        }
+      }
       t = (next.kind == 0) ? T : t + s;
       apply(next);
       sample_speeds();
@@ -958,6 +1500,15 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     sample_speeds();
   }
 
+  // the encounters drawn ahead that touched: the pair style sees them begin at
+  // the step end (the step check keeps them in the vicinity there), interacting
+  // even if their contact goes on (carried)
+  for (const auto &l : links) {
+    if (!l.fresh) continue;
+    if (l.touched && atoms[l.a] < nlocal) stat[ANTICIPATED] += 1.0;
+    if (l.active) pair->carried.emplace_back(tag[atoms[l.a]], tag[atoms[l.b]]);
+  }
+
   for (int p = 0; p < n; p++) {
     const int i = atoms[p];
     if (i >= nlocal) continue;
@@ -972,16 +1523,33 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   }
 }
 
-template void FixNVESubcycle::integrate_cluster<2, 2>(std::vector<int> &);
-template void FixNVESubcycle::integrate_cluster<2, 0>(std::vector<int> &);
-template void FixNVESubcycle::integrate_cluster<3, 2>(std::vector<int> &);
-template void FixNVESubcycle::integrate_cluster<3, 0>(std::vector<int> &);
+template void FixNVESubcycle::integrate_cluster<2, 2>(std::vector<int> &, double);
+template void FixNVESubcycle::integrate_cluster<2, 0>(std::vector<int> &, double);
+template void FixNVESubcycle::integrate_cluster<3, 2>(std::vector<int> &, double);
+template void FixNVESubcycle::integrate_cluster<3, 0>(std::vector<int> &, double);
 
 /* ---------------------------------------------------------------------- */
 
-int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int, int *)
+int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int pbc_flag, int *pbc)
 {
   int m = 0;
+  if (comm_mode == COMM_STATE) {
+    // positions (shifted as LAMMPS shifts a periodic image) and velocities
+    double dx = 0.0, dy = 0.0, dz = 0.0;
+    if (pbc_flag) {
+      dx = pbc[0] * domain->xprd + pbc[5] * domain->xy + pbc[4] * domain->xz;
+      dy = pbc[1] * domain->yprd + pbc[3] * domain->yz;
+      dz = pbc[2] * domain->zprd;
+    }
+    for (int k = 0; k < n; k++) {
+      const int j = list[k];
+      buf[m++] = atom->x[j][0] + dx;
+      buf[m++] = atom->x[j][1] + dy;
+      buf[m++] = atom->x[j][2] + dz;
+      for (int d = 0; d < 3; d++) buf[m++] = atom->v[j][d];
+    }
+    return m;
+  }
   for (int k = 0; k < n; k++) {
     const int j = list[k];
     for (int d = 0; d < 3; d++) buf[m++] = vel[3 * j + d];
@@ -999,6 +1567,16 @@ int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int, int *)
 void FixNVESubcycle::unpack_forward_comm(int n, int first, double *buf)
 {
   int m = 0;
+  if (comm_mode == COMM_STATE) {
+    for (int j = first; j < first + n; j++) {
+      for (int d = 0; d < 3; d++) atom->x[j][d] = buf[m++];
+      for (int d = 0; d < 3; d++) {
+        atom->v[j][d] = buf[m++];
+        vel[3 * j + d] = atom->v[j][d];
+      }
+    }
+    return;
+  }
   for (int j = first; j < first + n; j++) {
     for (int d = 0; d < 3; d++) vel[3 * j + d] = buf[m++];
     for (int d = 0; d < 3; d++) acc[3 * j + d] = buf[m++];

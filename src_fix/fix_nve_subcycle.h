@@ -40,7 +40,9 @@ class FixNVESubcycle : public Fix {
 
   // global vector: contacts resolved, RK4 sub-steps, clusters integrated,
   // largest cluster, wall hits resolved, contact time, largest penetration,
-  // largest step-safety ratio
+  // largest step-safety ratio, binary contacts solved exactly, contacts of
+  // encounters that began within the same step (drawn ahead), spans split in
+  // two because a cluster grew too large
   enum {
     CONTACTS = 0,
     SUBSTEPS,
@@ -50,6 +52,9 @@ class FixNVESubcycle : public Fix {
     CONTACT_TIME,
     PENETRATION,
     SAFETY,
+    EXACT_CONTACTS,
+    ANTICIPATED,
+    SPLITS,
     NSTAT
   };
 
@@ -58,12 +63,14 @@ class FixNVESubcycle : public Fix {
   struct Event;
 
  protected:
-  int substeps;    // RK4 sub-steps per contact time t_c = pi sqrt(mu / K)
+  int substeps;        // RK4 sub-steps per contact time t_c = pi sqrt(mu / K)
+  int binary_exact;    // 1: a binary contact away from walls is solved exactly
 
   class PairHarmonicStochastic *pair;
   class FixWallImpulse *walls;
   double vicinity;     // encounter reach F of the pair style
   double min_radius;   // smallest radius of any atom (global)
+  double max_radius;   // largest radius of any atom (global)
 
   double stat[NSTAT];     // this rank's share (sums) or value (maxima)
   double total[NSTAT];    // summed / maximised over ranks
@@ -78,7 +85,29 @@ class FixNVESubcycle : public Fix {
   std::vector<int> parent;             // union-find of clusters
   std::vector<double> deviation;    // bound on |x - free flight| over the step
   std::vector<double> reach;        // bound on the path length over the step
-  std::vector<char> missing;        // a partner of the atom is not on this rank
+  std::vector<double> deviation0;   // deviation before any cluster (walls only)
+  std::vector<double> ahead;        // the search ahead pairs atoms closer than
+                                    // r_i + r_j + ahead_i + ahead_j
+  std::vector<double> ahead_before;    // the bounds before the last were raised
+  std::vector<int> raised;             // the atoms whose bound was raised
+  std::vector<char> raised_flag;
+  std::vector<int> cell_head, cell_next, cell_of;    // its cell list
+  double cell_lo[3], cell_hi[3], cell_size;
+  int ncell[3], cells_from;
+  std::vector<double> disp;    // distance each local atom moved since the last neighbor build
+  double disp_ghost;           // the largest over all ranks (bounds a ghost's)
+  double rmax_all;             // largest radius of a local or ghost atom
+  int disp_known, use_list;    // the pair style's list serves the search ahead
+  int want_rebuild;            // it did not this step: a new list at its end
+  std::vector<double> x0;      // positions of local and ghost atoms at the step start
+  std::vector<double> path;    // each local atom's path bound over the step (its spans)
+  // a span whose largest cluster has more atoms than this is halved, at most
+  // MAX_SPLIT times
+  static constexpr int SPLIT_SIZE = 16, MAX_SPLIT = 4;
+  enum { COMM_STEP, COMM_STATE };
+  int comm_mode;    // forward communication: the step's data, or mid-step positions
+  std::vector<double> missing;      // > 0: a partner of the atom may not be on this rank
+                                    // (the ghost cutoff it needs; INFINITY: one is not)
   std::vector<char> involved;       // the atom is in a candidate pair
   std::vector<char> in_cluster;
   std::vector<int> root_of, slot;    // cluster root of an atom; root -> its cluster
@@ -109,12 +138,16 @@ class FixNVESubcycle : public Fix {
   int find(int);
   void unite(int, int);
   double min_free_distance(int, int, double) const;
+  void draw_ahead(const std::vector<int> *);
   double next_wall(const double *, const double *, const double *, double, double,
                    const int *, int &, int &) const;
   bool near_wall(const double *, double) const;
   void integrate_free(int, double);
   void build_clusters(double);
-  template <int D, int NM> void integrate_cluster(std::vector<int> &);
+  void close_clusters(double);
+  template <int D, int NM> void integrate_cluster(std::vector<int> &, double);
+  void integrate_span(double, int);
+  double start_distsq(int, int) const;
   void sum_stats();
 };
 

@@ -188,8 +188,10 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
     e.begin = step;
     if (!draw_interaction(tagi, tagj, step))
       e.decision = ENCOUNTER_PASS;
+    else if (rsq < radsum * radsum && !carried_contact(tagi, tagj))
+      e.decision = ENCOUNTER_OVERLAPPED;
     else
-      e.decision = (rsq < radsum * radsum) ? ENCOUNTER_OVERLAPPED : ENCOUNTER_INTERACT;
+      e.decision = ENCOUNTER_INTERACT;
     // the per-atom lists, which travel with the atoms, change only here and in
     // end_encounter(): events, not steps
     auto &lists = fix_encounters->encounters;
@@ -235,6 +237,16 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
     ev_tally(i, j, nlocal, 0, evdwl, 0.0, fpair, delx, dely, delz);
   }
   return !subcycled;
+}
+
+/* ---------------------------------------------------------------------- */
+
+bool PairHarmonicStochastic::carried_contact(tagint a, tagint b) const
+{
+  const std::pair<tagint, tagint> key = a < b ? std::make_pair(a, b) : std::make_pair(b, a);
+  for (const auto &c : carried)
+    if (c == key) return true;
+  return false;
 }
 
 /* ----------------------------------------------------------------------

@@ -17,6 +17,7 @@ PairStyle(harmonic/stochastic,PairHarmonicStochastic);
 #include "pair.h"
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -57,6 +58,12 @@ class PairHarmonicStochastic : public Pair {
   // itself: compute() then keeps the encounters, counts, energy and virial
   // of the contacts at the step boundary, but adds no force
   int subcycled;
+  // fix nve/subcycle draws the decision of a pair that may touch within a step
+  // although it is outside the vicinity at the step start (draw_interaction at
+  // the step end, where this style then sees the encounter begin). Its
+  // contacts of such encounters still in progress at the step end
+  // (smaller ID, larger ID): they begin interacting, not overlapped.
+  std::vector<std::pair<tagint, tagint>> carried;
   FixStochasticEncounters *encounter_fix() const { return fix_encounters; }
   double vicinity_factor() const { return vicinity; }
   double stiffness(int itype, int jtype) const { return k[itype][jtype]; }
@@ -86,6 +93,7 @@ class PairHarmonicStochastic : public Pair {
   bool in_vicinity(int i, int j, NeighborEncounter &e, double rsq, double radsum, double delx,
                    double dely, double delz, double *fi, int eflag);
   void end_encounter(int i, int j, NeighborEncounter &e);
+  bool carried_contact(tagint a, tagint b) const;
   static void erase_encounter(std::vector<Encounter> &list, tagint partner);
 };
 

@@ -306,7 +306,8 @@ CSV_COLUMNS = (["variant", "styles", "N", "ranks", "steps", "dt", "steps_per_sec
                # --presets rows (preset_rows)
                + ["integrator", "K", "duration", "wall_seconds", "measured_duration",
                   "measured_wall_seconds", "extrapolation_factor", "energy_rel_error",
-                  "momentum_residual", "rk4_substeps", "paper_steps_over_steps",
+                  "momentum_residual", "rk4_substeps", "contacts_resolved", "exact_contacts",
+                  "paper_steps_over_steps",
                   "fast_wall_over_wall", "paper_wall_over_wall", "cpu_seconds",
                   "measured_cpu_seconds", "fast_cpu_over_cpu", "paper_cpu_over_cpu"])
 
@@ -537,6 +538,8 @@ class PresetRun:
     energy_rel_error: float | None
     momentum_residual: float | None
     rk4_substeps: int | None = None
+    contacts_resolved: int | None = None
+    exact_contacts: int | None = None
     measured_cpu_seconds: list = field(default_factory=list)
 
     @property
@@ -626,7 +629,9 @@ def measure_presets(duration: float, paper_duration: float, repeats: int,
                 run = runs.setdefault(preset, PresetRun(
                     preset, s.run.integrator, s.run.dt, data["K"], duration, measured,
                     data["steps"], [], data["energy_rel_error"], data["momentum_residual"],
-                    (data.get("subcycle") or {}).get("rk4_substeps")))
+                    (data.get("subcycle") or {}).get("rk4_substeps"),
+                    (data.get("subcycle") or {}).get("contacts_resolved"),
+                    (data.get("subcycle") or {}).get("exact_contacts")))
                 run.measured_wall_seconds.append(data["wall_seconds"])
                 cpu = data["wall_seconds"] * share
                 run.measured_cpu_seconds.append(cpu)
@@ -674,7 +679,9 @@ def preset_rows(runs: list[PresetRun], load: str) -> list[dict]:
                "extrapolation_factor": f"{r.factor:g}",
                "energy_rel_error": "" if r.energy_rel_error is None else f"{r.energy_rel_error:.3g}",
                "momentum_residual": "" if r.momentum_residual is None else f"{r.momentum_residual:.3g}",
-               "rk4_substeps": "" if r.rk4_substeps is None else r.rk4_substeps}
+               "rk4_substeps": "" if r.rk4_substeps is None else r.rk4_substeps,
+               "contacts_resolved": "" if r.contacts_resolved is None else r.contacts_resolved,
+               "exact_contacts": "" if r.exact_contacts is None else r.exact_contacts}
         row.update({k: f"{v:.4g}" for k, v in preset_ratios(runs, r).items()})
         if r.cpu_seconds is not None:
             row["cpu_seconds"] = f"{r.cpu_seconds:.4g}"

@@ -231,7 +231,9 @@ def test_accuracy_quick_numbers_are_sane(quick):
             assert r["steps_per_time"] == pytest.approx(1.0 / r["dt"], rel=1e-9)
             assert r["max_step_safety"] < 1
             if r["C_I"] == 0.7:  # (at C_I = 0.1 no contact in half a time unit)
-                assert 0.8 * 200 <= r["steps_per_contact_mean"] <= 1.5 * 200
+                # RK4 sub-steps over all contacts: a contact solved exactly takes none, one
+                # sub-stepped about 200 (up to 1.5 x 200 with its entry and exit located)
+                assert 0.05 * 200 <= r["steps_per_contact_mean"] <= 1.5 * 200
                 assert 0 < r["max_step_safety"] and r["rk4_substeps_per_time"] > 0
             continue
         assert r["integrator"] == "verlet" and math.isnan(r["substeps"])

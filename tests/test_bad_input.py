@@ -168,11 +168,11 @@ CLI_CASES = {
     "substeps below 20": (["--set", "integrator=subcycle", "--set", "run.substeps=10"],
                           ["run.substeps = 10 is out of range",
                            "allowed 20 <= substeps <= 5000"]),
-    # exact preset at K = 1e6, r = 0.2, vicinity 2: the limit is 1 x 0.4 / 16 = 0.025
-    "subcycle dt too long to see every encounter begin": (
-        ["--preset", "exact", "--set", "C_I=0.5", "--set", "dt=0.05"],
-        ["run.dt = 0.05 is too long for run.integrator = 'subcycle' to see every encounter",
-         "allowed run.dt <= 0.025 = (vicinity - 1) 2 r / (2 x 8 v0)",
+    # exact preset at K = 1e6, r = 0.2, vicinity 2: the limit is min(2, 2) x 0.4 / 16 = 0.05
+    "subcycle dt too long to see every encounter that reaches contact": (
+        ["--preset", "exact", "--set", "C_I=0.5", "--set", "dt=0.1"],
+        ["run.dt = 0.1 is too long for run.integrator = 'subcycle' to see every encounter",
+         "allowed run.dt <= 0.05 = min(vicinity, 2 (vicinity - 1)) 2 r / (2 x 8 v0)",
          "8 v0 a generous speed cap"]),
     "--jobs 0": (["--jobs", "0"], ["--jobs 0: allowed >= 1"]),
     "--jobs not a number": (["--jobs", "two"], ["argument --jobs: invalid int value: 'two'"]),

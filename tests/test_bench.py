@@ -45,17 +45,21 @@ def test_presets_rows_with_their_step_counts(short_bench):
     rows, stdout = short_bench
     assert rows["ours"]["speedup"] == "1.9"  # merged, not overwritten
     exact, fast, paper = (rows[f"preset-{p}"] for p in ("exact", "fast", "paper"))
-    # exact: dt 0.01 with fix nve/subcycle; fast: dt 2e-4; paper: dt 1e-5, measured over
+    # exact: dt 0.05 with fix nve/subcycle; fast: dt 2e-4; paper: dt 1e-5, measured over
     # 0.1 time units (1e4 steps) and extrapolated x10 to the 1e5 steps of one time unit
-    assert (exact["integrator"], exact["dt"], exact["K"]) == ("subcycle", "0.01", "1e+06")
+    assert (exact["integrator"], exact["dt"], exact["K"]) == ("subcycle", "0.05", "1e+06")
     assert (fast["integrator"], fast["dt"], fast["K"]) == ("verlet", "0.0002", "10000")
     assert (paper["integrator"], paper["dt"], paper["K"]) == ("verlet", "1e-05", "1e+06")
-    assert [int(r["steps"]) for r in (exact, fast, paper)] == [100, 5000, 100000]
+    assert [int(r["steps"]) for r in (exact, fast, paper)] == [20, 5000, 100000]
     assert [float(r["duration"]) for r in (exact, fast, paper)] == [1.0, 1.0, 1.0]
     assert [float(r["measured_duration"]) for r in (exact, fast, paper)] == [1.0, 1.0, 0.1]
     assert [float(r["extrapolation_factor"]) for r in (exact, fast, paper)] == [1.0, 1.0, 10.0]
-    # each rk4 sub-step resolved inside a contact: fix nve/subcycle's own count
-    assert int(exact["rk4_substeps"]) > 0 and fast["rk4_substeps"] == ""
+    # contacts resolved inside the step, most solved exactly, the others in RK4 sub-steps:
+    # fix nve/subcycle's own counts
+    assert int(exact["contacts_resolved"]) >= 50 and fast["contacts_resolved"] == ""
+    assert 0.5 * int(exact["contacts_resolved"]) <= int(exact["exact_contacts"]) \
+        <= int(exact["contacts_resolved"])
+    assert int(exact["rk4_substeps"]) >= 0 and fast["rk4_substeps"] == ""
     for r in (exact, fast, paper):
         assert float(r["momentum_residual"]) <= 1e-9
         assert 0 <= float(r["energy_rel_error"]) < 1e-3
@@ -63,7 +67,7 @@ def test_presets_rows_with_their_step_counts(short_bench):
         assert r["load_average"].count("cores") == 2  # before / after
     assert float(exact["energy_rel_error"]) < 1e-8
     assert "extrapolated x10 from 0.1 time units (10,000 steps in" in stdout
-    assert "steps of dt = 1e-5 / steps of exact = 1000 (target >= 100: met)" in stdout
+    assert "steps of dt = 1e-5 / steps of exact = 5000 (target >= 100: met)" in stdout
     assert "wall time fast / exact = " in stdout and "wall time paper / exact = " in stdout
 
 
@@ -76,7 +80,7 @@ def test_presets_ratio_columns_are_the_measured_wall_times_ratios(short_bench):
     for p in ("exact", "fast", "paper"):
         assert float(rows[f"preset-{p}"]["wall_seconds"]) == pytest.approx(wall[p], rel=1e-3)
     exact = rows["preset-exact"]
-    assert float(exact["paper_steps_over_steps"]) == 1000
+    assert float(exact["paper_steps_over_steps"]) == 5000
     assert float(exact["fast_wall_over_wall"]) == pytest.approx(wall["fast"] / wall["exact"],
                                                                 rel=2e-3)
     assert float(exact["paper_wall_over_wall"]) == pytest.approx(wall["paper"] / wall["exact"],

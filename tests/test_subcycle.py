@@ -92,6 +92,9 @@ COUNTS = (
     "contact_time",
     "deepest",
     "safety",
+    "exact_contacts",
+    "drawn_ahead",
+    "splits",
 )
 
 TOL_VELOCITY = 1e-8  # relative, outgoing velocities of a contact (RK4 at t_c/200: 2e-11)
@@ -391,10 +394,10 @@ class ContactReference:
 
 
 def safety_window(v_max, a_max, dt=DT, vicinity=2.0, radius=RADIUS, substeps=SUBSTEPS):
-    """[low, high] for vector [8] after a contact (no external force): 2 v_max dt / ((F - 1) 2 r)
-    (the issue's formula) up to the fix's documented margin for cluster members, twice the
-    largest velocity change in one sub-step (at most a_max t_c / N)."""
-    margin = (vicinity - 1) * 2 * radius
+    """[low, high] for vector [8] after a contact (no external force): 2 v_max dt /
+    (min(F, 2 (F - 1)) 2 r) (doc/fix_nve_subcycle.md) up to the fix's documented margin for
+    cluster members, twice the largest velocity change in one sub-step (at most a_max t_c / N)."""
+    margin = min(vicinity, 2 * (vicinity - 1)) * 2 * radius
     return 2 * v_max * dt / margin, 2 * (v_max + 2 * a_max * TC / substeps) * dt / margin
 
 
@@ -412,7 +415,7 @@ def check_depth(found, depth, curvature, substeps=SUBSTEPS):
 
 
 def subcycle_input(data, *, dt=DT, ci=1.0, seed=3, k=K, g=0.0, substeps=None, walls=WALLS_2D, dimension=2,
-                   pair=True, walls_first=True, vicinity=None):
+                   pair=True, walls_first=True, vicinity=None, binary=None):
     """Commands of a system integrated by fix integrate (nve/subcycle), in the rendered order."""
     lines = box_commands(data, dt, dimension=dimension)
     lines.append("compute_modify thermo_temp extra/dof 0")  # ke = sum m v^2 / 2, also for N = 1
@@ -425,7 +428,8 @@ def subcycle_input(data, *, dt=DT, ci=1.0, seed=3, k=K, g=0.0, substeps=None, wa
         lines.append(walls)
     if g:
         lines += [f"fix gravity all gravity {g!r} vector 1 0 0", "fix_modify gravity energy yes"]
-    lines.append("fix integrate all nve/subcycle" + (f" substeps {substeps}" if substeps else ""))
+    lines.append("fix integrate all nve/subcycle" + (f" substeps {substeps}" if substeps else "")
+                 + (f" binary {binary}" if binary else ""))
     if walls and not walls_first:
         lines.append(walls)
     if dimension == 2:
@@ -479,18 +483,18 @@ def assert_box_held(fix: dict, checks: dict) -> None:
     assert checks["rx"] <= 1e-10 and checks["ry"] <= 1e-10, checks
 
 
-def run_box(tmp_path, x, v, steps, every, *, ci, seed, g, box=BOX):
+def run_box(tmp_path, x, v, steps, every, *, ci, seed, g, box=BOX, dt=DT):
     """A gas in a walled box, sampled with BOX_COLUMNS every `every` steps: the samples, the
     counts, the walls, the end positions and check_box_run's numbers."""
     data = write_data(tmp_path / "box.data", x, v, box=box)
     with lammps_instance() as lmp:
-        lmp.commands_list(subcycle_input(data, ci=ci, seed=seed, g=g))
+        lmp.commands_list(subcycle_input(data, ci=ci, seed=seed, g=g, dt=dt))
         e0, p0 = start(lmp)
         s = sampled_run(lmp, tmp_path / "box.txt", steps, every, BOX_COLUMNS)
         out = {"fix": subcycle_counts(lmp), "counts": encounter_counts(lmp),
                "walls": wall_data(lmp), "x_end": atoms_by_id(lmp, "x"),
                "natoms": lmp.get_natoms()}
-    out["checks"] = check_box_run(s, len(x), g, DT, e0, p0, box=box)
+    out["checks"] = check_box_run(s, len(x), g, dt, e0, p0, box=box)
     return out
 
 
@@ -514,12 +518,12 @@ def pair_at_contact_geometry(impact, t_in, phi=0.5, v_cm=(0.15, -0.1), centre=(1
     return x, v
 
 
-def run_spheres(tmp_path, x, v, steps, g=0.0, substeps=None, k=K):
+def run_spheres(tmp_path, x, v, steps, g=0.0, substeps=None, k=K, binary=None):
     """A few spheres in the 20 x 20 box with its four walls, sampled at every step end: the
     end state, the counts, the samples (etotal, pe, pair energy) and the largest energy error."""
     data = write_data(tmp_path / "spheres.data", np.asarray(x, float), np.asarray(v, float))
     with lammps_instance() as lmp:
-        lmp.commands_list(subcycle_input(data, g=g, substeps=substeps, k=k))
+        lmp.commands_list(subcycle_input(data, g=g, substeps=substeps, k=k, binary=binary))
         lmp.command("compute epair all pair harmonic/stochastic")
         e0, p0 = start(lmp)
         s = sampled_run(lmp, tmp_path / "spheres.txt", steps, 1, ["etotal", "pe", "c_epair"])
@@ -570,20 +574,27 @@ def test_references_synthetic_head_on_is_analytic_and_both_agree():
 
 
 @LAMMPS
+@pytest.mark.parametrize("binary", ["exact", "rk4"])
 @pytest.mark.parametrize("t_in", [0.2037, 0.2089], ids=["inside-a-step", "across-a-step"])
 @pytest.mark.parametrize("g", [0.0, gravity_of(10.0)], ids=["no-gravity", "g0.25"])
 @pytest.mark.parametrize("impact", [0.0, 0.3, 0.6, 0.9, 0.99])
-def test_binary_collision_equals_the_rk4_reference(tmp_path, impact, g, t_in):
+def test_binary_collision_equals_the_rk4_reference(tmp_path, impact, g, t_in, binary):
     """CI = 1, K = 1e6, v_rel = 2 sqrt(2) at b / 2r = impact, dt = 0.01: the contact begins at
-    t_in and lasts about t_c = 0.0022, inside the step [0.20, 0.21] or across t = 0.21."""
+    t_in and lasts about t_c = 0.0022, inside the step [0.20, 0.21] or across t = 0.21. With
+    binary exact (the default) a contact inside a step is solved exactly (no sub-step), one
+    across a step end is sub-stepped; with binary rk4 every contact is sub-stepped."""
     x, v = pair_at_contact_geometry(impact, t_in)
     steps = 50
     x_ref, v_ref, contact = binary_final_state(x, v, steps * DT, g=g)
-    out = run_spheres(tmp_path, x, v, steps, g=g)
+    out = run_spheres(tmp_path, x, v, steps, g=g, binary=binary)
     fix = out["fix"]
     # the event: one encounter, drawn to interact, one contact resolved, no wall reached
     assert tuple(out["counts"]) == (1, 1, 0)
     assert fix["contacts"] == 1
+    solved_exactly = binary == "exact" and t_in == 0.2037
+    assert fix["exact_contacts"] == (1 if solved_exactly else 0)
+    assert (fix["substeps"] == 0) == solved_exactly
+    assert fix["drawn_ahead"] == 0  # the pair was in the vicinity at a step end before it touched
     assert fix["wall_hits"] == 0 and sum(out["walls"][w]["hits"] for w in "ABCD") == 0
     assert fix["largest_cluster"] == 2 and fix["clusters"] >= 1
     assert 0 < fix["safety"] < 1
@@ -629,13 +640,13 @@ def test_run_ending_inside_a_contact_changes_nothing(tmp_path):
 
 @LAMMPS
 def test_substeps_set_the_rk4_resolution(tmp_path):
-    """b / 2r = 0.9 with N = 50, 200 (default and explicit), 1000 sub-steps of t_c / N: the
+    """binary rk4, b / 2r = 0.9 with N = 50, 200 (default and explicit), 1000 sub-steps of t_c / N: the
     sub-step count follows N, the error falls with N (RK4: N^-4; 2e-8 at N = 50, measured with
     the reference run at N = 50); duration and penetration stay located to 1e-6."""
     x, v = pair_at_contact_geometry(0.9, 0.2037)
     x_ref, v_ref, contact = binary_final_state(x, v, 0.5)
-    by_n = {n: run_spheres(tmp_path, x, v, 50, substeps=n) for n in (50, 200, 1000)}
-    default = run_spheres(tmp_path, x, v, 50)
+    by_n = {n: run_spheres(tmp_path, x, v, 50, substeps=n, binary="rk4") for n in (50, 200, 1000)}
+    default = run_spheres(tmp_path, x, v, 50, binary="rk4")
     np.testing.assert_array_equal(default["x"], by_n[200]["x"])
     np.testing.assert_array_equal(default["v"], by_n[200]["v"])
     assert all(default["fix"][key] == by_n[200]["fix"][key] for key in COUNTS)
@@ -658,13 +669,16 @@ def test_substeps_set_the_rk4_resolution(tmp_path):
 
 
 @LAMMPS
-def test_energy_and_momentum_identity_in_the_paper_box(tmp_path):
-    """400 spheres, K = 1e6, CI = 0.7, C_E = 0.05, dt = 0.01 (4.5 contact times) over 50 time
-    units: the total energy at the step ends to 1e-6, the walls' momentum identity to 1e-10."""
-    c_e, steps = 0.05, 5000
+@pytest.mark.parametrize("dt", [0.01, 0.05])
+def test_energy_and_momentum_identity_in_the_paper_box(tmp_path, dt):
+    """400 spheres, K = 1e6, CI = 0.7, C_E = 0.05, dt = 0.01 and 0.05 (4.5 and 22 contact
+    times; 0.05 is the exact preset's) over 50 time units: the total energy at the step ends
+    to 1e-6, the walls' momentum identity to 1e-10; most contacts solved exactly, and at
+    dt = 0.05 contacts of encounters that began within their step (drawn ahead)."""
+    c_e, steps = 0.05, round(50 / dt)
     g = gravity_of(c_e)
     x, v = paper_state(seed=2)
-    out = run_box(tmp_path, x, v, steps, 10, ci=0.7, seed=21, g=g)
+    out = run_box(tmp_path, x, v, steps, round(0.1 / dt), ci=0.7, seed=21, g=g, dt=dt)
     fix, counts, walls, natoms, checks = (out[k] for k in ("fix", "counts", "walls", "natoms",
                                                             "checks"))
     hits = sum(walls[w]["hits"] for w in "ABCD")
@@ -676,7 +690,54 @@ def test_energy_and_momentum_identity_in_the_paper_box(tmp_path):
     # a cluster of n atoms holds at most n (n - 1) / 2 contacts
     n = fix["largest_cluster"]
     assert n >= 2 and fix["clusters"] * n * (n - 1) / 2 >= fix["contacts"], fix
+    # solved exactly: those inside a step with no other contact or wall in reach (most)
+    assert 0.6 * fix["contacts"] <= fix["exact_contacts"] < fix["contacts"], fix
+    if dt == 0.05:
+        # an atom moved more than half the encounter shell (F - 1)(r_i + r_j) in a step: a
+        # pair could have entered the vicinity and touched within one step (drawn ahead; at
+        # v_rel >= 8 so rare in this gas that test_encounter_begun_and_touching_within_one_
+        # step_is_drawn_ahead makes one)
+        assert fix["safety"] > 0.5, fix
     assert_box_held(fix, checks)
+
+
+@LAMMPS
+@pytest.mark.parametrize("t_touch", [0.045, 0.0488], ids=["inside-the-step", "across-its-end"])
+def test_encounter_begun_and_touching_within_one_step_is_drawn_ahead(tmp_path, t_touch):
+    """dt = 0.05, a pair 0.85 apart (outside the vicinity 0.8) closing head-on at v_rel = 10
+    (step safety 2 x 5 x 0.05 / 0.8 = 0.625): it enters the vicinity at t = 0.005 and touches
+    at t_touch, within the first step. The fix draws its decision ahead; the pair style sees
+    the encounter begin at the step end, interacting, not 'overlapped' also while the
+    contact goes on across t = 0.05; the outgoing state equals the reference."""
+    dt, steps, v_rel = 0.05, 4, 10.0
+    gap0 = SIGMA + v_rel * t_touch  # centre distance at t = 0
+    x = [[10.0 - gap0 / 2, 10.0, 0.0], [10.0 + gap0 / 2, 10.0, 0.0]]
+    v = [[v_rel / 2, 0.0, 0.0], [-v_rel / 2, 0.0, 0.0]]
+    assert 2 * 2 * RADIUS < gap0 < 2 * 2 * RADIUS + v_rel * dt
+    x_ref, v_ref, contact = binary_final_state(x, v, steps * dt)
+    data = write_data(tmp_path / "pair.data", np.array(x), np.array(v))
+    with lammps_instance() as lmp:
+        lmp.commands_list(subcycle_input(data, dt=dt))
+        lmp.commands_list(["compute epair all pair harmonic/stochastic", "variable epair equal c_epair",
+                           "run 0"])
+        e0 = lmp.get_thermo("etotal")
+        lmp.command("run 1")
+        loaded = lmp.extract_variable("epair")
+        after_one = encounter_counts(lmp)
+        lmp.command(f"run {steps - 1}")
+        fix, counts = subcycle_counts(lmp), encounter_counts(lmp)
+        x_end, v_end = atoms_by_id(lmp, "x")[:, :2], atoms_by_id(lmp, "v")[:, :2]
+        e1 = lmp.get_thermo("etotal")
+    assert tuple(after_one) == (1, 1, 0)  # begun at the first step end, interacting
+    assert tuple(counts) == (1, 1, 0)
+    assert fix["contacts"] == 1 and fix["drawn_ahead"] == 1
+    across = t_touch + contact["duration"] > dt
+    assert (loaded > 0) == across  # the spring is loaded at t = 0.05 only across its end
+    assert fix["exact_contacts"] == (0 if across else 1)
+    assert relative_errors(v_end, v_ref).max() <= TOL_VELOCITY, (v_end, v_ref)
+    np.testing.assert_allclose(x_end, x_ref, rtol=0, atol=TOL_VELOCITY)
+    assert fix["contact_time"] == pytest.approx(contact["duration"], rel=TOL_DURATION)
+    assert abs(e1 - e0) / e0 <= TOL_RK4
 
 
 # --- 3. hard cases ---------------------------------------------------------
@@ -785,7 +846,7 @@ def test_sphere_driven_into_a_corner(tmp_path):
 @pytest.mark.stability
 def test_head_on_at_ten_v0(tmp_path):
     """v_rel = 20 (10 times the design speed per atom): depth v_rel / omega = 0.0141 = 7% of r,
-    duration t_c, velocities reversed; step safety 2 v dt / ((F - 1) 2 r) = 0.5."""
+    duration t_c, velocities reversed; step safety 2 v dt / (min(F, 2 (F - 1)) 2 r) = 0.25."""
     x = [[8.0, 10.0, 0.0], [12.05, 10.0, 0.0]]  # contact at t = 0.1825, inside a step
     v = [[10.0, 0.0, 0.0], [-10.0, 0.0, 0.0]]
     x_ref, v_ref, contact = binary_final_state(x, v, 0.4)
@@ -988,7 +1049,7 @@ def test_three_dimensional_box_six_walls(tmp_path, radius, ci):
 # --- 4. MPI and restarts ---------------------------------------------------
 
 MPI_COUNTS_PRINT = (
-    'print "' + " ".join(f"$(f_integrate[{i}]:%.17g)" for i in range(1, 9))
+    'print "' + " ".join(f"$(f_integrate[{i}]:%.17g)" for i in range(1, 12))
     + " $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[1]) $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[2])"
     " $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[3]) "
     + " ".join(f"$(f_walls[{i}]:%.17g)" for i in range(1, 13))
@@ -998,9 +1059,13 @@ MPI_COUNTS_PRINT = (
 
 @pytest.mark.lammps
 @pytest.mark.mpi
-def test_one_two_and_four_ranks_agree(tmp_path):
-    """The paper's box, CI = 0.7, C_E = 1, 3 time units on 1, 2 (cut at x = 10) and 4 ranks
-    (2 x 2): identical contact, hit and encounter counts, trajectories to 1e-10."""
+@pytest.mark.parametrize("dt, ci", [(0.01, 0.7), (0.05, 0.7), (0.05, 1.0)])
+def test_one_two_and_four_ranks_agree(tmp_path, dt, ci):
+    """The paper's box, CI = 0.7 and 1, C_E = 1, 3 time units on 1, 2 (cut at x = 10) and 4
+    ranks (2 x 2), dt = 0.01 and 0.05 (the exact preset's, with its skin of 7 r; at CI = 1
+    clusters grow past 16 atoms and their spans are halved, the ghosts' positions sent
+    between the halves): identical contact, hit and encounter counts, trajectories to 1e-10.
+    (Encounters drawn ahead across ranks: test_encounter_drawn_ahead_across_two_ranks.)"""
     x, v = paper_state(seed=12)
     data = write_data(tmp_path / "box.data", x, v)
     grids = {1: "1 1 1", 2: "2 1 1", 4: "2 2 1"}
@@ -1008,8 +1073,12 @@ def test_one_two_and_four_ranks_agree(tmp_path):
     for ranks, grid in grids.items():
         run_dir = tmp_path / f"np{ranks}"
         run_dir.mkdir()
-        text = "\n".join([f"processors {grid}", *subcycle_input(data, ci=0.7, seed=2024, g=gravity_of(1.0)),
-                          "run 300", MPI_COUNTS_PRINT,
+        # at dt = 0.05 the workflow's skin, 7 r: ghost atoms out to 2 (0.8 + 1.4) = 4.4, which
+        # covers the clusters of a long step (doc/fix_nve_subcycle.md, MPI)
+        skin = [] if dt == 0.01 else ["neighbor 1.4 bin"]
+        text = "\n".join([f"processors {grid}",
+                          *subcycle_input(data, ci=ci, seed=2024, g=gravity_of(1.0), dt=dt), *skin,
+                          f"run {round(3 / dt)}", MPI_COUNTS_PRINT,
                           "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g"])
         # four ranks share two cores here: let MPICH's busy wait yield (numbers unchanged)
         proc = run_lmp(text, run_dir, ranks=ranks, timeout=300, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
@@ -1018,17 +1087,50 @@ def test_one_two_and_four_ranks_agree(tmp_path):
         results[ranks] = (np.loadtxt(run_dir / "counts.txt"), read_sorted_dump(run_dir / "final.dump"))
     counts1, dump1 = results[1]
     assert counts1[0] >= 200 and counts1[4] >= 50  # contacts and wall hits resolved
+    assert counts1[8] >= 0.5 * counts1[0]  # most of them solved exactly
+    assert (counts1[10] > 0) == (ci == 1.0), counts1[10]  # spans split
     for ranks in (2, 4):
         counts, dump = results[ranks]
-        # the fix's counts (contacts, sub-steps, clusters, largest cluster, wall hits), the pair's
-        # encounters, the walls' hits
-        same = [0, 1, 2, 3, 4, 8, 9, 10] + [12 + 3 * w for w in range(4)]
+        # the fix's counts (contacts, sub-steps, clusters, largest cluster, wall hits, exact
+        # contacts, drawn ahead), the pair's encounters, the walls' hits
+        same = [0, 1, 2, 3, 4, 8, 9, 10, 11, 12, 13] + [15 + 3 * w for w in range(4)]
         np.testing.assert_array_equal(counts[same], counts1[same], err_msg=f"{ranks} ranks")
         np.testing.assert_allclose(counts[[5, 6, 7]], counts1[[5, 6, 7]], rtol=1e-10, err_msg=f"{ranks} ranks")
-        np.testing.assert_allclose(counts[[11 + 3 * w for w in range(4)]], counts1[[11 + 3 * w for w in range(4)]],
+        np.testing.assert_allclose(counts[[14 + 3 * w for w in range(4)]], counts1[[14 + 3 * w for w in range(4)]],
                                    rtol=1e-12)
         np.testing.assert_array_equal(dump[:, 0], dump1[:, 0])
         np.testing.assert_allclose(dump[:, 1:], dump1[:, 1:], rtol=0, atol=1e-10, err_msg=f"{ranks} ranks")
+
+
+@pytest.mark.lammps
+@pytest.mark.mpi
+@pytest.mark.parametrize("t_touch", [0.045, 0.0488], ids=["inside-the-step", "across-its-end"])
+def test_encounter_drawn_ahead_across_two_ranks(tmp_path, t_touch):
+    """The pair of test_encounter_begun_and_touching_within_one_step_is_drawn_ahead, centred on
+    x = 10, where 2 ranks (2 x 1) cut the box: each rank draws the decision ahead for the pair
+    of its own atom and its ghost; the same counts and end state as on one rank."""
+    dt, v_rel = 0.05, 10.0
+    gap0 = SIGMA + v_rel * t_touch
+    x = np.array([[10.0 - gap0 / 2, 10.0, 0.0], [10.0 + gap0 / 2, 10.0, 0.0]])
+    v = np.array([[v_rel / 2, 0.0, 0.0], [-v_rel / 2, 0.0, 0.0]])
+    data = write_data(tmp_path / "pair.data", x, v)
+    results = {}
+    for ranks, grid in {1: "1 1 1", 2: "2 1 1"}.items():
+        run_dir = tmp_path / f"np{ranks}"
+        run_dir.mkdir()
+        # the workflow's skin of 7 r: ghost atoms out to 4.4 (the cluster's deviation bound
+        # at v = 5 and dt = 0.05 needs 2.55, more than the 2.2 of a skin of 0.3)
+        text = "\n".join([f"processors {grid}", *subcycle_input(data, dt=dt), "neighbor 1.4 bin",
+                          "run 4", MPI_COUNTS_PRINT,
+                          "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g"])
+        proc = run_lmp(text, run_dir, ranks=ranks, timeout=120, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+        results[ranks] = (np.loadtxt(run_dir / "counts.txt"), read_sorted_dump(run_dir / "final.dump"))
+    (counts1, dump1), (counts2, dump2) = results[1], results[2]
+    assert counts1[0] == 1 and counts1[9] == 1  # one contact, of an encounter drawn ahead
+    assert tuple(counts1[11:14]) == (1, 1, 0)  # begun, interacting, not overlapped
+    np.testing.assert_array_equal(counts2, counts1)
+    np.testing.assert_array_equal(dump2, dump1)
 
 
 RESTART_MODEL = ["thermo_modify norm no", "compute_modify thermo_temp extra/dof 0", f"pair_coeff * * {K!r}", WALLS_2D,
@@ -1144,19 +1246,19 @@ def test_another_pair_style_is_refused(pair_data, pair):
 @pytest.mark.lammps
 @pytest.mark.parametrize("colliding", [False, True], ids=["one-moving", "head-on-pair"])
 def test_step_too_large_for_the_encounter_detection(tmp_path, colliding):
-    """vicinity 3, r = 0.2, the fastest atom at v = 1, no force: 2 v dt / ((F - 1)(r_i + r_j))
-    = 2.5 dt. One atom moving: runs at dt = 0.392 (ratio 0.98 exactly, vector [8]). Two atoms
-    at +-1 colliding head-on (a cluster, whose path has the documented margin of twice a
-    sub-step's velocity change, 2 x 0.0157 here): runs at dt = 0.38 (0.95 to 0.98). Both stop
-    at dt = 0.408 (1.02)."""
+    """vicinity 3, r = 0.2, the fastest atom at v = 1, no force: 2 v dt / (min(F, 2 (F - 1))
+    (r_i + r_j)) = dt / 0.6. One atom moving: runs at dt = 0.588 (ratio 0.98 exactly, vector [8]).
+    Two atoms at +-1 colliding head-on (a cluster; its contact, inside step 3, solved exactly,
+    whose path bound is the pair's share of the relative speed): runs at dt = 0.57 (0.95 to
+    0.98). Both stop at dt = 0.612 (1.02)."""
     if colliding:
-        x = np.array([[5.0, 10.0, 0.0], [8.3, 10.0, 0.0]])  # contact at t = 1.45, inside step 4
+        x = np.array([[5.0, 10.0, 0.0], [8.3, 10.0, 0.0]])  # contact at t = 1.45, inside step 3
         v = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
-        dt = 0.38
+        dt = 0.57
     else:
         x = np.array([[5.0, 10.0, 0.0], [15.0, 10.0, 0.0]])
         v = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-        dt = 0.392
+        dt = 0.588
     data = write_data(tmp_path / "two.data", x, v)
     fix = runs([*subcycle_input(data, dt=dt, vicinity=3.0), "run 8"])
     assert fix["contacts"] == (1 if colliding else 0)
@@ -1166,22 +1268,22 @@ def test_step_too_large_for_the_encounter_detection(tmp_path, colliding):
         assert low <= fix["safety"] <= high < 1, (fix["safety"], low, high)
     else:
         assert fix["safety"] == pytest.approx(0.98, rel=1e-12)
-    text = error_of([*subcycle_input(data, dt=0.408, vicinity=3.0), "run 5"])
+    text = error_of([*subcycle_input(data, dt=0.612, vicinity=3.0), "run 5"])
     assert text.startswith("ERROR"), text
     assert re.search(r"time ?step", text, re.IGNORECASE) and re.search(r"encounter", text, re.IGNORECASE), text
 
 
 @pytest.mark.lammps
 def test_step_becoming_too_large_during_a_run_stops_it(tmp_path):
-    """An atom falling from rest under g = 1 at dt = 0.1: the ratio 5 (v dt + g dt^2 / 2)
-    passes 1 at v = 1.95, about step 20; the first 15 steps run."""
+    """An atom falling from rest under g = 1 at dt = 0.1: the ratio 2.5 (v dt + g dt^2 / 2)
+    passes 1 at v = 3.95, about step 40; the first 30 steps run."""
     x = np.array([[2.0, 10.0, 0.0]])
     v = np.zeros((1, 3))
     data = write_data(tmp_path / "one.data", x, v)
     base = subcycle_input(data, dt=0.1, g=1.0, walls=None)
-    fix = runs([*base, "run 15"])
+    fix = runs([*base, "run 30"])
     assert 0.5 < fix["safety"] < 1
-    text = error_of([*base, "run 40"])
+    text = error_of([*base, "run 60"])
     assert text.startswith("ERROR"), text
     assert re.search(r"time ?step", text, re.IGNORECASE) and re.search(r"encounter", text, re.IGNORECASE), text
 

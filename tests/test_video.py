@@ -194,12 +194,12 @@ def test_histogram_dump_and_walls_are_those_without_a_video(tiny_run):
 @pytest.mark.lammps
 def test_paper_scene_exact_preset_videos_on_each_case_step(tmp_path):
     """scenes/paper.toml with the exact preset (5 time units): the paper's two videos, a
-    frame every 0.5 on the case's own step (0.1 at C_I = 0 in free flight, else 0.01)."""
+    frame every 0.5 on the case's own step (0.1 at C_I = 0 in free flight, else 0.05)."""
     out = tmp_path / "OUT"
     run = _run("workflow", "run", PAPER, "--preset", "exact", "--set", "duration=5",
                "--set", "C_E=0.03,0.05", "--set", "C_I=0,0.5", "--out", out, "--no-bars")
     assert run.returncode == 0, run.stderr
-    with_video = {"CE0.03_CI0_seed1": 5, "CE0.05_CI0.5_seed1": 50}
+    with_video = {"CE0.03_CI0_seed1": 5, "CE0.05_CI0.5_seed1": 10}
     for case in ("CE0.03_CI0_seed1", "CE0.03_CI0.5_seed1", "CE0.05_CI0_seed1",
                  "CE0.05_CI0.5_seed1"):
         folder = out / case

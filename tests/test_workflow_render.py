@@ -157,28 +157,29 @@ def _words(text: str) -> list[str]:
     return [" ".join(c.split()) for c in _commands(text)]
 
 
-def test_exact_preset_is_the_papers_springs_and_time_in_steps_of_0_01():
+def test_exact_preset_is_the_papers_springs_and_time_in_steps_of_0_05():
     case = _one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])
     s, d = case.scene, derive(case.scene)
-    assert (s.run.integrator, s.run.substeps, s.run.dt) == ("subcycle", 200, 0.01)
+    assert (s.run.integrator, s.run.substeps, s.run.dt) == ("subcycle", 200, 0.05)
     assert d.K == pytest.approx(1e6, rel=1e-12) and d.delta_max == pytest.approx(0.002)
     assert d.subcycle and not d.adaptive
-    # 500 time units in 50000 steps; rows every 0.1 and snapshots every 1.0 are whole steps
-    assert (d.steps, d.wall_every) == (50_000, 10)
-    assert (d.dump_first, d.dump_last, d.dump_every) == (25_000, 50_000, 100)
+    # 500 time units in 10000 steps; rows every 0.1 and snapshots every 1.0 are whole steps
+    assert (d.steps, d.wall_every) == (10_000, 2)
+    assert (d.dump_first, d.dump_last, d.dump_every) == (5_000, 10_000, 20)
     assert d.wall_every * s.run.dt == pytest.approx(s.outputs.wall_interval, rel=1e-12)
     assert d.dump_every * s.run.dt == pytest.approx(s.outputs.dumps.interval, rel=1e-12)
-    # a contact lasts t_c = pi sqrt(m / (2 K)) = 2.22e-3, under half a step: the Verlet
-    # contact guard would refuse this dt; the encounter guard allows up to 0.025
-    assert d.contact_time / s.run.dt == pytest.approx(0.2221, rel=1e-3)
+    # a contact lasts t_c = pi sqrt(m / (2 K)) = 2.22e-3, a 22nd of a step: the Verlet
+    # contact guard would refuse this dt; the encounter guard allows up to 0.05
+    assert d.contact_time / s.run.dt == pytest.approx(0.04443, rel=1e-3)
     assert "run.integrator = subcycle" in describe_schema()
-    assert "exact: run.integrator = subcycle, run.substeps = 200, run.dt = 0.01" in \
+    assert "exact: run.integrator = subcycle, run.substeps = 200, run.dt = 0.05" in \
         describe_schema()
 
 
 def test_subcycle_changes_only_the_integrator_and_adds_its_counts_to_the_rows():
     """The exact input against the same case under fix nve: the same commands but for
-    the integrate block (its reason and the step-safety variable) and three columns."""
+    the integrate block (its reason, its bins and the step-safety variable), the skin
+    and five columns."""
     exact = prepare(_one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])).input_text
     verlet = prepare(_one_case(PAPER, "exact", [
         ("C_E", 0.05), ("C_I", 0.5), ("integrator", "verlet"),
@@ -188,23 +189,28 @@ def test_subcycle_changes_only_the_integrator_and_adds_its_counts_to_the_rows():
     assert "fix integrate all nve" in ver and "fix integrate all nve" not in sub
     assert not any("nve/subcycle" in c for c in ver)
     extra_cols = ",".join(SUBCYCLE_COLUMNS)
-    extra_row = ",".join(f"$(f_integrate[{k}]:%.17g)" for k in (1, 2, 5))
+    extra_row = ",".join(f"$(f_integrate[{k}]:%.17g)" for k in (1, 2, 5, 9, 10))
 
     def as_verlet(cmd: str) -> str:
         if cmd.startswith("fix wall_data"):
             return cmd.replace("," + extra_row, "").replace("," + extra_cols, "")
+        if cmd == "neighbor 1.4 bin":  # 7 r instead of 1.5 r (doc/fix_nve_subcycle.md)
+            return "neighbor 0.3 bin"
         return cmd.replace("nve/subcycle substeps 200", "nve")
 
     expected = [c for c in ver]
-    got = [as_verlet(c) for c in sub if not c.startswith("variable max_step_safety")]
+    got = [as_verlet(c) for c in sub if not c.startswith(("variable max_step_safety",
+                                                             "neigh_modify binsize"))]
     assert got == expected
+    # bins as wide as the list's cutoff, vicinity 2 (r_i + r_j) + skin
+    assert "neigh_modify binsize 2.2" in sub
     assert "variable max_step_safety equal f_integrate[8]" in sub
     # the block stands where fix nve stood: after the force fixes, before enforce2d
     i = sub.index("fix integrate all nve/subcycle substeps 200")
-    assert sub[i - 1].startswith("fix_modify gravity") and sub[i + 2] == "fix flat all enforce2d"
+    assert sub[i - 1].startswith("fix_modify gravity") and sub[i + 3] == "fix flat all enforce2d"
     # the block says why, with the encounter-detection limit of this case
-    assert "only see\n# every encounter begin: dt = 0.01 is at most\n# (vicinity - 1) 2 r / " \
-        "(2 x 8 v0) = 0.025" in exact
+    assert "only keep every\n# encounter that reaches contact in the vicinity at a step end: " \
+        "dt = 0.05 is at most\n# min(vicinity, 2 (vicinity - 1)) 2 r / (2 x 8 v0) = 0.05" in exact
 
 
 def test_subcycle_wall_columns_only_when_it_integrates():
@@ -212,7 +218,8 @@ def test_subcycle_wall_columns_only_when_it_integrates():
     plain = wall_columns(walls, 2)
     assert plain[-2:] == ["encounters", "interacting"]  # walls.csv of Verlet cases unchanged
     assert wall_columns(walls, 2, subcycle=True) == plain + [
-        "contacts_resolved", "rk4_substeps", "wall_hits_resolved"]
+        "contacts_resolved", "rk4_substeps", "wall_hits_resolved", "exact_contacts",
+        "contacts_drawn_ahead"]
     exact = prepare(_one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])).input_text
     header = re.search(r'title "([^"]+)"', exact).group(1).split(",")
     assert header == wall_columns(walls, 2, subcycle=True)
@@ -221,9 +228,9 @@ def test_subcycle_wall_columns_only_when_it_integrates():
 
 
 def test_subcycle_without_collisions_has_no_pair_style_and_no_dt_limit():
-    # C_I = 0: no contact, so no encounter-detection limit (dt = 0.05 is twice it); the
+    # C_I = 0: no contact, so no encounter-detection limit (dt = 0.1 is twice it); the
     # step is run.free_flight_dt (the exact preset: 0.1, one row of walls.csv a step)
-    case = _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.0), ("dt", 0.05)])
+    case = _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.0), ("dt", 0.1)])
     cmds = _words(prepare(case).input_text)
     assert not any(c.startswith("pair_") for c in cmds)
     assert "fix integrate all nve/subcycle substeps 200" in cmds
@@ -231,16 +238,21 @@ def test_subcycle_without_collisions_has_no_pair_style_and_no_dt_limit():
     case = _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.0), ("run.free_flight_dt", 0.05)])
     assert derive(case.scene).steps == 10_000
     # with collisions run.dt stands
-    assert _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1)]).scene.run.dt == 0.01
-    with pytest.raises(SceneError, match=r"run.dt = 0.05 is too long .* allowed run.dt <= 0.025"):
-        _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1), ("dt", 0.05)])
-    # the limit follows vicinity, r and v0: (3 - 1) 2 (0.2) / (2 x 8 x 2) = 0.025
+    assert _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1)]).scene.run.dt == 0.05
+    with pytest.raises(SceneError, match=r"run.dt = 0.1 is too long .* allowed run.dt <= 0.05"):
+        _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1), ("dt", 0.1)])
+    # the limit follows vicinity, r and v0: min(3, 2 (3 - 1)) 2 (0.2) / (2 x 8 x 2) = 0.0375,
+    # and min(1.5, 2 (1.5 - 1)) 2 (0.2) / (2 x 8 x 1) = 0.025
     wider = [("C_E", 0.0), ("C_I", 0.1), ("effects.collisions.vicinity", 3.0),
              ("particles.v0", 2.0)]
     assert _one_case(PAPER, "exact", wider + [("dt", 0.025)]).scene.run.dt == 0.025
-    with pytest.raises(SceneError, match=r"allowed run.dt <= 0.025 .* at vicinity 3, r = 0.2, "
+    with pytest.raises(SceneError, match=r"allowed run.dt <= 0.0375 .* at vicinity 3, r = 0.2, "
                                          r"v0 = 2"):
-        _one_case(PAPER, "exact", wider + [("dt", 0.05)])
+        _one_case(PAPER, "exact", wider + [("dt", 0.04)])
+    narrow = [("C_E", 0.0), ("C_I", 0.1), ("effects.collisions.vicinity", 1.5)]
+    assert _one_case(PAPER, "exact", narrow + [("dt", 0.025)]).scene.run.dt == 0.025
+    with pytest.raises(SceneError, match=r"allowed run.dt <= 0.025 .* at vicinity 1.5"):
+        _one_case(PAPER, "exact", narrow + [("dt", 0.04)])
 
 
 def test_subcycle_substeps_and_a_sweep_over_the_integrator():
@@ -277,29 +289,32 @@ def test_the_verlet_contact_guard_does_not_apply_to_subcycle():
 
 def test_subcycle_counts_reach_walls_csv_and_summary_synthetic(tmp_path):
     """walls_raw.csv as the exact input would write it (synthetic numbers, no LAMMPS):
-    walls.csv keeps the three counts as integers, summary.json their final values."""
+    walls.csv keeps the five counts as integers, summary.json their final values."""
     from workflow.results import read_table, summarize
 
     case = _one_case(GOLDEN / "no_dumps.toml", "exact", [("duration", 0.2)])
     rendered = prepare(case)
     d = rendered.derived
-    assert d.subcycle and d.steps == 20 and d.wall_every == 10
+    assert d.subcycle and d.steps == 4 and d.wall_every == 2
     cols = wall_columns(d.walls, 2, subcycle=True)
     rows = []
-    for k, step in enumerate((0, 10, 20)):
+    for k, step in enumerate((0, 2, 4)):
         values = {c: 0.0 for c in cols}
-        values.update(step=step, time=step * 0.01, ke=400.0, etotal=400.0, encounters=3 * k,
+        values.update(step=step, time=step * 0.05, ke=400.0, etotal=400.0, encounters=3 * k,
                       interacting=k, contacts_resolved=k, rk4_substeps=200 * k,
-                      wall_hits_resolved=7 * k, I_A=2.0 * k, hits_A=k)
+                      wall_hits_resolved=7 * k, exact_contacts=k, contacts_drawn_ahead=0,
+                      I_A=2.0 * k, hits_A=k)
         rows.append(",".join(repr(float(values[c])) for c in cols))
     (tmp_path / "walls_raw.csv").write_text(",".join(cols) + "\n" + "\n".join(rows) + "\n")
     summary = summarize(tmp_path, rendered, {"wall_seconds": 1.0, "max_step_safety": 0.31})
     header = (tmp_path / "walls.csv").read_text().splitlines()[0].split(",")
-    assert header[-3:] == ["contacts_resolved", "rk4_substeps", "wall_hits_resolved"]
+    assert header[-5:] == ["contacts_resolved", "rk4_substeps", "wall_hits_resolved",
+                           "exact_contacts", "contacts_drawn_ahead"]
     last = (tmp_path / "walls.csv").read_text().splitlines()[-1].split(",")
-    assert last[-3:] == ["2", "400", "14"]
+    assert last[-5:] == ["2", "400", "14", "2", "0"]
     assert read_table(tmp_path / "walls.csv")["rk4_substeps"].tolist() == [0, 200, 400]
     assert summary["subcycle"] == {"contacts_resolved": 2, "rk4_substeps": 400,
-                                   "wall_hits_resolved": 14, "max_step_safety": 0.31}
+                                   "wall_hits_resolved": 14, "exact_contacts": 2,
+                                   "contacts_drawn_ahead": 0, "max_step_safety": 0.31}
     assert (summary["integrator"], summary["substeps"], summary["steps_per_contact"]) == \
         ("subcycle", 200, 200)

@@ -148,7 +148,8 @@ def _block(name: str, **values) -> str:
 
 #: walls_raw.csv columns of fix nve/subcycle's global vector (run.integrator =
 #: "subcycle"): column -> element, counts since the start of the run
-SUBCYCLE_COLUMNS = {"contacts_resolved": 1, "rk4_substeps": 2, "wall_hits_resolved": 5}
+SUBCYCLE_COLUMNS = {"contacts_resolved": 1, "rk4_substeps": 2, "wall_hits_resolved": 5,
+                    "exact_contacts": 9, "contacts_drawn_ahead": 10}
 
 
 def wall_columns(walls: dict, dimension: int, adaptive: bool = False,
@@ -188,9 +189,9 @@ def render_input(case: Case) -> str:
     if d.subcycle and col.C_I == 0:
         integrator_text = "\n#              integrator subcycle: exact free flight (no contacts)"
     elif d.subcycle:
-        integrator_text = (f"\n#              integrator subcycle: exact free flight, each "
-                           f"contact in {s.run.substeps} RK4\n#              sub-steps of "
-                           f"t_c / {s.run.substeps}, t_c = pi sqrt(m / (2 K)) = "
+        integrator_text = (f"\n#              integrator subcycle: exact free flight and "
+                           f"contacts, else {s.run.substeps} RK4\n#              sub-steps "
+                           f"of t_c / {s.run.substeps} a contact, t_c = pi sqrt(m / (2 K)) = "
                            f"{d.contact_time:.4g}")
     else:
         integrator_text = ""
@@ -204,8 +205,12 @@ def render_input(case: Case) -> str:
                   dt=num(s.run.dt), duration=num(s.run.duration),
                   steps=d.steps if not d.adaptive else f"adaptive dt up to {num(s.run.adaptive.dt_max)}: {d.steps} or more")
 
-    # neighbour skin 1.5 r: rebuilds every ~ 1.5 r / (v0 dt) steps, short lists
-    blocks = [_block("base", boundary=boundary, skin=num(_clean(1.5 * d.r)), **common)]
+    # neighbour skin 1.5 r: rebuilds every ~ 1.5 r / (v0 dt) steps, short lists; with
+    # fix nve/subcycle 7 r, so that its search ahead finds its pairs in the list
+    # (doc/fix_nve_subcycle.md) and a step of 0.05 does not rebuild it every step
+    subcycled_pairs = d.subcycle and col.C_I > 0
+    skin = (7.0 if subcycled_pairs else 1.5) * d.r
+    blocks = [_block("base", boundary=boundary, skin=num(_clean(skin)), **common)]
     if d.walls:
         blocks.append(_block("walls", wall_args=" ".join(f"{f} EDGE" for f in d.walls.values())))
     if col.C_I > 0:
@@ -217,14 +222,17 @@ def render_input(case: Case) -> str:
     if d.subcycle:
         if col.C_I > 0:
             detection_text = (
-                f"dt = {num(s.run.dt)} is at most\n# (vicinity - 1) 2 r / (2 x "
+                f"dt = {num(s.run.dt)} is at most\n# min(vicinity, 2 (vicinity - 1)) 2 r / (2 x "
                 f"{SUBCYCLE_SPEED_CAP:g} v0) = {num(_clean(encounter_detection_limit(s)))} "
-                f"({SUBCYCLE_SPEED_CAP:g} v0 a generous speed cap), and the fix\n# stops if "
-                "2 (v_max dt + |a| dt^2/2) reaches (vicinity - 1)(r_i + r_j)")
+                f"({SUBCYCLE_SPEED_CAP:g} v0 a generous speed cap),\n# and the fix stops if "
+                "2 (v_max dt + |a| dt^2/2) reaches min(vicinity, 2 (vicinity - 1))\n# (r_i + r_j)")
+            # bins as wide as the list's cutoff: 3 x 3 bins to search, the cheapest build
+            bins = f"neigh_modify    binsize {num(_clean(col.vicinity * 2 * d.r + skin))}"
         else:
             detection_text = "with C_I = 0 there is no pair style,\n# no contact, no limit on dt"
+            bins = "# (no pair style: no neighbor list)"
         blocks.append(_block("integrate_subcycle", substeps=s.run.substeps,
-                             detection_text=detection_text))
+                             detection_text=detection_text, bins=bins))
     else:
         blocks.append(_block("integrate"))
     if dim == 2:

@@ -207,7 +207,7 @@ def parameters(case: Case, rendered) -> dict:
             "frames": d.video_frames},
         "contact_time": d.contact_time,
         # a contact can begin on the longest step (schema.check_contact_resolution);
-        # fix nve/subcycle integrates each contact in run.substeps RK4 sub-steps
+        # fix nve/subcycle solves a contact exactly or in run.substeps RK4 sub-steps
         "steps_per_contact": s.run.substeps if s.run.integrator == "subcycle"
         else d.contact_time / longest_step(s),
         "integrator": s.run.integrator,

@@ -266,9 +266,11 @@ class Run:
                                    "this table is given")
     integrator: str = _f("verlet", "-", "verlet: velocity Verlet (fix nve), a contact "
                          "resolved by the steps; subcycle: exact free flight over dt, walls "
-                         "hit at the exact time, each contact in run.substeps RK4 sub-steps "
-                         "(fix nve/subcycle), so dt need only see every encounter begin: "
-                         "dt <= (vicinity - 1) 2 r / (2 x 8 v0), 8 v0 a generous speed cap",
+                         "hit at the exact time, a contact solved exactly (or in "
+                         "run.substeps RK4 sub-steps while another overlaps) within the step "
+                         "(fix nve/subcycle), so dt need only keep every encounter that "
+                         "reaches contact in the vicinity at a step end: dt <= min(vicinity, "
+                         "2 (vicinity - 1)) 2 r / (2 x 8 v0), 8 v0 a generous speed cap",
                          choices=INTEGRATORS)
     substeps: int = _f(200, "-", "with run.integrator = subcycle: RK4 sub-steps per contact "
                        "time t_c = pi sqrt(m / (2 K)), each t_c / substeps",
@@ -348,10 +350,11 @@ PRESETS: dict[str, dict[str, object]] = {
              "run.duration": 500.0, "outputs.wall_interval": 0.1,
              "outputs.dumps.interval": 1.0},
     # the paper's springs (K = 1e6, t_c = 2.2e-3) and 500 time units, integrated by
-    # fix nve/subcycle: exact free flight in steps of 0.01 (4.5 contact times; the
-    # encounter-detection limit is (2 - 1) 0.4 / 16 = 0.025), each contact in 200 RK4
-    # sub-steps of t_c / 200; 50000 steps, rows every 10, snapshots every 100
-    "exact": {"run.integrator": "subcycle", "run.substeps": 200, "run.dt": 0.01,
+    # fix nve/subcycle: exact free flight in steps of 0.05 (22 contact times; the
+    # encounter-detection limit is min(2, 2 (2 - 1)) 0.4 / 16 = 0.05), each contact
+    # solved exactly, or in 200 RK4 sub-steps of t_c / 200 while another overlaps or
+    # across a step end; 10000 steps, rows every 2, snapshots every 20
+    "exact": {"run.integrator": "subcycle", "run.substeps": 200, "run.dt": 0.05,
               "run.free_flight_dt": 0.1,
               "effects.collisions.delta_max_over_r": 0.01, "run.duration": 500.0,
               "outputs.wall_interval": 0.1, "outputs.dumps.interval": 1.0},
@@ -647,18 +650,21 @@ def check_contact_resolution(scene: Scene) -> None:
 
 
 def encounter_detection_limit(scene: Scene) -> float:
-    """Longest dt at which fix nve/subcycle sees every encounter begin (time).
+    """Longest dt at which fix nve/subcycle sees every encounter that reaches contact (time).
 
-    In one step two approaching particles close their distance by at most
-    2 v_max dt; that must stay below the width (vicinity - 1)(r_i + r_j) of the
-    vicinity shell, or a pair could pass from outside it to contact unseen. With
-    v_max = :data:`SUBCYCLE_SPEED_CAP` v0: (vicinity - 1) 2 r / (2 x 8 v0). The
-    fix checks the same at run time with the actual speeds (and gravity's
-    g dt^2 / 2, negligible here).
+    In one step two particles move by at most 2 v_max dt relative to each other.
+    A pair that enters the vicinity, touches and leaves it again moves by at least
+    2 (vicinity - 1)(r_i + r_j), and one crossing it by 2 vicinity (r_i + r_j):
+    with 2 v_max dt below min(vicinity, 2 (vicinity - 1))(r_i + r_j) every
+    encounter that reaches contact is inside the vicinity at a step end, where
+    the pair style sees it (an encounter that begins and touches within one step
+    has its decision drawn ahead by the fix, doc/fix_nve_subcycle.md). With
+    v_max = :data:`SUBCYCLE_SPEED_CAP` v0: min(vicinity, 2 (vicinity - 1)) 2 r /
+    (2 x 8 v0). The fix checks the same at run time with the actual paths.
     """
     r = scene.particles.C_r * scene.box.L
-    return (scene.effects.collisions.vicinity - 1) * 2 * r / (
-        2 * SUBCYCLE_SPEED_CAP * scene.particles.v0)
+    f = scene.effects.collisions.vicinity
+    return min(f, 2 * (f - 1)) * 2 * r / (2 * SUBCYCLE_SPEED_CAP * scene.particles.v0)
 
 
 def check_encounter_detection(scene: Scene) -> None:
@@ -674,8 +680,9 @@ def check_encounter_detection(scene: Scene) -> None:
     if dt > limit:
         raise SceneError(
             f"run.dt = {dt:g} is too long for run.integrator = 'subcycle' to see every "
-            f"encounter begin: allowed run.dt <= {limit:.4g} = (vicinity - 1) 2 r / (2 x "
-            f"{SUBCYCLE_SPEED_CAP:g} v0) at vicinity {scene.effects.collisions.vicinity:g}, "
+            f"encounter that reaches contact: allowed run.dt <= {limit:.4g} = min(vicinity, "
+            f"2 (vicinity - 1)) 2 r / (2 x {SUBCYCLE_SPEED_CAP:g} v0) at vicinity "
+            f"{scene.effects.collisions.vicinity:g}, "
             f"r = {scene.particles.C_r * scene.box.L:g}, v0 = {scene.particles.v0:g} "
             f"({SUBCYCLE_SPEED_CAP:g} v0 a generous speed cap)")
 
