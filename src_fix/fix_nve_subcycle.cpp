@@ -696,7 +696,8 @@ void FixNVESubcycle::build_clusters(double dt)
   // a ghost member of a cluster whose partners may lie beyond the ghost region:
   // its joining pairs are closer than r_i + r_j + q_i + q_j (q = path plus
   // deviation, at most the largest q of any rank for an atom not on this one)
-  if (atom->nghost > 0) {
+  // (every rank takes part in the maximum, also one without ghosts)
+  if (atom->nghost > 0 || comm->nprocs > 1) {
     double qmax = 0.0;
     for (int i = 0; i < atom->nlocal; i++) qmax = std::max(qmax, reach[i] + deviation[i]);
     double qall = qmax;
@@ -1320,11 +1321,35 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   sample_speeds();
   double t = 0.0;
   long iterations = 0;
+  // the link whose exact contact ended last, at the contact distance: an entry
+  // found for it at once (round-off of a grazing exit) is none
+  int exited = -1;
   while (t < T) {
     if (++iterations > 100000000L)
       error->one(FLERR, "Fix nve/subcycle: a contact cluster of atom {} did not finish its step",
                  tag[atoms[0]]);
     const double rest = T - t;
+    if (rest <= 1e-13 * T) {
+      // the span's end up to the round-off of the event times summed into t: no
+      // event is resolved in what is left (it could only be found again at a
+      // sub-step too short to move the atoms, a sphere reflected back and forth)
+      if (nactive == 0) {
+        for (int c = 0; c < nc; c++) {
+          X[c] += (V[c] + 0.5 * A[c] * rest) * rest;
+          V[c] += A[c] * rest;
+        }
+      } else {
+        rk4(X, V, rest, X1, V1);
+        std::swap(X, X1);
+        std::swap(V, V1);
+      }
+      // a sphere that crossed a wall plane in it is put back onto the plane and
+      // reflected there, its hit counted as any other
+      for (int ci = 0; ci < ncand; ci++)
+        if (E[ci].kind == 2 && gap(E[ci], X) < 0.0) apply(E[ci]);
+      t = T;
+      break;
+    }
 
     if (nactive == 0 && linear) {
       // exact free flight to the next entry or wall
@@ -1338,6 +1363,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
           u[d] = V[D * l.a + d] - V[D * l.b + d];
         }
         const double se = contact_entry(p, u, l.R, rest);
+        if (li == exited && !(se > 0.0)) continue;
         if (se < s) s = se, next = {1, li, 0, 0};
       }
       for (int p = 0; p < n; p++) {
@@ -1415,6 +1441,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
             V[D * l.b + d] = vc - (ma / mass) * uout[d];
           }
           l.touched = 1;
+          exited = next.id;
           if (atoms[l.a] < nlocal) {
             stat[CONTACTS] += 1.0;
             stat[EXACT_CONTACTS] += 1.0;
@@ -1429,6 +1456,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
       }
       t = (next.kind == 0) ? T : t + s;
       apply(next);
+      if (next.kind != 0) exited = -1;
       sample_speeds();
       continue;
     }

@@ -610,6 +610,13 @@ def test_binary_collision_equals_the_rk4_reference(tmp_path, impact, g, t_in, bi
     check_depth(fix["deepest"], contact["depth"], contact["curvature"])
     energy = out["samples"]["etotal"]
     assert np.abs(energy - out["e0"]).max() / abs(out["e0"]) <= TOL_RK4
+    if solved_exactly:
+        # exact to round-off: measured 1.2e-12 of the velocities (the reference's own error at
+        # t_c / 5000), 4e-13 of the duration, 5e-12 of the depth, 1.3e-15 of the energy
+        assert relative_errors(out["v"], v_ref).max() <= 1e-11
+        assert fix["contact_time"] == pytest.approx(contact["duration"], rel=1e-11)
+        assert fix["deepest"] == pytest.approx(contact["depth"], rel=1e-10)
+        assert np.abs(energy - out["e0"]).max() / abs(out["e0"]) <= 1e-14
 
 
 @LAMMPS
