@@ -219,7 +219,7 @@ struct FixNVESubcycle::Event {
 FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), substeps(200), binary_exact(1), pair(nullptr), walls(nullptr), vicinity(2.0),
     min_radius(0.0), max_radius(0.0), total_step(-1), cell_size(0.0), cells_from(-1),
-    disp_ghost(0.0), rmax_all(0.0), disp_known(0), use_list(0), want_rebuild(0),
+    disp_ghost(0.0), rmax_all(0.0), disp_known(0), use_list(0),
     comm_mode(COMM_STEP), nclusters(0)
 {
   if (!atom->radius_flag || !atom->rmass_flag)
@@ -252,9 +252,6 @@ FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
   }
 
   time_integrate = 1;
-  // the search ahead asks for a new neighbor list when the old one may miss a pair
-  force_reneighbor = 1;
-  next_reneighbor = -1;
   vector_flag = 1;
   size_vector = NSTAT;
   global_freq = 1;
@@ -423,7 +420,6 @@ void FixNVESubcycle::initial_integrate(int)
   // the signed impulse that keeps the momentum balance exact
   if (walls) walls->reflect_beyond();
   if (pair) pair->carried.clear();
-  want_rebuild = 0;
 
   // resize() keeps the capacity: the per-atom arrays are allocated once
   vel.resize(3 * (std::size_t) nall);
@@ -479,13 +475,9 @@ void FixNVESubcycle::initial_integrate(int)
     // vicinity head-on 2 F (r_i + r_j). Checked on the paths the atoms
     // actually took (reach, set by the integration), so that the run stops
     // on the step that could miss one
-    // (with it, whether any rank's search ahead wants a new neighbor list: all
-    // ranks must agree to rebuild)
-    double local[2] = {0.0, want_rebuild ? 1.0 : 0.0}, global[2] = {0.0, 0.0};
-    for (int i = 0; i < nlocal; i++) local[0] = std::max(local[0], path[i]);
-    MPI_Allreduce(local, global, 2, MPI_DOUBLE, MPI_MAX, world);
-    const double largest = global[0];
-    if (global[1] > 0.0) next_reneighbor = update->ntimestep;
+    double local_path = 0.0, largest = 0.0;
+    for (int i = 0; i < nlocal; i++) local_path = std::max(local_path, path[i]);
+    MPI_Allreduce(&local_path, &largest, 1, MPI_DOUBLE, MPI_MAX, world);
     const double margin = std::min(vicinity, 2.0 * (vicinity - 1.0)) * 2.0 * min_radius;
     const double ratio = 2.0 * largest / margin;
     stat[SAFETY] = std::max(stat[SAFETY], ratio);
@@ -726,8 +718,7 @@ void FixNVESubcycle::build_clusters(double dt)
    when each atom moved by disp_i (a ghost: by the largest of any rank), so it
    holds every candidate while ahead_i + disp_i <= (cutoff - 2 r_max) / 2 for
    all atoms; else, and for the pairs of two ghosts, a cell list of cells of
-   the vicinity's size. A search that falls back to the cell list asks for a
-   new neighbor list at this step's end.
+   the vicinity's size (cheaper than asking LAMMPS for a new list: measured).
 ------------------------------------------------------------------------- */
 
 void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
@@ -853,7 +844,6 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     for (int i = 0; i < nall && use_list; i++) use_list = list_holds(i);
     if (!use_list) {
       search_all(0);
-      want_rebuild = 1;
       return;
     }
     scan_list();
@@ -869,7 +859,6 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   if (!use_list) {
     // the list may now miss some: search the raised atoms among all
     search_raised(0);
-    want_rebuild = 1;
     return;
   }
   scan_list();

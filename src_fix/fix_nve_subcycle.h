@@ -98,7 +98,6 @@ class FixNVESubcycle : public Fix {
   double disp_ghost;           // the largest over all ranks (bounds a ghost's)
   double rmax_all;             // largest radius of a local or ghost atom
   int disp_known, use_list;    // the pair style's list serves the search ahead
-  int want_rebuild;            // it did not this step: a new list at its end
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
   std::vector<double> path;    // each local atom's path bound over the step (its spans)
   // a span whose largest cluster has more atoms than this is halved, at most
