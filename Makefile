@@ -35,7 +35,7 @@ $(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
 
 # the paper's 20 cases (scenes/paper.toml) with the exact preset (the paper's springs,
 # every contact resolved inside the step by fix nve/subcycle) under the protocol
-# decisive (five seeds per case, ten at C_I = 0.1: 120 runs; doc/protocol.md); cached:
+# decisive (ten seeds per case, twenty at C_I = 0.1: 240 runs; doc/protocol.md); cached:
 # a second `make run` (or one after an interruption) computes only the missing cases
 run: setup
 	$(PY) -m workflow run scenes/paper.toml --preset exact --protocol decisive --out $(OUT)

@@ -320,7 +320,7 @@ def protocols() -> dict:
     scene's own ``paper`` and ``decisive`` beside uniform seed counts."""
     return {"paper (1 seed)": seeds_of_scene_protocol("paper"), "3 seeds": seeds_of_protocol(3),
             "5 seeds": seeds_of_protocol(5),
-            "decisive (5, 10 at C_I = 0.1)": seeds_of_scene_protocol("decisive"),
+            "decisive (10, 20 at C_I = 0.1)": seeds_of_scene_protocol("decisive"),
             "10 seeds": seeds_of_protocol(10)}
 
 
@@ -346,7 +346,7 @@ def protocol_blocks(groups, findings, pilot_path: Path = PILOT) -> list:
                    f"{'/'.join(map(str, seeds))}; {', '.join(f'{d:g}' for d in durations)} "
                    "time units. The paper's own protocol is one run of 500 time units per "
                    "case (python -m workflow run scenes/paper.toml --protocol paper); make run "
-                   "uses 'decisive' (five seeds, ten at C_I = 0.1), chosen by the power "
+                   "uses 'decisive' (ten seeds, twenty at C_I = 0.1), chosen by the power "
                    "calculation below so that every finding is decided (doc/protocol.md)."))
     try:
         pilot = read_pilot(pilot_path)

@@ -77,7 +77,7 @@ REFERENCE_DT, REFERENCE_DELTA = 1e-5, 0.01
 #: K = 1e6, dt x RK4 sub-steps per contact; beside the Verlet grid, never instead:
 #: they get a long run each, and the recommendation (the ``fast`` preset, a
 #: Verlet setting) is chosen among the Verlet settings only
-SUBCYCLE_DTS = (0.005, 0.01, 0.02)
+SUBCYCLE_DTS = (0.005, 0.01, 0.02, 0.05)
 SUBCYCLE_SUBSTEPS = (50, 100, 200, 400)
 SUBCYCLE_DELTA = 0.01
 #: at C_I = 0 (no pair style) the sub-steps play no part: one run per dt, at this count

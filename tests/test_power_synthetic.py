@@ -75,14 +75,16 @@ def test_power_synthetic_pilot_round_trip(tmp_path):
 
 def test_power_project_pilot_decides_every_finding_under_make_runs_protocol():
     """The committed pilot (exact preset, five seeds, ten at C_I = 0.1): the decisive protocol
-    is predicted to decide every finding with an interval, the paper's not."""
+    (ten seeds, twenty at C_I = 0.1) is predicted to decide every finding with an interval,
+    each with a chance of at least 85%, the paper's not."""
     pilot = read_pilot(PILOT)
     assert {(r["C_E"], r["C_I"]) for r in pilot} == {(ce, ci) for ce in (0.0, 0.01, 0.03, 0.05)
                                                     for ci in (0.0, 0.1, 0.3, 0.5, 0.7)}
     assert min(r["seeds"] for r in pilot) >= 5
-    decisive = predict(pilot, protocols()["decisive (5, 10 at C_I = 0.1)"])
+    decisive = predict(pilot, protocols()["decisive (10, 20 at C_I = 0.1)"])
     undecided = [p.key for p in decisive if not p.decided]
     assert not undecided, undecided
+    assert min(p.power for p in decisive) >= 0.85, [(p.key, p.power) for p in decisive]
     paper = predict(pilot, protocols()["paper (1 seed)"])
     assert sum(not p.decided for p in paper) >= 5
 
@@ -91,7 +93,7 @@ def test_power_command_prints_the_table_and_refuses_a_bad_pilot(tmp_path):
     ok = subprocess.run([sys.executable, "-m", "analysis", "power", "--pilot", str(PILOT)],
                         capture_output=True, text=True, cwd=REPO)
     assert ok.returncode == 0, ok.stderr
-    assert "decisive (5, 10 at C_I = 0.1): half-width (chance decided)" in ok.stdout
+    assert "decisive (10, 20 at C_I = 0.1): half-width (chance decided)" in ok.stdout
     assert ok.stdout.count("\n") >= 12
     bad = tmp_path / "bad.csv"
     bad.write_text("a,b\n1,2\n")

@@ -97,18 +97,18 @@ def test_protocols_of_the_paper_scene_sweep_the_seeds(tmp_path):
     decisive = workflow("list", PAPER, "--preset", "exact", "--protocol", "decisive")
     assert decisive.returncode == 0, decisive.stderr
     lines = decisive.stdout.splitlines()
-    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 120 cases, "
-                               "C_E (4) x C_I (5) x seed (5) + C_I (1) x seed (5)")
+    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 240 cases, "
+                               "C_E (4) x C_I (5) x seed (10) + C_I (1) x seed (10)")
     seeds = {(ln.split("C_I=")[1].split()[0], int(ln.split("seed=")[1].split()[0]))
              for ln in lines[1:]}
-    assert sorted({s for c, s in seeds if c != "0.1"}) == [1, 2, 3, 4, 5]
-    assert sorted({s for c, s in seeds if c == "0.1"}) == list(range(1, 11))
+    assert sorted({s for c, s in seeds if c != "0.1"}) == list(range(1, 11))
+    assert sorted({s for c, s in seeds if c == "0.1"}) == list(range(1, 21))
     # a --set narrows the extra sweep (C_I = 0.1 only) or drops it
     at_05 = workflow("list", PAPER, "--protocol", "decisive", "--set", "C_I=0.5")
-    assert at_05.stdout.splitlines()[0].split(": ")[1].startswith("20 cases")
+    assert at_05.stdout.splitlines()[0].split(": ")[1].startswith("40 cases")
     at_01 = workflow("list", PAPER, "--protocol", "decisive", "--set", "C_I=0.1,0.3",
                      "--set", "C_E=0")
-    assert at_01.stdout.splitlines()[0].split(": ")[1].startswith("15 cases")
+    assert at_01.stdout.splitlines()[0].split(": ")[1].startswith("30 cases")
     paper = workflow("list", PAPER, "--protocol", "paper")
     assert paper.stdout.splitlines()[0].startswith("scene paper (preset none, protocol paper): "
                                                    "20 cases")
