@@ -445,6 +445,7 @@ void PairHarmonicStochastic::init_style()
 
   // fix nve/subcycle resolves the contacts inside the step: no force here
   subcycled = modify->get_fix_by_style("^nve/subcycle$").empty() ? 0 : 1;
+  carried.clear();
 
   ensure_encounter_fix();
 
