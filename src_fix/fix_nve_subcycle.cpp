@@ -219,7 +219,7 @@ struct FixNVESubcycle::Event {
 FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), substeps(200), binary_exact(1), pair(nullptr), walls(nullptr), vicinity(2.0),
     min_radius(0.0), max_radius(0.0), total_step(-1), cell_size(0.0), cells_from(-1),
-    disp_ghost(0.0), rmax_all(0.0), disp_known(0), use_list(0),
+    disp_ghost(0.0), disp_known(0), use_list(0),
     comm_mode(COMM_STEP), nclusters(0)
 {
   if (!atom->radius_flag || !atom->rmass_flag)
@@ -401,6 +401,25 @@ double FixNVESubcycle::min_free_distance(int i, int j, double T) const
   double q[3];
   for (int d = 0; d < 3; d++) q[d] = p[d] + u[d] * s;
   return sqrt(dot3(q, q)) - 0.5 * sqrt(dot3(w, w)) * T * T;
+}
+
+/* ----------------------------------------------------------------------
+   the joining test: atoms i and j (contact distance R, squared distance
+   distsq at the span start) may touch within T if their free-flight distance
+   comes below R plus their deviations. The free-flight distance is at least
+   the distance less reach_i + reach_j, so a pair farther apart than that (and
+   a margin for round-off) cannot, and its free-flight distance is computed
+   (into dmin, NaN until then) only once it might.
+------------------------------------------------------------------------- */
+
+bool FixNVESubcycle::may_touch(int i, int j, double R, double distsq, double T,
+                               double &dmin) const
+{
+  const double limit = R + deviation[i] + deviation[j];
+  const double bound = limit * (1.0 + 1e-9) + reach[i] + reach[j];
+  if (distsq >= bound * bound) return false;
+  if (std::isnan(dmin)) dmin = min_free_distance(i, j, T);
+  return dmin < limit;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -641,13 +660,11 @@ void FixNVESubcycle::build_clusters(double dt)
       const int j = pindex[k];
       if (j < 0 || tag[j] < tag[i]) continue;
       double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-      joinable.push_back({i, j, radius[i] + radius[j], NAN, dot3(del, del), reach[i] + reach[j]});
+      joinable.push_back({i, j, radius[i] + radius[j], NAN, dot3(del, del)});
       involved[i] = involved[j] = 1;
     }
   }
   // how far each atom moved since the neighbor list was built (draw_ahead)
-  rmax_all = 0.0;
-  for (int i = 0; i < nall; i++) rmax_all = std::max(rmax_all, radius[i]);
   double **xhold = neighbor->get_xhold();
   disp_known = xhold != nullptr && neighbor->ago >= 0;
   disp.resize(atom->nlocal);
@@ -735,7 +752,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   double amax = 0.0;
   for (int i = 0; i < nall; i++) amax = std::max(amax, ahead[i]);
   const double *_noalias const ahead_v = ahead.data();
-  const double half = 0.5 * (neighbor->cutneighmax - 2.0 * rmax_all);
+  const double half = 0.5 * (neighbor->cutneighmax - 2.0 * max_radius);
   auto list_holds = [&](int i) { return ahead[i] + (i < nlocal ? disp[i] : disp_ghost) <= half; };
 
   // cells over the atoms from `first` on (0: all, nlocal: the ghosts)
@@ -749,7 +766,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
       }
     // cells of the vicinity's size, at most about 2 per atom per dimension
     const int count = std::max(nall - first, 1);
-    cell_size = std::max(vicinity * 2.0 * rmax_all, 1e-300);
+    cell_size = std::max(vicinity * 2.0 * max_radius, 1e-300);
     const double limit = ndim == 2 ? 2.0 * sqrt((double) count) : 2.0 * cbrt((double) count);
     for (int d = 0; d < ndim; d++) cell_size = std::max(cell_size, (cell_hi[d] - cell_lo[d]) / limit);
     for (int d = 0; d < 3; d++)
@@ -799,7 +816,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
       if (rsq < before * before) return;    // found already
     }
     if (!pair->draw_interaction(tag[i], tag[j], step)) return;
-    joinable.push_back({i, j, radsum, NAN, rsq, reach[i] + reach[j]});
+    joinable.push_back({i, j, radsum, NAN, rsq});
     involved[i] = involved[j] = 1;
   };
   // every pair of the atoms from `first` on, each found by the atom of the
@@ -808,7 +825,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     build_cells(first);
     for (int i = first; i < nall; i++) {
       const double ai = ahead[i];
-      visit(i, 2.0 * rmax_all + 2.0 * ai, [&](int j) {
+      visit(i, 2.0 * max_radius + 2.0 * ai, [&](int j) {
         if (ahead[j] > ai || (ahead[j] == ai && j < i)) return;    // j's to find
         candidate(i, j);
       });
@@ -819,7 +836,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     if (cells_from != first) build_cells(first);
     for (int i : *from) {
       if (i < first) continue;
-      visit(i, 2.0 * rmax_all + ahead[i] + amax, [&](int j) {
+      visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
         if (raised_flag[j] && j < i) return;    // found from j
         candidate(i, j);
       });
@@ -882,14 +899,7 @@ void FixNVESubcycle::close_clusters(double dt)
     bool changed = false;
     for (auto &c : joinable) {
       if (find(c.i) == find(c.j)) continue;
-      const double limit = c.R + deviation[c.i] + deviation[c.j];
-      // the free-flight distance is at least |x_i - x_j| - (reach_i + reach_j): a pair
-      // farther apart than limit plus that (and a margin for round-off) cannot join,
-      // and its distance is computed only once it might
-      const double bound = limit * (1.0 + 1e-9) + c.reach;
-      if (c.distsq >= bound * bound) continue;
-      if (std::isnan(c.dmin)) c.dmin = min_free_distance(c.i, c.j, dt);
-      if (c.dmin < limit) {
+      if (may_touch(c.i, c.j, c.R, c.distsq, dt, c.dmin)) {
         unite(c.i, c.j);
         changed = true;
       }
@@ -1140,9 +1150,8 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
         if (start_distsq(i, j) < reach_v * reach_v) continue;
         // only a pair that may touch (the joining test of close_clusters, on
         // numbers every rank of the cluster has)
-        const double limit = radsum + deviation[i] + deviation[j];
-        const double bound = limit * (1.0 + 1e-9) + reach[i] + reach[j];
-        if (rsq >= bound * bound || min_free_distance(i, j, T) >= limit) continue;
+        double dmin = NAN;
+        if (!may_touch(i, j, radsum, rsq, T, dmin)) continue;
         if (pair->draw_interaction(tag[i], tag[j], step)) add_link(p, q, 1);
       }
     }

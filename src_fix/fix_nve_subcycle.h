@@ -96,7 +96,6 @@ class FixNVESubcycle : public Fix {
   int ncell[3], cells_from;
   std::vector<double> disp;    // distance each local atom moved since the last neighbor build
   double disp_ghost;           // the largest over all ranks (bounds a ghost's)
-  double rmax_all;             // largest radius of a local or ghost atom
   int disp_known, use_list;    // the pair style's list serves the search ahead
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
   std::vector<double> path;    // each local atom's path bound over the step (its spans)
@@ -112,11 +111,11 @@ class FixNVESubcycle : public Fix {
   std::vector<int> root_of, slot;    // cluster root of an atom; root -> its cluster
 
   // the interacting pairs that may join a cluster: their smallest free-flight
-  // distance over the step (computed at most once per step, NaN until then),
-  // squared distance at the step start and the sum of their path bounds
+  // distance over the step (computed at most once per step, NaN until then)
+  // and squared distance at the step start
   struct Candidate {
     int i, j;
-    double R, dmin, distsq, reach;
+    double R, dmin, distsq;
   };
   std::vector<Candidate> joinable;
   std::vector<int> involved_atoms;    // the atoms of candidates, ascending index
@@ -137,6 +136,7 @@ class FixNVESubcycle : public Fix {
   int find(int);
   void unite(int, int);
   double min_free_distance(int, int, double) const;
+  bool may_touch(int, int, double, double, double, double &) const;
   void draw_ahead(const std::vector<int> *);
   double next_wall(const double *, const double *, const double *, double, double,
                    const int *, int &, int &) const;

@@ -629,9 +629,8 @@ def measure_presets(duration: float, paper_duration: float, repeats: int,
                 run = runs.setdefault(preset, PresetRun(
                     preset, s.run.integrator, s.run.dt, data["K"], duration, measured,
                     data["steps"], [], data["energy_rel_error"], data["momentum_residual"],
-                    (data.get("subcycle") or {}).get("rk4_substeps"),
-                    (data.get("subcycle") or {}).get("contacts_resolved"),
-                    (data.get("subcycle") or {}).get("exact_contacts")))
+                    *((data.get("subcycle") or {}).get(k) for k in (
+                        "rk4_substeps", "contacts_resolved", "exact_contacts"))))
                 run.measured_wall_seconds.append(data["wall_seconds"])
                 cpu = data["wall_seconds"] * share
                 run.measured_cpu_seconds.append(cpu)
