@@ -218,8 +218,7 @@ struct FixNVESubcycle::Event {
 
 FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), substeps(200), binary_exact(1), pair(nullptr), walls(nullptr), vicinity(2.0),
-    min_radius(0.0), max_radius(0.0), total_step(-1), cell_size(0.0), cells_from(-1),
-    disp_ghost(0.0), disp_known(0), use_list(0),
+    min_radius(0.0), max_radius(0.0), total_step(-1), cell_size(0.0), cells_built(0),
     comm_mode(COMM_STEP), nclusters(0)
 {
   if (!atom->radius_flag || !atom->rmass_flag)
@@ -664,23 +663,6 @@ void FixNVESubcycle::build_clusters(double dt)
       involved[i] = involved[j] = 1;
     }
   }
-  // how far each atom moved since the neighbor list was built (draw_ahead)
-  double **xhold = neighbor->get_xhold();
-  disp_known = xhold != nullptr && neighbor->ago >= 0;
-  disp.resize(atom->nlocal);
-  double dmax = 0.0;
-  for (int i = 0; i < atom->nlocal && disp_known; i++) {
-    double del[3] = {x[i][0] - xhold[i][0], x[i][1] - xhold[i][1], x[i][2] - xhold[i][2]};
-    disp[i] = sqrt(dot3(del, del));
-    dmax = std::max(dmax, disp[i]);
-  }
-  int known = disp_known ? 1 : 0, all_known = known;
-  disp_ghost = dmax;
-  if (comm->nprocs > 1) {
-    MPI_Allreduce(&dmax, &disp_ghost, 1, MPI_DOUBLE, MPI_MAX, world);
-    MPI_Allreduce(&known, &all_known, 1, MPI_INT, MPI_MIN, world);
-  }
-  disp_known = all_known != 0;
   draw_ahead(nullptr);
   for (int attempt = 0; !joinable.empty(); attempt++) {
     if (attempt > 100) error->one(FLERR, "Fix nve/subcycle: the search ahead did not settle");
@@ -724,18 +706,17 @@ void FixNVESubcycle::build_clusters(double dt)
 /* ----------------------------------------------------------------------
    the search ahead: the pairs outside the vicinity at the step start (so
    without an encounter of the pair style) that may come closer than
-   r_i + r_j + ahead_i + ahead_j within the step. Their encounter would begin
+   r_i + r_j + ahead_i + ahead_j within the span. Their encounter would begin
    within the step, and the pair style would see it begin at the step end:
    their decision is draw_interaction at the step end's number, drawn now.
    Those drawn to interact are candidates to join a cluster.
+   Such a pair is at least F (r_i + r_j) apart at the step start and each atom
+   has moved by s_i since, so ahead_i + s_i + ahead_j + s_j > (F - 1)(r_i + r_j)
+   >= 2 (F - 1) r_min: one of the two has ahead + s above (F - 1) r_min. Only
+   these seekers search, in a cell list of cells of the vicinity's size over
+   all atoms (ghosts too); at the paper's step there are none in most steps.
    from = nullptr: every pair; else the pairs of the atoms in *from that have
    become candidates since their bound was ahead_before.
-   The pairs with a local atom come from the pair style's neighbor list while
-   it holds them all: every pair closer than its cutoff at its build, since
-   when each atom moved by disp_i (a ghost: by the largest of any rank), so it
-   holds every candidate while ahead_i + disp_i <= (cutoff - 2 r_max) / 2 for
-   all atoms; else, and for the pairs of two ghosts, a cell list of cells of
-   the vicinity's size (cheaper than asking LAMMPS for a new list: measured).
 ------------------------------------------------------------------------- */
 
 void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
@@ -752,22 +733,19 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   double amax = 0.0;
   for (int i = 0; i < nall; i++) amax = std::max(amax, ahead[i]);
   const double *_noalias const ahead_v = ahead.data();
-  const double half = 0.5 * (neighbor->cutneighmax - 2.0 * max_radius);
-  auto list_holds = [&](int i) { return ahead[i] + (i < nlocal ? disp[i] : disp_ghost) <= half; };
 
-  // cells over the atoms from `first` on (0: all, nlocal: the ghosts)
-  auto build_cells = [&](int first) {
-    cells_from = first;
+  // cells over all atoms
+  auto build_cells = [&]() {
+    cells_built = 1;
     for (int d = 0; d < 3; d++) cell_lo[d] = INFINITY, cell_hi[d] = -INFINITY;
-    for (int i = first; i < nall; i++)
+    for (int i = 0; i < nall; i++)
       for (int d = 0; d < ndim; d++) {
         cell_lo[d] = std::min(cell_lo[d], x[i][d]);
         cell_hi[d] = std::max(cell_hi[d], x[i][d]);
       }
     // cells of the vicinity's size, at most about 2 per atom per dimension
-    const int count = std::max(nall - first, 1);
     cell_size = std::max(vicinity * 2.0 * max_radius, 1e-300);
-    const double limit = ndim == 2 ? 2.0 * sqrt((double) count) : 2.0 * cbrt((double) count);
+    const double limit = ndim == 2 ? 2.0 * sqrt((double) nall) : 2.0 * cbrt((double) nall);
     for (int d = 0; d < ndim; d++) cell_size = std::max(cell_size, (cell_hi[d] - cell_lo[d]) / limit);
     for (int d = 0; d < 3; d++)
       ncell[d] = d < ndim ? std::max(1, (int) ((cell_hi[d] - cell_lo[d]) / cell_size) + 1) : 1;
@@ -775,7 +753,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     cell_next.resize(nall);
     cell_of.resize(3 * (std::size_t) nall);
     // atoms in descending index into each cell's list: walked in ascending index
-    for (int i = nall - 1; i >= first; i--) {
+    for (int i = nall - 1; i >= 0; i--) {
       int *c = &cell_of[3 * (std::size_t) i];
       for (int d = 0; d < 3; d++)
         c[d] = d < ndim ? std::min((int) ((x[i][d] - cell_lo[d]) / cell_size), ncell[d] - 1) : 0;
@@ -819,67 +797,43 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     joinable.push_back({i, j, radsum, NAN, rsq});
     involved[i] = involved[j] = 1;
   };
-  // every pair of the atoms from `first` on, each found by the atom of the
-  // larger bound, which looks as far as r_i + r_j + 2 ahead_i
-  auto search_all = [&](int first) {
-    build_cells(first);
-    for (int i = first; i < nall; i++) {
-      const double ai = ahead[i];
-      visit(i, 2.0 * max_radius + 2.0 * ai, [&](int j) {
-        if (ahead[j] > ai || (ahead[j] == ai && j < i)) return;    // j's to find
-        candidate(i, j);
-      });
-    }
-  };
-  // the pairs of the raised atoms from `first` on
-  auto search_raised = [&](int first) {
-    if (cells_from != first) build_cells(first);
-    for (int i : *from) {
-      if (i < first) continue;
-      visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
-        if (raised_flag[j] && j < i) return;    // found from j
-        candidate(i, j);
-      });
-    }
-  };
-  auto scan_list = [&]() {
-    const NeighList *nl = pair->list;
-    for (int ii = 0; ii < nl->inum; ii++) {
-      const int i = nl->ilist[ii];
-      const int *jlist = nl->firstneigh[i];
-      for (int jj = 0; jj < nl->numneigh[i]; jj++) {
-        const int j = jlist[jj] & NEIGHMASK;
-        if (from && !raised_flag[i] && !raised_flag[j]) continue;
-        candidate(i, j);
-      }
-    }
-  };
 
   if (!from) {
-    cells_from = -1;
-    use_list = pair->list && pair->list->inum == nlocal && disp_known;
-    for (int i = 0; i < nall && use_list; i++) use_list = list_holds(i);
-    if (!use_list) {
-      search_all(0);
-      return;
+    // the seekers: ahead + distance from the step start above (F - 1) r_min
+    // (less a margin for round-off)
+    cells_built = 0;
+    const double threshold = (vicinity - 1.0) * min_radius * (1.0 - 1e-6);
+    seeker.assign(nall, 0);
+    seekers.clear();
+    for (int i = 0; i < nall; i++) {
+      const double *p = &x0[3 * (std::size_t) i];
+      const double del[3] = {x[i][0] - p[0], x[i][1] - p[1], x[i][2] - p[2]};
+      if (ahead[i] + sqrt(dot3(del, del)) > threshold) {
+        seeker[i] = 1;
+        seekers.push_back(i);
+      }
     }
-    scan_list();
-    if (atom->nghost > 0) search_all(nlocal);
+    if (seekers.empty()) return;
+    build_cells();
+    // each pair found by the seeker of the smaller index if both are
+    for (int i : seekers)
+      visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
+        if (seeker[j] && j < i) return;
+        candidate(i, j);
+      });
     return;
   }
 
+  // searching again: the pairs of the raised atoms, each found by the raised
+  // atom of the smaller index if both are
+  if (!cells_built) build_cells();
   raised_flag.assign(nall, 0);
   for (int i : *from) raised_flag[i] = 1;
-  if (use_list)
-    for (int i : *from)
-      if (!list_holds(i)) use_list = false;
-  if (!use_list) {
-    // the list may now miss some: search the raised atoms among all
-    search_raised(0);
-    return;
-  }
-  scan_list();
-  if (atom->nghost > 0) search_raised(nlocal);
+  for (int i : *from)
+    visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
+      if (raised_flag[j] && j < i) return;
+      candidate(i, j);
+    });
 }
 
 /* ----------------------------------------------------------------------

@@ -93,10 +93,9 @@ class FixNVESubcycle : public Fix {
   std::vector<char> raised_flag;
   std::vector<int> cell_head, cell_next, cell_of;    // its cell list
   double cell_lo[3], cell_hi[3], cell_size;
-  int ncell[3], cells_from;
-  std::vector<double> disp;    // distance each local atom moved since the last neighbor build
-  double disp_ghost;           // the largest over all ranks (bounds a ghost's)
-  int disp_known, use_list;    // the pair style's list serves the search ahead
+  int ncell[3], cells_built;
+  std::vector<char> seeker;    // atoms that may have a pair to draw ahead
+  std::vector<int> seekers;
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
   std::vector<double> path;    // each local atom's path bound over the step (its spans)
   // a span whose largest cluster has more atoms than this is halved, at most
