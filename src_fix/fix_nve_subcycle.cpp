@@ -404,8 +404,9 @@ double FixNVESubcycle::min_free_distance(int i, int j, double T) const
 
 /* ----------------------------------------------------------------------
    the joining test: atoms i and j (contact distance R, squared distance
-   distsq at the span start) may touch within T if their free-flight distance
-   comes below R plus their deviations. The free-flight distance is at least
+   distsq at the span start) may touch within T if they are closer than R
+   plus their travel bounds and their free-flight distance comes below R plus
+   their deviations. The free-flight distance is at least
    the distance less reach_i + reach_j, so a pair farther apart than that (and
    a margin for round-off) cannot, and its free-flight distance is computed
    (into dmin, NaN until then) only once it might.
@@ -414,6 +415,9 @@ double FixNVESubcycle::min_free_distance(int i, int j, double T) const
 bool FixNVESubcycle::may_touch(int i, int j, double R, double distsq, double T,
                                double &dmin) const
 {
+  // each moves by at most its travel bound
+  const double near = (R + travel[i] + travel[j]) * (1.0 + 1e-9);
+  if (distsq >= near * near) return false;
   const double limit = R + deviation[i] + deviation[j];
   const double bound = limit * (1.0 + 1e-9) + reach[i] + reach[j];
   if (distsq >= bound * bound) return false;
@@ -529,10 +533,13 @@ void FixNVESubcycle::integrate_span(double h, int depth)
   // path bound and deviation from free flight of each atom over the step
   reach.assign(nall, 0.0);
   deviation.assign(nall, 0.0);
+  travel.resize(nall);
   for (int i = 0; i < nall; i++) {
     const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
     const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
     reach[i] = speed * h + 0.5 * a * h * h;
+    // a wall hit keeps the speed, so the path bounds the distance moved
+    travel[i] = reach[i];
     if (walls && (mask[i] & wallbit)) {
       for (int d = 0; d < ndim; d++) {
         const double gap = std::min(x[i][d] - (lo[d] + radius[i]), (hi[d] - radius[i]) - x[i][d]);
@@ -615,8 +622,8 @@ void FixNVESubcycle::integrate_span(double h, int depth)
    style's encounters and those drawn ahead (draw_ahead), each pair's
    free-flight distance computed once; the union-find roots are the smallest
    IDs, so the clusters do not depend on the order of the atoms or ranks.
-   The search ahead assumes a bound on each atom's path plus deviation; if a
-   cluster's deviation exceeds it, the bound is raised and the step's
+   The search ahead assumes a bound on each atom's travel; if a cluster
+   member's travel exceeds it, the bound is raised and the step's
    clusters are built again (the clusters do not depend on the bound, only
    the work does).
 ------------------------------------------------------------------------- */
@@ -632,10 +639,8 @@ void FixNVESubcycle::build_clusters(double dt)
   parent.resize(nall);
   missing.assign(nall, 0.0);
   root_of.resize(nall);
-  deviation0 = deviation;
-  ahead.resize(nall);
-  // first guess: the path and wall deviation (a cluster member's is raised)
-  for (int i = 0; i < nall; i++) ahead[i] = reach[i] + deviation0[i];
+  // first guess: the free path (a cluster member's travel is raised)
+  ahead = travel;
 
   for (int i = 0; i < nall; i++) {
     const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
@@ -670,31 +675,30 @@ void FixNVESubcycle::build_clusters(double dt)
     for (int i = 0; i < nall; i++)
       if (involved[i]) involved_atoms.push_back(i);
     close_clusters(dt);
-    // the search covered every pair that could join if no atom's path plus
-    // deviation exceeds its bound; else the atoms that exceed it search again
+    // the search covered every pair that could join if no atom's travel
+    // exceeds its bound; else the atoms that exceed it search again
     // with a larger one, and the closure goes on from where it stands (it is
     // monotone, so it still ends at the least closed set)
     raised.clear();
     for (int i : involved_atoms) {
-      const double need = reach[i] + deviation[i];
-      if (need > ahead[i]) raised.push_back(i);
+      if (travel[i] > ahead[i]) raised.push_back(i);
     }
     if (raised.empty()) break;
     ahead_before = ahead;
-    for (int i : raised) ahead[i] = 1.1 * (reach[i] + deviation[i]);
+    for (int i : raised) ahead[i] = 1.1 * travel[i];
     draw_ahead(&raised);
   }
   // a ghost member of a cluster whose partners may lie beyond the ghost region:
-  // its joining pairs are closer than r_i + r_j + q_i + q_j (q = path plus
-  // deviation, at most the largest q of any rank for an atom not on this one)
+  // its joining pairs are closer than r_i + r_j + q_i + q_j (q = travel, at
+  // most the largest q of any rank for an atom not on this one)
   // (every rank takes part in the maximum, also one without ghosts)
   if (atom->nghost > 0 || comm->nprocs > 1) {
     double qmax = 0.0;
-    for (int i = 0; i < atom->nlocal; i++) qmax = std::max(qmax, reach[i] + deviation[i]);
+    for (int i = 0; i < atom->nlocal; i++) qmax = std::max(qmax, travel[i]);
     double qall = qmax;
     if (comm->nprocs > 1) MPI_Allreduce(&qmax, &qall, 1, MPI_DOUBLE, MPI_MAX, world);
     for (int i = atom->nlocal; i < nall; i++) {
-      const double range = 2.0 * max_radius + reach[i] + deviation[i] + qall;
+      const double range = 2.0 * max_radius + travel[i] + qall;
       for (int d = 0; d < domain->dimension; d++) {
         const double out = std::max(domain->sublo[d] - x[i][d], x[i][d] - domain->subhi[d]);
         if (out > comm->cutghost[d] - range) missing[i] = std::max(missing[i], out + range);
@@ -907,6 +911,12 @@ void FixNVESubcycle::close_clusters(double dt)
         const double bound = (cap + speed + a * dt) * dt * (1.0 + 1e-9);
         if (bound > deviation[i]) {
           deviation[i] = bound;
+          changed = true;
+        }
+        // the speed stays below the cap (a wall hit keeps it)
+        const double move = cap * dt * (1.0 + 1e-9);
+        if (move > travel[i]) {
+          travel[i] = move;
           changed = true;
         }
       }
@@ -1174,8 +1184,8 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     const double plane = e.side < 0 ? lo[e.dim] + M[e.id].radius : hi[e.dim] - M[e.id].radius;
     return e.side < 0 ? P[D * e.id + e.dim] - plane : plane - P[D * e.id + e.dim];
   };
-  // a wall plane farther than the member's free path plus its deviation bound
-  // cannot be reached within the step (the bounds of initial_integrate)
+  // a wall plane farther than the member's travel bound cannot be reached
+  // within the span (the bounds of build_clusters)
   auto &candidates = cluster_events;
   candidates.clear();
   wall_reach.assign(6 * n, 0);
@@ -1183,7 +1193,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   for (int l = 0; l < nlink; l++) candidates.push_back({1, l, 0, 0});
   for (int p = 0; p < n; p++) {
     if (!mem[p].walled) continue;
-    const double span = reach[atoms[p]] + deviation[atoms[p]] + mem[p].radius;
+    const double span = travel[atoms[p]] + mem[p].radius;
     for (int d = 0; d < D; d++) {
       if (lo_face[d] >= 0 && X[D * p + d] - lo[d] <= span) {
         candidates.push_back({2, p, d, -1});

@@ -85,7 +85,7 @@ class FixNVESubcycle : public Fix {
   std::vector<int> parent;             // union-find of clusters
   std::vector<double> deviation;    // bound on |x - free flight| over the step
   std::vector<double> reach;        // bound on the path length over the step
-  std::vector<double> deviation0;   // deviation before any cluster (walls only)
+  std::vector<double> travel;       // bound on the distance moved over the span
   std::vector<double> ahead;        // the search ahead pairs atoms closer than
                                     // r_i + r_j + ahead_i + ahead_j
   std::vector<double> ahead_before;    // the bounds before the last were raised
