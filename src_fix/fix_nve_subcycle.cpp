@@ -218,7 +218,7 @@ struct FixNVESubcycle::Event {
 
 FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), substeps(200), binary_exact(1), pair(nullptr), walls(nullptr), vicinity(2.0),
-    min_radius(0.0), max_radius(0.0), total_step(-1), cell_size(0.0), cells_built(0),
+    min_radius(0.0), max_radius(0.0), total_step(-1), cells_built(0),
     comm_mode(COMM_STEP), nclusters(0)
 {
   if (!atom->radius_flag || !atom->rmass_flag)
@@ -738,47 +738,9 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   for (int i = 0; i < nall; i++) amax = std::max(amax, ahead[i]);
   const double *_noalias const ahead_v = ahead.data();
 
-  // cells over all atoms
   auto build_cells = [&]() {
     cells_built = 1;
-    for (int d = 0; d < 3; d++) cell_lo[d] = INFINITY, cell_hi[d] = -INFINITY;
-    for (int i = 0; i < nall; i++)
-      for (int d = 0; d < ndim; d++) {
-        cell_lo[d] = std::min(cell_lo[d], x[i][d]);
-        cell_hi[d] = std::max(cell_hi[d], x[i][d]);
-      }
-    // cells of the vicinity's size, at most about 2 per atom per dimension
-    cell_size = std::max(vicinity * 2.0 * max_radius, 1e-300);
-    const double limit = ndim == 2 ? 2.0 * sqrt((double) nall) : 2.0 * cbrt((double) nall);
-    for (int d = 0; d < ndim; d++) cell_size = std::max(cell_size, (cell_hi[d] - cell_lo[d]) / limit);
-    for (int d = 0; d < 3; d++)
-      ncell[d] = d < ndim ? std::max(1, (int) ((cell_hi[d] - cell_lo[d]) / cell_size) + 1) : 1;
-    cell_head.assign(ncell[0] * ncell[1] * ncell[2], -1);
-    cell_next.resize(nall);
-    cell_of.resize(3 * (std::size_t) nall);
-    // atoms in descending index into each cell's list: walked in ascending index
-    for (int i = nall - 1; i >= 0; i--) {
-      int *c = &cell_of[3 * (std::size_t) i];
-      for (int d = 0; d < 3; d++)
-        c[d] = d < ndim ? std::min((int) ((x[i][d] - cell_lo[d]) / cell_size), ncell[d] - 1) : 0;
-      const int id = (c[2] * ncell[1] + c[1]) * ncell[0] + c[0];
-      cell_next[i] = cell_head[id];
-      cell_head[id] = i;
-    }
-  };
-  auto visit = [&](int i, double span, auto &&take) {
-    const int *c = &cell_of[3 * (std::size_t) i];
-    const int k = std::max(1, (int) ceil(span / cell_size));
-    int lo3[3], hi3[3];
-    for (int d = 0; d < 3; d++) {
-      lo3[d] = std::max(0, c[d] - (d < ndim ? k : 0));
-      hi3[d] = std::min(ncell[d] - 1, c[d] + (d < ndim ? k : 0));
-    }
-    for (int cz = lo3[2]; cz <= hi3[2]; cz++)
-      for (int cy = lo3[1]; cy <= hi3[1]; cy++)
-        for (int cx = lo3[0]; cx <= hi3[0]; cx++)
-          for (int j = cell_head[(cz * ncell[1] + cy) * ncell[0] + cx]; j >= 0; j = cell_next[j])
-            if (j != i) take(j);
+    cells.build(x, nall, ndim, vicinity * 2.0 * max_radius);
   };
   // a pair outside the vicinity within the bound (and, searching again, not
   // within the bound before), drawn to interact
@@ -821,7 +783,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     build_cells();
     // each pair found by the seeker of the smaller index if both are
     for (int i : seekers)
-      visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
+      cells.visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
         if (seeker[j] && j < i) return;
         candidate(i, j);
       });
@@ -834,7 +796,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   raised_flag.assign(nall, 0);
   for (int i : *from) raised_flag[i] = 1;
   for (int i : *from)
-    visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
+    cells.visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
       if (raised_flag[j] && j < i) return;
       candidate(i, j);
     });

@@ -19,6 +19,8 @@ FixStyle(nve/subcycle,FixNVESubcycle);
 
 #include "fix.h"
 
+#include "cell_list.h"
+
 #include <string>
 #include <vector>
 
@@ -91,9 +93,8 @@ class FixNVESubcycle : public Fix {
   std::vector<double> ahead_before;    // the bounds before the last were raised
   std::vector<int> raised;             // the atoms whose bound was raised
   std::vector<char> raised_flag;
-  std::vector<int> cell_head, cell_next, cell_of;    // its cell list
-  double cell_lo[3], cell_hi[3], cell_size;
-  int ncell[3], cells_built;
+  CellList cells;    // its cell list over all atoms
+  int cells_built;
   std::vector<char> seeker;    // atoms that may have a pair to draw ahead
   std::vector<int> seekers;
   std::vector<double> x0;      // positions of local and ghost atoms at the step start

@@ -9,6 +9,7 @@
 
 #include "atom.h"
 #include "comm.h"
+#include "domain.h"
 #include "error.h"
 #include "force.h"
 #include "memory.h"
@@ -17,6 +18,7 @@
 #include "neighbor.h"
 #include "update.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -110,6 +112,11 @@ void PairHarmonicStochastic::compute(int eflag, int vflag)
 {
   ev_init(eflag, vflag);
 
+  if (subcycled) {
+    compute_cells(eflag);
+    for (int n = 0; n < nextra; n++) pvector[n] = fix_encounters->count[n];
+    return;
+  }
   if (!state_mapped || mapped_build != neighbor->lastcall) unpack_state();
   for (int n = 0; n < nextra; n++) pvector[n] = fix_encounters->count[n];
   // a rank may own no atoms (then atom->x may not be allocated yet)
@@ -169,6 +176,67 @@ void PairHarmonicStochastic::compute(int eflag, int vflag)
 }
 
 /* ----------------------------------------------------------------------
+   under fix nve/subcycle: the pairs inside the vicinity from a cell list of
+   the current positions, built each step (a step moves the fastest atoms by
+   a good part of the vicinity, so a neighbor list with a skin would be
+   rebuilt every few steps, and its pairs out to the skin walked every step).
+   Each pair of a local atom with a later local atom or with a ghost is seen
+   once, as in the half list of the Verlet path; its encounter, if any, is
+   looked up in the atom's list. An encounter whose pair is not inside the
+   vicinity at this step has ended.
+------------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::compute_cells(int eflag)
+{
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  auto &lists = fix_encounters->encounters;
+  for (int i = 0; i < nlocal; i++)
+    for (auto &e : lists[i]) e.seen = 0;
+  if (nlocal > 0) memset(fix_encounters->contacts, 0, sizeof(double) * nlocal);
+
+  if (nlocal > 0) {
+    double **x = atom->x;
+    const double *radius = atom->radius;
+    const tagint *tag = atom->tag;
+    double rmax = 0.0;
+    for (int t = 1; t <= atom->ntypes; t++) rmax = std::max(rmax, maxrad[t]);
+    const double span = vicinity * 2.0 * rmax;
+    cells.build(x, nall, domain->dimension, span);
+    double fi[3] = {0.0, 0.0, 0.0};    // no force under nve/subcycle
+    cells.pairs(span, [&](int i, int j, double rsq) {
+      if (i >= nlocal) return;    // two ghosts
+      const double radsum = radius[i] + radius[j];
+      const double reach = vicinity * radsum;
+      if (rsq >= reach * reach) return;
+      NeighborEncounter e{-1, ENCOUNTER_PASS, 0};
+      Encounter *known = find_encounter(lists[i], tag[j]);
+      if (known) {
+        known->seen = 1;
+        if (j < nlocal) {
+          Encounter *other = find_encounter(lists[j], tag[i]);
+          if (other) other->seen = 1;
+        }
+        e = {known->begin, known->decision, 1};
+      }
+      const double delx = x[i][0] - x[j][0];
+      const double dely = x[i][1] - x[j][1];
+      const double delz = x[i][2] - x[j][2];
+      in_vicinity(i, j, e, rsq, radsum, delx, dely, delz, fi, eflag);
+    });
+  }
+
+  // the encounters not seen inside the vicinity have ended
+  for (int i = 0; i < nlocal; i++) {
+    auto &list_i = lists[i];
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < list_i.size(); k++)
+      if (list_i[k].seen) list_i[kept++] = list_i[k];
+    list_i.resize(kept);
+  }
+}
+
+/* ----------------------------------------------------------------------
    a pair inside the vicinity: begin its encounter if it has none (roll the
    dice), then apply the contact force if it interacts and overlaps; returns
    true if a force acted on i (accumulated in fi)
@@ -195,10 +263,10 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
     // the per-atom lists, which travel with the atoms, change only here and in
     // end_encounter(): events, not steps
     auto &lists = fix_encounters->encounters;
-    lists[i].push_back({tagj, step, e.decision});
+    lists[i].push_back({tagj, step, e.decision, 1});
     fix_encounters->note_partner_count(lists[i].size());
     if (j < nlocal) {
-      lists[j].push_back({tagi, step, e.decision});
+      lists[j].push_back({tagi, step, e.decision, 1});
       fix_encounters->note_partner_count(lists[j].size());
     }
     // a pair with a ghost atom is seen on two ranks: count it where the
@@ -441,10 +509,11 @@ void PairHarmonicStochastic::init_style()
   if (!atom->tag_enable)
     error->all(FLERR, "Pair style harmonic/stochastic requires atom IDs (atom_modify id yes)");
 
-  neighbor->add_request(this, NeighConst::REQ_NEWTON_OFF);
-
-  // fix nve/subcycle resolves the contacts inside the step: no force here
+  // fix nve/subcycle resolves the contacts inside the step: no force here, and
+  // the pairs come from a cell list of each step (compute_cells), not from a
+  // neighbor list
   subcycled = modify->get_fix_by_style("^nve/subcycle$").empty() ? 0 : 1;
+  if (!subcycled) neighbor->add_request(this, NeighConst::REQ_NEWTON_OFF);
   carried.clear();
 
   ensure_encounter_fix();
@@ -575,5 +644,6 @@ double PairHarmonicStochastic::memory_usage()
   double bytes = Pair::memory_usage();
   bytes += (double) neighbor_state.capacity() * sizeof(NeighborEncounter);
   bytes += (double) neighbor_offset.capacity() * sizeof(int);
+  bytes += cells.memory_usage();
   return bytes;
 }

@@ -16,6 +16,8 @@ PairStyle(harmonic/stochastic,PairHarmonicStochastic);
 
 #include "pair.h"
 
+#include "cell_list.h"
+
 #include <string>
 #include <utility>
 #include <vector>
@@ -88,8 +90,11 @@ class PairHarmonicStochastic : public Pair {
   int state_mapped;                                 // 1 if neighbor_state matches the list
   bigint mapped_build;                              // neighbor->lastcall when it was mapped
 
+  CellList cells;    // the pairs of a step under fix nve/subcycle (compute_cells)
+
   void allocate();
   void ensure_encounter_fix();
+  void compute_cells(int eflag);
   bool in_vicinity(int i, int j, NeighborEncounter &e, double rsq, double radsum, double delx,
                    double dely, double delz, double *fi, int eflag);
   void end_encounter(int i, int j, NeighborEncounter &e);
