@@ -178,8 +178,8 @@ def test_exact_preset_is_the_papers_springs_and_time_in_steps_of_0_05():
 
 def test_subcycle_changes_only_the_integrator_and_adds_its_counts_to_the_rows():
     """The exact input against the same case under fix nve: the same commands but for
-    the integrate block (its reason, its bins and the step-safety variable), the skin
-    and five columns."""
+    the integrate block (its reason and the step-safety variable), the skin and five
+    columns."""
     exact = prepare(_one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])).input_text
     verlet = prepare(_one_case(PAPER, "exact", [
         ("C_E", 0.05), ("C_I", 0.5), ("integrator", "verlet"),
@@ -199,15 +199,14 @@ def test_subcycle_changes_only_the_integrator_and_adds_its_counts_to_the_rows():
         return cmd.replace("nve/subcycle substeps 200", "nve")
 
     expected = [c for c in ver]
-    got = [as_verlet(c) for c in sub if not c.startswith(("variable max_step_safety",
-                                                             "neigh_modify binsize"))]
+    got = [as_verlet(c) for c in sub if not c.startswith("variable max_step_safety")]
     assert got == expected
-    # bins as wide as the list's cutoff, vicinity 2 (r_i + r_j) + skin
-    assert "neigh_modify binsize 2.2" in sub
+    # the pair style takes its pairs from a cell list: no bins of a neighbor list
+    assert not any(c.startswith("neigh_modify binsize") for c in sub)
     assert "variable max_step_safety equal f_integrate[8]" in sub
     # the block stands where fix nve stood: after the force fixes, before enforce2d
     i = sub.index("fix integrate all nve/subcycle substeps 200")
-    assert sub[i - 1].startswith("fix_modify gravity") and sub[i + 3] == "fix flat all enforce2d"
+    assert sub[i - 1].startswith("fix_modify gravity") and sub[i + 2] == "fix flat all enforce2d"
     # the block says why, with the encounter-detection limit of this case
     assert "only keep every\n# encounter that reaches contact in the vicinity at a step end: " \
         "dt = 0.05 is at most\n# min(vicinity, 2 (vicinity - 1)) 2 r / (2 x 8 v0) = 0.05" in exact

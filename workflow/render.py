@@ -205,9 +205,10 @@ def render_input(case: Case) -> str:
                   dt=num(s.run.dt), duration=num(s.run.duration),
                   steps=d.steps if not d.adaptive else f"adaptive dt up to {num(s.run.adaptive.dt_max)}: {d.steps} or more")
 
-    # neighbour skin 1.5 r: rebuilds every ~ 1.5 r / (v0 dt) steps, short lists; with
-    # fix nve/subcycle 7 r, so that its search ahead finds its pairs in the list
-    # (doc/fix_nve_subcycle.md) and a step of 0.05 does not rebuild it every step
+    # neighbour skin 1.5 r: rebuilds every ~ 1.5 r / (v0 dt) steps, short lists. With
+    # fix nve/subcycle the pair style takes its pairs from a cell list of each step,
+    # so the skin only sets how often atoms move between ranks and how far the ghost
+    # atoms reach: 7 r, for the clusters of a step of 0.05 (doc/fix_nve_subcycle.md)
     subcycled_pairs = d.subcycle and col.C_I > 0
     skin = (7.0 if subcycled_pairs else 1.5) * d.r
     blocks = [_block("base", boundary=boundary, skin=num(_clean(skin)), **common)]
@@ -226,8 +227,8 @@ def render_input(case: Case) -> str:
                 f"{SUBCYCLE_SPEED_CAP:g} v0) = {num(_clean(encounter_detection_limit(s)))} "
                 f"({SUBCYCLE_SPEED_CAP:g} v0 a generous speed cap),\n# and the fix stops if "
                 "2 (v_max dt + |a| dt^2/2) reaches min(vicinity, 2 (vicinity - 1))\n# (r_i + r_j)")
-            # bins as wide as the list's cutoff: 3 x 3 bins to search, the cheapest build
-            bins = f"neigh_modify    binsize {num(_clean(col.vicinity * 2 * d.r + skin))}"
+            bins = ("# (pair harmonic/stochastic finds its pairs in a cell list of each step:\n"
+                    "# no neighbor list)")
         else:
             detection_text = "with C_I = 0 there is no pair style,\n# no contact, no limit on dt"
             bins = "# (no pair style: no neighbor list)"
