@@ -44,12 +44,14 @@ class CellList {
     // counting sort by cell, stable: ascending index within a cell
     start_.assign(ncells + 1, 0);
     cell_.resize(count);
+    coord_.resize(3 * (std::size_t) count);
     const double inverse = 1.0 / size_;
     for (int i = 0; i < n; i++) {
       int c[3] = {0, 0, 0};
       for (int d = 0; d < ndim; d++)
         c[d] = std::min((int) ((x[i][d] - lo_[d]) * inverse), ncell_[d] - 1);
       cell_[i] = (c[2] * ncell_[1] + c[1]) * ncell_[0] + c[0];
+      for (int d = 0; d < 3; d++) coord_[3 * (std::size_t) i + d] = c[d];
       start_[cell_[i] + 1]++;
     }
     for (std::size_t c = 0; c < ncells; c++) start_[c + 1] += start_[c];
@@ -69,8 +71,7 @@ class CellList {
   // (every atom closer than span to atom i, and more)
   template <class Take> void visit(int i, double span, Take &&take) const
   {
-    int c[3];
-    decode(cell_[i], c);
+    const int *c = &coord_[3 * (std::size_t) i];
     const int k = std::max(1, (int) std::ceil(span / size_));
     int lo3[3], hi3[3];
     for (int d = 0; d < 3; d++) {
@@ -101,8 +102,10 @@ class CellList {
     const double *xs = xs_.data();
     const int nx = ncell_[0], ny = ncell_[1], nz = ncell_[2];
     for (int ea = 0; ea < n_; ea++) {
-      const int id = cell_[order_[ea]];
-      const int cx = id % nx, cy = (id / nx) % ny, cz = id / (nx * ny);
+      const int a = order_[ea];
+      const int id = cell_[a];
+      const int *c = &coord_[3 * (std::size_t) a];
+      const int cx = c[0], cy = c[1], cz = c[2];
       const double xa = xs[3 * ea], ya = xs[3 * ea + 1], za = xs[3 * ea + 2];
       auto range = [&](int lo, int hi) {
         for (int eb = lo; eb < hi; eb++) {
@@ -111,7 +114,7 @@ class CellList {
           const double dz = za - xs[3 * eb + 2];
           const double rsq = dx * dx + dy * dy + dz * dz;
           if (rsq < spansq) {
-            const int a = order_[ea], b = order_[eb];
+            const int b = order_[eb];
             a < b ? take(a, b, rsq) : take(b, a, rsq);
           }
         }
@@ -130,22 +133,15 @@ class CellList {
   double memory_usage() const
   {
     return (double) (start_.capacity() + fill_.capacity() + cell_.capacity() +
-                     order_.capacity()) * sizeof(int) + (double) xs_.capacity() * sizeof(double);
+                     coord_.capacity() + order_.capacity()) * sizeof(int) + (double) xs_.capacity() * sizeof(double);
   }
 
  private:
   int ndim_ = 3, n_ = 0;
   double lo_[3] = {0.0, 0.0, 0.0}, hi_[3] = {0.0, 0.0, 0.0}, size_ = 1.0;
   int ncell_[3] = {1, 1, 1};
-  std::vector<int> start_, fill_, cell_, order_;
+  std::vector<int> start_, fill_, cell_, coord_, order_;
   std::vector<double> xs_;
-
-  void decode(int id, int *c) const
-  {
-    c[0] = id % ncell_[0];
-    c[1] = (id / ncell_[0]) % ncell_[1];
-    c[2] = id / (ncell_[0] * ncell_[1]);
-  }
 };
 
 }    // namespace LAMMPS_NS

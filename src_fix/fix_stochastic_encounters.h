@@ -33,7 +33,7 @@ struct Encounter {
   tagint partner;    // atom ID of the other atom of the pair
   bigint begin;      // timestep at which the encounter began
   int decision;      // EncounterDecision
-  int seen;          // scratch of PairHarmonicStochastic::unpack_state(), not stored
+  int seen;          // scratch of PairHarmonicStochastic (unpack_state, compute_cells), not stored
 };
 
 class FixStochasticEncounters : public Fix {

@@ -59,7 +59,7 @@ Encounter *find_encounter(std::vector<Encounter> &list, tagint partner)
 
 PairHarmonicStochastic::PairHarmonicStochastic(LAMMPS *lmp) :
     Pair(lmp), subcycled(0), ci(0.0), seed(0), vicinity(2.0), k(nullptr), maxrad(nullptr),
-    fix_id(), fix_encounters(nullptr), state_mapped(0),
+    fix_id(), fix_encounters(nullptr), state_mapped(0), stamp(0),
     mapped_build(-1)
 {
   single_enable = 0;
@@ -191,9 +191,10 @@ void PairHarmonicStochastic::compute_cells(int eflag)
   const int nlocal = atom->nlocal;
   const int nall = nlocal + atom->nghost;
   auto &lists = fix_encounters->encounters;
-  for (int i = 0; i < nlocal; i++)
-    for (auto &e : lists[i]) e.seen = 0;
   if (nlocal > 0) memset(fix_encounters->contacts, 0, sizeof(double) * nlocal);
+  // an encounter seen inside the vicinity at this call gets its stamp (1 is
+  // unpack_state's mark, 0 none)
+  stamp = stamp < 2 || stamp == INT32_MAX ? 2 : stamp + 1;
 
   if (nlocal > 0) {
     double **x = atom->x;
@@ -204,21 +205,24 @@ void PairHarmonicStochastic::compute_cells(int eflag)
     const double span = vicinity * 2.0 * rmax;
     cells.build(x, nall, domain->dimension, span);
     double fi[3] = {0.0, 0.0, 0.0};    // no force under nve/subcycle
+    const int mark = stamp;
     cells.pairs(span, [&](int i, int j, double rsq) {
       if (i >= nlocal) return;    // two ghosts
       const double radsum = radius[i] + radius[j];
       const double reach = vicinity * radsum;
       if (rsq >= reach * reach) return;
-      NeighborEncounter e{-1, ENCOUNTER_PASS, 0};
       Encounter *known = find_encounter(lists[i], tag[j]);
       if (known) {
-        known->seen = 1;
+        known->seen = mark;
         if (j < nlocal) {
           Encounter *other = find_encounter(lists[j], tag[i]);
-          if (other) other->seen = 1;
+          if (other) other->seen = mark;
         }
-        e = {known->begin, known->decision, 1};
+        // an encounter going on: only a contact has more to do
+        if (known->decision != ENCOUNTER_INTERACT || rsq >= radsum * radsum) return;
       }
+      NeighborEncounter e{-1, ENCOUNTER_PASS, 0};
+      if (known) e = {known->begin, known->decision, 1};
       const double delx = x[i][0] - x[j][0];
       const double dely = x[i][1] - x[j][1];
       const double delz = x[i][2] - x[j][2];
@@ -229,10 +233,11 @@ void PairHarmonicStochastic::compute_cells(int eflag)
   // the encounters not seen inside the vicinity have ended
   for (int i = 0; i < nlocal; i++) {
     auto &list_i = lists[i];
+    const std::size_t n = list_i.size();
     std::size_t kept = 0;
-    for (std::size_t k = 0; k < list_i.size(); k++)
-      if (list_i[k].seen) list_i[kept++] = list_i[k];
-    list_i.resize(kept);
+    for (std::size_t k = 0; k < n; k++)
+      if (list_i[k].seen == stamp) list_i[kept++] = list_i[k];
+    if (kept != n) list_i.resize(kept);
   }
 }
 
@@ -263,10 +268,10 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
     // the per-atom lists, which travel with the atoms, change only here and in
     // end_encounter(): events, not steps
     auto &lists = fix_encounters->encounters;
-    lists[i].push_back({tagj, step, e.decision, 1});
+    lists[i].push_back({tagj, step, e.decision, stamp});
     fix_encounters->note_partner_count(lists[i].size());
     if (j < nlocal) {
-      lists[j].push_back({tagi, step, e.decision, 1});
+      lists[j].push_back({tagi, step, e.decision, stamp});
       fix_encounters->note_partner_count(lists[j].size());
     }
     // a pair with a ghost atom is seen on two ranks: count it where the

@@ -91,6 +91,7 @@ class PairHarmonicStochastic : public Pair {
   bigint mapped_build;                              // neighbor->lastcall when it was mapped
 
   CellList cells;    // the pairs of a step under fix nve/subcycle (compute_cells)
+  int stamp;         // compute_cells' mark of the encounters it saw
 
   void allocate();
   void ensure_encounter_fix();
