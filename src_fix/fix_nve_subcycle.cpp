@@ -305,7 +305,9 @@ void FixNVESubcycle::init()
     if (neighbor->every != 1 || neighbor->delay != 0 || !neighbor->dist_check)
       error->all(FLERR,
                  "Fix nve/subcycle requires neigh_modify every 1 delay 0 check yes, got every {} "
-                 "delay {} check {}: an encounter must be seen on the step it begins",
+                 "delay {} check {}: the atoms must change ranks and the ghost atoms be renewed "
+                 "once an atom has moved half the skin, so that an encounter is seen on the step "
+                 "it begins",
                  neighbor->every, neighbor->delay, neighbor->dist_check ? "yes" : "no");
     // a cluster that reaches into the ghost region needs the partners of its
     // ghost members too: two interaction ranges of ghosts
@@ -772,9 +774,11 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     seeker.assign(nall, 0);
     seekers.clear();
     for (int i = 0; i < nall; i++) {
+      // ahead + s > threshold, without a square root where it is decided without
       const double *p = &x0[3 * (std::size_t) i];
       const double del[3] = {x[i][0] - p[0], x[i][1] - p[1], x[i][2] - p[2]};
-      if (ahead[i] + sqrt(dot3(del, del)) > threshold) {
+      const double short_of = threshold - ahead[i];
+      if (short_of < 0.0 || dot3(del, del) > short_of * short_of) {
         seeker[i] = 1;
         seekers.push_back(i);
       }

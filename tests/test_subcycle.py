@@ -1145,6 +1145,49 @@ RESTART_MODEL = ["thermo_modify norm no", "compute_modify thermo_temp extra/dof 
                  "fix integrate all nve/subcycle", "fix flat all enforce2d"]
 
 
+def frames_of_dump(path: Path) -> list[np.ndarray]:
+    """Every frame of a text dump written with `modify sort id` (columns id x y)."""
+    frames, lines = [], path.read_text().splitlines()
+    for k, line in enumerate(lines):
+        if line.startswith("ITEM: NUMBER OF ATOMS"):
+            n = int(lines[k + 1])
+            start = next(m for m in range(k, len(lines)) if lines[m].startswith("ITEM: ATOMS")) + 1
+            frames.append(np.array([[float(w) for w in row.split()] for row in lines[start:start + n]]))
+    return frames
+
+
+@pytest.mark.lammps
+@pytest.mark.mpi
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_pair_style_sees_every_pair_inside_the_vicinity_at_every_step(tmp_path, ranks):
+    """Under fix nve/subcycle the pair style finds its pairs in a cell list of each step
+    instead of a neighbor list. The paper's box at C_E = 1, dt = 0.05 (the exact preset's
+    step and skin), 4 time units on 1 and 2 ranks (ghost pairs across the cut): the
+    encounters it begins equal those counted from the positions of every step end, pairs
+    inside the vicinity 2 (r_i + r_j) at step 0 plus the pairs that enter it at each later
+    step."""
+    x, v = paper_state(seed=7)
+    data = write_data(tmp_path / "box.data", x, v)
+    steps = 80
+    text = "\n".join([
+        *(["processors 2 1 1"] if ranks == 2 else []),
+        *subcycle_input(data, ci=0.7, seed=99, g=gravity_of(1.0), dt=0.05), "neighbor 1.4 bin",
+        "dump steps all custom 1 steps.dump id x y", "dump_modify steps sort id format float %.17g",
+        f"run {steps}", MPI_COUNTS_PRINT])
+    proc = run_lmp(text, tmp_path, ranks=ranks, timeout=300, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    counts = np.loadtxt(tmp_path / "counts.txt")
+    frames = frames_of_dump(tmp_path / "steps.dump")
+    assert len(frames) == steps + 1
+    begun, before = 0, set()
+    for frame in frames:
+        inside = set(cKDTree(frame[:, 1:3]).query_pairs(2 * SIGMA))
+        begun += len(inside - before)
+        before = inside
+    assert counts[0] >= 50  # contacts resolved: the encounters moved the gas
+    assert begun >= 500
+    assert counts[11] == begun, (counts[11], begun)
+
 @pytest.mark.lammps
 @pytest.mark.parametrize("in_progress", [True, False], ids=["contact-in-progress", "no-contact-at-split"])
 def test_run_split_by_restart_equals_the_uninterrupted_run(tmp_path, in_progress):
