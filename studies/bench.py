@@ -503,7 +503,7 @@ def measured_run(plan: str, measure, rows, table, out: Path) -> int:
 PRESET_CASE = {"C_E": 0.05, "C_I": 0.7}
 PRESET_STYLES = {
     "exact": "scenes/paper.toml --preset exact: harmonic/stochastic + wall/impulse + "
-             "nve/subcycle (dt 0.01, K 1e6, 200 RK4 sub-steps per contact)",
+             "nve/subcycle (dt 0.05, K 1e6, contacts solved exactly or in 200 RK4 sub-steps)",
     "fast": "scenes/paper.toml --preset fast: harmonic/stochastic + wall/impulse + nve "
             "(dt 2e-4, K 1e4)",
     "paper": "scenes/paper.toml --preset paper: harmonic/stochastic + wall/impulse + nve "
