@@ -1595,7 +1595,9 @@ void FixNVESubcycle::restart(char *buf)
 double FixNVESubcycle::memory_usage()
 {
   double bytes = (double) (vel.capacity() + acc.capacity() + deviation.capacity() +
-                           reach.capacity()) * sizeof(double);
+                           reach.capacity() + travel.capacity() + ahead.capacity() +
+                           x0.capacity() + path.capacity()) * sizeof(double);
+  bytes += cells.memory_usage();
   bytes += (double) work.capacity() * sizeof(double);
   bytes += (double) (npartner.capacity() + partner_index.capacity() + parent.capacity() +
                      root_of.capacity() + slot.capacity() + involved_atoms.capacity() +
