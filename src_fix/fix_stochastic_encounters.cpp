@@ -25,7 +25,7 @@ static constexpr int VALUES_PER_ENCOUNTER = 3;
 /* ---------------------------------------------------------------------- */
 
 FixStochasticEncounters::FixStochasticEncounters(LAMMPS *lmp, int narg, char **arg) :
-    Fix(lmp, narg, arg), contacts(nullptr), pair(nullptr), nmax_contacts(0), maxpartner(0),
+    Fix(lmp, narg, arg), pair(nullptr), contacts(nullptr), nmax_contacts(0), maxpartner(0),
     overlap_warned(0)
 {
   if (narg != 3) error->all(FLERR, "Illegal fix STOCHASTIC_ENCOUNTERS command");

@@ -59,8 +59,7 @@ Encounter *find_encounter(std::vector<Encounter> &list, tagint partner)
 
 PairHarmonicStochastic::PairHarmonicStochastic(LAMMPS *lmp) :
     Pair(lmp), subcycled(0), ci(0.0), seed(0), vicinity(2.0), k(nullptr), maxrad(nullptr),
-    fix_id(), fix_encounters(nullptr), state_mapped(0), stamp(0),
-    mapped_build(-1)
+    fix_id(), fix_encounters(nullptr), state_mapped(0), mapped_build(-1), stamp(0)
 {
   single_enable = 0;
   restartinfo = 1;
