@@ -488,6 +488,7 @@ void FixNVESubcycle::initial_integrate(int)
   for (int i = 0; i < nall; i++)
     for (int d = 0; d < 3; d++) x0[3 * i + d] = x[i][d];
   path.assign(nall, 0.0);
+  moved = false;
   integrate_span(dt, 0);
 
   if (pair) {
@@ -573,6 +574,7 @@ void FixNVESubcycle::integrate_span(double h, int depth)
     if (all_largest > SPLIT_SIZE) {
       stat[SPLITS] += comm->me == 0 ? 1.0 : 0.0;
       integrate_span(0.5 * h, depth + 1);
+      moved = true;
       // the second half starts from the first's end: the velocities of the
       // local atoms, and the positions and velocities of the ghosts
       for (int i = 0; i < nlocal; i++)
@@ -659,6 +661,7 @@ void FixNVESubcycle::build_clusters(double dt)
   slot.assign(nall, -1);
   nclusters = 0;
   joinable.clear();
+  ntested = 0;
   for (int i = 0; i < nall; i++) {
     parent[i] = i;
     const int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
@@ -766,13 +769,28 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     involved[i] = involved[j] = 1;
   };
 
+  // a pair to draw has ahead + s of its two atoms above (F - 1)(r_i + r_j),
+  // at least `full` (less a margin for round-off)
+  const double full = (vicinity - 1.0) * 2.0 * min_radius * (1.0 - 1e-6);
   if (!from) {
-    // the seekers: ahead + distance from the step start above (F - 1) r_min
-    // (less a margin for round-off)
+    // the seekers: ahead + distance from the step start above (F - 1) r_min.
+    // A span that begins at the step start has s = 0: no seeker if no two
+    // bounds together reach `full`
     cells_built = 0;
-    const double threshold = (vicinity - 1.0) * min_radius * (1.0 - 1e-6);
-    seeker.assign(nall, 0);
     seekers.clear();
+    smax = 0.0;
+    if (moved) {
+      double s2 = 0.0;
+      for (int i = 0; i < nall; i++) {
+        const double *p = &x0[3 * (std::size_t) i];
+        const double del[3] = {x[i][0] - p[0], x[i][1] - p[1], x[i][2] - p[2]};
+        s2 = std::max(s2, dot3(del, del));
+      }
+      smax = sqrt(s2);
+    }
+    if (2.0 * (amax + smax) <= full) return;
+    const double threshold = 0.5 * full;
+    seeker.assign(nall, 0);
     for (int i = 0; i < nall; i++) {
       // ahead + s > threshold, without a square root where it is decided without
       const double *p = &x0[3 * (std::size_t) i];
@@ -794,12 +812,17 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     return;
   }
 
-  // searching again: the pairs of the raised atoms, each found by the raised
-  // atom of the smaller index if both are
+  // searching again: the pairs of the raised atoms that can have one to draw
+  // (their ahead + s and another atom's reach `full`), each found by the
+  // searching atom of the smaller index if both search
+  seekers.clear();
+  for (int i : *from)
+    if (ahead[i] + smax + amax + smax > full) seekers.push_back(i);
+  if (seekers.empty()) return;
   if (!cells_built) build_cells();
   raised_flag.assign(nall, 0);
-  for (int i : *from) raised_flag[i] = 1;
-  for (int i : *from)
+  for (int i : seekers) raised_flag[i] = 1;
+  for (int i : seekers)
     cells.visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
       if (raised_flag[j] && j < i) return;
       candidate(i, j);
@@ -808,8 +831,11 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
 
 /* ----------------------------------------------------------------------
    the closure of build_clusters: join the candidate pairs that may touch,
-   with each member's deviation bounded from its cluster's energy, until no
-   pair joins
+   with each member's deviation and travel bounded from its cluster's
+   energy, until no pair joins. A pair's test depends only on the bounds of
+   its two atoms, so after the first pass only the pairs of atoms whose bounds
+   grew (and candidates added since the last call) are tested again; and the
+   bounds depend only on the clusters, so a pass that joins nothing ends it.
 ------------------------------------------------------------------------- */
 
 void FixNVESubcycle::close_clusters(double dt)
@@ -819,15 +845,24 @@ void FixNVESubcycle::close_clusters(double dt)
   double *radius = atom->radius;
   tagint *tag = atom->tag;
 
+  grown.resize(atom->nlocal + atom->nghost, 0);
   for (int pass = 0; pass < 1000; pass++) {
-    bool changed = false;
-    for (auto &c : joinable) {
+    bool joined = false;
+    const int ncand = joinable.size();
+    for (int k = 0; k < ncand; k++) {
+      auto &c = joinable[k];
+      if (k < ntested && !grown[c.i] && !grown[c.j]) continue;
       if (find(c.i) == find(c.j)) continue;
       if (may_touch(c.i, c.j, c.R, c.distsq, dt, c.dmin)) {
         unite(c.i, c.j);
-        changed = true;
+        joined = true;
       }
     }
+    ntested = ncand;
+    for (int i : grown_atoms) grown[i] = 0;
+    grown_atoms.clear();
+    if (!joined) return;
+
     // the clusters of this pass, in the order of their first non-root member
     for (int c = 0; c < nclusters; c++)    // forget the roots of the last pass
       for (int i : clusters[c]) slot[root_of[i]] = -1;
@@ -845,7 +880,7 @@ void FixNVESubcycle::close_clusters(double dt)
       }
       clusters[slot[r]].push_back(i);
     }
-    // the deviation of a cluster member, from the cluster's energy
+    // the deviation and travel of a cluster member, from the cluster's energy
     for (int c = 0; c < nclusters; c++) {
       auto &members = clusters[c];
       std::sort(members.begin(), members.end(), [&](int p, int q) { return tag[p] < tag[q]; });
@@ -875,19 +910,18 @@ void FixNVESubcycle::close_clusters(double dt)
         const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
         const double cap = sqrt(2.0 * energy / rmass[i]);
         const double bound = (cap + speed + a * dt) * dt * (1.0 + 1e-9);
-        if (bound > deviation[i]) {
-          deviation[i] = bound;
-          changed = true;
-        }
         // the speed stays below the cap (a wall hit keeps it)
         const double move = cap * dt * (1.0 + 1e-9);
-        if (move > travel[i]) {
-          travel[i] = move;
-          changed = true;
+        bool grew = false;
+        if (bound > deviation[i]) deviation[i] = bound, grew = true;
+        if (move > travel[i]) travel[i] = move, grew = true;
+        if (grew && !grown[i]) {
+          grown[i] = 1;
+          grown_atoms.push_back(i);
         }
       }
     }
-    if (!changed) break;
+    if (grown_atoms.empty()) return;
     if (pass == 999) error->one(FLERR, "Fix nve/subcycle: the contact clusters did not settle");
   }
 }

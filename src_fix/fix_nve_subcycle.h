@@ -97,6 +97,8 @@ class FixNVESubcycle : public Fix {
   int cells_built;
   std::vector<char> seeker;    // atoms that may have a pair to draw ahead
   std::vector<int> seekers;
+  double smax = 0.0;           // the largest distance an atom has moved since the step start
+  bool moved = false;          // whether the span begins after the step start
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
   std::vector<double> path;    // each local atom's path bound over the step (its spans)
   // a span whose largest cluster has more atoms than this is halved, at most
@@ -119,6 +121,9 @@ class FixNVESubcycle : public Fix {
   };
   std::vector<Candidate> joinable;
   std::vector<int> involved_atoms;    // the atoms of candidates, ascending index
+  std::vector<char> grown;            // close_clusters: bounds raised since the last test
+  std::vector<int> grown_atoms;
+  int ntested = 0;                    // candidates tested at least once
   std::vector<std::vector<int>> clusters;    // the first nclusters are this step's
   int nclusters;
 
