@@ -560,18 +560,44 @@ void FixNVESubcycle::integrate_span(double h, int depth)
 
   // a cluster of more than SPLIT_SIZE atoms costs more than halving the span:
   // the deviation bounds, and with them the clusters, shrink with the span.
+  // So does a cluster too wide for the ghost cutoff: its members lie within
+  // its diameter of an owned one, and an atom that could join a member lies
+  // within 2 r_max + T_i + T_max of it (its interacting partners within the
+  // vicinity), so diameter plus the larger of the two below the ghost cutoff
+  // keeps every member's partners among the ghosts.
+  // Both are properties of the clusters, not of the ranks (T_max is the
+  // largest travel bound of all atoms): one rank and many split alike.
   // Decided from the clusters with an atom of this rank (the same on every
-  // rank that has one), so every rank splits alike.
+  // rank that has one), the largest over all ranks.
   if (pair && depth < MAX_SPLIT) {
-    int largest = 0;
+    double tmax = 0.0;
+    for (int i = 0; i < nlocal; i++) tmax = std::max(tmax, travel[i]);
+    double tall = tmax;
+    if (comm->nprocs > 1) MPI_Allreduce(&tmax, &tall, 1, MPI_DOUBLE, MPI_MAX, world);
+    double local[2] = {0.0, 0.0};    // the largest cluster, its widest reach
     for (int c = 0; c < nclusters; c++) {
       bool owned = false;
       for (int i : clusters[c]) owned = owned || i < nlocal;
-      if (owned) largest = std::max(largest, (int) clusters[c].size());
+      if (!owned) continue;
+      local[0] = std::max(local[0], (double) clusters[c].size());
+      double lo3[3] = {INFINITY, INFINITY, INFINITY}, hi3[3] = {-INFINITY, -INFINITY, -INFINITY};
+      double tc = 0.0;
+      for (int i : clusters[c]) {
+        for (int d = 0; d < 3; d++) lo3[d] = std::min(lo3[d], x[i][d]), hi3[d] = std::max(hi3[d], x[i][d]);
+        tc = std::max(tc, travel[i]);
+      }
+      double diag[3];
+      for (int d = 0; d < 3; d++) diag[d] = hi3[d] - lo3[d];
+      // (a member's interacting partners, which must be present too, lie inside
+      // the vicinity)
+      const double range = std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + tall);
+      local[1] = std::max(local[1], sqrt(dot3(diag, diag)) + range);
     }
-    int all_largest = largest;
-    if (comm->nprocs > 1) MPI_Allreduce(&largest, &all_largest, 1, MPI_INT, MPI_MAX, world);
-    if (all_largest > SPLIT_SIZE) {
+    double all[2] = {local[0], local[1]};
+    if (comm->nprocs > 1) MPI_Allreduce(local, all, 2, MPI_DOUBLE, MPI_MAX, world);
+    double ghost = comm->cutghost[0];
+    for (int d = 1; d < ndim; d++) ghost = std::min(ghost, comm->cutghost[d]);
+    if (all[0] > SPLIT_SIZE || all[1] > ghost) {
       stat[SPLITS] += comm->me == 0 ? 1.0 : 0.0;
       integrate_span(0.5 * h, depth + 1);
       moved = true;

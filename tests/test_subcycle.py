@@ -1145,6 +1145,33 @@ RESTART_MODEL = ["thermo_modify norm no", "compute_modify thermo_temp extra/dof 
                  "fix integrate all nve/subcycle", "fix flat all enforce2d"]
 
 
+@pytest.mark.lammps
+@pytest.mark.mpi
+def test_clusters_too_wide_for_the_ghosts_halve_the_span_alike_on_one_and_two_ranks(tmp_path):
+    """At C_I = 1 and dt = 0.05 chains of contacts reach farther than the default ghost
+    cutoff 2 (cutoff + skin) = 4.4 covers; such a span is halved, by a rule of the clusters
+    alone (diameter + 2 r_max + T_i + T_max against the ghost cutoff), so that one rank
+    halves it too. The paper's box at C_E = 0.05, 30 time units on 1 and 2 ranks: both
+    complete, with spans halved and identical counts (before the rule, 2 ranks stopped
+    with the ghost-cutoff ERROR)."""
+    x, v = paper_state(seed=12)
+    data = write_data(tmp_path / "box.data", x, v)
+    results = {}
+    for ranks in (1, 2):
+        run_dir = tmp_path / f"np{ranks}"
+        run_dir.mkdir()
+        text = "\n".join([*(["processors 2 1 1"] if ranks == 2 else []),
+                          *subcycle_input(data, ci=1.0, seed=5, g=gravity_of(0.05), dt=0.05),
+                          "neighbor 1.4 bin", "run 600", MPI_COUNTS_PRINT])
+        proc = run_lmp(text, run_dir, ranks=ranks, timeout=300, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+        results[ranks] = np.loadtxt(run_dir / "counts.txt")
+    one, two = results[1], results[2]
+    assert one[0] >= 1000 and one[10] > 0, one  # contacts resolved, spans halved
+    same = [0, 1, 2, 3, 4, 8, 9, 10, 11, 12, 13]
+    np.testing.assert_array_equal(two[same], one[same])
+
+
 def frames_of_dump(path: Path) -> list[np.ndarray]:
     """Every frame of a text dump written with `modify sort id` (columns id x y)."""
     frames, lines = [], path.read_text().splitlines()
