@@ -672,28 +672,28 @@ void FixNVESubcycle::build_clusters(double dt)
   // first guess: the free path (a cluster member's travel is raised)
   ahead = travel;
 
-  for (int i = 0; i < nall; i++) {
-    const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
-    int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
-    for (int k = 0; k < npartner[i]; k++) {
-      int j = atom->map(ptags[k]);
-      if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
-      pindex[k] = j;
-      if (j < 0) missing[i] = INFINITY;
-    }
-  }
-
   involved.assign(nall, 0);
   slot.assign(nall, -1);
   nclusters = 0;
   joinable.clear();
   ntested = 0;
+  for (int i = 0; i < nall; i++) parent[i] = i;
+  // the partners' indices, and each interacting pair once (from its smaller ID)
+  // as a candidate
   for (int i = 0; i < nall; i++) {
-    parent[i] = i;
-    const int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
-    for (int k = 0; k < npartner[i]; k++) {
-      const int j = pindex[k];
-      if (j < 0 || tag[j] < tag[i]) continue;
+    const int np = npartner[i];
+    if (np == 0) continue;
+    const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
+    int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
+    for (int k = 0; k < np; k++) {
+      int j = atom->map(ptags[k]);
+      if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
+      pindex[k] = j;
+      if (j < 0) {
+        missing[i] = INFINITY;
+        continue;
+      }
+      if (tag[j] < tag[i]) continue;
       double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
       joinable.push_back({i, j, radius[i] + radius[j], NAN, dot3(del, del)});
       involved[i] = involved[j] = 1;
