@@ -166,6 +166,20 @@ def run_lmp(input_text: str, cwd: Path, ranks: int = 1, extra_env: dict | None =
     return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
 
 
+def run_on_ranks(tmp_path: Path, ranks, lines_for, timeout=120, extra_env: dict | None = None) -> dict:
+    """Run the input `lines_for(ranks)` (a list of commands) with `lmp -in` on each rank count
+    of `ranks`, each in its own folder tmp_path/np<ranks>, and check that each ended without
+    error; return ranks -> (folder, completed process)."""
+    runs = {}
+    for n in ranks:
+        run_dir = tmp_path / f"np{n}"
+        run_dir.mkdir()
+        proc = run_lmp("\n".join(lines_for(n)), run_dir, ranks=n, timeout=timeout, extra_env=extra_env)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+        runs[n] = (run_dir, proc)
+    return runs
+
+
 def thermo_table(stdout: str) -> list[dict[str, float]]:
     """The rows of the first thermo table a LAMMPS run printed (header ``Step Time ...``)."""
     lines = stdout.splitlines()

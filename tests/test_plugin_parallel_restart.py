@@ -19,6 +19,7 @@ from plugin_support import (
     paper_state,
     read_sorted_dump,
     run_lmp,
+    run_on_ranks,
     stiffness,
     wall_data,
     write_data,
@@ -41,25 +42,19 @@ MODEL = [
 def test_one_and_two_ranks_give_the_same_decisions_and_trajectories(tmp_path):
     x, v = paper_state(seed=12)
     data = write_data(tmp_path / "box.data", x, v)
+    runs = run_on_ranks(tmp_path, (1, 2), lambda ranks: [
+        # the 2-rank grid cuts the box at x = L/2, between two grid columns
+        f"processors {ranks} 1 1",
+        *box_commands(data, 2e-5),
+        *MODEL,
+        "thermo_style custom step c_contacts",
+        "run 40000",
+        'print "$(f_HARMONIC_STOCHASTIC_ENCOUNTERS[1]) $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[2])'
+        ' $(f_walls[1]:%.17g) $(f_walls[4]:%.17g)" file counts.txt screen no',
+        "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g",
+    ])
     results = {}
-    for ranks in (1, 2):
-        run_dir = tmp_path / f"np{ranks}"
-        run_dir.mkdir()
-        text = "\n".join(
-            [
-                # the 2-rank grid cuts the box at x = L/2, between two grid columns
-                f"processors {ranks} 1 1",
-                *box_commands(data, 2e-5),
-                *MODEL,
-                "thermo_style custom step c_contacts",
-                "run 40000",
-                'print "$(f_HARMONIC_STOCHASTIC_ENCOUNTERS[1]) $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[2])'
-                ' $(f_walls[1]:%.17g) $(f_walls[4]:%.17g)" file counts.txt screen no',
-                "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g",
-            ]
-        )
-        proc = run_lmp(text, run_dir, ranks=ranks)
-        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    for ranks, (run_dir, proc) in runs.items():
         assert f"{ranks} by 1 by 1 MPI processor grid" in proc.stdout
         results[ranks] = (np.loadtxt(run_dir / "counts.txt"), read_sorted_dump(run_dir / "final.dump"))
     (counts1, dump1), (counts2, dump2) = results[1], results[2]

@@ -64,6 +64,7 @@ from plugin_support import (
     paper_state,
     read_sorted_dump,
     run_lmp,
+    run_on_ranks,
     wall_data,
     write_data,
 )
@@ -1076,21 +1077,18 @@ def test_one_two_and_four_ranks_agree(tmp_path, dt, ci):
     x, v = paper_state(seed=12)
     data = write_data(tmp_path / "box.data", x, v)
     grids = {1: "1 1 1", 2: "2 1 1", 4: "2 2 1"}
+    # at dt = 0.05 the workflow's skin, 7 r: ghost atoms out to 2 (0.8 + 1.4) = 4.4, which
+    # covers the clusters of a long step (doc/fix_nve_subcycle.md, MPI)
+    skin = [] if dt == 0.01 else ["neighbor 1.4 bin"]
+    # four ranks share two cores here: let MPICH's busy wait yield (numbers unchanged)
+    runs = run_on_ranks(tmp_path, grids, lambda ranks: [
+        f"processors {grids[ranks]}", *subcycle_input(data, ci=ci, seed=2024, g=gravity_of(1.0), dt=dt),
+        *skin, f"run {round(3 / dt)}", MPI_COUNTS_PRINT,
+        "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g"],
+        timeout=300, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
     results = {}
-    for ranks, grid in grids.items():
-        run_dir = tmp_path / f"np{ranks}"
-        run_dir.mkdir()
-        # at dt = 0.05 the workflow's skin, 7 r: ghost atoms out to 2 (0.8 + 1.4) = 4.4, which
-        # covers the clusters of a long step (doc/fix_nve_subcycle.md, MPI)
-        skin = [] if dt == 0.01 else ["neighbor 1.4 bin"]
-        text = "\n".join([f"processors {grid}",
-                          *subcycle_input(data, ci=ci, seed=2024, g=gravity_of(1.0), dt=dt), *skin,
-                          f"run {round(3 / dt)}", MPI_COUNTS_PRINT,
-                          "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g"])
-        # four ranks share two cores here: let MPICH's busy wait yield (numbers unchanged)
-        proc = run_lmp(text, run_dir, ranks=ranks, timeout=300, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
-        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-        assert f"{grid.replace(' ', ' by ')} MPI processor grid" in proc.stdout
+    for ranks, (run_dir, proc) in runs.items():
+        assert f"{grids[ranks].replace(' ', ' by ')} MPI processor grid" in proc.stdout
         results[ranks] = (np.loadtxt(run_dir / "counts.txt"), read_sorted_dump(run_dir / "final.dump"))
     counts1, dump1 = results[1]
     assert counts1[0] >= 200 and counts1[4] >= 50  # contacts and wall hits resolved
@@ -1121,18 +1119,14 @@ def test_encounter_drawn_ahead_across_two_ranks(tmp_path, t_touch):
     x = np.array([[10.0 - gap0 / 2, 10.0, 0.0], [10.0 + gap0 / 2, 10.0, 0.0]])
     v = np.array([[v_rel / 2, 0.0, 0.0], [-v_rel / 2, 0.0, 0.0]])
     data = write_data(tmp_path / "pair.data", x, v)
-    results = {}
-    for ranks, grid in {1: "1 1 1", 2: "2 1 1"}.items():
-        run_dir = tmp_path / f"np{ranks}"
-        run_dir.mkdir()
-        # the workflow's skin of 7 r: ghost atoms out to 4.4 (the cluster's deviation bound
-        # at v = 5 and dt = 0.05 needs 2.55, more than the 2.2 of a skin of 0.3)
-        text = "\n".join([f"processors {grid}", *subcycle_input(data, dt=dt), "neighbor 1.4 bin",
-                          "run 4", MPI_COUNTS_PRINT,
-                          "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g"])
-        proc = run_lmp(text, run_dir, ranks=ranks, timeout=120, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
-        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-        results[ranks] = (np.loadtxt(run_dir / "counts.txt"), read_sorted_dump(run_dir / "final.dump"))
+    # the workflow's skin of 7 r: ghost atoms out to 4.4 (the cluster's deviation bound
+    # at v = 5 and dt = 0.05 needs 2.55, more than the 2.2 of a skin of 0.3)
+    runs = run_on_ranks(tmp_path, (1, 2), lambda ranks: [
+        f"processors {ranks} 1 1", *subcycle_input(data, dt=dt), "neighbor 1.4 bin", "run 4",
+        MPI_COUNTS_PRINT, "write_dump all custom final.dump id x y vx vy modify sort id format float %.17g"],
+        extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
+    results = {ranks: (np.loadtxt(run_dir / "counts.txt"), read_sorted_dump(run_dir / "final.dump"))
+               for ranks, (run_dir, _proc) in runs.items()}
     (counts1, dump1), (counts2, dump2) = results[1], results[2]
     assert counts1[0] == 1 and counts1[9] == 1  # one contact, of an encounter drawn ahead
     assert tuple(counts1[11:14]) == (1, 1, 0)  # begun, interacting, not overlapped
@@ -1156,16 +1150,11 @@ def test_clusters_too_wide_for_the_ghosts_halve_the_span_alike_on_one_and_two_ra
     with the ghost-cutoff ERROR)."""
     x, v = paper_state(seed=12)
     data = write_data(tmp_path / "box.data", x, v)
-    results = {}
-    for ranks in (1, 2):
-        run_dir = tmp_path / f"np{ranks}"
-        run_dir.mkdir()
-        text = "\n".join([*(["processors 2 1 1"] if ranks == 2 else []),
-                          *subcycle_input(data, ci=1.0, seed=5, g=gravity_of(0.05), dt=0.05),
-                          "neighbor 1.4 bin", "run 600", MPI_COUNTS_PRINT])
-        proc = run_lmp(text, run_dir, ranks=ranks, timeout=300, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
-        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-        results[ranks] = np.loadtxt(run_dir / "counts.txt")
+    runs = run_on_ranks(tmp_path, (1, 2), lambda ranks: [
+        f"processors {ranks} 1 1", *subcycle_input(data, ci=1.0, seed=5, g=gravity_of(0.05), dt=0.05),
+        "neighbor 1.4 bin", "run 600", MPI_COUNTS_PRINT],
+        timeout=300, extra_env={"MPIR_CVAR_ENABLE_HEAVY_YIELD": "1"})
+    results = {ranks: np.loadtxt(run_dir / "counts.txt") for ranks, (run_dir, _proc) in runs.items()}
     one, two = results[1], results[2]
     assert one[0] >= 1000 and one[10] > 0, one  # contacts resolved, spans halved
     same = [0, 1, 2, 3, 4, 8, 9, 10, 11, 12, 13]
