@@ -570,10 +570,7 @@ void FixNVESubcycle::integrate_span(double h, int depth)
   // Decided from the clusters with an atom of this rank (the same on every
   // rank that has one), the largest over all ranks.
   if (pair && depth < MAX_SPLIT) {
-    double tmax = 0.0;
-    for (int i = 0; i < nlocal; i++) tmax = std::max(tmax, travel[i]);
-    double tall = tmax;
-    if (comm->nprocs > 1) MPI_Allreduce(&tmax, &tall, 1, MPI_DOUBLE, MPI_MAX, world);
+    const double tall = travel_all;    // from build_clusters
     double local[2] = {0.0, 0.0};    // the largest cluster, its widest reach
     for (int c = 0; c < nclusters; c++) {
       bool owned = false;
@@ -719,17 +716,18 @@ void FixNVESubcycle::build_clusters(double dt)
     for (int i : raised) ahead[i] = 1.1 * travel[i];
     draw_ahead(&raised);
   }
+  // the largest travel bound of all atoms (every rank takes part, also one
+  // without ghosts): the ghost check below and the halving of wide clusters
+  double tmax = 0.0;
+  for (int i = 0; i < atom->nlocal; i++) tmax = std::max(tmax, travel[i]);
+  travel_all = tmax;
+  if (comm->nprocs > 1) MPI_Allreduce(&tmax, &travel_all, 1, MPI_DOUBLE, MPI_MAX, world);
   // a ghost member of a cluster whose partners may lie beyond the ghost region:
-  // its joining pairs are closer than r_i + r_j + q_i + q_j (q = travel, at
-  // most the largest q of any rank for an atom not on this one)
-  // (every rank takes part in the maximum, also one without ghosts)
+  // its joining pairs are closer than r_i + r_j + T_i + T_j (T_j at most the
+  // largest travel bound for an atom not on this rank)
   if (atom->nghost > 0 || comm->nprocs > 1) {
-    double qmax = 0.0;
-    for (int i = 0; i < atom->nlocal; i++) qmax = std::max(qmax, travel[i]);
-    double qall = qmax;
-    if (comm->nprocs > 1) MPI_Allreduce(&qmax, &qall, 1, MPI_DOUBLE, MPI_MAX, world);
     for (int i = atom->nlocal; i < nall; i++) {
-      const double range = 2.0 * max_radius + travel[i] + qall;
+      const double range = 2.0 * max_radius + travel[i] + travel_all;
       for (int d = 0; d < domain->dimension; d++) {
         const double out = std::max(domain->sublo[d] - x[i][d], x[i][d] - domain->subhi[d]);
         if (out > comm->cutghost[d] - range) missing[i] = std::max(missing[i], out + range);
@@ -846,11 +844,11 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     if (ahead[i] + smax + amax + smax > full) seekers.push_back(i);
   if (seekers.empty()) return;
   if (!cells_built) build_cells();
-  raised_flag.assign(nall, 0);
-  for (int i : seekers) raised_flag[i] = 1;
+  seeker.assign(nall, 0);
+  for (int i : seekers) seeker[i] = 1;
   for (int i : seekers)
     cells.visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
-      if (raised_flag[j] && j < i) return;
+      if (seeker[j] && j < i) return;
       candidate(i, j);
     });
 }

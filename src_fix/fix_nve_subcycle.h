@@ -88,11 +88,11 @@ class FixNVESubcycle : public Fix {
   std::vector<double> deviation;    // bound on |x - free flight| over the step
   std::vector<double> reach;        // bound on the path length over the step
   std::vector<double> travel;       // bound on the distance moved over the span
+  double travel_all = 0.0;          // its largest over all atoms of all ranks
   std::vector<double> ahead;        // the search ahead pairs atoms closer than
                                     // r_i + r_j + ahead_i + ahead_j
   std::vector<double> ahead_before;    // the bounds before the last were raised
   std::vector<int> raised;             // the atoms whose bound was raised
-  std::vector<char> raised_flag;
   CellList cells;    // its cell list over all atoms
   int cells_built;
   std::vector<char> seeker;    // atoms that may have a pair to draw ahead

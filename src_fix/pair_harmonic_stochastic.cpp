@@ -59,7 +59,8 @@ Encounter *find_encounter(std::vector<Encounter> &list, tagint partner)
 
 PairHarmonicStochastic::PairHarmonicStochastic(LAMMPS *lmp) :
     Pair(lmp), subcycled(0), ci(0.0), seed(0), vicinity(2.0), k(nullptr), maxrad(nullptr),
-    fix_id(), fix_encounters(nullptr), state_mapped(0), mapped_build(-1), stamp(0)
+    fix_id(), fix_encounters(nullptr), state_mapped(0), mapped_build(-1), stamp(0),
+    cell_span(0.0)
 {
   single_enable = 0;
   restartinfo = 1;
@@ -191,17 +192,13 @@ void PairHarmonicStochastic::compute_cells(int eflag)
   const int nall = nlocal + atom->nghost;
   auto &lists = fix_encounters->encounters;
   if (nlocal > 0) memset(fix_encounters->contacts, 0, sizeof(double) * nlocal);
-  // an encounter seen inside the vicinity at this call gets its stamp (1 is
-  // unpack_state's mark, 0 none)
-  stamp = stamp < 2 || stamp == INT32_MAX ? 2 : stamp + 1;
+  next_stamp();
 
   if (nlocal > 0) {
     double **x = atom->x;
     const double *radius = atom->radius;
     const tagint *tag = atom->tag;
-    double rmax = 0.0;
-    for (int t = 1; t <= atom->ntypes; t++) rmax = std::max(rmax, maxrad[t]);
-    const double span = vicinity * 2.0 * rmax;
+    const double span = cell_span;
     cells.build(x, nall, domain->dimension, span);
     double fi[3] = {0.0, 0.0, 0.0};    // no force under nve/subcycle
     const int mark = stamp;
@@ -230,7 +227,24 @@ void PairHarmonicStochastic::compute_cells(int eflag)
   }
 
   // the encounters not seen inside the vicinity have ended
-  for (int i = 0; i < nlocal; i++) {
+  drop_unseen();
+}
+
+/* ----------------------------------------------------------------------
+   a pass that looks at every ongoing encounter (compute_cells,
+   unpack_state) marks those it sees with a new stamp (1, 2, ...; 0 is an
+   entry not seen yet) and then drops the others
+------------------------------------------------------------------------- */
+
+void PairHarmonicStochastic::next_stamp()
+{
+  stamp = stamp < 1 || stamp == INT32_MAX ? 1 : stamp + 1;
+}
+
+void PairHarmonicStochastic::drop_unseen()
+{
+  auto &lists = fix_encounters->encounters;
+  for (int i = 0; i < atom->nlocal; i++) {
     auto &list_i = lists[i];
     const std::size_t n = list_i.size();
     std::size_t kept = 0;
@@ -370,9 +384,7 @@ void PairHarmonicStochastic::unpack_state()
   }
   neighbor_state.resize(nall > 0 ? nall : 1);
 
-  for (int i = 0; i < nlocal; i++)
-    for (auto &e : lists[i]) e.seen = 0;
-
+  next_stamp();
   for (int ii = 0; ii < inum; ii++) {
     const int i = ilist[ii];
     const int *jlist = firstneigh[i];
@@ -381,10 +393,10 @@ void PairHarmonicStochastic::unpack_state()
       const int j = jlist[jj] & NEIGHMASK;
       Encounter *known = find_encounter(lists[i], tag[j]);
       if (known) {
-        known->seen = 1;
+        known->seen = stamp;
         if (j < nlocal) {
           Encounter *other = find_encounter(lists[j], tag[i]);
-          if (other) other->seen = 1;
+          if (other) other->seen = stamp;
         }
         state[jj].active = 1;
         state[jj].begin = known->begin;
@@ -397,13 +409,7 @@ void PairHarmonicStochastic::unpack_state()
     }
   }
 
-  for (int i = 0; i < nlocal; i++) {
-    auto &list_i = lists[i];
-    std::size_t kept = 0;
-    for (std::size_t k = 0; k < list_i.size(); k++)
-      if (list_i[k].seen) list_i[kept++] = list_i[k];
-    list_i.resize(kept);
-  }
+  drop_unseen();
 
   state_mapped = 1;
   mapped_build = neighbor->lastcall;
@@ -529,6 +535,10 @@ void PairHarmonicStochastic::init_style()
     if (atom->radius[i] > local[atom->type[i]]) local[atom->type[i]] = atom->radius[i];
   MPI_Allreduce(local.data(), global.data(), ntypes + 1, MPI_DOUBLE, MPI_MAX, world);
   for (int t = 1; t <= ntypes; t++) maxrad[t] = global[t];
+  // the widest vicinity of any pair: the cells of compute_cells
+  double rmax = 0.0;
+  for (int t = 1; t <= ntypes; t++) rmax = std::max(rmax, maxrad[t]);
+  cell_span = vicinity * 2.0 * rmax;
 }
 
 /* ---------------------------------------------------------------------- */

@@ -91,11 +91,14 @@ class PairHarmonicStochastic : public Pair {
   bigint mapped_build;                              // neighbor->lastcall when it was mapped
 
   CellList cells;    // the pairs of a step under fix nve/subcycle (compute_cells)
-  int stamp;         // compute_cells' mark of the encounters it saw
+  int stamp;         // the mark of the encounters the last pass saw (next_stamp)
+  double cell_span;  // vicinity * 2 r_max, set by init_style
 
   void allocate();
   void ensure_encounter_fix();
   void compute_cells(int eflag);
+  void next_stamp();
+  void drop_unseen();
   bool in_vicinity(int i, int j, NeighborEncounter &e, double rsq, double radsum, double delx,
                    double dely, double delz, double *fi, int eflag);
   void end_encounter(int i, int j, NeighborEncounter &e);
