@@ -30,7 +30,6 @@
 #include "error.h"
 #include "force.h"
 #include "modify.h"
-#include "neigh_list.h"
 #include "neighbor.h"
 #include "update.h"
 
@@ -570,7 +569,6 @@ void FixNVESubcycle::integrate_span(double h, int depth)
   // Decided from the clusters with an atom of this rank (the same on every
   // rank that has one), the largest over all ranks.
   if (pair && depth < MAX_SPLIT) {
-    const double tall = travel_all;    // from build_clusters
     double local[2] = {0.0, 0.0};    // the largest cluster, its widest reach
     for (int c = 0; c < nclusters; c++) {
       bool owned = false;
@@ -580,14 +578,19 @@ void FixNVESubcycle::integrate_span(double h, int depth)
       double lo3[3] = {INFINITY, INFINITY, INFINITY}, hi3[3] = {-INFINITY, -INFINITY, -INFINITY};
       double tc = 0.0;
       for (int i : clusters[c]) {
-        for (int d = 0; d < 3; d++) lo3[d] = std::min(lo3[d], x[i][d]), hi3[d] = std::max(hi3[d], x[i][d]);
+        for (int d = 0; d < 3; d++) {
+          lo3[d] = std::min(lo3[d], x[i][d]);
+          hi3[d] = std::max(hi3[d], x[i][d]);
+        }
         tc = std::max(tc, travel[i]);
       }
       double diag[3];
       for (int d = 0; d < 3; d++) diag[d] = hi3[d] - lo3[d];
       // (a member's interacting partners, which must be present too, lie inside
       // the vicinity)
-      const double range = std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + tall);
+      // (travel_all: the largest travel bound, from build_clusters)
+      const double range =
+          std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + travel_all);
       local[1] = std::max(local[1], sqrt(dot3(diag, diag)) + range);
     }
     double all[2] = {local[0], local[1]};

@@ -44,7 +44,7 @@ class FixNVESubcycle : public Fix {
   // largest cluster, wall hits resolved, contact time, largest penetration,
   // largest step-safety ratio, binary contacts solved exactly, contacts of
   // encounters that began within the same step (drawn ahead), spans split in
-  // two because a cluster grew too large
+  // two because a cluster grew too large or too wide for the ghost atoms
   enum {
     CONTACTS = 0,
     SUBSTEPS,
@@ -101,8 +101,8 @@ class FixNVESubcycle : public Fix {
   bool moved = false;          // whether the span begins after the step start
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
   std::vector<double> path;    // each local atom's path bound over the step (its spans)
-  // a span whose largest cluster has more atoms than this is halved, at most
-  // MAX_SPLIT times
+  // a span whose largest cluster has more atoms than this (or reaches beyond
+  // the ghost cutoff) is halved, at most MAX_SPLIT times
   static constexpr int SPLIT_SIZE = 16, MAX_SPLIT = 4;
   enum { COMM_STEP, COMM_STATE };
   int comm_mode;    // forward communication: the step's data, or mid-step positions
