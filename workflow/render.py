@@ -227,13 +227,10 @@ def render_input(case: Case) -> str:
                 f"{SUBCYCLE_SPEED_CAP:g} v0) = {num(_clean(encounter_detection_limit(s)))} "
                 f"({SUBCYCLE_SPEED_CAP:g} v0 a generous speed cap),\n# and the fix stops if "
                 "2 (v_max dt + |a| dt^2/2) reaches min(vicinity, 2 (vicinity - 1))\n# (r_i + r_j)")
-            bins = ("# (pair harmonic/stochastic finds its pairs in a cell list of each step:\n"
-                    "# no neighbor list)")
         else:
             detection_text = "with C_I = 0 there is no pair style,\n# no contact, no limit on dt"
-            bins = "# (no pair style: no neighbor list)"
         blocks.append(_block("integrate_subcycle", substeps=s.run.substeps,
-                             detection_text=detection_text, bins=bins))
+                             detection_text=detection_text))
     else:
         blocks.append(_block("integrate"))
     if dim == 2:
