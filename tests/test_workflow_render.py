@@ -74,8 +74,9 @@ def test_effects_that_are_off_leave_no_command():
     assert not any("gravity" in c for c in inputs["paper_CE0_CI0.5"])
     assert has("paper_CE0.05_CI0.5", "pair_style", "harmonic/stochastic")
     assert has("paper_CE0.05_CI0.5", "fix", "gravity", "all", "gravity")
-    assert not any(c.startswith("dump") for c in inputs["no_dumps_CE0.05_CI0.5"])
-    assert has("paper_CE0.05_CI0.5", "dump", "snapshots")
+    assert not any(c.startswith("dump") or "snapshots/text" in c
+                   for c in inputs["no_dumps_CE0.05_CI0.5"])
+    assert has("paper_CE0.05_CI0.5", "fix", "snapshots", "all", "snapshots/text")
     for cmds in inputs.values():
         assert "fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE" in \
             re.sub(r"\s+", " ", "\n".join(cmds))
@@ -189,11 +190,11 @@ def test_subcycle_changes_only_the_integrator_and_adds_its_counts_to_the_rows():
     assert "fix integrate all nve" in ver and "fix integrate all nve" not in sub
     assert not any("nve/subcycle" in c for c in ver)
     extra_cols = ",".join(SUBCYCLE_COLUMNS)
-    extra_row = ",".join(f"$(f_integrate[{k}]:%.17g)" for k in (1, 2, 5, 9, 10))
+    extra_row = " ".join(f"f_integrate[{k}]" for k in (1, 2, 5, 9, 10))
 
     def as_verlet(cmd: str) -> str:
         if cmd.startswith("fix wall_data"):
-            return cmd.replace("," + extra_row, "").replace("," + extra_cols, "")
+            return cmd.replace(" " + extra_row, "").replace("," + extra_cols, "")
         if cmd == "neighbor 1.4 bin":  # 7 r instead of 1.5 r (doc/fix_nve_subcycle.md)
             return "neighbor 0.3 bin"
         return cmd.replace("nve/subcycle substeps 200", "nve")
@@ -222,8 +223,8 @@ def test_subcycle_wall_columns_only_when_it_integrates():
     exact = prepare(_one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])).input_text
     header = re.search(r'title "([^"]+)"', exact).group(1).split(",")
     assert header == wall_columns(walls, 2, subcycle=True)
-    row = re.search(r'fix +wall_data all print \d+ "([^"]+)"', exact).group(1).split(",")
-    assert len(row) == len(header)
+    row = re.search(r'fix +wall_data all print/csv \d+ (.+) file walls_raw.csv', exact)
+    assert len(row.group(1).split()) == len(header)
 
 
 def test_subcycle_without_collisions_has_no_pair_style_and_no_dt_limit():

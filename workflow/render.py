@@ -236,26 +236,25 @@ def render_input(case: Case) -> str:
     if dim == 2:
         blocks.append(_block("flat"))
 
-    axes = "xyz"[:dim]
-    momentum_vars = "\n".join(f"variable        p{a}_atom atom mass*v{a}" for a in axes)
-    row = ["$(step)", "$(time:%.17g)"]
+    # the values of fix print/csv (lammps_inputs/wall_data.lmp), in the order of wall_columns
+    row = ["step", "time"]
     thermo_walls = []
     for w, _face in enumerate(d.walls):
-        row += [f"$(f_walls[{3 * w + k}]:%.17g)" for k in (1, 2, 3)]
+        row += [f"f_walls[{3 * w + k}]" for k in (1, 2, 3)]
         thermo_walls.append(f"f_walls[{3 * w + 3}]")
-    row += [f"$(c_momentum[{i + 1}]:%.17g)" for i in range(dim)]
-    row += ["$(ke:%.17g)", "$(pe:%.17g)", "$(etotal:%.17g)", "$(v_encounters:%.17g)",
-            "$(v_interacting:%.17g)"]
+    row += [f"c_momentum[{i + 1}]" for i in range(dim)]
+    row += ["c_kinetic", "c_thermo_pe", "v_etotal_row"]
+    # the pair style's counts directly; without it the variables that are 0
+    row += ["c_encounters[1]", "c_encounters[2]"] if col.C_I > 0 else ["v_encounters",
+                                                                       "v_interacting"]
     if d.subcycle:
-        row += [f"$(f_integrate[{k}]:%.17g)" for k in SUBCYCLE_COLUMNS.values()]
+        row += [f"f_integrate[{k}]" for k in SUBCYCLE_COLUMNS.values()]
     if d.adaptive:
-        row.append("$(dt:%.17g)")
+        row.append("dt")
     blocks.append(_block(
         "wall_data", wall_every=d.wall_every, wall_interval=num(s.outputs.wall_interval),
-        momentum_vars=momentum_vars,
-        momentum_args=" ".join(f"v_p{a}_atom" for a in axes),
         thermo_walls=" ".join(thermo_walls), thermo_every=max(1, d.steps // 20),
-        row=",".join(row), header=",".join(wall_columns(d.walls, dim, d.adaptive, d.subcycle))))
+        row=" ".join(row), header=",".join(wall_columns(d.walls, dim, d.adaptive, d.subcycle))))
     if s.outputs.penetration and col.C_I > 0:
         if d.subcycle:
             blocks.append(_block("penetration_subcycle"))
@@ -271,7 +270,6 @@ def render_input(case: Case) -> str:
     if s.outputs.dumps is not None and not d.adaptive:
         blocks.append(_block(
             "dumps", dump_first=d.dump_first, dump_last=d.dump_last, dump_every=d.dump_every,
-            dump_never=d.steps + 1,
             window="-".join(num(x) for x in s.outputs.dumps.window)))
     elif s.outputs.dumps is not None:
         dumps = s.outputs.dumps

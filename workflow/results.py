@@ -53,7 +53,8 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
     steps = raw["step"]
     if len(steps) == 0 or steps[0] != 0:
         raise ValueError("walls_raw.csv does not start at step 0")
-    # fix print does not check its writes: a full disk shows only as missing rows
+    # fix print/csv stops LAMMPS on a failed write, but a run killed in between leaves
+    # fewer rows
     # (an adaptive run's rows go by time, not by a fixed number of steps)
     rows = derived.steps // derived.wall_every + 1
     fixed_dt = not getattr(derived, "adaptive", False)
