@@ -209,10 +209,10 @@ void PairHarmonicStochastic::compute_cells(int eflag)
       if (rsq >= reach * reach) return;
       Encounter *known = find_encounter(lists[i], tag[j]);
       if (known) {
-        known->seen = mark;
+        mark_seen(i, known, mark);
         if (j < nlocal) {
           Encounter *other = find_encounter(lists[j], tag[i]);
-          if (other) other->seen = mark;
+          if (other) mark_seen(j, other, mark);
         }
         // an encounter going on: only a contact has more to do
         if (known->decision != ENCOUNTER_INTERACT || rsq >= radsum * radsum) return;
@@ -239,14 +239,27 @@ void PairHarmonicStochastic::compute_cells(int eflag)
 void PairHarmonicStochastic::next_stamp()
 {
   stamp = stamp < 1 || stamp == INT32_MAX ? 1 : stamp + 1;
+  // how many of each atom's encounters the pass marks (mark_seen, and the new
+  // ones in_vicinity adds), so that drop_unseen looks only into lists with an
+  // unmarked entry
+  seen_count.assign(std::max(atom->nlocal, 1), 0);
+}
+
+void PairHarmonicStochastic::mark_seen(int i, Encounter *e, int mark)
+{
+  if (e->seen == mark) return;
+  e->seen = mark;
+  seen_count[i]++;
 }
 
 void PairHarmonicStochastic::drop_unseen()
 {
   auto &lists = fix_encounters->encounters;
+  const int *counted = seen_count.data();
   for (int i = 0; i < atom->nlocal; i++) {
     auto &list_i = lists[i];
     const std::size_t n = list_i.size();
+    if ((std::size_t) counted[i] == n) continue;
     std::size_t kept = 0;
     for (std::size_t k = 0; k < n; k++)
       if (list_i[k].seen == stamp) list_i[kept++] = list_i[k];
@@ -283,9 +296,11 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
     auto &lists = fix_encounters->encounters;
     lists[i].push_back({tagj, step, e.decision, stamp});
     fix_encounters->note_partner_count(lists[i].size());
+    count_seen(i);
     if (j < nlocal) {
       lists[j].push_back({tagi, step, e.decision, stamp});
       fix_encounters->note_partner_count(lists[j].size());
+      count_seen(j);
     }
     // a pair with a ghost atom is seen on two ranks: count it where the
     // smaller ID is owned
@@ -393,10 +408,10 @@ void PairHarmonicStochastic::unpack_state()
       const int j = jlist[jj] & NEIGHMASK;
       Encounter *known = find_encounter(lists[i], tag[j]);
       if (known) {
-        known->seen = stamp;
+        mark_seen(i, known, stamp);
         if (j < nlocal) {
           Encounter *other = find_encounter(lists[j], tag[i]);
-          if (other) other->seen = stamp;
+          if (other) mark_seen(j, other, stamp);
         }
         state[jj].active = 1;
         state[jj].begin = known->begin;

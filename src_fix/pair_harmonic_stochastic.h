@@ -92,6 +92,7 @@ class PairHarmonicStochastic : public Pair {
 
   CellList cells;    // the pairs of a step under fix nve/subcycle (compute_cells)
   int stamp;         // the mark of the encounters the last pass saw (next_stamp)
+  std::vector<int> seen_count;    // per local atom: its entries marked by this pass
   double cell_span;  // vicinity * 2 r_max, set by init_style
 
   void allocate();
@@ -99,6 +100,13 @@ class PairHarmonicStochastic : public Pair {
   void compute_cells(int eflag);
   void next_stamp();
   void drop_unseen();
+  // mark entry e of local atom i seen by this pass (once, however often it is met)
+  void mark_seen(int i, Encounter *e, int mark);
+  // an entry of local atom i added by this pass, already marked
+  void count_seen(int i)
+  {
+    if (i < (int) seen_count.size()) seen_count[i]++;
+  }
   bool in_vicinity(int i, int j, NeighborEncounter &e, double rsq, double radsum, double delx,
                    double dely, double delz, double *fi, int eflag);
   void end_encounter(int i, int j, NeighborEncounter &e);
