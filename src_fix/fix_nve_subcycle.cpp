@@ -44,6 +44,9 @@ using namespace FixConst;
 static constexpr int MAXPARTNER = 16;
 // forward communication per ghost: velocity, acceleration, count, partner IDs
 static constexpr int FORWARD = 7 + MAXPARTNER;
+// the search ahead tries every seeker against every reacher up to this many
+// pairs (a few microseconds); beyond, it builds a cell list
+static constexpr std::size_t BRUTE_FORCE_PAIRS = 1024;
 
 namespace {
 
@@ -749,8 +752,10 @@ void FixNVESubcycle::build_clusters(double dt)
    Such a pair is at least F (r_i + r_j) apart at the step start and each atom
    has moved by s_i since, so ahead_i + s_i + ahead_j + s_j > (F - 1)(r_i + r_j)
    >= 2 (F - 1) r_min: one of the two has ahead + s above (F - 1) r_min. Only
-   these seekers search, in a cell list of cells of the vicinity's size over
-   all atoms (ghosts too); at the paper's step there are none in most steps.
+   these seekers search, and only among the atoms whose ahead + s reaches
+   the rest (the reachers; all pairs of the two sets, or a cell list of cells
+   of the vicinity's size over all atoms, ghosts too, if they are many); at
+   the paper's step there are no seekers in most steps.
    from = nullptr: every pair; else the pairs of the atoms in *from that have
    become candidates since their bound was ahead_before.
 ------------------------------------------------------------------------- */
@@ -769,6 +774,14 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   double amax = 0.0;
   for (int i = 0; i < nall; i++) amax = std::max(amax, ahead[i]);
   const double *_noalias const ahead_v = ahead.data();
+  // s_i: the distance atom i has moved since the step start (0 in a span
+  // that begins there)
+  auto moved_by = [&](int i) {
+    if (!moved) return 0.0;
+    const double *p = &x0[3 * (std::size_t) i];
+    const double del[3] = {x[i][0] - p[0], x[i][1] - p[1], x[i][2] - p[2]};
+    return sqrt(dot3(del, del));
+  };
 
   auto build_cells = [&]() {
     cells_built = 1;
@@ -799,6 +812,34 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   // a pair to draw has ahead + s of its two atoms above (F - 1)(r_i + r_j),
   // at least `full` (less a margin for round-off)
   const double full = (vicinity - 1.0) * 2.0 * min_radius * (1.0 - 1e-6);
+
+  // the pairs of the seekers: the other atom j of such a pair has ahead + s
+  // above full less the seeker's, so only these "reachers" can be one. They
+  // are few (the fast atoms and the raised cluster members): every seeker is
+  // tried against every reacher, each pair once (from the seeker of the
+  // smaller index if both seek); with many, through a cell list
+  auto search_from_seekers = [&]() {
+    double most = 0.0;    // the largest ahead + s of a seeker
+    for (int i : seekers) most = std::max(most, ahead_v[i] + moved_by(i));
+    const double need = full - most;
+    reachers.clear();
+    for (int j = 0; j < nall; j++)
+      if (ahead_v[j] + moved_by(j) > need) reachers.push_back(j);
+    if (seekers.size() * reachers.size() <= BRUTE_FORCE_PAIRS) {
+      for (int i : seekers)
+        for (int j : reachers) {
+          if (j == i || (seeker[j] && j < i)) continue;
+          candidate(i, j);
+        }
+      return;
+    }
+    if (!cells_built) build_cells();
+    for (int i : seekers)
+      cells.visit(i, 2.0 * max_radius + ahead_v[i] + amax, [&](int j) {
+        if (seeker[j] && j < i) return;
+        candidate(i, j);
+      });
+  };
   if (!from) {
     // the seekers: ahead + distance from the step start above (F - 1) r_min.
     // A span that begins at the step start has s = 0: no seeker if no two
@@ -829,13 +870,7 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
       }
     }
     if (seekers.empty()) return;
-    build_cells();
-    // each pair found by the seeker of the smaller index if both are
-    for (int i : seekers)
-      cells.visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
-        if (seeker[j] && j < i) return;
-        candidate(i, j);
-      });
+    search_from_seekers();
     return;
   }
 
@@ -846,14 +881,9 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   for (int i : *from)
     if (ahead[i] + smax + amax + smax > full) seekers.push_back(i);
   if (seekers.empty()) return;
-  if (!cells_built) build_cells();
   seeker.assign(nall, 0);
   for (int i : seekers) seeker[i] = 1;
-  for (int i : seekers)
-    cells.visit(i, 2.0 * max_radius + ahead[i] + amax, [&](int j) {
-      if (seeker[j] && j < i) return;
-      candidate(i, j);
-    });
+  search_from_seekers();
 }
 
 /* ----------------------------------------------------------------------

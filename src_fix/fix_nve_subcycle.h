@@ -97,6 +97,7 @@ class FixNVESubcycle : public Fix {
   int cells_built;
   std::vector<char> seeker;    // atoms that may have a pair to draw ahead
   std::vector<int> seekers;
+  std::vector<int> reachers;   // atoms that can be the other atom of a seeker's pair
   double smax = 0.0;           // the largest distance an atom has moved since the step start
   bool moved = false;          // whether the span begins after the step start
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
