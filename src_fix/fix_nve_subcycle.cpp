@@ -41,7 +41,7 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 
 // interacting encounters one atom may have at once (sizes the ghost exchange)
-static constexpr int MAXPARTNER = 16;
+static constexpr int MAXPARTNER = PartnerTable::MAX;
 // forward communication per ghost: velocity, acceleration, count, partner IDs
 static constexpr int FORWARD = 7 + MAXPARTNER;
 // the search ahead tries every seeker against every reacher up to this many
@@ -304,6 +304,10 @@ void FixNVESubcycle::init()
     if (!pair->encounter_fix())
       error->all(FLERR, "Fix nve/subcycle requires pair_coeff for pair_style harmonic/stochastic");
     vicinity = pair->vicinity_factor();
+    // the pair style's pass fills the local atoms' partners (its init_style,
+    // which runs before this, forgets any table it had)
+    pair->partners = &partners;
+    partners.step = -1;
     if (neighbor->every != 1 || neighbor->delay != 0 || !neighbor->dist_check)
       error->all(FLERR,
                  "Fix nve/subcycle requires neigh_modify every 1 delay 0 check yes, got every {} "
@@ -450,9 +454,14 @@ void FixNVESubcycle::initial_integrate(int)
   // resize() keeps the capacity: the per-atom arrays are allocated once
   vel.resize(3 * (std::size_t) nall);
   acc.resize(3 * (std::size_t) nall);
-  npartner.resize(nall);
-  partner_tag.resize((std::size_t) nall * MAXPARTNER);
-  const auto *encounters = pair ? pair->encounter_fix()->encounters.data() : nullptr;
+  partners.reserve_atoms(nall);
+  // the pair style's pass at the last step end filled the local atoms'
+  // partners, with their indices (nothing has renumbered the atoms since);
+  // else (its first step, no pair pass) they come from the encounter lists
+  partners_indexed = pair && pair->partners == &partners &&
+      partners.step == update->ntimestep - 1 && partners.nlocal == nlocal;
+  const auto *encounters =
+      pair && !partners_indexed ? pair->encounter_fix()->encounters.data() : nullptr;
   for (int i = 0; i < nlocal; i++) {
     if (rmass[i] == 1.0) {    // f / 1 is f exactly, without the divisions
       for (int d = 0; d < 3; d++) {
@@ -465,19 +474,16 @@ void FixNVESubcycle::initial_integrate(int)
         acc[3 * i + d] = f[i][d] / rmass[i];
       }
     }
-    int count = 0;
     if (encounters) {
-      tagint *slots = &partner_tag[(std::size_t) i * MAXPARTNER];
-      for (const auto &e : encounters[i]) {
-        if (e.decision != ENCOUNTER_INTERACT) continue;
-        if (count < MAXPARTNER) slots[count] = e.partner;
-        count++;
-      }
-      if (count > MAXPARTNER)
-        error->one(FLERR, "Fix nve/subcycle: atom {} has {} interacting encounters, more than {}",
-                   tag[i], count, MAXPARTNER);
+      partners.count[i] = 0;
+      for (const auto &e : encounters[i])
+        if (e.decision == ENCOUNTER_INTERACT) partners.add(i, e.partner, -1);
+    } else if (!pair) {
+      partners.count[i] = 0;
     }
-    npartner[i] = count;
+    if (partners.count[i] > MAXPARTNER)
+      error->one(FLERR, "Fix nve/subcycle: atom {} has {} interacting encounters, more than {}",
+                 tag[i], partners.count[i], MAXPARTNER);
   }
   // ghosts need their velocities, accelerations and partners only when a
   // cluster may reach them; without ghosts (one rank, no periodic images)
@@ -668,7 +674,6 @@ void FixNVESubcycle::build_clusters(double dt)
   tagint *tag = atom->tag;
   const int nall = atom->nlocal + atom->nghost;
 
-  partner_index.resize((std::size_t) nall * MAXPARTNER);
   parent.resize(nall);
   missing.assign(nall, 0.0);
   root_of.resize(nall);
@@ -684,12 +689,14 @@ void FixNVESubcycle::build_clusters(double dt)
   // the partners' indices, and each interacting pair once (from its smaller ID)
   // as a candidate
   for (int i = 0; i < nall; i++) {
-    const int np = npartner[i];
+    const int np = partners.count[i];
     if (np == 0) continue;
-    const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
-    int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
+    const tagint *ptags = &partners.tag[(std::size_t) i * MAXPARTNER];
+    int *pindex = &partners.index[(std::size_t) i * MAXPARTNER];
+    // a local atom's partners were indexed by the pair style's pass
+    const bool indexed = partners_indexed && i < atom->nlocal;
     for (int k = 0; k < np; k++) {
-      int j = atom->map(ptags[k]);
+      int j = indexed ? pindex[k] : atom->map(ptags[k]);
       if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
       pindex[k] = j;
       if (j < 0) {
@@ -944,8 +951,8 @@ void FixNVESubcycle::close_clusters(double dt)
       double energy = 0.0;
       for (int i : members) energy += 0.5 * rmass[i] * dot3(&vel[3 * i], &vel[3 * i]);
       for (int i : members) {
-        const int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
-        for (int k = 0; k < npartner[i]; k++) {
+        const int *pindex = &partners.index[(std::size_t) i * MAXPARTNER];
+        for (int k = 0; k < partners.count[i]; k++) {
           const int j = pindex[k];
           if (j < 0 || tag[j] < tag[i] || root_of[j] != root_of[i]) continue;
           double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
@@ -1146,15 +1153,20 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   };
   for (int p = 0; p < n; p++) {
     const int i = atoms[p];
-    const tagint *ptags = &partner_tag[(std::size_t) i * MAXPARTNER];
-    const int *pindex = &partner_index[(std::size_t) i * MAXPARTNER];
-    for (int k = 0; k < npartner[i]; k++) {
+    const tagint *ptags = &partners.tag[(std::size_t) i * MAXPARTNER];
+    const int *pindex = &partners.index[(std::size_t) i * MAXPARTNER];
+    for (int k = 0; k < partners.count[i]; k++) {
       if (ptags[k] < tag[i]) continue;
       const int j = pindex[k];
       const int q = j >= 0 ? member_of(j) : -1;
       if (q >= 0) add_link(p, q, 0);
     }
   }
+  // in the order of the members (sorted by ID), whatever the order of the
+  // partners: the forces of a member's links are summed in the same order on
+  // every rank and every run
+  std::sort(links.begin(), links.end(),
+            [](const Link &l, const Link &m) { return l.a != m.a ? l.a < m.a : l.b < m.b; });
   {
     double **x = atom->x;
     const bigint step = update->ntimestep;
@@ -1601,8 +1613,8 @@ int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int pbc_fla
     const int j = list[k];
     for (int d = 0; d < 3; d++) buf[m++] = vel[3 * j + d];
     for (int d = 0; d < 3; d++) buf[m++] = acc[3 * j + d];
-    const int count = npartner[j];
-    const tagint *ptags = &partner_tag[(std::size_t) j * MAXPARTNER];
+    const int count = partners.count[j];
+    const tagint *ptags = &partners.tag[(std::size_t) j * MAXPARTNER];
     buf[m++] = (double) count;
     for (int p = 0; p < MAXPARTNER; p++) buf[m++] = p < count ? (double) ptags[p] : 0.0;
   }
@@ -1628,8 +1640,8 @@ void FixNVESubcycle::unpack_forward_comm(int n, int first, double *buf)
     for (int d = 0; d < 3; d++) vel[3 * j + d] = buf[m++];
     for (int d = 0; d < 3; d++) acc[3 * j + d] = buf[m++];
     const int count = (int) buf[m++];
-    tagint *ptags = &partner_tag[(std::size_t) j * MAXPARTNER];
-    npartner[j] = count;
+    tagint *ptags = &partners.tag[(std::size_t) j * MAXPARTNER];
+    partners.count[j] = count;
     for (int p = 0; p < MAXPARTNER; p++) {
       if (p < count) ptags[p] = (tagint) buf[m];
       m++;
@@ -1690,10 +1702,10 @@ double FixNVESubcycle::memory_usage()
                            x0.capacity() + path.capacity()) * sizeof(double);
   bytes += cells.memory_usage();
   bytes += (double) work.capacity() * sizeof(double);
-  bytes += (double) (npartner.capacity() + partner_index.capacity() + parent.capacity() +
+  bytes += (double) (partners.count.capacity() + partners.index.capacity() + parent.capacity() +
                      root_of.capacity() + slot.capacity() + involved_atoms.capacity() +
                      wall_reach.capacity()) * sizeof(int);
-  bytes += (double) partner_tag.capacity() * sizeof(tagint);
+  bytes += (double) partners.tag.capacity() * sizeof(tagint);
   bytes += (double) (missing.capacity() + involved.capacity() + in_cluster.capacity());
   bytes += (double) joinable.capacity() * sizeof(Candidate);
   for (const auto &c : clusters) bytes += (double) c.capacity() * sizeof(int);

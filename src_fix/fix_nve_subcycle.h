@@ -18,6 +18,7 @@ FixStyle(nve/subcycle,FixNVESubcycle);
 #define LMP_FIX_NVE_SUBCYCLE_H
 
 #include "fix.h"
+#include "partner_table.h"
 
 #include "cell_list.h"
 
@@ -81,9 +82,10 @@ class FixNVESubcycle : public Fix {
   // per atom, local and ghost, for one step (kept between steps: no allocation
   // once they have grown to the largest count of atoms)
   std::vector<double> vel, acc;    // velocity and constant acceleration f/m
-  std::vector<int> npartner;       // interacting encounters of each atom
-  std::vector<tagint> partner_tag;     // their partners' IDs, MAXPARTNER slots per atom
-  std::vector<int> partner_index;      // the partners' indices (-1: not on this rank)
+  // interacting encounters of each atom: count, partners' IDs and indices
+  // (-1: not on this rank); the pair style fills the local atoms' rows
+  PartnerTable partners;
+  bool partners_indexed = false;       // the local rows' indices are the pair pass's
   std::vector<int> parent;             // union-find of clusters
   std::vector<double> deviation;    // bound on |x - free flight| over the step
   std::vector<double> reach;        // bound on the path length over the step

@@ -194,6 +194,11 @@ void PairHarmonicStochastic::compute_cells(int eflag)
   if (nlocal > 0) memset(fix_encounters->contacts, 0, sizeof(double) * nlocal);
   next_stamp();
 
+  PartnerTable *table = partners;
+  if (table) {
+    table->reserve_atoms(std::max(nlocal, 1));
+    std::fill(table->count.begin(), table->count.begin() + nlocal, 0);
+  }
   if (nlocal > 0) {
     double **x = atom->x;
     const double *radius = atom->radius;
@@ -209,10 +214,12 @@ void PairHarmonicStochastic::compute_cells(int eflag)
       if (rsq >= reach * reach) return;
       Encounter *known = find_encounter(lists[i], tag[j]);
       if (known) {
-        mark_seen(i, known, mark);
+        if (mark_seen(i, known, mark) && table && known->decision == ENCOUNTER_INTERACT)
+          table->add(i, tag[j], j);
         if (j < nlocal) {
           Encounter *other = find_encounter(lists[j], tag[i]);
-          if (other) mark_seen(j, other, mark);
+          if (other && mark_seen(j, other, mark) && table && other->decision == ENCOUNTER_INTERACT)
+            table->add(j, tag[i], i);
         }
         // an encounter going on: only a contact has more to do
         if (known->decision != ENCOUNTER_INTERACT || rsq >= radsum * radsum) return;
@@ -228,6 +235,10 @@ void PairHarmonicStochastic::compute_cells(int eflag)
 
   // the encounters not seen inside the vicinity have ended
   drop_unseen();
+  if (table) {
+    table->step = update->ntimestep;
+    table->nlocal = nlocal;
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -245,11 +256,12 @@ void PairHarmonicStochastic::next_stamp()
   seen_count.assign(std::max(atom->nlocal, 1), 0);
 }
 
-void PairHarmonicStochastic::mark_seen(int i, Encounter *e, int mark)
+bool PairHarmonicStochastic::mark_seen(int i, Encounter *e, int mark)
 {
-  if (e->seen == mark) return;
+  if (e->seen == mark) return false;
   e->seen = mark;
   seen_count[i]++;
+  return true;
 }
 
 void PairHarmonicStochastic::drop_unseen()
@@ -297,10 +309,14 @@ bool PairHarmonicStochastic::in_vicinity(int i, int j, NeighborEncounter &e, dou
     lists[i].push_back({tagj, step, e.decision, stamp});
     fix_encounters->note_partner_count(lists[i].size());
     count_seen(i);
+    // compute_cells' table of interacting partners (under fix nve/subcycle)
+    PartnerTable *table = subcycled ? partners : nullptr;
+    if (table && e.decision == ENCOUNTER_INTERACT) table->add(i, tagj, j);
     if (j < nlocal) {
       lists[j].push_back({tagi, step, e.decision, stamp});
       fix_encounters->note_partner_count(lists[j].size());
       count_seen(j);
+      if (table && e.decision == ENCOUNTER_INTERACT) table->add(j, tagi, i);
     }
     // a pair with a ghost atom is seen on two ranks: count it where the
     // smaller ID is owned
@@ -538,6 +554,8 @@ void PairHarmonicStochastic::init_style()
   // the pairs come from a cell list of each step (compute_cells), not from a
   // neighbor list
   subcycled = modify->get_fix_by_style("^nve/subcycle$").empty() ? 0 : 1;
+  // fix nve/subcycle hands its table of partners over in its init(), after this
+  partners = nullptr;
   if (!subcycled) neighbor->add_request(this, NeighConst::REQ_NEWTON_OFF);
   carried.clear();
 

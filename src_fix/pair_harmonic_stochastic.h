@@ -17,6 +17,7 @@ PairStyle(harmonic/stochastic,PairHarmonicStochastic);
 #include "pair.h"
 
 #include "cell_list.h"
+#include "partner_table.h"
 
 #include <string>
 #include <utility>
@@ -66,6 +67,9 @@ class PairHarmonicStochastic : public Pair {
   // contacts of such encounters still in progress at the step end
   // (smaller ID, larger ID): they begin interacting, not overlapped.
   std::vector<std::pair<tagint, tagint>> carried;
+  // fix nve/subcycle's table of interacting partners, filled for the local
+  // atoms at every pass of compute_cells (null: none wanted)
+  PartnerTable *partners = nullptr;
   FixStochasticEncounters *encounter_fix() const { return fix_encounters; }
   double vicinity_factor() const { return vicinity; }
   double stiffness(int itype, int jtype) const { return k[itype][jtype]; }
@@ -100,8 +104,9 @@ class PairHarmonicStochastic : public Pair {
   void compute_cells(int eflag);
   void next_stamp();
   void drop_unseen();
-  // mark entry e of local atom i seen by this pass (once, however often it is met)
-  void mark_seen(int i, Encounter *e, int mark);
+  // mark entry e of local atom i seen by this pass (once, however often it is
+  // met); true the first time
+  bool mark_seen(int i, Encounter *e, int mark);
   // an entry of local atom i added by this pass, already marked
   void count_seen(int i)
   {
