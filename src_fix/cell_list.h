@@ -26,12 +26,19 @@ class CellList {
   {
     ndim_ = ndim;
     n_ = n;
-    for (int d = 0; d < 3; d++) lo_[d] = INFINITY, hi_[d] = -INFINITY;
+    // the bounding box, over x[0] as one array (LAMMPS keeps x contiguous)
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    const double *xx = n > 0 ? x[0] : nullptr;
     for (int i = 0; i < n; i++)
-      for (int d = 0; d < ndim; d++) {
-        lo_[d] = std::min(lo_[d], x[i][d]);
-        hi_[d] = std::max(hi_[d], x[i][d]);
+      for (int d = 0; d < 3; d++) {
+        const double c = xx[3 * i + d];
+        lo[d] = c < lo[d] ? c : lo[d];
+        hi[d] = c > hi[d] ? c : hi[d];
       }
+    for (int d = 0; d < 3; d++) {
+      lo_[d] = d < ndim ? lo[d] : INFINITY;
+      hi_[d] = d < ndim ? hi[d] : -INFINITY;
+    }
     const int count = std::max(n, 1);
     // a little over `size`, so that round-off in the cell index cannot part
     // two atoms closer than size by two cells

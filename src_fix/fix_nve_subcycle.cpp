@@ -712,9 +712,14 @@ void FixNVESubcycle::build_clusters(double dt)
   draw_ahead(nullptr);
   for (int attempt = 0; !joinable.empty(); attempt++) {
     if (attempt > 100) error->one(FLERR, "Fix nve/subcycle: the search ahead did not settle");
-    involved_atoms.clear();
-    for (int i = 0; i < nall; i++)
-      if (involved[i]) involved_atoms.push_back(i);
+    // the involved atoms in ascending index (a store per atom, no branch)
+    involved_atoms.resize(nall);
+    int ninvolved = 0;
+    for (int i = 0; i < nall; i++) {
+      involved_atoms[ninvolved] = i;
+      ninvolved += involved[i] ? 1 : 0;
+    }
+    involved_atoms.resize(ninvolved);
     close_clusters(dt);
     // the search covered every pair that could join if no atom's travel
     // exceeds its bound; else the atoms that exceed it search again
