@@ -214,12 +214,15 @@ void PairHarmonicStochastic::compute_cells(int eflag)
       if (rsq >= reach * reach) return;
       Encounter *known = find_encounter(lists[i], tag[j]);
       if (known) {
-        if (mark_seen(i, known, mark) && table && known->decision == ENCOUNTER_INTERACT)
-          table->add(i, tag[j], j);
-        if (j < nlocal) {
-          Encounter *other = find_encounter(lists[j], tag[i]);
-          if (other && mark_seen(j, other, mark) && table && other->decision == ENCOUNTER_INTERACT)
-            table->add(j, tag[i], i);
+        if (mark_seen(i, known, mark)) {
+          const bool interacting = known->decision == ENCOUNTER_INTERACT;
+          if (table && interacting) table->add(i, tag[j], j);
+          if (j < nlocal) {
+            // j's entry for i (the same decision) is not looked up: it counts
+            // as seen, and drop_unseen reads its mark from this one if it must
+            seen_count[j]++;
+            if (table && interacting) table->add(j, tag[i], i);
+          }
         }
         // an encounter going on: only a contact has more to do
         if (known->decision != ENCOUNTER_INTERACT || rsq >= radsum * radsum) return;
@@ -268,13 +271,27 @@ void PairHarmonicStochastic::drop_unseen()
 {
   auto &lists = fix_encounters->encounters;
   const int *counted = seen_count.data();
-  for (int i = 0; i < atom->nlocal; i++) {
+  const int nlocal = atom->nlocal;
+  const tagint *tag = atom->tag;
+  for (int i = 0; i < nlocal; i++) {
     auto &list_i = lists[i];
     const std::size_t n = list_i.size();
     if ((std::size_t) counted[i] == n) continue;
     std::size_t kept = 0;
-    for (std::size_t k = 0; k < n; k++)
-      if (list_i[k].seen == stamp) list_i[kept++] = list_i[k];
+    for (std::size_t k = 0; k < n; k++) {
+      bool seen = list_i[k].seen == stamp;
+      if (!seen) {
+        // the entry of a pair with a local atom of smaller index p is marked
+        // on p's side only (compute_cells); p's list is compacted already, and
+        // keeps that entry if it was seen
+        const int p = atom->map(list_i[k].partner);
+        if (p >= 0 && p < i) {
+          const Encounter *mirror = find_encounter(lists[p], tag[i]);
+          seen = mirror && mirror->seen == stamp;
+        }
+      }
+      if (seen) list_i[kept++] = list_i[k];
+    }
     if (kept != n) list_i.resize(kept);
   }
 }
