@@ -192,6 +192,133 @@ bool exact_contact(const double *p, const double *u, double R, double omega2, do
   return true;
 }
 
+/* The same contact as an orbit, to stop inside it and go on from there: a
+   contact that goes on past the end of a span (straddles it) is stopped there
+   exactly and continued exactly from that state in the next span. The orbit
+   is symmetric about its apsis (r = r_min, direction a; b is the direction
+   of motion there): at signed time sigma from the apsis the relative
+   coordinate is at r = r_min + delta s^2 and angle phi, with
+       |sigma| = 2 sqrt(delta) int_0^s ds' / sqrt(g),
+       |phi|   = 2 sqrt(delta) int_0^s l / r^2 ds' / sqrt(g),
+   (the integrals of exact_contact from 0 to s instead of 1, by the same
+   quadrature on [0, s]), radial speed sign(sigma) sqrt(delta) s sqrt(g) and
+   tangential speed l / r. */
+struct Orbit {
+  double a[3], b[3];      // apsis direction, direction of motion there
+  double l, omega2;       // angular momentum per unit reduced mass, K / mu
+  double delta, rmin;     // depth, closest distance
+  double half_time;       // from the apsis to the contact distance
+};
+
+inline double orbit_g(const Orbit &o, double s2)
+{
+  const double r = o.rmin + o.delta * s2;
+  return o.l * o.l * (r + o.rmin) / (o.rmin * o.rmin * r * r) + o.omega2 * o.delta * (2.0 - s2);
+}
+
+// time and angle from the apsis to s in [0, 1]
+inline void orbit_integrals(const Orbit &o, double s, double &time, double &angle)
+{
+  double tsum = 0.0, asum = 0.0;
+  for (int q = 0; q < 12; q++) {
+    const double x = s * GL_NODE[q], s2 = x * x;
+    const double r = o.rmin + o.delta * s2;
+    const double w = GL_WEIGHT[q] / sqrt(orbit_g(o, s2));
+    tsum += w;
+    asum += w * o.l / (r * r);
+  }
+  const double scale = 2.0 * sqrt(o.delta) * s;
+  time = scale * tsum;
+  angle = scale * asum;
+}
+
+// the depth of a contact whose radial speed at the contact distance R is
+// -sqrt(vr2), angular momentum l per unit reduced mass (as exact_contact);
+// false if it would reach half of R
+inline bool orbit_depth(double R, double vr2, double l2, double omega2, double &delta)
+{
+  delta = sqrt(vr2 / omega2);
+  if (!(delta < 0.5 * R)) return false;
+  const double c = l2 / (2.0 * R * R);
+  for (int it = 0; it < 100; it++) {
+    const double rm = R - delta;
+    const double A = c * (2.0 * R - delta) / (rm * rm);
+    const double dA = c * (3.0 * R - delta) / (rm * rm * rm);
+    const double F = delta * (A + 0.5 * omega2 * delta) - 0.5 * vr2;
+    const double dF = A + delta * dA + omega2 * delta;
+    const double step = F / dF;
+    if (!(step > 0.0)) break;
+    delta -= step;
+    if (step <= 1e-16 * delta) break;
+  }
+  return delta > 0.0;
+}
+
+// the orbit through a state p, u inside the contact (|p| < R); sigma: the
+// state's signed time from the apsis (< 0 on the way in)
+template <int D>
+bool orbit_from_state(const double *p, const double *u, double R, double omega2, Orbit &o,
+                      double &sigma)
+{
+  const double r = sqrt(dot<D>(p, p));
+  if (!(r > 0.0)) return false;
+  double e_r[3] = {0.0, 0.0, 0.0}, e_t[3] = {0.0, 0.0, 0.0};
+  for (int d = 0; d < D; d++) e_r[d] = p[d] / r;
+  const double vr = dot<D>(u, e_r);
+  for (int d = 0; d < D; d++) e_t[d] = u[d] - vr * e_r[d];
+  const double ut = sqrt(dot<D>(e_t, e_t));
+  if (ut > 0.0)
+    for (int d = 0; d < D; d++) e_t[d] /= ut;
+  o.l = r * ut;
+  o.omega2 = omega2;
+  // the radial speed it had (and will have) at the contact distance
+  const double vr2 = vr * vr + ut * ut + omega2 * (R - r) * (R - r) - o.l * o.l / (R * R);
+  if (!(vr2 > 0.0) || !orbit_depth(R, vr2, o.l * o.l, omega2, o.delta)) return false;
+  o.rmin = R - o.delta;
+  const double s_now = std::min(1.0, sqrt(std::max(0.0, (r - o.rmin) / o.delta)));
+  double tau, phi, angle_half;
+  orbit_integrals(o, s_now, tau, phi);
+  orbit_integrals(o, 1.0, o.half_time, angle_half);
+  sigma = vr < 0.0 ? -tau : tau;
+  const double ps = vr < 0.0 ? -phi : phi;
+  const double c = cos(ps), sn = sin(ps);
+  for (int d = 0; d < 3; d++) {
+    o.a[d] = c * e_r[d] - sn * e_t[d];
+    o.b[d] = sn * e_r[d] + c * e_t[d];
+  }
+  return true;
+}
+
+// the relative state at signed time sigma from the apsis, |sigma| <= half_time
+template <int D> void orbit_state(const Orbit &o, double sigma, double *p, double *u)
+{
+  const double target = std::min(fabs(sigma), o.half_time);
+  // s of that time: Newton on the increasing time(s), kept inside a bracket
+  double lo = 0.0, hi = 1.0, s = target / o.half_time, time = 0.0, angle = 0.0;
+  for (int it = 0; it < 100; it++) {
+    orbit_integrals(o, s, time, angle);
+    const double f = time - target;
+    if (f > 0.0) hi = s; else lo = s;
+    const double slope = 2.0 * sqrt(o.delta) / sqrt(orbit_g(o, s * s));
+    double next = s - f / slope;
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+    const bool done = fabs(next - s) <= 1e-15 || hi - lo <= 1e-15;
+    s = next;
+    if (done) break;
+  }
+  orbit_integrals(o, s, time, angle);
+  const double r = o.rmin + o.delta * s * s;
+  const double phi = sigma < 0.0 ? -angle : angle;
+  const double vr = (sigma < 0.0 ? -1.0 : 1.0) * sqrt(o.delta) * s * sqrt(orbit_g(o, s * s));
+  const double vt = o.l / r;
+  const double c = cos(phi), sn = sin(phi);
+  for (int d = 0; d < D; d++) {
+    const double er = c * o.a[d] + sn * o.b[d], et = -sn * o.a[d] + c * o.b[d];
+    p[d] = r * er;
+    u[d] = vr * er + vt * et;
+  }
+}
+
 }    // namespace
 
 /* per-cluster arrays of fix nve/subcycle */
@@ -1355,6 +1482,62 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     for (int p = 0; p < n; p++) vmax2[p] = std::max(vmax2[p], dot<D>(&V[D * p], &V[D * p]));
   };
   sample_speeds();
+  // whether nothing else can happen in the cluster within `within` of a
+  // contact of link li whose relative speed stays below `speed`: a bound on
+  // each member's speed meanwhile (the pair's at most that of its centre of
+  // mass plus its share of the relative speed, the others' that of their
+  // parabola), and every other gap larger than what its atoms can close
+  auto alone_for = [&](int li, double speed, double within) {
+    const Link &l = L[li];
+    const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
+    for (int q = 0; q < n; q++) {
+      double w[3] = {0.0, 0.0, 0.0};
+      double share = 0.0;
+      if (q == l.a || q == l.b) {
+        for (int d = 0; d < D; d++) w[d] = (ma * V[D * l.a + d] + mb * V[D * l.b + d]) / mass;
+        share = (q == l.a ? mb : ma) / mass;
+      } else {
+        for (int d = 0; d < D; d++) w[d] = V[D * q + d];
+      }
+      bound[q] = (sqrt(dot<D>(w, w)) + sqrt(dot<D>(&A[D * q], &A[D * q])) * within +
+                  share * speed) * (1.0 + 1e-9);
+    }
+    for (int ci = 0; ci < ncand; ci++) {
+      const Event &e = E[ci];
+      if (e.kind == 1 && e.id == li) continue;
+      const double closing =
+          (e.kind == 1 ? bound[L[e.id].a] + bound[L[e.id].b] : bound[e.id]) * within;
+      if (!(gap(e, X) > closing + 1e-12 * l.R)) return false;
+    }
+    return true;
+  };
+  // the cluster over `within` with link li in contact (alone_for's bounds),
+  // the pair ending in the relative state prel, urel: the others on their
+  // parabolas, the pair's centre of mass on its own
+  auto jump = [&](int li, double within, const double *prel, const double *urel) {
+    const Link &l = L[li];
+    const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
+    for (int q = 0; q < n; q++) vmax2[q] = std::max(vmax2[q], bound[q] * bound[q]);
+    for (int q = 0; q < n; q++) {
+      if (q == l.a || q == l.b) continue;
+      for (int d = 0; d < D; d++) {
+        X[D * q + d] += (V[D * q + d] + 0.5 * A[D * q + d] * within) * within;
+        V[D * q + d] += A[D * q + d] * within;
+      }
+    }
+    for (int d = 0; d < D; d++) {
+      const double acm = (ma * A[D * l.a + d] + mb * A[D * l.b + d]) / mass;
+      double xc = (ma * X[D * l.a + d] + mb * X[D * l.b + d]) / mass;
+      double vc = (ma * V[D * l.a + d] + mb * V[D * l.b + d]) / mass;
+      xc += (vc + 0.5 * acm * within) * within;
+      vc += acm * within;
+      X[D * l.a + d] = xc + (mb / mass) * prel[d];
+      X[D * l.b + d] = xc - (ma / mass) * prel[d];
+      V[D * l.a + d] = vc + (mb / mass) * urel[d];
+      V[D * l.b + d] = vc - (ma / mass) * urel[d];
+    }
+  };
+
   double t = 0.0;
   long iterations = 0;
   // the link whose exact contact ended last, at the contact distance: an entry
@@ -1414,78 +1597,48 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
         V[c] += A[c] * s;
       }
       if (binary_exact && next.kind == 1) {
-        // a contact begins while no other pair overlaps: solved exactly if it ends
-        // within the step and nothing else can happen in the cluster meanwhile
-        // (else the sub-steps below take it)
+        // a contact begins while no other pair overlaps: solved exactly if
+        // nothing else can happen in the cluster meanwhile (else the sub-steps
+        // below take it); one that goes on past the span's end is stopped there
+        // on its orbit and continued from it in the next span
         Link &l = links[next.id];
         const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
+        const double omega2 = l.k * mass / (ma * mb);
         double p[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0}, pout[3], uout[3];
         for (int d = 0; d < D; d++) {
           p[d] = X[D * l.a + d] - X[D * l.b + d];
           u[d] = V[D * l.a + d] - V[D * l.b + d];
         }
         double duration = 0.0, depth = 0.0;
-        bool alone = exact_contact<D>(p, u, l.R, l.k * mass / (ma * mb), pout, uout, duration,
-                                      depth) &&
-            t + s + duration <= T;
-        if (alone) {
-          // a bound on each member's speed during the contact: the pair's at most
-          // that of its centre of mass plus its share of the relative speed (which
-          // the spring only lowers), the others' that of their parabola
-          const double speed = sqrt(dot<D>(u, u));
-          for (int q = 0; q < n; q++) {
-            double w[3] = {0.0, 0.0, 0.0};
-            double share = 0.0;
-            if (q == l.a || q == l.b) {
-              for (int d = 0; d < D; d++)
-                w[d] = (ma * V[D * l.a + d] + mb * V[D * l.b + d]) / mass;
-              share = (q == l.a ? mb : ma) / mass;
-            } else {
-              for (int d = 0; d < D; d++) w[d] = V[D * q + d];
-            }
-            bound[q] = (sqrt(dot<D>(w, w)) + sqrt(dot<D>(&A[D * q], &A[D * q])) * duration +
-                        share * speed) * (1.0 + 1e-9);
-          }
-          // no other entry or wall within the contact: each gap exceeds the
-          // distance its atoms can close meanwhile
-          for (int ci = 0; ci < ncand && alone; ci++) {
-            const Event &e = E[ci];
-            if (e.kind == 1 && e.id == next.id) continue;
-            const double closing =
-                (e.kind == 1 ? bound[L[e.id].a] + bound[L[e.id].b] : bound[e.id]) * duration;
-            if (!(gap(e, X) > closing + 1e-12 * l.R)) alone = false;
-          }
+        const bool solved = exact_contact<D>(p, u, l.R, omega2, pout, uout, duration, depth);
+        const bool ends = t + s + duration <= T;
+        const double within = ends ? duration : T - (t + s);
+        Orbit orbit;
+        double sigma = 0.0;
+        bool alone = solved && alone_for(next.id, sqrt(dot<D>(u, u)), within);
+        if (alone && !ends) {
+          alone = orbit_from_state<D>(p, u, l.R, omega2, orbit, sigma);
+          if (alone) orbit_state<D>(orbit, sigma + within, pout, uout);
         }
         if (alone) {
-          for (int q = 0; q < n; q++) vmax2[q] = std::max(vmax2[q], bound[q] * bound[q]);
-          for (int q = 0; q < n; q++) {
-            if (q == l.a || q == l.b) continue;
-            for (int d = 0; d < D; d++) {
-              X[D * q + d] += (V[D * q + d] + 0.5 * A[D * q + d] * duration) * duration;
-              V[D * q + d] += A[D * q + d] * duration;
-            }
-          }
-          for (int d = 0; d < D; d++) {
-            const double acm = (ma * A[D * l.a + d] + mb * A[D * l.b + d]) / mass;
-            double xc = (ma * X[D * l.a + d] + mb * X[D * l.b + d]) / mass;
-            double vc = (ma * V[D * l.a + d] + mb * V[D * l.b + d]) / mass;
-            xc += (vc + 0.5 * acm * duration) * duration;
-            vc += acm * duration;
-            X[D * l.a + d] = xc + (mb / mass) * pout[d];
-            X[D * l.b + d] = xc - (ma / mass) * pout[d];
-            V[D * l.a + d] = vc + (mb / mass) * uout[d];
-            V[D * l.b + d] = vc - (ma / mass) * uout[d];
-          }
+          jump(next.id, within, pout, uout);
           l.touched = 1;
-          exited = next.id;
           if (atoms[l.a] < nlocal) {
             stat[CONTACTS] += 1.0;
-            stat[EXACT_CONTACTS] += 1.0;
-            stat[CONTACT_TIME] += duration;
+            stat[CONTACT_TIME] += within;
             stat[PENETRATION] = std::max(stat[PENETRATION], depth);
+            if (ends) stat[EXACT_CONTACTS] += 1.0;
           }
-          t += s + duration;
-          if (!(t < T)) t = T;
+          if (ends) {
+            exited = next.id;
+            t += s + duration;
+            if (!(t < T)) t = T;
+          } else {
+            // in contact at the span's end
+            l.active = 1;
+            nactive = 1;
+            t = T;
+          }
           sample_speeds();
           continue;
         }
@@ -1495,6 +1648,51 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
       if (next.kind != 0) exited = -1;
       sample_speeds();
       continue;
+    }
+
+    if (binary_exact && linear && nactive == 1 && t == 0.0) {
+      // one contact in progress (begun in an earlier span): continued exactly
+      // on its orbit to its exit, or to the span's end, if nothing else can
+      // happen in the cluster meanwhile
+      int li = 0;
+      while (!L[li].active) li++;
+      Link &l = links[li];
+      const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
+      double p[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0}, pout[3], uout[3];
+      for (int d = 0; d < D; d++) {
+        p[d] = X[D * l.a + d] - X[D * l.b + d];
+        u[d] = V[D * l.a + d] - V[D * l.b + d];
+      }
+      Orbit orbit;
+      double sigma = 0.0;
+      if (orbit_from_state<D>(p, u, l.R, l.k * mass / (ma * mb), orbit, sigma)) {
+        const double left = std::max(0.0, orbit.half_time - sigma);
+        const bool ends = t + left <= T;
+        const double within = ends ? left : rest;
+        // the relative speed is largest at the contact distance
+        double overlap = l.R - sqrt(dot<D>(p, p));
+        const double speed = sqrt(dot<D>(u, u) + orbit.omega2 * overlap * overlap);
+        if (alone_for(li, speed, within)) {
+          orbit_state<D>(orbit, ends ? orbit.half_time : sigma + within, pout, uout);
+          jump(li, within, pout, uout);
+          if (atoms[l.a] < nlocal) {
+            stat[CONTACT_TIME] += within;
+            stat[PENETRATION] = std::max(stat[PENETRATION], orbit.delta);
+            if (ends) stat[EXACT_CONTACTS] += 1.0;
+          }
+          if (ends) {
+            l.active = 0;
+            nactive = 0;
+            exited = li;
+            t += left;
+            if (!(t < T)) t = T;
+          } else {
+            t = T;
+          }
+          sample_speeds();
+          continue;
+        }
+      }
     }
 
     // an RK4 sub-step, cut at the first event inside it

@@ -27,6 +27,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -170,16 +171,31 @@ def test_scancel_mid_case_leaves_complete_folders_and_the_rerun_completes(slurm,
             str(out), "--no-bars", *sets, *SLURM]
     sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True)
+    # the sweep's stderr as it comes: the short case counts as done once the sweep says so
+    # (its summary.json alone is written before the sweep hears of it)
+    err_lines: list[str] = []
+
+    def read_stderr():
+        for line in iter(sweep.stderr.readline, ""):
+            err_lines.append(line)
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
     tmp = out / f".tmp-{long}"
     # the short case done, the long one running (300000 steps: seconds)
-    wait_until(sweep, lambda: (out / short / "summary.json").exists() and
+    wait_until(sweep, lambda: any(DONE.match(line.rstrip("\n")) and line.startswith(f"done {short}:")
+                                  for line in list(err_lines)) and
                (tmp / "progress.json").exists(), "the cases did not start in their Slurm job")
     assert processes_mentioning(str(tmp))  # the case's child runs in the job
     jobs = [p.stem.removeprefix("rarefied-") for p in (out / ".slurm-logs").glob("*.err")]
     assert len(jobs) == 1 and job_state(jobs[0]) == "RUNNING"
     cancel = subprocess.run(["scancel", jobs[0]], capture_output=True, text=True, timeout=30)
     assert cancel.returncode == 0, cancel.stderr
-    stdout, stderr = sweep.communicate(timeout=120)
+    # stdout here, stderr by the reader (communicate would read stderr too)
+    stdout = sweep.stdout.read()
+    sweep.wait(timeout=120)
+    reader.join(timeout=30)
+    stderr = "".join(err_lines)
     assert sweep.returncode == 1, stdout + stderr
     assert "Traceback" not in stderr
     assert f"FAILED {long}: the Slurm worker jobs ended before the case did ({jobs[0]} " \

@@ -582,8 +582,9 @@ def test_references_synthetic_head_on_is_analytic_and_both_agree():
 def test_binary_collision_equals_the_rk4_reference(tmp_path, impact, g, t_in, binary):
     """CI = 1, K = 1e6, v_rel = 2 sqrt(2) at b / 2r = impact, dt = 0.01: the contact begins at
     t_in and lasts about t_c = 0.0022, inside the step [0.20, 0.21] or across t = 0.21. With
-    binary exact (the default) a contact inside a step is solved exactly (no sub-step), one
-    across a step end is sub-stepped; with binary rk4 every contact is sub-stepped."""
+    binary exact (the default) every contact is solved exactly (no sub-step): one across a
+    step end is stopped there on its orbit and continued from that state in the next step;
+    with binary rk4 every contact is sub-stepped."""
     x, v = pair_at_contact_geometry(impact, t_in)
     steps = 50
     x_ref, v_ref, contact = binary_final_state(x, v, steps * DT, g=g)
@@ -592,7 +593,7 @@ def test_binary_collision_equals_the_rk4_reference(tmp_path, impact, g, t_in, bi
     # the event: one encounter, drawn to interact, one contact resolved, no wall reached
     assert tuple(out["counts"]) == (1, 1, 0)
     assert fix["contacts"] == 1
-    solved_exactly = binary == "exact" and t_in == 0.2037
+    solved_exactly = binary == "exact"
     assert fix["exact_contacts"] == (1 if solved_exactly else 0)
     assert (fix["substeps"] == 0) == solved_exactly
     assert fix["drawn_ahead"] == 0  # the pair was in the vicinity at a step end before it touched
@@ -613,11 +614,15 @@ def test_binary_collision_equals_the_rk4_reference(tmp_path, impact, g, t_in, bi
     assert np.abs(energy - out["e0"]).max() / abs(out["e0"]) <= TOL_RK4
     if solved_exactly:
         # exact to round-off: measured 1.2e-12 of the velocities (the reference's own error at
-        # t_c / 5000), 4e-13 of the duration, 5e-12 of the depth, 1.3e-15 of the energy
+        # t_c / 5000), 4e-13 of the duration, 5e-12 of the depth, 1.3e-15 of the energy.
+        # Across a step end the state in mid-contact is kept in box coordinates (about 10):
+        # their round-off, 1e-15, in the overlap costs K (R - r) 1e-15 = 2e-12 of the spring
+        # energy (measured 1.2e-12 to 2.7e-12 of the total), which the continuation keeps
         assert relative_errors(out["v"], v_ref).max() <= 1e-11
         assert fix["contact_time"] == pytest.approx(contact["duration"], rel=1e-11)
         assert fix["deepest"] == pytest.approx(contact["depth"], rel=1e-10)
-        assert np.abs(energy - out["e0"]).max() / abs(out["e0"]) <= 1e-14
+        energy_floor = 1e-14 if t_in == 0.2037 else 5e-12
+        assert np.abs(energy - out["e0"]).max() / abs(out["e0"]) <= energy_floor
 
 
 @LAMMPS
@@ -741,7 +746,8 @@ def test_encounter_begun_and_touching_within_one_step_is_drawn_ahead(tmp_path, t
     assert fix["contacts"] == 1 and fix["drawn_ahead"] == 1
     across = t_touch + contact["duration"] > dt
     assert (loaded > 0) == across  # the spring is loaded at t = 0.05 only across its end
-    assert fix["exact_contacts"] == (0 if across else 1)
+    # solved exactly also across the step end (stopped there on its orbit, continued from it)
+    assert fix["exact_contacts"] == 1 and fix["substeps"] == 0
     assert relative_errors(v_end, v_ref).max() <= TOL_VELOCITY, (v_end, v_ref)
     np.testing.assert_allclose(x_end, x_ref, rtol=0, atol=TOL_VELOCITY)
     assert fix["contact_time"] == pytest.approx(contact["duration"], rel=TOL_DURATION)
