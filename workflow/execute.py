@@ -547,6 +547,13 @@ def _record(out: Path, rendered: Rendered, outcome: Outcome, report: Report, say
         # stopped by a sweep that was interrupted: nothing written, rerun next time
         shutil.rmtree(tmp_folder(out, case_id), ignore_errors=True)
         report.interrupted = True
+    elif cached(out, rendered):
+        # the case finished and its folder is complete (its summary.json, written last,
+        # says completed with this very cache key), but the backend lost track of it before
+        # it heard so (a Slurm worker job cancelled just after): a result, not a failure
+        report.completed.append(case_id)
+        say(f"done {case_id}: its folder is complete, although the backend reported: "
+            f"{outcome.error or outcome.status}")
     else:
         report.failed.append(case_id)
         say(_fail_unrun(out, rendered, outcome.error or f"outcome {outcome.status!r}", keep))
