@@ -119,79 +119,6 @@ constexpr double GL_WEIGHT[12] = {
     0.10744427011596556, 0.09761865210411393, 0.0861901615319532,  0.07334648141108016,
     0.05929858491543636, 0.04427743881741941, 0.02853138862893356, 0.01234122979998869};
 
-/* The exact binary contact of the harmonic repulsion (doc/fix_nve_subcycle.md,
-   "Binary contacts"). At entry the relative coordinate p has |p| = R and the
-   relative velocity u approaches; inside, the relative motion is the central
-   force problem mu r'' = K (R - r) + L^2 / (mu r^3), whose energy and angular
-   momentum are conserved. With delta = R - r_min the depth and
-   r = r_min + delta s^2, the time and the angle from r_min to R are
-       t = 2 sqrt(delta) int_0^1 ds / sqrt(g),
-       phi = 2 sqrt(delta) int_0^1 l / r^2 ds / sqrt(g),
-       g = l^2 (r + r_min) / (r_min^2 r^2) + omega^2 delta (2 - s^2)
-   (l = |p x u| per unit reduced mass, omega^2 = K / mu): g is smooth and
-   positive, so 24-point Gauss-Legendre is exact to round-off. The exit is the
-   entry mirrored about the direction of r_min: at angle 2 phi from p, radial
-   speed reversed. Returns false (and leaves the outputs alone) if the contact
-   would reach half the contact distance, which the sub-steps then resolve. */
-template <int D>
-bool exact_contact(const double *p, const double *u, double R, double omega2, double *pout,
-                   double *uout, double &duration, double &depth)
-{
-  const double rho = sqrt(dot<D>(p, p));
-  double e_r[3] = {0.0, 0.0, 0.0}, e_t[3] = {0.0, 0.0, 0.0};
-  for (int d = 0; d < D; d++) e_r[d] = p[d] / rho;
-  const double vr = dot<D>(u, e_r);
-  if (!(vr < 0.0)) return false;
-  double ut = 0.0;
-  for (int d = 0; d < D; d++) e_t[d] = u[d] - vr * e_r[d];
-  ut = sqrt(dot<D>(e_t, e_t));
-  if (ut > 0.0)
-    for (int d = 0; d < D; d++) e_t[d] /= ut;
-  const double l = R * ut, l2 = l * l;
-  const double omega = sqrt(omega2);
-
-  // depth: F(delta) = delta (A(delta) + omega^2 delta / 2) - vr^2 / 2 = 0, A the
-  // centrifugal part; F is increasing and convex, so Newton from the head-on
-  // depth |vr| / omega (where F >= 0) falls monotonically onto the root
-  double delta = -vr / omega;
-  if (!(delta < 0.5 * R)) return false;
-  const double c = l2 / (2.0 * R * R);
-  for (int it = 0; it < 100; it++) {
-    const double rm = R - delta;
-    const double A = c * (2.0 * R - delta) / (rm * rm);
-    const double dA = c * (3.0 * R - delta) / (rm * rm * rm);
-    const double F = delta * (A + 0.5 * omega2 * delta) - 0.5 * vr * vr;
-    const double dF = A + delta * dA + omega2 * delta;
-    const double step = F / dF;
-    if (!(step > 0.0)) break;
-    delta -= step;
-    if (step <= 1e-16 * delta) break;
-  }
-  if (!(delta > 0.0)) return false;
-  const double rmin = R - delta;
-  double time = 0.0, angle = 0.0;
-  for (int q = 0; q < 12; q++) {
-    const double s2 = GL_NODE[q] * GL_NODE[q];
-    const double r = rmin + delta * s2;
-    const double g = l2 * (r + rmin) / (rmin * rmin * r * r) + omega2 * delta * (2.0 - s2);
-    const double w = GL_WEIGHT[q] / sqrt(g);
-    time += w;
-    angle += w * l / (r * r);
-  }
-  const double scale = 2.0 * sqrt(delta);
-  duration = 2.0 * scale * time;
-  const double theta = 2.0 * scale * angle;
-  const double ct = cos(theta), st = sin(theta);
-  for (int d = 0; d < D; d++) {
-    const double out_r = ct * e_r[d] + st * e_t[d];     // exit direction
-    const double out_t = -st * e_r[d] + ct * e_t[d];    // tangent there
-    pout[d] = R * out_r;
-    uout[d] = -vr * out_r + ut * out_t;
-  }
-  depth = delta;
-  return true;
-}
-
 /* The same contact as an orbit, to stop inside it and go on from there: a
    contact that goes on past the end of a span (straddles it) is stopped there
    exactly and continued exactly from that state in the next span. The orbit
@@ -200,7 +127,7 @@ bool exact_contact(const double *p, const double *u, double R, double omega2, do
    coordinate is at r = r_min + delta s^2 and angle phi, with
        |sigma| = 2 sqrt(delta) int_0^s ds' / sqrt(g),
        |phi|   = 2 sqrt(delta) int_0^s l / r^2 ds' / sqrt(g),
-   (the integrals of exact_contact from 0 to s instead of 1, by the same
+   (exact_contact takes them from 0 to 1; here from 0 to s, by the same
    quadrature on [0, s]), radial speed sign(sigma) sqrt(delta) s sqrt(g) and
    tangential speed l / r. */
 struct Orbit {
@@ -233,11 +160,15 @@ inline void orbit_integrals(const Orbit &o, double s, double &time, double &angl
 }
 
 // the depth of a contact whose radial speed at the contact distance R is
-// -sqrt(vr2), angular momentum l per unit reduced mass (as exact_contact);
-// false if it would reach half of R
-inline bool orbit_depth(double R, double vr2, double l2, double omega2, double &delta)
+// -sqrt(vr2), angular momentum l per unit reduced mass: the root of
+// F(delta) = delta (A(delta) + omega^2 delta / 2) - vr^2 / 2, A the centrifugal
+// part. F is increasing and convex, so Newton from the head-on depth
+// |vr| / omega (delta0, where F >= 0) falls monotonically onto the root.
+// False if it would reach half of R
+inline bool orbit_depth(double R, double vr2, double l2, double omega2, double delta0,
+                        double &delta)
 {
-  delta = sqrt(vr2 / omega2);
+  delta = delta0;
   if (!(delta < 0.5 * R)) return false;
   const double c = l2 / (2.0 * R * R);
   for (int it = 0; it < 100; it++) {
@@ -254,26 +185,81 @@ inline bool orbit_depth(double R, double vr2, double l2, double omega2, double &
   return delta > 0.0;
 }
 
+// the relative state p, u split into the radial direction e_r = p / |p| and
+// the tangential one e_t (unit, or zero head-on), with the radial speed vr and
+// the tangential speed ut; returns |p|
+template <int D>
+double radial_split(const double *p, const double *u, double *e_r, double *e_t, double &vr,
+                    double &ut)
+{
+  const double r = sqrt(dot<D>(p, p));
+  for (int d = 0; d < 3; d++) e_r[d] = e_t[d] = 0.0;
+  for (int d = 0; d < D; d++) e_r[d] = p[d] / r;
+  vr = dot<D>(u, e_r);
+  for (int d = 0; d < D; d++) e_t[d] = u[d] - vr * e_r[d];
+  ut = sqrt(dot<D>(e_t, e_t));
+  if (ut > 0.0)
+    for (int d = 0; d < D; d++) e_t[d] /= ut;
+  return r;
+}
+
+/* The exact binary contact of the harmonic repulsion (doc/fix_nve_subcycle.md,
+   "Binary contacts"). At entry the relative coordinate p has |p| = R and the
+   relative velocity u approaches; inside, the relative motion is the central
+   force problem mu r'' = K (R - r) + L^2 / (mu r^3), whose energy and angular
+   momentum are conserved. With delta = R - r_min the depth and
+   r = r_min + delta s^2, the time and the angle from r_min to R are
+       t = 2 sqrt(delta) int_0^1 ds / sqrt(g),
+       phi = 2 sqrt(delta) int_0^1 l / r^2 ds / sqrt(g),
+       g = l^2 (r + r_min) / (r_min^2 r^2) + omega^2 delta (2 - s^2)
+   (l = |p x u| per unit reduced mass, omega^2 = K / mu): g is smooth and
+   positive, so 24-point Gauss-Legendre is exact to round-off. The exit is the
+   entry mirrored about the direction of r_min: at angle 2 phi from p, radial
+   speed reversed. Returns false (and leaves the outputs alone) if the contact
+   would reach half the contact distance, which the sub-steps then resolve. */
+template <int D>
+bool exact_contact(const double *p, const double *u, double R, double omega2, double *pout,
+                   double *uout, double &duration, double &depth)
+{
+  double e_r[3], e_t[3], vr, ut;
+  radial_split<D>(p, u, e_r, e_t, vr, ut);
+  if (!(vr < 0.0)) return false;
+  // the orbit's depth and its integrals from the apsis to R (orbit_integrals at s = 1)
+  Orbit o;
+  o.l = R * ut;
+  o.omega2 = omega2;
+  if (!orbit_depth(R, vr * vr, o.l * o.l, omega2, -vr / sqrt(omega2), o.delta)) return false;
+  o.rmin = R - o.delta;
+  double half_time, half_angle;
+  orbit_integrals(o, 1.0, half_time, half_angle);
+  duration = 2.0 * half_time;
+  const double theta = 2.0 * half_angle;
+  const double ct = cos(theta), st = sin(theta);
+  for (int d = 0; d < D; d++) {
+    const double out_r = ct * e_r[d] + st * e_t[d];     // exit direction
+    const double out_t = -st * e_r[d] + ct * e_t[d];    // tangent there
+    pout[d] = R * out_r;
+    uout[d] = -vr * out_r + ut * out_t;
+  }
+  depth = o.delta;
+  return true;
+}
+
 // the orbit through a state p, u inside the contact (|p| < R); sigma: the
 // state's signed time from the apsis (< 0 on the way in)
 template <int D>
 bool orbit_from_state(const double *p, const double *u, double R, double omega2, Orbit &o,
                       double &sigma)
 {
-  const double r = sqrt(dot<D>(p, p));
-  if (!(r > 0.0)) return false;
-  double e_r[3] = {0.0, 0.0, 0.0}, e_t[3] = {0.0, 0.0, 0.0};
-  for (int d = 0; d < D; d++) e_r[d] = p[d] / r;
-  const double vr = dot<D>(u, e_r);
-  for (int d = 0; d < D; d++) e_t[d] = u[d] - vr * e_r[d];
-  const double ut = sqrt(dot<D>(e_t, e_t));
-  if (ut > 0.0)
-    for (int d = 0; d < D; d++) e_t[d] /= ut;
+  if (!(dot<D>(p, p) > 0.0)) return false;
+  double e_r[3], e_t[3], vr, ut;
+  const double r = radial_split<D>(p, u, e_r, e_t, vr, ut);
   o.l = r * ut;
   o.omega2 = omega2;
   // the radial speed it had (and will have) at the contact distance
   const double vr2 = vr * vr + ut * ut + omega2 * (R - r) * (R - r) - o.l * o.l / (R * R);
-  if (!(vr2 > 0.0) || !orbit_depth(R, vr2, o.l * o.l, omega2, o.delta)) return false;
+  if (!(vr2 > 0.0) || !orbit_depth(R, vr2, o.l * o.l, omega2, sqrt(vr2 / omega2), o.delta))
+    return false;
   o.rmin = R - o.delta;
   const double s_now = std::min(1.0, sqrt(std::max(0.0, (r - o.rmin) / o.delta)));
   double tau, phi, angle_half;
