@@ -5,6 +5,7 @@
 #include "fix_print_csv.h"
 
 #include "shortest_text.h"
+#include "value_reference.h"
 
 #include "comm.h"
 #include "compute.h"
@@ -58,30 +59,25 @@ FixPrintCSV::FixPrintCSV(LAMMPS *lmp, int narg, char **arg) :
       continue;
     }
     Value v{STEP, word, "", 0, nullptr, nullptr, -1};
+    ValueReference ref;
+    const ReferenceParse parsed = parse_reference(word, ref);
     if (word == "step") {
       v.kind = STEP;
     } else if (word == "time") {
       v.kind = TIME;
     } else if (word == "dt") {
       v.kind = DT;
-    } else if (word.size() > 2 && word[1] == '_' &&
-               (word[0] == 'c' || word[0] == 'f' || word[0] == 'v')) {
-      v.kind = word[0] == 'c' ? COMPUTE : word[0] == 'f' ? FIX : VARIABLE;
-      std::string rest = word.substr(2);
-      const auto open = rest.find('[');
-      if (open != std::string::npos) {
-        if (rest.back() != ']' || open == 0 || open + 2 >= rest.size())
-          error->all(FLERR, "Fix print/csv: value {} is not one of {}", word, VALUES_ALLOWED);
-        const std::string index = rest.substr(open + 1, rest.size() - open - 2);
-        if (!utils::is_integer(index) || std::stoi(index) < 1)
-          error->all(FLERR, "Fix print/csv: index in {} must be an integer of 1 or more", word);
-        v.index = std::stoi(index);
-        rest = rest.substr(0, open);
-      }
+    } else if (parsed != ReferenceParse::NONE) {
+      if (parsed == ReferenceParse::BAD_FORM)
+        error->all(FLERR, "Fix print/csv: value {} is not one of {}", word, VALUES_ALLOWED);
+      if (parsed == ReferenceParse::BAD_INDEX)
+        error->all(FLERR, "Fix print/csv: index in {} must be an integer of 1 or more", word);
+      v.kind = ref.prefix == 'c' ? COMPUTE : ref.prefix == 'f' ? FIX : VARIABLE;
+      v.index = ref.index;
       if (v.kind == VARIABLE && v.index > 0)
         error->all(FLERR, "Fix print/csv: value {}: a variable must be equal-style, without "
                           "an index", word);
-      v.id = rest;
+      v.id = ref.id;
     } else {
       error->all(FLERR, "Fix print/csv: value {} is not one of {}", word, VALUES_ALLOWED);
     }

@@ -5,6 +5,7 @@
 #include "fix_snapshots_text.h"
 
 #include "shortest_text.h"
+#include "value_reference.h"
 
 #include "atom.h"
 #include "comm.h"
@@ -65,31 +66,24 @@ FixSnapshotsText::FixSnapshotsText(LAMMPS *lmp, int narg, char **arg) :
       continue;
     }
     Column c{ID, word, "", 0, nullptr, nullptr, -1};
+    ValueReference ref;
+    const ReferenceParse parsed = parse_reference(word, ref);
     int known = -1;
     for (int n = 0; n < 8; n++)
       if (word == names[n]) known = n;
     if (known >= 0) {
       c.kind = known;
-    } else if (word.size() > 2 && word[1] == '_' &&
-               (word[0] == 'c' || word[0] == 'f' || word[0] == 'v')) {
-      c.kind = word[0] == 'c' ? COMPUTE : word[0] == 'f' ? FIX : VARIABLE;
-      std::string rest = word.substr(2);
-      const auto open = rest.find('[');
-      if (open != std::string::npos) {
-        if (rest.back() != ']' || open == 0 || open + 2 >= rest.size())
-          error->all(FLERR, "Fix snapshots/text: column {} is not one of {}", word,
-                     COLUMNS_ALLOWED);
-        const std::string index = rest.substr(open + 1, rest.size() - open - 2);
-        if (!utils::is_integer(index) || std::stoi(index) < 1)
-          error->all(FLERR, "Fix snapshots/text: index in {} must be an integer of 1 or more",
-                     word);
-        c.index = std::stoi(index);
-        rest = rest.substr(0, open);
-      }
+    } else if (parsed != ReferenceParse::NONE) {
+      if (parsed == ReferenceParse::BAD_FORM)
+        error->all(FLERR, "Fix snapshots/text: column {} is not one of {}", word, COLUMNS_ALLOWED);
+      if (parsed == ReferenceParse::BAD_INDEX)
+        error->all(FLERR, "Fix snapshots/text: index in {} must be an integer of 1 or more", word);
+      c.kind = ref.prefix == 'c' ? COMPUTE : ref.prefix == 'f' ? FIX : VARIABLE;
+      c.index = ref.index;
       if (c.kind == VARIABLE && c.index > 0)
         error->all(FLERR, "Fix snapshots/text: column {}: a variable must be atom-style, "
                           "without an index", word);
-      c.id = rest;
+      c.id = ref.id;
     } else {
       error->all(FLERR, "Fix snapshots/text: column {} is not one of {}", word, COLUMNS_ALLOWED);
     }
