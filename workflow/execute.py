@@ -33,6 +33,7 @@ import fcntl
 import json
 import math
 import os
+import re
 import socket
 import shutil
 import signal
@@ -138,6 +139,106 @@ def _mark_protocol(out: Path, case) -> None:
         files.write_json_atomic(path, data)
 
 
+#: the settings a case's folder records (summary.json, :func:`workflow.results.parameters`)
+#: that one OUT holds one value of: another value is another scene, never mixed into it
+SCENE_SETTINGS = ("scene", "preset", "dimension", "L", "N", "grid", "r", "m", "v0", "dt",
+                  "duration", "K", "delta_max", "vicinity", "walls", "wall_interval", "dumps",
+                  "integrator", "substeps", "adaptive")
+#: what tells the cases of one scene apart (with any other swept key)
+CASE_SETTINGS = ("C_E", "C_I", "seed")
+#: where a completed case replaced by a rerun of other code is kept: replaced/<code_version>/
+REPLACED = "replaced"
+
+
+def _shown(key: str, value) -> str:
+    text = json.dumps(value, sort_keys=True) if not isinstance(value, str) else value
+    return f"{key} = {text}"
+
+
+def completed_records(out: Path) -> dict[str, dict]:
+    """The ``summary.json`` of every completed case folder of ``out``, by case id."""
+    records = {}
+    for path in sorted(out.glob("*/summary.json")) if out.is_dir() else []:
+        if path.parent.name.startswith("."):
+            continue
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError):
+            continue
+        if isinstance(data, dict) and data.get("status") == "completed":
+            records[path.parent.name] = data
+    return records
+
+
+def check_out_holds(out: Path, rendered_cases: list[Rendered]) -> list[Rendered]:
+    """Refuse a sweep that would mix another scene into ``out``, or replace a completed case
+    of other settings; the cases that replace a completed case of the same settings.
+
+    An OUT holds one scene: every key of :data:`SCENE_SETTINGS` that has a single value
+    over the completed cases of ``out`` and a single value over this sweep must have the
+    same one (scene name and preset: this sweep's must be among the folder's), and a
+    completed case folder of the same id must have the same settings and
+    :data:`CASE_SETTINGS`. Only the code (``code_version``) or the rendered outputs may
+    differ; such a case is computed again and the folder it replaces is kept in
+    ``out/replaced/<its code_version>/`` (:func:`_finalize`).
+
+    Raises
+    ------
+    OutError
+        One line naming what ``out`` holds, what this sweep has and what to do.
+    """
+    records = completed_records(out)
+    if not records:
+        return []
+    new = {r.case.case_id: results.parameters(r.case, r) for r in rendered_cases}
+    held = next(iter(records.values()))
+    what = (f"--out {out} holds the scene {held.get('scene')!r} (preset {held.get('preset')}, "
+            f"{len(records)} completed case{'s' if len(records) != 1 else ''})")
+    todo = "allowed one scene and its settings per OUT: give another --out, or move " \
+           f"{out} away first"
+    for key in SCENE_SETTINGS:
+        theirs = {json.dumps(r.get(key), sort_keys=True) for r in records.values()}
+        ours = {json.dumps(p.get(key), sort_keys=True) for p in new.values()}
+        if key in ("scene", "preset"):
+            if ours <= theirs:
+                continue
+        elif len(theirs) != 1 or len(ours) != 1 or ours == theirs:
+            continue
+        mine = next(p[key] for p in new.values()
+                    if json.dumps(p.get(key), sort_keys=True) not in theirs)
+        other = next(iter(records.values())).get(key)
+        held_by = "" if key in ("scene", "preset") else f" with {_shown(key, other)}"
+        raise OutError(f"{what}{held_by}; this sweep has {_shown(key, mine)}: {todo}")
+    replacing = []
+    for rendered in rendered_cases:
+        case_id = rendered.case.case_id
+        old = records.get(case_id)
+        if old is None or old.get("cache_key") == rendered.cache_key:
+            continue
+        mine = new[case_id]
+        for key in SCENE_SETTINGS + CASE_SETTINGS:
+            if json.dumps(old.get(key), sort_keys=True) != json.dumps(mine.get(key),
+                                                                        sort_keys=True):
+                raise OutError(f"{what}: its case {case_id} has {_shown(key, old.get(key))}, "
+                               f"this sweep's has {_shown(key, mine.get(key))}: {todo}")
+        replacing.append(rendered)
+    return replacing
+
+
+def _say_replacing(out: Path, replacing: list[Rendered], say) -> None:
+    """The line of a sweep that computes completed cases again (other code or outputs)."""
+    if not replacing:
+        return
+    records = completed_records(out)
+    versions = sorted({str(records.get(r.case.case_id, {}).get("code_version")) for r in
+                       replacing})
+    ours = replacing[0].code_version
+    why = ("made by other code (code_version " + ", ".join(versions) + f"; this one is {ours})"
+           if ours not in versions else "rendered with other outputs")
+    say(f"{len(replacing)} completed case{'s' if len(replacing) != 1 else ''} {why}: computed "
+        f"again; the folders they replace are kept in {out / REPLACED}/<code_version>/")
+
+
 def open_out(out: Path) -> int:
     """Create ``out`` if needed, check that it takes files, and lock it for this sweep.
 
@@ -218,13 +319,42 @@ def _recover(out: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
+def _keep_aside(out: Path, final: Path) -> Path | None:
+    """Where a completed case folder that a rerun replaces is kept
+    (``out/replaced/<code_version>/<case_id>``), or None if ``final`` is no completed case."""
+    try:
+        data = json.loads((final / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if not isinstance(data, dict) or data.get("status") != "completed":
+        return None
+    version = str(data.get("code_version") or "unknown")
+    if not _FOLDER_PART.fullmatch(version):
+        version = "unknown"
+    place = out / REPLACED / version
+    place.mkdir(parents=True, exist_ok=True)
+    target, n = place / final.name, 1
+    while target.exists():
+        n += 1
+        target = place / f"{final.name}-{n}"
+    return target
+
+
+_FOLDER_PART = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]{0,99}")
+
+
 def _finalize(out: Path, folder: Path, case_id: str) -> None:
-    """Move a finished ``.tmp-<id>`` folder to ``<id>``, replacing an old one."""
+    """Move a finished ``.tmp-<id>`` folder to ``<id>``; a completed case it replaces is kept
+    in ``replaced/<code_version>/``, a failed one removed."""
     final = out / case_id
     trash = None
     if final.exists():
-        trash = out / f".old-{case_id}-{os.getpid()}"
-        os.replace(final, trash)
+        kept = _keep_aside(out, final)
+        if kept is not None:
+            os.replace(final, kept)
+        else:
+            trash = out / f".old-{case_id}-{os.getpid()}"
+            os.replace(final, trash)
     os.replace(folder, final)
     if trash is not None:
         shutil.rmtree(trash, ignore_errors=True)
@@ -457,7 +587,9 @@ def run_sweep(cases: list[Case], out: Path, backend: Backend, bars: bool | None 
         bars = sys.stderr.isatty()
     say = log or (lambda text: tqdm.write(text, file=sys.stderr))
     rendered_cases = [prepare(case) for case in cases]
-    # a first look, before anything is written: is there work for the backend?
+    # a first look, before anything is written: does OUT hold another scene? is there
+    # work for the backend?
+    check_out_holds(out, rendered_cases)
     work = any(not cached(out, r) for r in rendered_cases)
     with backend.connect(work):
         lock = open_out(out)
@@ -470,6 +602,8 @@ def run_sweep(cases: list[Case], out: Path, backend: Backend, bars: bool | None 
 def _sweep(rendered_cases: list[Rendered], out: Path, backend: Backend, bars: bool,
            say) -> Report:
     _recover(out)
+    # again under the lock: what OUT holds now
+    _say_replacing(out, check_out_holds(out, rendered_cases), say)
     report = Report(total=len(rendered_cases))
     pending: list[Rendered] = []
     for rendered in rendered_cases:
