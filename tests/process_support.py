@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -49,3 +50,55 @@ def wait_for_progress(parent: subprocess.Popen, case_tmp: Path, timeout: float =
     """Wait until the running case in `case_tmp` has written progress.json; the sweep must live."""
     wait_until(parent, (case_tmp / "progress.json").exists,
                f"{case_tmp} wrote no progress.json in {timeout:g} s", timeout)
+
+
+def descendants(pid: int) -> list[int]:
+    """``pid`` and every process below it (Linux /proc: each process's parent in its stat)."""
+    parents = {}
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                stat = (proc / "stat").read_text()
+            except OSError:
+                continue
+            parents[int(proc.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+    found, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        found.append(p)
+        todo += [child for child, parent in parents.items() if parent == p]
+    return found
+
+
+def _address(hex_address: str) -> tuple[str, int]:
+    """(ip, port) of a /proc/net/tcp or tcp6 address: the IP's 32-bit words in host order."""
+    import ipaddress
+
+    ip, port = hex_address.split(":")
+    raw = b"".join(int(ip[i:i + 8], 16).to_bytes(4, "little") for i in range(0, len(ip), 8))
+    return str(ipaddress.ip_address(raw)), int(port, 16)
+
+
+def listening_sockets(pids: list[int]) -> set[tuple[str, int]]:
+    """The (ip, port) where the processes ``pids`` listen for TCP connections, read from the
+    system: their socket inodes (/proc/PID/fd) in /proc/net/tcp and tcp6 (state 0A, LISTEN).
+    An IPv4 address that listens on every interface is "0.0.0.0", IPv6 "::"."""
+    inodes = set()
+    for pid in pids:
+        try:
+            for fd in Path(f"/proc/{pid}/fd").iterdir():
+                try:
+                    target = os.readlink(fd)
+                except OSError:
+                    continue
+                if target.startswith("socket:["):
+                    inodes.add(target[len("socket:["):-1])
+        except OSError:  # ended meanwhile
+            pass
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[3] == "0A" and fields[9] in inodes:
+                found.add(_address(fields[1]))
+    return found

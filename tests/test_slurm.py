@@ -17,6 +17,13 @@ the local numbers, that with two jobs the case of a cancelled job goes to the
 other one, that Ctrl-C stops the case and cancels the job, that a client killed outright (kill -9) takes its case and
 its job with it, that a case with ``--ranks 2`` runs on 2 MPI ranks inside its
 job with the 1-rank case's counts, and that bad options are one line.
+
+Who may connect: while a sweep's case is held (SIGSTOP of its process group), the
+scheduler (in the sweep's process) and the job's dask workers listen on 127.0.0.1
+only (this host's name resolves to it here; read from /proc/net/tcp and tcp6), the
+sweep's credentials are files of mode 0600 in a folder of mode 0700, and clients
+without them are refused; then the sweep ends with the local executor's numbers
+and its credentials are gone.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ import os
 import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -33,7 +41,9 @@ from pathlib import Path
 
 import pytest
 from process_support import processes_mentioning, wait_for_progress, wait_until
-from test_dask_executor import TIMING, summary, summary_rows, workflow
+from process_support import descendants, listening_sockets
+from test_dask_executor import (TIMING, StderrReader, hold_case, strangers_refused, summary,
+                                summary_rows, workflow)
 
 pytestmark = [pytest.mark.lammps, pytest.mark.slurm]
 
@@ -145,7 +155,7 @@ def test_slurm_sweep_gives_the_local_executors_results(four):
     assert {host for host, _, _ in done.values()} == {os.uname().nodename.split(".")[0]}
     # the job's own log: its dask workers started and registered with the client's scheduler
     log = (out / ".slurm-logs" / f"rarefied-{jobs[0]}.err").read_text()
-    assert log.count("Registered to:") == 2
+    assert log.count("Registered to:      tls://127.0.0.1:") == 2
     # the sweep's end cancelled its job; no temporary folder or session marker left
     assert job_state(jobs[0]) in ENDED
     assert sorted(p.name for p in out.iterdir()) == sorted(CASES4 + [".slurm-logs",
@@ -225,6 +235,63 @@ def test_scancel_mid_case_leaves_complete_folders_and_the_rerun_completes(slurm,
     same_case(tmp_path / "local", out, long)
 
 
+def test_slurm_scheduler_takes_only_tls_clients_with_its_credentials_on_the_loopback(
+        four, tmp_path):
+    out = tmp_path / "OUT"
+    case_id = "CE0.05_CI0_seed1"
+    args = [sys.executable, "-m", "workflow", "run", str(PAPER), "--preset", "smoke", "--out",
+            str(out), "--no-bars", "--set", "C_E=0.05", "--set", "C_I=0", *SLURM]
+    sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True)
+    err = StderrReader(sweep)
+    group = hold_case(sweep, out / f".tmp-{case_id}")
+    try:
+        m = err.find(r"^slurm: scheduler (tls://127\.0\.0\.1:(\d+)) \(TLS, this sweep's "
+                     r"temporary credentials\); on the loopback: worker jobs on other nodes")
+        assert m, err.lines
+        address, port = m[1], int(m[2])
+        # the scheduler and its HTTP server, in the sweep's process
+        scheduler = listening_sockets([sweep.pid])
+        assert ("127.0.0.1", port) in scheduler and len(scheduler) == 2, scheduler
+        assert {ip for ip, _ in scheduler} == {"127.0.0.1"}
+        # the job's dask workers (2 nannies, 2 workers, 2 HTTP servers), not the case's process
+        (job,) = submitted("".join(err.lines))
+        workers = [p for p in processes_mentioning("distributed.cli.dask_worker")
+                   if environ(p).get("SLURM_JOB_ID") == job]
+        pids = {q for p in workers for q in descendants(p) if os.getpgid(q) != group}
+        in_job = listening_sockets(sorted(pids))
+        assert len(in_job) == 6 and {ip for ip, _ in in_job} == {"127.0.0.1"}, in_job
+        # the credentials the job's workers read: the sweep's user's alone
+        argv = Path(f"/proc/{workers[0]}/cmdline").read_bytes().decode().split("\0")
+        files = {argv[argv.index(flag) + 1] for flag in ("--tls-ca-file", "--tls-cert",
+                                                        "--tls-key")}
+        folder = Path(next(iter(files))).parent
+        assert len(files) == 2 and {Path(f).parent for f in files} == {folder}
+        assert folder.parent == REPO / ".dask-tls" and folder.stat().st_mode & 0o777 == 0o700
+        assert {Path(f).stat().st_mode & 0o777 for f in files} == {0o600}
+        said = strangers_refused(address)
+    finally:
+        os.killpg(group, signal.SIGCONT)
+    stdout = sweep.stdout.read()
+    sweep.wait(timeout=120)
+    stderr = err.text()
+    assert sweep.returncode == 0, stdout + stderr
+    assert "1 of 1 cases completed (0 cached, 1 run), 0 failed" in stdout
+    # each stranger reached the scheduler: its plain connection reset, its own certificate
+    # refused in the TLS handshake
+    assert "ConnectionResetError" in said[0] and "TLS expects a `ssl_context`" in said[1]
+    assert "TLS certificate does not match" in said[2], said
+    assert not folder.exists()  # the credentials went with the sweep
+    # the sweep itself: the local executor's numbers (all but the cost and "swept")
+    local = four[0]
+    a, b = summary(local, case_id), summary(out, case_id)
+    assert b["status"] == "completed" and min(b["hits"].values()) > 0
+    assert {k: v for k, v in a.items() if k not in TIMING | {"swept"}} == \
+        {k: v for k, v in b.items() if k not in TIMING | {"swept"}}
+    for name in ("in.lammps", "data.lammps", "walls.csv", "walls_raw.csv"):
+        assert (local / case_id / name).read_bytes() == (out / case_id / name).read_bytes()
+
+
 def environ(pid: int) -> dict[str, str]:
     """The environment of a process (Linux /proc)."""
     raw = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
@@ -288,6 +355,8 @@ def test_client_killed_outright_ends_its_worker_job_and_case(slurm, tmp_path):
     out = tmp_path / "OUT"
     args = [sys.executable, "-m", "workflow", "run", str(TWO), "--preset", "smoke", "--out",
             str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=300", *SLURM]
+    credentials = REPO / ".dask-tls"
+    before = set(credentials.iterdir()) if credentials.exists() else set()
     client = subprocess.Popen(args, cwd=REPO, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
     tmp = out / ".tmp-CE0.05_CI0_seed1"
@@ -296,6 +365,9 @@ def test_client_killed_outright_ends_its_worker_job_and_case(slurm, tmp_path):
     assert processes_mentioning(str(tmp)) and job_state(job) == "RUNNING"
     client.kill()  # kill -9: it cannot cancel its job
     client.wait()
+    # nor remove its credentials (doc/scaling.md: delete the folder); this test does
+    (left,) = set(credentials.iterdir()) - before
+    shutil.rmtree(left)
     # the workers lose their scheduler and stop the case; the job script then ends
     # (3000000 steps would take minutes more)
     deadline = time.monotonic() + 90
@@ -404,28 +476,38 @@ def test_executor_slurm_without_sbatch_is_one_line(tmp_path):
 
 
 def test_slurm_job_script_runs_the_venv_in_the_checkout(tmp_path):
-    """The worker job's script (generated, not submitted): the venv's Python, the checkout."""
+    """The worker job's script (generated, not submitted): the venv's Python, the checkout,
+    the sweep's TLS credentials."""
     import dask
     import dask_jobqueue  # noqa: F401 (its defaults in dask's configuration before the set)
 
-    from workflow.slurm_executor import SlurmOptions, make_cluster
+    from workflow.dask_executor import is_loopback
+    from workflow.slurm_executor import SlurmOptions, make_cluster, temporary_credentials
 
     # what a user's dask configuration adds (~/.config/dask/jobqueue.yaml or DASK_JOBQUEUE__...)
     user = {"jobqueue.slurm.account": "myproject",
             "jobqueue.slurm.job-script-prologue": ["module load gcc"],
             "jobqueue.slurm.job-extra-directives": ["--constraint=amd"]}
-    with dask.config.set(user):
+    with dask.config.set(user), temporary_credentials() as security:
+        folder = Path(security.tls_ca_file).parent
+        assert folder.parent == REPO / ".dask-tls" and folder.stat().st_mode & 0o777 == 0o700
+        assert {p.name: p.stat().st_mode & 0o777 for p in folder.iterdir()} == \
+            {"cert.pem": 0o600, "key.pem": 0o600}
         cluster = make_cluster(SlurmOptions(partition="compute", time="2-00:00", cores=8,
-                                            memory="16GB", jobs=3).checked(2), 2, tmp_path)
+                                            memory="16GB", jobs=3).checked(2), 2, tmp_path,
+                               security)
         try:
             script = cluster.job_script()
+            address = cluster.scheduler_address
         finally:
             cluster.close()
+    assert not folder.exists()
     lines = script.splitlines()
     for line in ("#SBATCH -p compute", "#SBATCH -t 2-00:00", "#SBATCH --cpus-per-task=8",
                  f"#SBATCH -o {tmp_path}/.slurm-logs/%x-%j.out", f"cd {REPO}",
                  "export HYDRA_LAUNCHER=fork", "#SBATCH -A myproject",
-                 "#SBATCH --constraint=amd", "module load gcc"):
+                 "#SBATCH --constraint=amd", "module load gcc",
+                 "export DASK_DISTRIBUTED__WORKER__HTTP__ROUTES='[]'"):
         assert line in lines, (line, script)
     assert lines.index("module load gcc") < lines.index(f"cd {REPO}")
     assert f"{sys.executable} -m distributed.cli.dask_worker" in script
@@ -433,6 +515,62 @@ def test_slurm_job_script_runs_the_venv_in_the_checkout(tmp_path):
     # 8 CPUs / 2 ranks: 4 cases at a time, a worker process of one thread each
     assert worker[worker.index("--nworkers") + 1] == "4"
     assert worker[worker.index("--nthreads") + 1] == "1"
+    # TLS to the scheduler at the address of this host's name, with the sweep's files
+    host = socket.gethostbyname(socket.gethostname())
+    assert address.startswith(f"tls://{host}:") and address in worker
+    assert worker[worker.index("--protocol") + 1] == "tls://"
+    for flag, name in (("--tls-ca-file", "cert.pem"), ("--tls-cert", "cert.pem"),
+                       ("--tls-key", "key.pem")):
+        assert worker[worker.index(flag) + 1] == str(folder / name)
+    # a scheduler on the loopback: its workers (on this node) listen there too
+    if is_loopback(host):
+        assert worker[worker.index("--host") + 1] == host
+        assert worker[worker.index("--dashboard-address") + 1] == f"{host}:0"
+    else:
+        assert "--host" not in worker
+
+
+def test_slurm_scheduler_listens_on_the_interface_the_user_configures(tmp_path):
+    import dask
+    import dask_jobqueue  # noqa: F401
+
+    from workflow.slurm_executor import SlurmOptions, make_cluster, temporary_credentials
+
+    options = SlurmOptions().checked(1)
+    for config, flags in (({"jobqueue.slurm.interface": "lo"}, ["--interface", "lo"]),
+                          ({"jobqueue.slurm.scheduler-options": {"interface": "lo"}}, [])):
+        with dask.config.set(config), temporary_credentials() as security:
+            cluster = make_cluster(options, 1, tmp_path, security)
+            try:
+                address, script = cluster.scheduler_address, cluster.job_script()
+                listening = listening_sockets([os.getpid()])
+            finally:
+                cluster.close()
+        assert address.startswith("tls://127.0.0.1:"), (config, address)
+        port = int(address.rsplit(":", 1)[1])
+        assert ("127.0.0.1", port) in listening and ("0.0.0.0", port) not in listening
+        worker = script.splitlines()[-1].split()
+        assert "--host" not in worker  # the user's configuration decides
+        assert all(f in worker for f in flags) and ("--interface" in worker) == bool(flags)
+
+
+def test_a_host_name_without_address_is_one_line_synthetic(monkeypatch):
+    """No interface configured and this host's name resolves to nothing (the resolver made
+    to fail: no name is looked up): the one-line error, through the cluster's set-up."""
+    import dask_jobqueue  # noqa: F401
+
+    from workflow import slurm_executor
+
+    def unresolved(name):
+        raise socket.gaierror(socket.EAI_NONAME, "Name or service not known")
+
+    monkeypatch.setattr(slurm_executor.socket, "gethostbyname", unresolved)
+    with pytest.raises(slurm_executor.ExecutorError) as err:
+        slurm_executor.SlurmBackend._cluster_or_error(slurm_executor.scheduler_listen)
+    assert str(err.value) == (
+        f"--executor slurm: this host's name {socket.gethostname()} has no address for the "
+        "scheduler: allowed dask's jobqueue.slurm.interface (e.g. ib0) or "
+        "jobqueue.slurm.scheduler-options {host: ADDRESS} (doc/scaling.md)")
 
 
 def test_job_states_says_ended_for_a_forgotten_job_and_unknown_without_an_answer(

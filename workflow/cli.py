@@ -70,8 +70,9 @@ def _parser() -> argparse.ArgumentParser:
                      "dask.distributed task per case; slurm: the same tasks on dask workers "
                      "that are Slurm batch jobs, --jobs of them (doc/scaling.md)")
     run.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                     help="with --executor dask: tcp://host:port of a running dask scheduler, "
-                     "or its scheduler file (.json); default: a LocalCluster of --jobs workers")
+                     help="with --executor dask: tcp:// or tls://host:port of a running dask "
+                     "scheduler, or its scheduler file (.json); default: a LocalCluster of "
+                     "--jobs workers (TLS, the loopback only)")
     slurm = run.add_argument_group("--executor slurm (each worker job)")
     for flag, meta, what in SLURM_FLAGS:
         slurm.add_argument(flag, default=None, metavar=meta, help=what,

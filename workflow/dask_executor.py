@@ -21,15 +21,23 @@ one thread per case it may run at once (``--nthreads 1`` per K cores with
 ``--ranks K``): a task's cost is its child processes, not its thread.
 
 Without ``--scheduler`` a :class:`distributed.LocalCluster` of ``--jobs``
-worker processes (one thread each) on 127.0.0.1 runs the cases.
+worker processes (one thread each) runs the cases. Its scheduler, nannies and
+workers listen on 127.0.0.1 only and speak TLS with temporary credentials of
+this sweep (:meth:`distributed.security.Security.temporary`, in memory): a
+client without them cannot connect, even from this machine. With
+``--scheduler`` the connection uses dask's own security configuration
+(``distributed.comm.tls.*``, doc/scaling.md); a plain ``tcp://`` address of
+another host than this one's loopback is warned about in one line.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import os
 import shutil
 import socket
+import sys
 import time
 import uuid
 from contextlib import contextmanager
@@ -48,6 +56,12 @@ POLL_SECONDS = 0.2
 STOP_POLL_SECONDS = 0.5
 #: how long an interrupted sweep waits for its tasks to stop their children (s)
 STOP_WAIT_SECONDS = execute.STOP_GRACE_SECONDS + 2 * STOP_POLL_SECONDS + 2.0
+
+
+#: dask's configuration while the sweep starts a cluster of its own: the HTTP server that dask
+#: starts beside its scheduler and each worker (plain HTTP, unauthenticated: the scheduler's
+#: task and worker pages, metrics) serves nothing
+NO_HTTP_ROUTES = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
 
 
 class ExecutorError(SceneError):
@@ -157,6 +171,59 @@ def _stop_event(token: str):
 # on the client
 
 
+def is_loopback(host: str) -> bool:
+    """True if ``host`` (an address, or a name, which is resolved: no connection is made) is
+    this machine's loopback only (127.0.0.0/8, ::1)."""
+    host = host.strip("[]")
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        pass
+    try:
+        found = {info[4][0].split("%")[0] for info in socket.getaddrinfo(host, None)}
+    except (OSError, UnicodeError):
+        return False
+    return bool(found) and all(ipaddress.ip_address(a).is_loopback for a in found)
+
+
+def plain_tcp_warning(address: str, given: str) -> str | None:
+    """The one-line warning for a scheduler reached by plain TCP on another host than this
+    machine's loopback, or None (``tls://``, another protocol, the loopback, not an address).
+
+    Parameters
+    ----------
+    address : str
+        The scheduler's address (``tcp://host:port``, ``host:port``: dask's default
+        protocol is tcp).
+    given : str
+        What the user gave (the address or the scheduler file), for the message.
+    """
+    from distributed.comm.addressing import parse_host_port  # noqa: PLC0415
+
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme != "tcp":
+        return None
+    try:
+        host, _ = parse_host_port(rest, default_port=8786)
+    except (ValueError, TypeError):
+        return None
+    if is_loopback(host):
+        return None
+    return (f"warning: --scheduler {given}: plain tcp:// to {host}, unencrypted and without "
+            "authentication: whoever reaches that port can run code as you on the cluster "
+            "(use tls:// and certificates in dask's configuration, doc/scaling.md)")
+
+
+def _file_address(path: Path) -> str:
+    """The address a scheduler file names ("" if it names none)."""
+    try:
+        return str(json.loads(path.read_text()).get("address") or "")
+    except (OSError, ValueError, AttributeError):
+        return ""
+
+
 @contextmanager
 def connect(scheduler: str | None, workers: int):
     """A :class:`distributed.Client` of the scheduler, or of a new LocalCluster.
@@ -164,10 +231,12 @@ def connect(scheduler: str | None, workers: int):
     Parameters
     ----------
     scheduler : str or None
-        ``tcp://host:port`` (or ``host:port``) of a running scheduler, or the
-        JSON file of ``dask scheduler --scheduler-file``; None: start a
-        LocalCluster of ``workers`` processes with one thread each on
-        127.0.0.1, closed again at the end.
+        ``tcp://host:port``, ``tls://host:port`` (or ``host:port``) of a running
+        scheduler, or the JSON file of ``dask scheduler --scheduler-file``, reached
+        with dask's security configuration (a plain ``tcp://`` one of another host
+        than the loopback warned about); None: start a LocalCluster of ``workers``
+        processes with one thread each on 127.0.0.1, with TLS and temporary
+        credentials of its own, closed again at the end.
 
     Yields
     ------
@@ -184,13 +253,17 @@ def connect(scheduler: str | None, workers: int):
 
     import dask  # noqa: PLC0415
     from distributed import Client, LocalCluster  # noqa: PLC0415
+    from distributed.security import Security  # noqa: PLC0415
 
     cluster = None
     try:
         if scheduler is None:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=None,
-                                   silence_logs=logging.WARNING)
+            # TLS, credentials that only this process holds, the loopback only
+            with dask.config.set(NO_HTTP_ROUTES):
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", protocol="tls://",
+                                       security=Security.temporary(), dashboard_address=None,
+                                       silence_logs=logging.WARNING)
             client = Client(cluster)
         else:
             timeout = dask.config.get("distributed.comm.timeouts.connect")
@@ -199,9 +272,16 @@ def connect(scheduler: str | None, workers: int):
                 if not path.is_file():
                     raise ExecutorError(f"--scheduler {scheduler}: no such scheduler file "
                                         "(dask scheduler --scheduler-file writes it)")
+                warning = plain_tcp_warning(_file_address(path), scheduler)
+            else:
+                warning = plain_tcp_warning(scheduler, scheduler)
+            # security=None: dask's configuration (distributed.comm.tls.*, require-encryption)
+            if path.suffix == ".json":
                 client = Client(scheduler_file=str(path), timeout=timeout)
             else:
                 client = Client(scheduler, timeout=timeout)
+            if warning:  # once connected: a scheduler that cannot be reached is the one error
+                print(warning, file=sys.stderr, flush=True)
     except ExecutorError:
         raise
     except Exception as err:  # noqa: BLE001 (dask raises many kinds for a bad address)
@@ -209,11 +289,13 @@ def connect(scheduler: str | None, workers: int):
             cluster.close()
         what = "a local dask cluster" if scheduler is None else f"--scheduler {scheduler}"
         raise ExecutorError(f"{what}: cannot connect ({' '.join(str(err).split())}): allowed "
-                            "tcp://host:port of a running dask scheduler, or its "
-                            "scheduler file (.json)") from None
+                            "tcp://host:port or tls://host:port (with your "
+                            "certificates in dask's distributed.comm.tls configuration) of a "
+                            "running dask scheduler, or its scheduler file (.json)") from None
     try:
         n = len(client.scheduler_info(n_workers=-1)["workers"])
-        where = (f"a local dask cluster of {n} workers" if cluster is not None else
+        where = (f"a local dask cluster of {n} workers at {cluster.scheduler_address}"
+                 if cluster is not None else
                  f"the dask scheduler {client.scheduler.address} ({n} workers now)")
         yield client, where
     finally:

@@ -21,6 +21,16 @@ What is not an option here comes from dask's configuration of
 dask-jobqueue (``jobqueue.slurm.*``: ``account``, ``interface``,
 ``job-extra-directives``, ...; doc/scaling.md).
 
+Who may connect: the scheduler, its client and the workers speak TLS with
+temporary credentials of this sweep (:func:`temporary_credentials`: one
+self-signed certificate and its key, made for the sweep, in files of mode 0600
+in a folder of mode 0700 that the jobs read, removed at the end), so a client
+without them cannot connect. The scheduler listens on one address only: the
+one of dask's ``jobqueue.slurm.interface`` or ``jobqueue.slurm.scheduler-options``
+(``interface`` or ``host``) if set, else the address this host's name resolves
+to (:func:`scheduler_listen`); never on every interface unless
+``scheduler-options: {host: 0.0.0.0}`` asks for it.
+
 If every worker job has ended (``scancel``, its time limit, a node failure)
 while cases are still running or waiting, those cases are failed with that
 reason (``FAILED <case>: the Slurm job ... ended ...``) and the sweep ends with
@@ -30,17 +40,20 @@ only the missing cases.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
+import socket
 import subprocess
 import sys
+import tempfile
 import time
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from . import execute
-from .dask_executor import DaskBackend, ExecutorError
+from .dask_executor import NO_HTTP_ROUTES, DaskBackend, ExecutorError, is_loopback
 from .execute import Outcome
 from .plugin import REPO_ROOT
 from .schema import Case
@@ -49,6 +62,10 @@ from .schema import Case
 LOG_FOLDER = ".slurm-logs"
 #: the Slurm client commands the executor calls
 COMMANDS = ("sbatch", "squeue", "scancel", "sinfo")
+#: where the sweep's temporary TLS credentials go (one private folder per sweep inside) unless
+#: dask's jobqueue.slurm.shared-temp-directory names another folder: the checkout, which the
+#: worker jobs must see anyway (they run its .venv)
+CREDENTIALS_FOLDER = REPO_ROOT / ".dask-tls"
 #: how often the client asks Slurm whether its worker jobs still live (s)
 JOB_POLL_SECONDS = 2.0
 #: how long a Slurm command may take (s)
@@ -159,7 +176,88 @@ def check_slurm(options: SlurmOptions) -> None:
                             f"allowed {', '.join(sorted(set(names))) or '(none)'}")
 
 
-def make_cluster(options: SlurmOptions, ranks: int, out: Path):
+@contextmanager
+def temporary_credentials():
+    """TLS credentials of one sweep, as files the worker jobs read.
+
+    One self-signed certificate and its key (:meth:`distributed.security.Security.temporary`,
+    the certificate its own authority), written to ``cert.pem`` and ``key.pem`` (mode 0600)
+    in a new folder (mode 0700) inside dask's ``jobqueue.slurm.shared-temp-directory`` if set,
+    else inside :data:`CREDENTIALS_FOLDER` of the checkout, and removed at the end.
+
+    Yields
+    ------
+    distributed.security.Security
+        The scheduler's, the client's and the workers' credentials (the same files),
+        encryption required.
+
+    Raises
+    ------
+    ExecutorError
+        The folder cannot be written.
+    """
+    import dask  # noqa: PLC0415
+    from distributed.security import Security  # noqa: PLC0415
+
+    shared = dask.config.get("jobqueue.slurm.shared-temp-directory", None)
+    parent = Path(os.path.expandvars(os.path.expanduser(shared))) if shared else \
+        CREDENTIALS_FOLDER
+    made = Security.temporary()
+    try:
+        parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        folder = Path(tempfile.mkdtemp(prefix="sweep-", dir=parent))  # mode 0700
+    except OSError as err:
+        raise ExecutorError(f"--executor slurm: cannot write the sweep's TLS credentials into "
+                            f"{parent} ({err.strerror}): allowed a folder the worker jobs see, "
+                            "dask's jobqueue.slurm.shared-temp-directory") from None
+    try:
+        cert, key = folder / "cert.pem", folder / "key.pem"
+        for path, text in ((cert, made.tls_scheduler_cert), (key, made.tls_scheduler_key)):
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, "w") as fh:
+                fh.write(text)
+        yield Security(require_encryption=True, tls_ca_file=str(cert),
+                       tls_scheduler_cert=str(cert), tls_scheduler_key=str(key),
+                       tls_worker_cert=str(cert), tls_worker_key=str(key),
+                       tls_client_cert=str(cert), tls_client_key=str(key))
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def scheduler_listen() -> tuple[dict, str | None]:
+    """Where the scheduler listens: dask's ``jobqueue.slurm.scheduler-options`` and, unless
+    they or ``jobqueue.slurm.interface`` say where, the address of this host's name.
+
+    Returns
+    -------
+    (dict, str or None)
+        The scheduler's options (without the dashboard) and the host chosen here
+        (None: the user's configuration chose).
+
+    Raises
+    ------
+    ExecutorError
+        Nothing is configured and this host's name resolves to no IPv4 address.
+    """
+    import dask  # noqa: PLC0415
+
+    options = {"dashboard_address": None,
+               **(dask.config.get("jobqueue.slurm.scheduler-options", None) or {})}
+    if (dask.config.get("jobqueue.slurm.interface", None) or "host" in options
+            or "interface" in options):
+        return options, None
+    name = socket.gethostname()
+    try:
+        host = socket.gethostbyname(name)
+    except OSError:
+        raise ExecutorError(f"--executor slurm: this host's name {name} has no address for the "
+                            "scheduler: allowed dask's jobqueue.slurm.interface (e.g. ib0) or "
+                            "jobqueue.slurm.scheduler-options {host: ADDRESS} "
+                            "(doc/scaling.md)") from None
+    return {**options, "host": host}, host
+
+
+def make_cluster(options: SlurmOptions, ranks: int, out: Path, security):
     """The :class:`dask_jobqueue.SLURMCluster` of the sweep (a scheduler here, no job yet).
 
     Parameters
@@ -170,6 +268,9 @@ def make_cluster(options: SlurmOptions, ranks: int, out: Path):
         MPI ranks per case.
     out : Path
         The sweep's OUT (absolute): the jobs write their logs into ``OUT/.slurm-logs/``.
+    security : distributed.security.Security
+        The TLS credentials of the scheduler, the client and the workers
+        (:func:`temporary_credentials`), as files the jobs read.
     """
     import logging  # noqa: PLC0415
 
@@ -180,22 +281,30 @@ def make_cluster(options: SlurmOptions, ranks: int, out: Path):
 
     per_job = options.cores // ranks
     logs = out / LOG_FOLDER
+    scheduler_options, host = scheduler_listen()
 
     def configured(key: str) -> list[str]:  # the user's lines of dask's configuration first
         return list(dask.config.get(f"jobqueue.slurm.{key}", None) or [])
 
+    # a scheduler on the loopback has its workers on this node: they listen there too, and
+    # their HTTP servers (on every interface otherwise, serving nothing)
+    worker_host = (["--host", host, "--dashboard-address", f"{host}:0"]
+                   if host is not None and is_loopback(host) else [])
     logging.getLogger("distributed.deploy.spec").setLevel(logging.CRITICAL)
-    return SLURMCluster(
-        cores=per_job, processes=per_job, job_cpu=options.cores, memory=options.memory,
-        walltime=options.time, queue=options.partition, job_name="rarefied",
-        python=sys.executable,
-        job_script_prologue=configured("job-script-prologue") + [
-            f"cd {REPO_ROOT}", "export HYDRA_LAUNCHER=fork", "export OMP_NUM_THREADS=1"],
-        job_extra_directives=configured("job-extra-directives") + [
-            f"-o {logs}/%x-%j.out", f"-e {logs}/%x-%j.err"],
-        scheduler_options={"dashboard_address": None, **(
-            dask.config.get("jobqueue.slurm.scheduler-options", None) or {})},
-    )
+    with dask.config.set(NO_HTTP_ROUTES):  # the scheduler's HTTP server serves nothing
+        return SLURMCluster(
+            cores=per_job, processes=per_job, job_cpu=options.cores, memory=options.memory,
+            walltime=options.time, queue=options.partition, job_name="rarefied",
+            python=sys.executable,
+            job_script_prologue=configured("job-script-prologue") + [
+                f"cd {REPO_ROOT}", "export HYDRA_LAUNCHER=fork", "export OMP_NUM_THREADS=1",
+                # nor do the workers' HTTP servers
+                "export DASK_DISTRIBUTED__WORKER__HTTP__ROUTES='[]'"],
+            job_extra_directives=configured("job-extra-directives") + [
+                f"-o {logs}/%x-%j.out", f"-e {logs}/%x-%j.err"],
+            worker_extra_args=configured("worker-extra-args") + worker_host,
+            scheduler_options=scheduler_options, security=security, protocol="tls://",
+        )
 
 
 def _keep_ctrl_c() -> None:
@@ -227,30 +336,41 @@ class SlurmBackend(DaskBackend):
     def connect(self, work: bool):
         """Check Slurm (commands, controller, partition) and the job script, submit nothing."""
         self.work = work
-        if work:
-            check_slurm(self.options)
-            self.cluster = self._cluster_or_error(lambda: make_cluster(self.options, self.ranks,
-                                                                     self.out_path))
-            try:
+        with ExitStack() as stack:
+            if work:
+                check_slurm(self.options)
+                security = stack.enter_context(temporary_credentials())
+                self.cluster = self._cluster_or_error(
+                    lambda: make_cluster(self.options, self.ranks, self.out_path, security))
+                # scancels the worker jobs still queued or running, before the credentials go
+                stack.callback(self.cluster.close)
                 test = _slurm("sbatch", "--test-only", check=False,
                               stdin=self.cluster.job_script())
                 if test.returncode != 0:
                     raise ExecutorError(f"--executor slurm: Slurm refuses the worker job "
                                         f"({_last_line(test.stderr)}): allowed --cores, "
                                         "--memory and --time that the partition grants")
-            except BaseException:
-                self.cluster.close()
-                raise
-        try:
+                self._say_where()
             yield
-        finally:
-            if self.cluster is not None:
-                self.cluster.close()  # scancels the worker jobs still queued or running
+
+    def _say_where(self) -> None:
+        """One line: the scheduler's address, and that on the loopback only this node's jobs
+        reach it."""
+        address = self.cluster.scheduler_address
+        line = f"slurm: scheduler {address} (TLS, this sweep's temporary credentials)"
+        from distributed.comm import get_address_host  # noqa: PLC0415
+
+        if is_loopback(get_address_host(address)):
+            line += ("; on the loopback: worker jobs on other nodes cannot reach it (set "
+                     "dask's jobqueue.slurm.interface, doc/scaling.md)")
+        print(line, file=sys.stderr, flush=True)
 
     @staticmethod
     def _cluster_or_error(make):
         try:
             return make()
+        except ExecutorError:
+            raise
         except (ValueError, TypeError, OSError) as err:
             raise ExecutorError(f"--executor slurm: cannot set up the worker jobs "
                                 f"({' '.join(str(err).split())})") from None
