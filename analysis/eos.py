@@ -103,8 +103,9 @@ class EOSPoint:
     n_gravities : int
         Distinct C_E among the cases.
     virial : float
-        The second-order virial law of the stochastic gas,
-        :func:`physics.stochastic_virial_excess` (-).
+        The law of the stochastic gas in the finite box,
+        :func:`physics.finite_box_excess` (-); Henderson's with the box's treatment at
+        C_I = 1.
     """
 
     C_I: float
@@ -173,10 +174,12 @@ def eos_points(groups: list[Group], level: float = 0.95) -> list[EOSPoint]:
         cases = distinct_cases(members)
         values = np.array([case_excess(c) for c in cases], dtype=float)
         eta = case_eta(cases[0])
+        s = cases[0].summary
         points.append(EOSPoint(ci, values, t_interval(values, level), eta,
                                physics.excess_pressure_hypothesis(ci, eta),
                                len(levels(g.C_E for g in members)),
-                               physics.stochastic_virial_excess(ci, eta)))
+                               physics.finite_box_excess(ci, int(s["N"]), float(s["r"]),
+                                                         float(s["L"]))))
     return points
 
 
@@ -335,24 +338,29 @@ def points_level(points: list[EOSPoint]) -> float:
     return family_level(sum(judged(p) for p in points), FAMILY_LEVEL)
 
 
-def point_verdict(p: EOSPoint, law: str = "hypothesis") -> str:
-    """A law at one C_I: inside the interval reproduced, outside not; too few not resolved.
+#: the margin of the law: Z - 1 within this fraction of it (the terms it neglects, doc/eos.md)
+EOS_REL_MARGIN = 0.05
+#: and at least this much absolute (the size of its neglected wall term at C_I = 1)
+EOS_ABS_MARGIN = 0.002
+
+
+def margin_of(value: float) -> float:
+    """The margin around a law's value of Z - 1 (:data:`EOS_REL_MARGIN`, :data:`EOS_ABS_MARGIN`)."""
+    return max(EOS_REL_MARGIN * abs(value), EOS_ABS_MARGIN)
+
+
+def point_verdict(p: EOSPoint, law: str = "virial") -> str:
+    """A law at one C_I: the interval inside law +- margin reproduced, outside it not
+    reproduced, else not resolved (:func:`margin_of`).
 
     ``law`` is the attribute of the point holding the law's value
-    (``"hypothesis"``, ``"virial"``). At C_I > 0 the interval must also
-    exclude 0 (an excess pressure seen) to count as reproduced; at C_I = 0
-    both laws are Z - 1 = 0.
+    (``"hypothesis"``, ``"virial"``).
     """
-    from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED  # noqa: PLC0415
+    from .findings import within  # noqa: PLC0415
 
-    ci = p.interval
-    if not ci.defined:
-        return NOT_RESOLVED
-    if not ci.contains(getattr(p, law)):
-        return NOT_REPRODUCED
-    if p.C_I > 0 and ci.lo <= 0.0:
-        return NOT_RESOLVED
-    return REPRODUCED
+    value = getattr(p, law)
+    m = margin_of(value)
+    return within(p.interval, value - m, value + m)
 
 
 def eos_scope(groups: list[Group]) -> list[list[Group]]:
@@ -365,7 +373,7 @@ def evidence(points: list[EOSPoint], level: float) -> tuple[list, list]:
     """The finding's table: one row per C_I."""
     header = ["C_I", "cases", "C_E values", f"Z - 1 [{100 * level:.2f}% t]",
               "C_I^2 (Z_HD - 1)", "measured / hypothesis", "verdict",
-              "virial law C_I^2 2 eta + C_I^6 (25/8) eta^2", "measured / virial law", "verdict"]
+              "finite-box law (margin)", "measured / finite-box law", "verdict"]
     rows = []
     for p in points:
         ci = p.interval
@@ -374,7 +382,7 @@ def evidence(points: list[EOSPoint], level: float) -> tuple[list, list]:
         ok = judged(p)
         rows.append([f"{p.C_I:g}", str(ci.n), str(p.n_gravities), ci_text(ci, ".4f"),
                      fmt(p.hypothesis, ".4f"), fmt(ratio, ".3f"),
-                     point_verdict(p) if ok else NOT_JUDGED,
+                     point_verdict(p, "hypothesis") if ok else NOT_JUDGED,
                      fmt(p.virial, ".4f"), fmt(vratio, ".3f"),
                      point_verdict(p, supported_law(p)) if ok else NOT_JUDGED])
     return header, rows
@@ -416,7 +424,7 @@ def supported_law(p: EOSPoint) -> str:
     """The law a point is judged by: the stochastic gas's second-order virial law below
     C_I = 1, Henderson's hard-disk equation of state at C_I = 1 (where the hypothesis
     C_I^2 (Z_HD - 1) is Z_HD - 1 itself)."""
-    return "hypothesis" if math.isclose(p.C_I, 1.0) else "virial"
+    return "virial"
 
 
 def judge_excess_pressure(members: list[Group], groups, level: float = 0.95):
@@ -440,11 +448,11 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95):
     verdict = combine(verdicts)
     positive = [p for p in points if p.C_I > 0]
     lines = [f"C_I = {p.C_I:g}: Z - 1 = {ci_text(p.interval, '.4f')}, C_I^2 (Z_HD - 1) = "
-             f"{fmt(p.hypothesis, '.4f')} -> {point_verdict(p)} (the simple scaling)"
+             f"{fmt(p.hypothesis, '.4f')} -> {point_verdict(p, 'hypothesis')} (the simple scaling)"
              for p in points]
     lines.append(f"power law a C_I^b over C_I > 0 (95%): {law_text(law)}")
-    lines += [f"C_I = {p.C_I:g}: second-order virial law C_I^2 2 eta + C_I^6 (25/8) eta^2 = "
-              f"{fmt(p.virial, '.4f')} -> "
+    lines += [f"C_I = {p.C_I:g}: the finite-box law = {fmt(p.virial, '.4f')} +- "
+              f"{fmt(margin_of(p.virial), '.2g')} -> "
               f"{point_verdict(p, 'virial') if judged(p) else NOT_JUDGED}" for p in points]
     if points:
         lines.append(two_term_text(two_term_of(eos_points(members)), points[0].eta))
@@ -478,22 +486,22 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95):
 
 
 EOS_RULE = """per C_I, Z - 1 = P L (L - 2r) / (N kT) - 1 (P the mean of the four walls' steady
-              pressures, kT = <ke> / N) over every case there (seeds and C_E), Student-t
-              interval at the family-wise 95% level (Bonferroni over the m C_I tested: each
-              at 1 - 0.05/m, m the C_I > 0 tested; at C_I = 0 there is no steady state: shown,
-              not judged): holds the law (C_I^2 2 eta + C_I^6 (25/8) eta^2 below C_I = 1,
-              Henderson's Z_HD - 1 at C_I = 1; and, at C_I > 0, excludes 0) at every C_I ->
-              reproduced; excludes it at one C_I -> not reproduced; fewer than two cases at a
-              C_I, or fewer than two C_I > 0 -> not resolved. Also given: the simple scaling
+              pressures, kT = <ke> / N) over every steady case there (seeds and C_E),
+              Student-t interval at the family-wise 95% level (Bonferroni over the m C_I
+              judged: each at 1 - 0.05/m): inside the finite-box law +- max(5% of it, 0.002)
+              at every C_I -> reproduced; outside it at one C_I -> not reproduced; else, or
+              fewer than two C_I > 0, not resolved. Also given: the simple scaling
               C_I^2 (Z_HD - 1) per C_I and the free power law a C_I^b (weighted least
               squares, 95%)"""
 EOS_CLAIM = """Beyond the paper: the many-body term the modified equation of state leaves out.
-               The excess pressure Z - 1 follows the hard-disk virial series with each pair's
-               bond weighted by its chance C_I^2 to interact, Z - 1 = C_I^2 2 eta + C_I^6
-               (25/8) eta^2 + ... (eta = N pi r^2 / L^2), and at C_I = 1 Henderson's hard-disk
-               equation of state (Mol. Phys. 30, 971 (1975)); not the simple scaling
-               C_I^2 (Z_HD - 1)"""
-EOS_SHORT = "beyond: Z - 1 = stochastic virial law"
+               The excess wall pressure Z - 1 follows the stochastic gas's law in the finite
+               box: the hard-disk virial series with each Mayer bond weighted by the chance
+               C_I^2 that a pair interacts, at the bulk density that the walls' adsorption
+               leaves in the accessible square of side L - 2r; at C_I = 1 Henderson's
+               hard-disk equation of state (Mol. Phys. 30, 971 (1975)) with the same
+               treatment of the box"""
+EOS_MARGIN = "law +- max(5%, 0.002): the terms the law neglects (doc/eos.md)"
+EOS_SHORT = "beyond: Z - 1 = finite-box law"
 EOS_PAPER = "not in the paper (its modified EOS has no virial term)"
 
 

@@ -348,3 +348,45 @@ def stochastic_virial_excess(C_I: float, eta: float) -> float:
     p = float(C_I) ** 2
     c1, c2 = HENDERSON_SERIES
     return p * c1 * eta + p**3 * c2 * eta**2
+
+
+def stochastic_bulk_excess(C_I: float, eta: float) -> float:
+    """Excess pressure of the unbounded stochastic gas, ``Z - 1`` at packing eta (-) (2D).
+
+    Every Mayer bond of the hard-disk virial series is weighted by p = C_I^2, the chance
+    that a pair that meets interacts: the second-order term has one bond (p 2 eta), the
+    third-order one the triangle of three (p^3 (25/8) eta^2, :data:`HENDERSON_SERIES`),
+    and every higher diagram at least four, so Henderson's remaining terms are taken
+    with p^4 (an upper bound on their weight, 6e-4 of Z - 1 at C_I = 0.7 in the paper's
+    box). At C_I = 1 this is Henderson's ``Z_HD - 1`` exactly (:func:`henderson_z`).
+    """
+    p = float(C_I) ** 2
+    c1, c2 = HENDERSON_SERIES
+    rest = henderson_z(eta) - 1.0 - c1 * eta - c2 * eta**2
+    return p * c1 * eta + p**3 * c2 * eta**2 + p**4 * rest
+
+
+def finite_box_excess(C_I: float, N: int, r: float, L: float) -> float:
+    """Excess wall pressure ``Z - 1`` of the stochastic gas in the square box (-) (2D).
+
+    ``Z = P L (L - 2 r) / (N kT)`` as :func:`compressibility_factor` measures it. The
+    centres reach the square of side ``l = L - 2 r``, at the mean density
+    ``n_a = N / l^2``. Within a diameter sigma = 2 r of a wall a disk misses the
+    partners the wall cuts off, so the wall adsorbs: to first order in density the
+    excess per unit wall length is ``p n_b^2 (2/3) sigma^3`` (the part of the exclusion
+    disc beyond the wall, integrated over the distance to it), and over the four walls
+    ``n_a = n_b + p n_b^2 (8/3) sigma^3 / l`` fixes the bulk density n_b (corners
+    neglected: O(sigma^2 / l^2)). A wall carries the bulk pressure over the length l
+    (mechanical equilibrium), so ``Z = (n_b / n_a) (1 + X(eta_b))``, X
+    :func:`stochastic_bulk_excess` at the bulk packing ``eta_b = n_b pi r^2``. At
+    C_I = 1 this is Henderson's hard-disk equation of state with the same treatment of
+    the box (doc/eos.md).
+    """
+    p = float(C_I) ** 2
+    ell = float(L) - 2.0 * float(r)
+    sigma = 2.0 * float(r)
+    n_a = N / ell**2
+    c = p * (8.0 / 3.0) * sigma**3 / ell
+    n_b = 2.0 * n_a / (1.0 + math.sqrt(1.0 + 4.0 * c * n_a))
+    eta_b = n_b * math.pi * float(r) ** 2
+    return (n_b / n_a) * (1.0 + stochastic_bulk_excess(C_I, eta_b)) - 1.0
