@@ -20,8 +20,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("out", metavar="OUT", help="folder written by python -m workflow run")
     r.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"), action=IncreasingPair,
                    rule="need 0 <= T0 < T1",
-                   help="time window of the velocity histograms (default 250-500, or the last "
-                        "half of a shorter run)")
+                   help="time window of the velocity histograms (default: each case's own "
+                        "dump window, outputs.dumps.window)")
     r.add_argument("--bins", type=at_least(5, "need at least 5"), default=41,
                    help="bins per velocity histogram (default 41)")
     r.add_argument("--null-draws", type=at_least(0, "need 0 or more"), default=200,
@@ -245,7 +245,7 @@ def main(argv=None) -> int:
     c = report.counts()
     print(f"report: {args.out}/report.md ({len(report.cases)} cases; findings "
           f"{c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
-          f"{c['not resolved']} not resolved)")
+          f"{c['not resolved']} not resolved, {c['not applicable']} not applicable)")
     return 0
 
 

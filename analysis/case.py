@@ -162,7 +162,8 @@ def analyse_case(folder: Path, window=None, bins: int = DEFAULT_BINS, n_null: in
     velocity, vwindow = None, None
     dump_path = folder / "dump.lammpstrj"
     if dump_path.is_file():
-        vwindow = tuple(window) if window is not None else default_window(duration)
+        vwindow = (tuple(window) if window is not None
+                   else default_window(duration, summary.get("dumps")))
         with CaseDump(dump_path, float(summary["dt"])) as dump:
             frames = dump.frames_in_window(*vwindow)
             if frames.size == 0:

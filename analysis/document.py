@@ -32,7 +32,7 @@ from pathlib import Path
 import jinja2
 
 #: a verdict's mark: a shape with its text, so that the verdict does not rest on colour alone
-MARKS = {"reproduced": "●", "not reproduced": "✖", "not resolved": "◐"}
+MARKS = {"reproduced": "●", "not reproduced": "✖", "not resolved": "◐", "not applicable": "○"}
 
 KINDS = ("h", "p", "list", "table", "summary", "figure", "video", "details", "columns")
 

@@ -1,15 +1,20 @@
-"""The paper's findings (doc/model.md 2) checked against a run: reproduced, not reproduced, not resolved.
+"""The paper's findings (doc/model.md 2) checked against a run: reproduced, not reproduced,
+not resolved, or not applicable (doc/verdicts.md).
 
-Each check states the paper's claim, the numbers of this run that decide
-it with their uncertainty, and a verdict by a fixed rule (the ``rule`` text
-of each finding, printed in the report):
+Each check states the paper's claim, its *margin* (the region of values that
+counts as the claim, from the paper's precision or the physics), the numbers of
+this run that decide it with their uncertainty, and a verdict by a fixed rule
+(the ``rule`` text of each finding, printed in the report):
 
-- a claim is *reproduced* only when the run's interval lies on the claim's
-  side of its threshold (or inside its tolerance band);
-- *not reproduced* when the interval lies entirely on the other side;
+- a claim is *reproduced* only when the run's interval lies inside its margin;
+- *not reproduced* when the interval lies entirely outside it;
 - *not resolved* otherwise, and whenever the data cannot decide it: no
-  dumps, a window too short, too few samples for even a perfect Maxwellian
-  to reach the R^2 in question, fewer seeds than a comparison needs.
+  dumps, too few samples for even a perfect Maxwellian to reach the R^2 in
+  question, fewer seeds than a comparison needs;
+- *not applicable* when the run cannot answer it: a claim of the paper in a
+  scene that is not the paper's box, gas and duration; a case whose window
+  fails the steady-state test for a claim about the steady state; every
+  physics claim of a run too short to relax (a plumbing check).
 
 A finding over several cases (items) is reproduced when it is reproduced in
 every case it is about, not reproduced when it fails in at least one, and not
@@ -34,7 +39,8 @@ import physics
 import numpy as np
 
 from .ensemble import Group, has_steady_state
-from .eos import EOS_CLAIM, EOS_PAPER, EOS_RULE, EOS_SHORT, eos_scope, judge_excess_pressure
+from .eos import (EOS_CLAIM, EOS_MARGIN, EOS_PAPER, EOS_RULE, EOS_SHORT, eos_scope,
+                  judge_excess_pressure)
 from .stats import (Interval, bounds_text, ci_short, ci_text, family_level, fmt, normal_interval,
                     slope_interval, weighted_mean_interval, weighted_slope_interval,
                     welch_interval)
@@ -42,6 +48,9 @@ from .stats import (Interval, bounds_text, ci_short, ci_text, family_level, fmt,
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
 NOT_RESOLVED = "not resolved"
+NOT_APPLICABLE = "not applicable"
+#: the verdicts in the report's order
+VERDICTS = (REPRODUCED, NOT_REPRODUCED, NOT_RESOLVED, NOT_APPLICABLE)
 
 #: the paper's relative energy error after 5e7 steps at C_I = 0 (0.0005 %)
 PAPER_ENERGY_ERROR = 5e-6
@@ -53,6 +62,20 @@ RELAXATION_FREE_TIMES = 3.0
 #: C_E or C_I values this close are the same parameter (math.isclose)
 PARAMETER_REL_TOL = 1e-9
 PARAMETER_ABS_TOL = 1e-12
+
+# the margins (doc/verdicts.md says why each)
+#: R^2 to the paper's precision: it quotes R^2 to two decimals (0.99, about 0.98), so a
+#: difference or change of R^2 below 0.01 is one it could not see
+R2_SAME = 0.01
+#: the interacting fraction to the paper's precision ("49 %" at C_I = 0.7): +-0.005
+FRACTION_MARGIN = 0.005
+#: fewer seeds than this per case make a verdict over seeds thin (said in the report)
+THIN_SEEDS = 5
+
+#: the paper's scene: 400 spheres of r = 0.2 and m = 1 in a 2D box of side 20 with four
+#: walls, v0 = 1, 500 time units; its findings are judged only on such cases
+PAPER_SCENE = {"dimension": 2, "N": 400, "L": 20.0, "r": 0.2, "m": 1.0, "v0": 1.0,
+               "duration": 500.0}
 
 
 @dataclass
@@ -83,6 +106,14 @@ class Finding:
     short : str
         The claim in a few words for the report's summary table (empty: the
         report cuts ``claim`` at a word).
+    margin : str
+        The region of values that counts as the claim, with its reason in a few words.
+    intervals : list of Interval
+        The deciding interval of each item judged (for ``findings.csv``).
+    cases : int
+        The runs behind the verdict.
+    thin : str
+        Why the seeds are few for this verdict (empty: they are not).
     """
 
     key: str
@@ -95,6 +126,10 @@ class Finding:
     evidence: tuple | None = None
     protocol: str = ""
     short: str = ""
+    margin: str = ""
+    intervals: list = field(default_factory=list)
+    cases: int = 0
+    thin: str = ""
 
 
 @dataclass
@@ -112,6 +147,8 @@ class Judged:
     summary, evidence, protocol
         The finding's own summary line, whole evidence table ``(header, rows)`` and
         protocol, for a judge of a finding's single item (empty: made by the driver).
+    ci : Interval or None
+        The item's deciding interval (for ``findings.csv``).
     """
 
     verdict: str
@@ -120,6 +157,7 @@ class Judged:
     summary: str = ""
     evidence: tuple | None = None
     protocol: str = ""
+    ci: Interval | None = None
 
     def __post_init__(self):
         if isinstance(self.lines, str):
@@ -180,6 +218,17 @@ def nonzero_and_holds(ci: Interval, expected: float) -> str:
         return NOT_REPRODUCED
     if ci.lo > 0:
         return REPRODUCED
+    return NOT_RESOLVED
+
+
+def above_or_below(ci: Interval, threshold: float) -> str:
+    """Claim ``X > threshold``: the interval above it reproduced, below it not reproduced."""
+    if not ci.defined:
+        return NOT_RESOLVED
+    if ci.lo > threshold:
+        return REPRODUCED
+    if ci.hi < threshold:
+        return NOT_REPRODUCED
     return NOT_RESOLVED
 
 
@@ -367,6 +416,79 @@ def steady_enough(g: Group) -> tuple[bool, str]:
     return ok, f"steady window {fmt(t0, '.3g')}-{fmt(t1, '.3g')}, round trip {fmt(rt, '.3g')}"
 
 
+def delta_p_margin(g: Group) -> float:
+    """The margin of P_B - P_A = N m g / L: N m g / L at C_E = 0.01 in the group's box (0.005
+    in the paper's), the smallest gravity effect of the paper's sweep."""
+    return smallest_gravity_effect(g)
+
+
+def steady_state(g: Group) -> tuple[bool, str]:
+    """Whether the group's window holds the steady state a claim about it needs.
+
+    All of: collisions (C_I > 0: at C_I = 0 the gas bounces coherently and has no steady
+    state), a window that starts at least one free-flight round trip after t = 0 and
+    lasts as long (:func:`steady_enough`), a velocity window after a few mean free times
+    (:func:`relaxed`, where there is one), and the transient of the start decayed
+    (:func:`analysis.transients.steady_state`, where the run has the data for it).
+    Returns ``(passes, why)``; ``why`` says what failed (empty if it passes).
+    """
+    if not has_steady_state(g.C_I):
+        return False, "C_I = 0: no steady state"
+    ok, why = steady_enough(g)
+    if not ok:
+        return False, f"too early or too short: {why}"
+    if getattr(g.first, "velocity_window", None) is not None:
+        ok, why = relaxed(g)
+        if not ok:
+            return False, f"not relaxed: {why}"
+    gate = _transient_gate()
+    if gate is not None:
+        ok, why = gate(g)
+        if not ok:
+            return False, why
+    return True, ""
+
+
+def _transient_gate():
+    try:
+        from .transients import steady_state as gate  # noqa: PLC0415
+    except ImportError:
+        return None
+    return gate
+
+
+def paper_mismatch(g: Group) -> str:
+    """Why the group's cases are not the paper's scene (box, gas, duration), or ''."""
+    s = g.first.summary
+    for key, want in PAPER_SCENE.items():
+        have = s.get(key)
+        try:
+            ok = math.isclose(float(have), want, rel_tol=1e-9)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            return f"{key} = {have} where the paper has {want:g}"
+    walls = s.get("walls")
+    if walls is not None and len(walls) != 4:
+        return f"{len(walls)} walls where the paper has 4"
+    return ""
+
+
+def plumbing_check(groups: list[Group]) -> str:
+    """Why the run is too short to relax, so that it checks the plumbing only, or ''.
+
+    Too short: no group's window starts a free-flight round trip after t = 0 and lasts as
+    long (:func:`steady_enough`).
+    """
+    if not groups or any(steady_enough(g)[0] for g in groups):
+        return ""
+    s = groups[0].first.summary
+    rt = physics.round_trip_time(float(s["L"]), float(s["r"]), float(s.get("v0", 1.0)))
+    longest = max(float(g.first.summary.get("duration", math.nan)) for g in groups)
+    return (f"plumbing check: {fmt(longest, 'g')} time units, under two free-flight round "
+            f"trips 2 (L - 2r) / v0 = {fmt(rt, '.3g')}: too short to relax, no physics verdict")
+
+
 def memory_interval(g: Group, level: float = 0.95) -> Interval:
     """Periodic memory: t over seeds, or one run's value +- z x its noise (no-memory spread)."""
     if g.n_seeds >= 2:
@@ -384,15 +506,14 @@ def memory_interval(g: Group, level: float = 0.95) -> Interval:
 
 
 def steady_state_groups(members: list[Group]) -> list[Group]:
-    """The groups that reach a steady state (:func:`analysis.ensemble.has_steady_state`):
-    the others are shown, not judged."""
-    return [g for g in members if has_steady_state(g.C_I)]
+    """The groups that pass :func:`steady_state`: the others are shown, not judged."""
+    return [g for g in members if steady_state(g)[0]]
 
 
 def pooled_delta_p(members: list[Group], level: float = 0.95) -> Interval:
-    """P_B - P_A pooled over every run with collisions of these groups (one gravity, every
-    C_I > 0): the inverse-variance mean with each run's momentum-fluctuation error (the
-    theory, N m g / L, does not depend on C_I)."""
+    """P_B - P_A pooled over every steady run of these groups (one gravity, every C_I > 0
+    that passes :func:`steady_state`): the inverse-variance mean with each run's
+    momentum-fluctuation error (the theory, N m g / L, does not depend on C_I)."""
     members = steady_state_groups(members)
     if not members:
         return Interval(math.nan, math.nan, math.nan, 0, "pooled over C_I and seeds")
@@ -401,66 +522,56 @@ def pooled_delta_p(members: list[Group], level: float = 0.95) -> Interval:
     return weighted_mean_interval(y, sig, level, method="pooled over C_I and seeds")
 
 
-def judge_delta_p_case(g: Group, level: float) -> Judged:
-    """One group's P_B - P_A at the family-wise level: excluding N m g / L refutes."""
+def judge_delta_p_case(g: Group, level: float, lo: float, hi: float) -> Judged:
+    """One group's P_B - P_A at the family-wise level against the margin [lo, hi]."""
     ci = g.delta_p(level)
-    th = g.delta_p_theory()
-    v = NOT_RESOLVED if not ci.defined else (REPRODUCED if ci.contains(th) else NOT_REPRODUCED)
+    v = within(ci, lo, hi)
     row = {"C_I": fmt(g.C_I, "g"), "seeds": str(g.n_seeds), "P_B - P_A": fmt(ci.value),
-           f"{100 * level:.4g}% interval": bounds_text(ci),
-           "holds N m g / L": "yes" if v == REPRODUCED else ("no" if v == NOT_REPRODUCED
-                                                             else "n/a")}
-    return Judged(v, f"{g.label}: P_B - P_A = {ci_text(ci)} at {100 * level:.4g}%", row)
+           f"{100 * level:.4g}% interval": bounds_text(ci), "inside the margin": {
+               REPRODUCED: "yes", NOT_REPRODUCED: "no (outside)"}.get(v, "partly")}
+    return Judged(v, f"{g.label}: P_B - P_A = {ci_text(ci)} at {100 * level:.4g}%", row, ci=ci)
 
 
 def judge_delta_p(members: list[Group], groups, level: float = 0.95):
-    """P_B - P_A = N m g / L at one gravity: pooled over C_I and seeds it must hold the
-    theory (and exclude 0 when gravity acts); no case, at the family-wise level over
-    the cases, may exclude it."""
+    """P_B - P_A = N m g / L at one gravity, within the margin N m g / L at C_E = 0.01:
+    pooled over the steady C_I and seeds its interval must lie inside
+    [N m g / L - margin, N m g / L + margin]; a steady case whose own interval (at the
+    family-wise level over the cases) lies outside the margin refutes it."""
     th = members[0].delta_p_theory()
     law = "N m g / L^2" if is_3d(members[0]) else "N m g / L"
+    margin = delta_p_margin(members[0])
+    lo, hi = th - margin, th + margin
     judged = steady_state_groups(members)
     case_level = family_level(len(judged), level)
-    cases = [judge_delta_p_case(g, case_level) for g in judged]
-    shown = []  # C_I = 0: in the table, not judged
+    cases = [judge_delta_p_case(g, case_level, lo, hi) for g in judged]
+    shown = []  # not steady: in the table, not judged
     for g in members:
         if g not in judged:
-            c = judge_delta_p_case(g, case_level)
-            c.row["holds N m g / L"] += " (C_I = 0: no steady state, not judged)"
-            shown.append(Judged(NOT_RESOLVED, c.lines[0] + " (C_I = 0: no steady state, not "
-                                "judged)", c.row))
+            why = steady_state(g)[1]
+            c = judge_delta_p_case(g, case_level, lo, hi)
+            c.row["inside the margin"] = f"not judged ({why})"
+            shown.append(Judged(NOT_APPLICABLE, c.lines[0] + f" (not judged: {why})", c.row))
     pooled = pooled_delta_p(members, level)
-    lines = [f"pooled over C_I > 0: P_B - P_A = {ci_text(pooled)} from {pooled.n} runs; "
-             f"{law} = {fmt(th)}"] + [c.lines[0] for c in shown + cases]
+    lines = [f"pooled over the steady C_I: P_B - P_A = {ci_text(pooled)} from {pooled.n} runs; "
+             f"{law} = {fmt(th)}, margin +-{fmt(margin)}: [{fmt(lo)}, {fmt(hi)}]"] + [
+        c.lines[0] for c in shown + cases]
     rows = [c.row for c in shown + cases]
 
     def result(verdict: str, *why: str) -> Judged:
         return Judged(verdict, lines + list(why), summary=f"{ci_short(pooled)}, {pooled.n} runs",
-                      evidence=(list(rows[0]), [list(r.values()) for r in rows]))
+                      evidence=(list(rows[0]), [list(r.values()) for r in rows]), ci=pooled)
     if not judged:
-        return result(NOT_RESOLVED, "no case with collisions (C_I > 0): no steady state")
-    ok, why = steady_enough(members[0])
+        return result(NOT_APPLICABLE, "no case passes the steady-state test")
     if not pooled.defined:
         return result(NOT_RESOLVED)
-    if not ok:
-        return result(NOT_RESOLVED, f"too early or too short for a steady state ({why})")
     if any(c.verdict == NOT_REPRODUCED for c in cases):
-        return result(NOT_REPRODUCED, "a case excludes the theory at the family-wise level")
-    if th == 0.0:
-        res = smallest_gravity_effect(members[0])
-        if not pooled.contains(0.0):
-            v = NOT_REPRODUCED
-        elif pooled.half_width <= res:
-            v = REPRODUCED
-        else:
-            return result(NOT_RESOLVED, f"pooled half-width {fmt(pooled.half_width)} > "
-                                        f"{fmt(res)} (N m g / L at C_E = 0.01)")
-        return result(v)
-    v = nonzero_and_holds(pooled, th)
-    return result(v, "the pooled interval includes 0") if v == NOT_RESOLVED else result(v)
+        return result(NOT_REPRODUCED, "a case lies outside the margin at the family-wise level")
+    return result(within(pooled, lo, hi))
 
 
 def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
+    """The slope of P_B - P_A against N m g / L within 1 +- margin / (N m g / L at the largest
+    gravity): the delta_p margin over the span of the law."""
     x, y, sig = [], [], []
     members = steady_state_groups(members)
     for g in members:
@@ -469,13 +580,14 @@ def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
             y.append(c.value("analysis.delta_p"))
             sig.append(c.value("delta_p_err"))
     ci = weighted_slope_interval(x, y, sig, level)
+    top = max(x) if x else math.nan
+    margin = delta_p_margin(members[0]) / top if members and top > 0 else math.nan
     summary = f"slope {ci_short(ci, '.3g')}, {ci.n} runs"
-    lines = [summary]
-    unsteady = [g for g in members if not steady_enough(g)[0]]
-    if unsteady:
-        lines.append(f"too early or too short for a steady state: {steady_enough(unsteady[0])[1]}")
-        return Judged(NOT_RESOLVED, lines, summary=summary)
-    return Judged(nonzero_and_holds(ci, 1.0), lines, summary=summary)
+    lines = [f"{summary}; margin 1 +- {fmt(margin, '.3g')}"]
+    if len(levels(x)) < 2:
+        return Judged(NOT_APPLICABLE, lines + ["fewer than two gravities with a steady case"],
+                      summary=summary, ci=ci)
+    return Judged(within(ci, 1.0 - margin, 1.0 + margin), lines, summary=summary, ci=ci)
 
 
 def judge_memory(side, g: Group, groups, level: float = 0.95):
@@ -484,7 +596,7 @@ def judge_memory(side, g: Group, groups, level: float = 0.95):
     noise = g.first.value("periodic_memory_noise")
     v = side(ci, 3 * noise) if np.isfinite(noise) else NOT_RESOLVED
     text = f"{g.label}: memory {ci_text(ci, '.3f')}, 3 x spread {fmt(3 * noise, '.3f')}"
-    return Judged(*then(v, text), row=case_row(g, v, {"memory": ci_text(ci, ".3f"),
+    return Judged(*then(v, text), ci=ci, row=case_row(g, v, {"memory": ci_text(ci, ".3f"),
                                                      "3 x no-memory spread":
                                                      fmt(3 * noise, ".3f")}))
 
@@ -516,12 +628,13 @@ def judge_r2_poor(g: Group, groups, level: float = 0.95):
     if not g.has_velocity():
         return NOT_RESOLVED, f"{g.label}: no dump"
     v = below(r2_interval(g, level), 0.5)
-    return Judged(*then(v, r2_text(g, level)), row=r2_row(g, v, level))
+    return Judged(*then(v, r2_text(g, level)), row=r2_row(g, v, level),
+                  ci=r2_interval(g, level))
 
 
 def judge_r2_high(g: Group, groups, level: float = 0.95):
     v, text = then(*judge_r2_at_least(g, 0.99, level))
-    return Judged(v, text, row=r2_row(g, v, level))
+    return Judged(v, text, row=r2_row(g, v, level), ci=r2_interval(g, level))
 
 
 def judge_r2_mid(g: Group, groups, level: float = 0.95):
@@ -537,7 +650,7 @@ def judge_r2_mid(g: Group, groups, level: float = 0.95):
         ok, why = r2_sufficient(g, 0.99)
         if not ok:
             v, text = NOT_RESOLVED, f"{text}; {why}"
-    return Judged(*then(v, text), row=r2_row(g, v, level))
+    return Judged(*then(v, text), row=r2_row(g, v, level), ci=ci)
 
 
 def judge_r2_low(g: Group, groups: list[Group], level: float = 0.95):
@@ -553,7 +666,8 @@ def judge_r2_low(g: Group, groups: list[Group], level: float = 0.95):
     if not ref_ok:
         v, text = then(NOT_RESOLVED, f"{pair}; reference {why}")
     elif g.n_seeds >= 2 and ref.n_seeds >= 2:
-        v, text = then(sign_of(d), f"{pair}; deficit {ci_text(d, '.4f')}")
+        v, text = then(above_or_below(d, R2_SAME), f"{pair}; deficit {ci_text(d, '.4f')}, "
+                       f"margin > {R2_SAME:g}")
     # one seed: the deficit must exceed what noise does to a perfect
     # Maxwellian, and the reference must be Maxwellian within its noise
     elif a.value >= b.value:
@@ -562,7 +676,7 @@ def judge_r2_low(g: Group, groups: list[Group], level: float = 0.95):
         v, text = then(REPRODUCED, pair)
     else:
         v, text = then(NOT_RESOLVED, pair)
-    return Judged(v, text, row=r2_row(g, v, level, row))
+    return Judged(v, text, row=r2_row(g, v, level, row), ci=d)
 
 
 def judge_unsteady(g: Group, groups: list[Group], level: float = 0.95):
@@ -571,12 +685,13 @@ def judge_unsteady(g: Group, groups: list[Group], level: float = 0.95):
         return NOT_RESOLVED, f"{g.label}: no reference case at C_I >= 0.5"
     a, b = g.interval("running_range", level), ref.interval("running_range", level)
     d = welch_interval(g.values("running_range"), ref.values("running_range"), level)
-    v = sign_of(d)
+    v = sign_of(d) if g.n_seeds >= 2 and ref.n_seeds >= 2 else NOT_RESOLVED
     text = (f"{g.label}: range {ci_text(a, '.3g')} vs C_I = {ref.C_I:g}: "
             f"{ci_text(b, '.3g')}; excess {ci_text(d, '.3g')}")
     return Judged(*then(v, text), row=case_row(g, v, {
         "range excess": ci_text(d, ".3g"), "running-pressure range": ci_text(a, ".3g"),
-        "reference C_I": fmt(ref.C_I, "g"), "range at the reference": ci_text(b, ".3g")}))
+        "reference C_I": fmt(ref.C_I, "g"), "range at the reference": ci_text(b, ".3g")}),
+        ci=d)
 
 
 def r2_change(members: list[Group], level: float) -> tuple[Interval, list[float]]:
@@ -587,25 +702,18 @@ def r2_change(members: list[Group], level: float) -> tuple[Interval, list[float]
     return Interval(s.value * span, s.lo * span, s.hi * span, s.n, s.method), ces
 
 
-#: an R^2 change across the paper's gravities smaller than this is "the same R^2" (finding
-#: gravity_independent) and too small to be the rise the paper reports (gravity_helps)
-R2_SAME = 0.01
+#: the rise of R^2 over the paper's gravities at C_I = 0.1 that counts as the paper's
+#: "a larger C_E raises R^2" (doc/verdicts.md)
+R2_RISE = 0.0
 
 
 def judge_gravity_helps(members: list[Group], groups, level: float = 0.95):
     eff, ces = r2_change(members, level)
-    if not eff.defined or len(ces) < 2:
-        v = NOT_RESOLVED
-    elif eff.lo > 0.0:
-        v = REPRODUCED
-    elif eff.hi < R2_SAME:
-        v = NOT_REPRODUCED
-    else:
-        v = NOT_RESOLVED
+    v = NOT_RESOLVED if len(ces) < 2 else above_or_below(eff, R2_RISE)
     text = (f"R^2 change over C_E {fmt(ces[0] if ces else math.nan, 'g')}-"
             f"{fmt(ces[-1] if ces else math.nan, 'g')} at C_I = 0.1: {ci_text(eff, '.3g')} "
             f"from {eff.n} runs")
-    return Judged(v, text, summary=f"change {ci_short(eff, '.3g')}, {eff.n} runs")
+    return Judged(v, text, summary=f"change {ci_short(eff, '.3g')}, {eff.n} runs", ci=eff)
 
 
 def several_gravities_with_dumps(groups: list[Group]) -> list[list[Group]]:
@@ -619,7 +727,7 @@ def judge_gravity_independent(members: list[Group], groups, level: float = 0.95)
     v = within(eff, -R2_SAME, R2_SAME)
     text = (f"C_I = {members[0].C_I:g}: R^2 change over C_E {ces[0]:g}-{ces[-1]:g}: "
             f"{ci_text(eff, '.3g')}")
-    return Judged(*then(v, text), row={
+    return Judged(*then(v, text), ci=eff, row={
         "C_I": fmt(members[0].C_I, "g"), "R^2 change": fmt(eff.value, ".3g"),
         "runs": str(eff.n), f"{100 * level:.4g}% interval": bounds_text(eff, ".3g"),
         "verdict": v})
@@ -631,12 +739,8 @@ def judge_energy(g: Group, groups, level: float = 0.95):
     steps = int(np.nanmin(g.values("steps"))) if np.isfinite(g.values("steps")).any() else 0
     if not np.isfinite(err):
         v = NOT_RESOLVED
-    elif err > PAPER_ENERGY_ERROR:
-        v = NOT_REPRODUCED
-    elif duration >= PAPER_DURATION:
-        v = REPRODUCED
     else:
-        v = NOT_RESOLVED
+        v = REPRODUCED if err <= PAPER_ENERGY_ERROR else NOT_REPRODUCED
     text = (f"{g.label}: {fmt(err, '.2e')} after {fmt(duration, 'g')} time units "
             f"({steps} steps of {fmt(g.first.value('dt'), 'g')})")
     return Judged(*then(v, text), row=case_row(g, v, {
@@ -647,13 +751,10 @@ def judge_energy(g: Group, groups, level: float = 0.95):
 def judge_collision_probability(g: Group, groups: list[Group], level: float = 0.95):
     ci = g.interacting_fraction(level)
     p = g.C_I ** 2
-    if ci.n < 30:
-        v = NOT_RESOLVED
-    else:
-        v = REPRODUCED if ci.contains(p) else NOT_REPRODUCED
+    v = NOT_RESOLVED if ci.n < 30 else within(ci, p - FRACTION_MARGIN, p + FRACTION_MARGIN)
     text = (f"{g.label}: {ci_text(ci, '.4f')} at {100 * level:.4g}% of {ci.n} encounters, "
-            f"C_I^2 = {p:.4g}")
-    return Judged(*then(v, text), row=case_row(g, v, {
+            f"C_I^2 = {p:.4g} +- {FRACTION_MARGIN:g}")
+    return Judged(*then(v, text), ci=ci, row=case_row(g, v, {
         "interacting / encounters": fmt(ci.value, ".4f"),
         f"{100 * level:.4g}% interval": bounds_text(ci, ".4f"), "encounters": str(ci.n),
         "C_I^2": f"{p:.4g}"}))
@@ -760,9 +861,17 @@ class Claim:
         callable gets the groups in scope. A string is prose: its runs of
         white space (line breaks, indents) become single spaces.
     none : str or None
-        The line when nothing is selected (None: no line).
+        Why the finding is not applicable when nothing is selected.
     scopes : callable
         All groups -> the scopes, each giving one finding (default: one scope).
+    margin : str or callable
+        The region of values that counts as the claim (doc/verdicts.md says why).
+    paper_only : bool
+        A claim of the paper's scene: judged only on groups of its box, gas and duration
+        (:func:`paper_mismatch`), else not applicable. False: a check that fits any scene.
+    steady : bool
+        A claim about the steady state: only the groups that pass :func:`steady_state`
+        are judged (the others are listed as not judged).
     """
 
     key: Text
@@ -774,9 +883,12 @@ class Claim:
     none: str | None = None
     scopes: Callable[[list], list] = one_scope
     short: Text = ""
+    margin: Text = ""
+    paper_only: bool = True
+    steady: bool = False
 
     def __post_init__(self):
-        for name in ("key", "claim", "paper", "rule", "none", "short"):
+        for name in ("key", "claim", "paper", "rule", "none", "short", "margin"):
             value = getattr(self, name)
             if isinstance(value, str):
                 object.__setattr__(self, name, " ".join(value.split()))
@@ -820,31 +932,59 @@ def default_summary(rows: list[dict], verdicts: list[str]) -> str:
     return f"{what}{counts}"
 
 
-def judge_claim(c: Claim, groups: list[Group]) -> Finding:
+def judge_claim(c: Claim, groups: list[Group], plumbing: str = "") -> Finding:
     """One finding: every selected item judged at the family-wise level, the verdicts combined.
 
     With m items, each item's interval is at ``1 - 0.05 / m`` (Bonferroni), so that
     a true claim stays reproduced in at least 95% of repeated runs of the whole
     family, instead of failing on the one item in twenty that a 95% interval misses.
+    Not applicable (with the reason as its line): every claim but the momentum identity
+    in a plumbing check (``plumbing``, :func:`plumbing_check`); a claim of the paper on
+    groups that are not the paper's scene; a claim about the steady state whose groups
+    all fail :func:`steady_state`; a claim with nothing to judge (``none``).
     """
     f = Finding(_text(c.key, groups), _text(c.claim, groups), _text(c.paper, groups),
-                rule=_text(c.rule, groups), short=_text(c.short, groups))
+                rule=_text(c.rule, groups), short=_text(c.short, groups),
+                margin=_text(c.margin, groups))
+
+    def not_applicable(why: str) -> Finding:
+        f.verdict, f.ours, f.summary = NOT_APPLICABLE, [why], why.split(":")[0].split(" (")[0]
+        return f
+    if plumbing and f.key != "identity":
+        return not_applicable(plumbing)
+    if c.paper_only and groups:
+        mismatch = [paper_mismatch(g) for g in groups]
+        if all(mismatch):
+            return not_applicable(f"not the paper's scene ({mismatch[0]})")
+        groups = [g for g, why in zip(groups, mismatch) if not why]
+    left_out = []
+    if c.steady:
+        left_out = [(g, steady_state(g)[1]) for g in groups]
+        left_out = [(g, why) for g, why in left_out if why]
+        groups = [g for g in groups if g not in [x for x, _ in left_out]]
     items = c.select(groups)
+    if not items:
+        if left_out:
+            return not_applicable("not steady: " + "; ".join(f"{g.label}: {why}"
+                                                             for g, why in left_out))
+        return not_applicable(c.none or "nothing to judge")
     level = family_level(len(items))
     verdicts, rows, summaries, evidence, protocol = [], [], [], None, None
     for item in items:
         j = _judged(c.judge(item, groups, level))
         verdicts.append(j.verdict)
         f.ours += j.lines
+        if j.ci is not None:
+            f.intervals.append(j.ci)
         if j.row is not None:
             rows.append(j.row)
         if j.summary:
             summaries.append(j.summary)
         evidence = j.evidence if j.evidence is not None else evidence
         protocol = j.protocol or protocol
-    if not verdicts and c.none is not None:
-        f.ours.append(c.none)
-    f.verdict = combine(verdicts)
+    f.ours += [f"{g.label}: not judged, not steady ({why})" for g, why in left_out]
+    f.verdict = combine([v for v in verdicts if v != NOT_APPLICABLE]) if any(
+        v != NOT_APPLICABLE for v in verdicts) else NOT_APPLICABLE
     if rows:
         header = list(dict.fromkeys(k for r in rows for k in r))
         f.evidence = (header, [[r.get(k, "") for k in header] for r in rows])
@@ -852,9 +992,15 @@ def judge_claim(c: Claim, groups: list[Group]) -> Finding:
         f.evidence = evidence
     f.summary = summaries[0] if len(items) == 1 and summaries else \
         default_summary(rows, verdicts) or (f.ours[0] if f.ours else "")
-    seeds = levels(g.n_seeds for g in scope_groups(items))
+    behind = scope_groups(items)
+    f.cases = sum(g.n_seeds for g in behind)
+    seeds = levels(g.n_seeds for g in behind)
     f.protocol = protocol or (f"{'/'.join(str(int(n)) for n in seeds) or 0} seed(s) per "
                               f"case; {len(items)} item(s), each at {100 * level:.4g}%")
+    if seeds and seeds[0] < THIN_SEEDS and f.key not in ("identity", "free_flight", "energy"):
+        f.thin = (f"{int(seeds[0])} seed(s) per case: a thin verdict (the intervals over seeds "
+                  f"are wide; make run's protocol has 10, 20 at C_I = 0.1)")
+        f.ours.append(f.thin)
     return f
 
 
@@ -870,45 +1016,54 @@ NO_CI_0 = "no case at C_I = 0"
 NO_CI_01 = "no case at C_I = 0.1"
 NO_CI_HIGH = "no case at C_I = 0.5 or 0.7"
 
+def delta_p_margin_text(members: list[Group]) -> str:
+    th = members[0].delta_p_theory() if members else math.nan
+    m = delta_p_margin(members[0]) if members else math.nan
+    return (f"[{fmt(th - m)}, {fmt(th + m)}]: N m g / L +- N m g / L at C_E = 0.01 "
+            f"({fmt(m)}, the smallest gravity effect of the paper's sweep)")
+
+
+def at_least_half(groups: list[Group]) -> list[Group]:
+    """The groups at C_I >= 0.5 (the paper's 0.5 and 0.7, and C_I = 1)."""
+    return [g for g in groups if at_least(g.C_I, 0.5)]
+
+
 #: the paper's findings in the report's order
 CLAIMS = (
-    Claim(delta_p_key, one_scope, judge_delta_p, scopes=by_gravity,
-          short=delta_p_short,
+    Claim(delta_p_key, one_scope, judge_delta_p, scopes=by_gravity, paper_only=False,
+          short=delta_p_short, margin=delta_p_margin_text,
           claim=delta_p_claim, paper=delta_p_paper,
-          rule="""if the steady window starts >= one free-flight round trip 2 (L - 2r) / v0
-                  after t = 0 and lasts as long (else not resolved): P_B - P_A pooled over
-                  every C_I > 0 and seed at this C_E (at C_I = 0 the gas bounces coherently
-                  and has no steady state: shown, not judged) (inverse-variance mean of the
-                  runs, each with its momentum-fluctuation error; the theory does not depend
-                  on C_I),
-                  95% interval: holds N m g / L and excludes 0 -> reproduced; excludes
-                  N m g / L -> not reproduced; holds both -> not resolved. At C_E = 0:
-                  holds 0 and half-width <= N m g / L at C_E = 0.01 -> reproduced. And no
-                  case's own interval (t over seeds, or the run's momentum-fluctuation
-                  interval) at the family-wise level over the cases may exclude N m g / L
-                  (else not reproduced: the law would depend on C_I)"""),
+          rule="""P_B - P_A pooled over every case at this C_E that passes the steady-state
+                  test (inverse-variance mean of the runs, each with its momentum-fluctuation
+                  error; the theory does not depend on C_I; the others are shown, not
+                  judged), 95% interval: inside the margin N m g / L +- N m g / L at
+                  C_E = 0.01 -> reproduced; outside it -> not reproduced; else not
+                  resolved. A steady case whose own interval (t over seeds, at the
+                  family-wise level over the cases) lies outside the margin -> not
+                  reproduced (the law would depend on C_I)"""),
     Claim("delta_p_slope", one_scope, judge_delta_p_slope,
           short="P_B - P_A grows as N m g / L",
+          margin="1 +- 0.2: the delta_p margin over the law's span (0.005 / 0.025)",
           claim="""(a) P_B - P_A grows with C_E (panels A, F, K, P and the rest): measured
                    P_B - P_A against N m g / L has slope 1 (Figure 5)""",
           paper="slope 1 (theory)",
-          rule="""weighted least-squares slope over every run at C_I > 0 (weights from each
-                  run's momentum-fluctuation error), 95% interval: holds 1 and excludes 0 ->
-                  reproduced; excludes 1 -> not reproduced; else, or with fewer than 2
-                  gravities or a window too early or short for a steady state, not
-                  resolved"""),
+          rule="""weighted least-squares slope over every steady run (weights from each
+                  run's momentum-fluctuation error), 95% interval: inside 1 +- 0.2 ->
+                  reproduced; outside -> not reproduced; else not resolved; fewer than two
+                  gravities -> not applicable"""),
     Claim("periodic", at(0.0), partial(judge_memory, above), none=NO_CI_0,
           short="C_I = 0: periodic pressure",
+          margin="memory above 3 x the no-memory spread 1/sqrt(pairs)",
           claim="""(b) C_I = 0: the wall pressure varies periodically (particles return
                    every free-flight round trip 2 (L - 2r) / v0)""",
           paper="periodic (Figure 2 A, F, K, P)",
           rule="""periodic memory = correlation of the block pressure with itself one round
                   trip later (walls A, B): interval (t over seeds, or one run's value +- z x
                   the no-memory spread 1/sqrt(pairs)) above 3 x that spread -> reproduced;
-                  below it -> not reproduced; window under three round trips -> not
-                  resolved"""),
+                  below it -> not reproduced; else not resolved"""),
     Claim("free_flight", at(0.0), judge_free_flight, none=NO_CI_0,
           short="C_I = 0: |v_x| stays v0",
+          margin="at least 99% of the samples in the free-flight band",
           claim="""(b) C_I = 0: deterministic; each particle keeps its initial |v_x| = v0
                    (bent by gravity), v_x stays bimodal""",
           paper="all particles +-1",
@@ -917,49 +1072,55 @@ CLAIMS = (
                   < 0.99 -> not reproduced; no dump -> not resolved"""),
     Claim("r2_poor", at(0.0), judge_r2_poor, none=NO_CI_0,
           short="C_I = 0: not Maxwellian",
+          margin="R^2 below 0.5",
           claim="(b) C_I = 0: the v_x distribution is not Maxwell-Boltzmann (R^2 poor)",
           paper="R^2 poor (Figure 4 at C_I = 0)",
           rule="""R^2 (interval over seeds, or the single value) below 0.5 -> reproduced;
                   at or above 0.5 -> not reproduced"""),
     Claim("steady", at(0.5, 0.7), partial(judge_memory, below), none=NO_CI_HIGH,
           short="C_I = 0.5, 0.7: steady pressure",
+          margin="memory below 3 x the no-memory spread",
           claim="""(b) C_I = 0.5, 0.7: the pressure approaches a steady state (no periodic
                    oscillation)""",
           paper="steady (Figure 2 D, E, ...)",
           rule="""periodic memory interval below 3 x the no-memory spread -> reproduced;
-                  above -> not reproduced; window under three round trips -> not
-                  resolved"""),
-    Claim("r2_high", at(0.5, 0.7), judge_r2_high, none=NO_CI_HIGH,
-          short="C_I = 0.5, 0.7: R^2 >= 0.99",
-          claim="""(b), (d) C_I = 0.5, 0.7: v_x follows Maxwell-Boltzmann, R^2 >= 0.99,
-                   with or without gravity""",
+                  above -> not reproduced; else not resolved"""),
+    Claim("r2_high", at_least_half, judge_r2_high, none="no case at C_I >= 0.5",
+          paper_only=False, steady=True,
+          short="C_I >= 0.5: R^2 >= 0.99",
+          margin="R^2 >= 0.99 (the paper's 'R^2 = 0.99, or better')",
+          claim="""(b), (d) C_I = 0.5, 0.7 (and 1): v_x follows Maxwell-Boltzmann,
+                   R^2 >= 0.99, with or without gravity""",
           paper="R^2 >= 0.99 in all cases",
-          rule="""R^2 interval over seeds (or the single value) >= 0.99 -> reproduced;
-                  < 0.99 -> not reproduced if the window is relaxed (starts >= 3 mean free
-                  times in) and a perfect Maxwellian with the same data gives R^2 >= 0.99
-                  in 95% of draws, else not resolved (sampling noise only lowers R^2)"""),
-    Claim("r2_mid", at(0.3), judge_r2_mid, none="no case at C_I = 0.3",
+          rule="""in every steady case at C_I >= 0.5: R^2 interval over seeds (or the
+                  single value) >= 0.99 -> reproduced; < 0.99 -> not reproduced if a perfect
+                  Maxwellian with the same data gives R^2 >= 0.99 in 95% of draws, else not
+                  resolved (sampling noise only lowers R^2)"""),
+    Claim("r2_mid", at(0.3), judge_r2_mid, none="no case at C_I = 0.3", steady=True,
           short="C_I = 0.3: R^2 about 0.98",
+          margin="R^2 in [0.97, 0.99]: 'about 0.98' to the paper's two decimals",
           claim="(b) C_I = 0.3: R^2 deteriorates to about 0.98, whatever C_E",
           paper="R^2 about 0.98",
-          rule="""R^2 interval above 0.99 -> not reproduced; otherwise, in a relaxed window
-                  with data enough for a perfect Maxwellian to give R^2 >= 0.99 in 95% of
-                  draws: inside [0.97, 0.99] -> reproduced, below it -> not reproduced;
-                  else not resolved"""),
+          rule="""R^2 interval above 0.99 -> not reproduced; otherwise, with data enough
+                  for a perfect Maxwellian to give R^2 >= 0.99 in 95% of draws: inside
+                  [0.97, 0.99] -> reproduced, below it -> not reproduced; else not
+                  resolved"""),
     Claim("r2_low", at(0.1), judge_r2_low, none=NO_CI_01,
           short="C_I = 0.1: R^2 clearly lower",
+          margin="deficit above 0.01 (the paper's R^2 precision)",
           claim="""(b), (c) C_I = 0.1: transition from deterministic to statistical; R^2
                    clearly lower than at C_I >= 0.5""",
           paper="R^2 deteriorates significantly",
           rule="""R^2 at C_I = 0.1 against the same C_E's largest C_I >= 0.5, whose window
                   must be relaxed (else not resolved): with >= 2 seeds each, the deficit
-                  R^2(reference) - R^2(0.1) with its Welch t interval: above 0 ->
-                  reproduced, below 0 -> not reproduced, holding 0 -> not resolved;
-                  with one seed, lower -> reproduced if it is below what a perfect
-                  Maxwellian gives with its data (5% R^2) and the reference is not, not
-                  lower -> not reproduced; otherwise not resolved"""),
+                  R^2(reference) - R^2(0.1) with its Welch t interval: above 0.01 ->
+                  reproduced, below 0.01 -> not reproduced, else not resolved; with one
+                  seed, lower -> reproduced if it is below what a perfect Maxwellian gives
+                  with its data (5% R^2) and the reference is not, not lower -> not
+                  reproduced; otherwise not resolved"""),
     Claim("unsteady", at(0.1), judge_unsteady, none=NO_CI_01,
           short="C_I = 0.1: pressure unsettled",
+          margin="range excess above 0 (the paper gives no size)",
           claim="""(c) C_I = 0.1: the pressure stays unstable (does not settle) while
                    C_I = 0.5, 0.7 settle""",
           paper="unstable (Figure 2 B, G, L, Q)",
@@ -968,50 +1129,73 @@ CLAIMS = (
                   range(0.1) - range(reference) over >= 2 seeds each with its Welch t
                   interval: above 0 -> reproduced, below 0 -> not reproduced; holding 0, or
                   one seed, not resolved"""),
-    Claim("gravity_helps", lambda groups: [with_dumps(at(0.1)(groups))], judge_gravity_helps,
+    Claim("gravity_helps", lambda groups: [with_dumps(at(0.1)(groups))] if with_dumps(
+        at(0.1)(groups)) else [], judge_gravity_helps, none=NO_CI_01,
           short="C_I = 0.1: gravity raises R^2",
+          margin="R^2 change over the C_E range above 0 (the paper gives a direction)",
           claim="""(e) C_I = 0.1: a larger C_E stabilises the system and raises R^2
                    towards Maxwell-Boltzmann""",
           paper="R^2 rises with C_E (Figure 4 b, C_I = 0.1)",
           rule="""the change of R^2 across the C_E range at C_I = 0.1 (least-squares slope
                   of R^2 against C_E over every seed, times the range), 95% t interval:
-                  above 0 -> reproduced; below +0.01 (the largest change finding
-                  gravity_independent calls the same R^2) -> not reproduced; else, or fewer
-                  than 2 gravities, not resolved"""),
+                  above 0 -> reproduced; below 0 -> not reproduced; else, or fewer than 2
+                  gravities, not resolved"""),
     Claim("gravity_independent", several_gravities_with_dumps, judge_gravity_independent,
-          short="C_I >= 0.3: R^2 same for all C_E",
+          short="C_I >= 0.3: R^2 same for all C_E", steady=True,
           none="fewer than two C_E with dumps at any C_I >= 0.3",
+          margin="R^2 change over the C_E range inside +-0.01 (the paper's R^2 precision)",
           claim="""(d) For C_I >= 0.3 the MB agreement does not depend on the gravity C_E
                    (0-5 %)""",
           paper="same R^2 for every C_E",
           rule="""change of R^2 across the C_E range (slope x range, 95% t interval) inside
                   +-0.01 -> reproduced; disjoint from +-0.01 -> not reproduced; else not
                   resolved"""),
-    Claim("energy", at(0.0), judge_energy, none=NO_CI_0,
-          short="C_I = 0: energy error <= 5e-6",
-          claim="""Relative total-energy error after the whole 500-time-unit run (5e7 steps
-                   of 1e-5) at C_I = 0""",
+    Claim("energy", every, judge_energy, paper_only=False,
+          short="energy error <= 5e-6",
+          margin="relative energy error at most 5e-6 (the paper's, at C_I = 0)",
+          claim="""Relative total-energy error at most the paper's 5e-6 (its C_I = 0 run,
+                   5e7 steps of 1e-5 over 500 time units), here in every case""",
           paper="<= 5e-6 (0.0005 %)",
-          rule="""max over rows: > 5e-6 -> not reproduced (the max only grows with the run);
-                  <= 5e-6 -> reproduced if the run lasts the paper's 500 time units,
-                  otherwise not resolved"""),
+          rule="""max over rows and seeds: <= 5e-6 -> reproduced, > 5e-6 -> not reproduced
+                  (the max only grows with the run)"""),
     Claim("collision_probability", interacting, judge_collision_probability,
-          short="interacting fraction = C_I^2",
+          short="interacting fraction = C_I^2", paper_only=False,
           none="no case with C_I > 0",
+          margin="C_I^2 +- 0.005 (the paper's '49 %' to the percent)",
           claim="""p = C_I^2 of the encounters interact (paper: '49 % ... collided on
                    average when C_I = 0.7')""",
           paper="p = C_I^2 (0.49 at C_I = 0.7)",
           rule="""encounters drawn to interact / encounters begun, pooled over seeds, Wilson
-                  interval: holds C_I^2 -> reproduced, excludes it -> not reproduced, fewer
-                  than 30 encounters -> not resolved"""),
-    Claim("identity", every, judge_identity,
-          short="exact wall momentum balance",
+                  interval: inside C_I^2 +- 0.005 -> reproduced, outside -> not reproduced,
+                  else or fewer than 30 encounters -> not resolved"""),
+    Claim("identity", every, judge_identity, paper_only=False,
+          short="exact wall momentum balance", margin="residual <= 1e-8 (round-off)",
           claim=identity_claim, paper="exact (round-off)", rule=identity_rule),
     Claim("excess_pressure", eos_scope, judge_excess_pressure, none="no 2D case",
+          paper_only=False, steady=True, margin=EOS_MARGIN,
           claim=EOS_CLAIM, paper=EOS_PAPER, rule=EOS_RULE, short=EOS_SHORT),
 )
 
 
 def all_findings(groups: list[Group]) -> list[Finding]:
     """Every finding of doc/model.md 2 judged on these case groups (the rows of :data:`CLAIMS`)."""
-    return [judge_claim(c, scope) for c in CLAIMS for scope in c.scopes(groups)]
+    plumbing = plumbing_check(groups)
+    return [judge_claim(c, scope, plumbing) for c in CLAIMS for scope in c.scopes(groups)]
+
+
+#: the columns of ``OUT/findings.csv``
+FINDINGS_COLUMNS = ("id", "claim", "margin", "value", "interval", "cases", "verdict", "reason")
+
+
+def findings_rows(findings: list[Finding]) -> list[dict]:
+    """One row per finding for ``OUT/findings.csv``: its id, claim, margin, this run's value
+    and interval(s) (one per item, ``;``-separated), the runs behind it and the verdict."""
+    rows = []
+    for f in findings:
+        values = "; ".join(fmt(ci.value, ".6g") for ci in f.intervals)
+        bounds = "; ".join(bounds_text(ci, ".6g") for ci in f.intervals)
+        reason = f.ours[0] if f.verdict == NOT_APPLICABLE and f.ours else f.thin
+        rows.append({"id": f.key, "claim": " ".join(f.claim.split()), "margin": f.margin,
+                     "value": values or f.summary, "interval": bounds, "cases": f.cases,
+                     "verdict": f.verdict, "reason": reason})
+    return rows

@@ -24,8 +24,9 @@ import physics
 from .case import CaseResult, analyse_case, write_results
 from .document import MARKS, to_html, to_markdown
 from .ensemble import Group, make_groups
-from .findings import NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, all_findings, r2_interval
-from .io import case_folders, read_summary, write_analysis_csv, write_text_atomic
+from .findings import (NOT_APPLICABLE, NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, VERDICTS,
+                       all_findings, findings_rows, plumbing_check, r2_interval)
+from .io import case_folders, read_summary, write_analysis_csv, write_table_csv, write_text_atomic
 from .maxwell import DEFAULT_BINS
 from .power import protocol_blocks
 from .stats import bounds_text, ci_text, fmt
@@ -57,7 +58,7 @@ class AnalysedRun:
     files: list = field(default_factory=list)
 
     def counts(self) -> dict:
-        c = {REPRODUCED: 0, NOT_REPRODUCED: 0, NOT_RESOLVED: 0}
+        c = {v: 0 for v in VERDICTS}
         for f in self.findings:
             c[f.verdict] += 1
         return c
@@ -164,6 +165,7 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
     files.append(write_analysis_csv(out, [{"case_id": c.case_id, **c.results} for c in cases]))
     groups = make_groups(cases, n_null=n_null)
     findings = all_findings(groups)
+    files.append(write_table_csv(out / "findings.csv", findings_rows(findings)))
 
     from .figures import make_figures  # noqa: PLC0415 (matplotlib only when drawing)
 
@@ -277,15 +279,16 @@ FIGURE_CAPTIONS = {
     "fig5_delta_p": "Figure 5: measured P_B - P_A against N m g / L, 95% intervals",
 }
 
-SUMMARY_HEADER = ["#", "claim", "paper", "this run", "verdict"]
+SUMMARY_HEADER = ["#", "claim", "paper", "margin", "this run", "verdict"]
 
 #: one line of ``Finding.ours``: "(C_E, C_I) = (a, b): numbers -> verdict"
 OURS_LINE = re.compile(r"^(?:(?P<group>[^:]{1,60}?): )?(?P<text>.*?)"
-                       r"(?: -> (?P<verdict>reproduced|not reproduced|not resolved))?$",
+                       r"(?: -> (?P<verdict>reproduced|not reproduced|not resolved|not applicable))?$",
                        re.DOTALL)
 
 SHORT_CLAIM = 72
 SHORT_VALUE = 60
+SHORT_MARGIN = 36
 
 
 def short_claim(f) -> str:
@@ -329,8 +332,10 @@ def short_ours(f) -> str:
 
 
 def summary_rows(findings: list) -> list:
-    return [[str(i + 1), short_claim(f), short_paper(f), short_ours(f), f.verdict]
-            for i, f in enumerate(findings)]
+    return [[str(i + 1), short_claim(f), short_paper(f),
+             textwrap.shorten(f.margin.split(":")[0].split(" (")[0], SHORT_MARGIN,
+                              placeholder=" …"),
+             short_ours(f), f.verdict] for i, f in enumerate(findings)]
 
 
 def evidence_blocks(i: int, f) -> tuple:
@@ -355,6 +360,7 @@ def headline(report: AnalysedRun) -> str:
     """The title line: scene, preset and protocol, cases, the findings counts."""
     cases, groups = report.cases, report.groups
     counts = report.counts()
+    plumbing = plumbing_check(groups)
     scenes = sorted({str(c.summary.get("scene")) for c in cases})
     presets = sorted({str(c.summary.get("preset")) for c in cases})
     durations = sorted({float(c.summary["duration"]) for c in cases})
@@ -364,11 +370,13 @@ def headline(report: AnalysedRun) -> str:
     return (f"Scene {', '.join(scenes)}, preset {', '.join(presets)}, protocol "
             f"{', '.join(protocols)}: {len(cases)} cases"
             f"{failed} in {len(groups)} (C_E, C_I) groups, {', '.join(map(str, seeds))} "
-            f"seed(s) each, {', '.join(f'{d:g}' for d in durations)} time units. Findings: "
+            f"seed(s) each, {', '.join(f'{d:g}' for d in durations)} time units. "
+            + (f"This run is a {plumbing}. " if plumbing else "") + "Findings: "
             f"{MARKS[REPRODUCED]} {counts[REPRODUCED]} reproduced, {MARKS[NOT_REPRODUCED]} "
             f"{counts[NOT_REPRODUCED]} not reproduced, {MARKS[NOT_RESOLVED]} "
-            f"{counts[NOT_RESOLVED]} not resolved (95% intervals; a claim the data cannot "
-            "decide is not resolved).")
+            f"{counts[NOT_RESOLVED]} not resolved, {MARKS[NOT_APPLICABLE]} "
+            f"{counts[NOT_APPLICABLE]} not applicable (each claim against its margin, 95% "
+            "family-wise intervals; not applicable: the run cannot answer it).")
 
 
 def first_screen(report: AnalysedRun, out: Path) -> list:
@@ -436,12 +444,19 @@ def rule_blocks(report: AnalysedRun, out: Path) -> list:
     return [
         ("h", 2, "How each verdict is decided"),
         ("p", "The paper shows single 500-time-unit runs without error bars; every number "
-              "here carries its 95% interval, and a claim the data cannot decide is "
-              "'not resolved'. A finding about m cases puts each case's interval at the "
-              "family-wise level 1 - 0.05 / m (Bonferroni), so that the finding as a whole "
-              "is right with probability >= 95% and a true claim is not failed by the one "
-              "case in twenty that a 95% interval misses."),
-        ("list", [f"{i + 1}. {f.key}: {' '.join(f.rule.split())}"
+              "here carries its 95% interval. Each claim states a margin: the region of "
+              "values that counts as the claim, from the paper's precision or the physics "
+              "(doc/verdicts.md). Reproduced: the interval lies inside the margin. Not "
+              "reproduced: it lies outside. Not resolved: neither. Not applicable: the run "
+              "cannot answer the claim: a claim of the paper's scene in another scene, a "
+              "claim about the steady state where no case passes the steady-state test, a "
+              "claim with no case to judge, and every physics claim of a run too short to "
+              "relax (a plumbing check). A finding about m cases puts each case's interval "
+              "at the family-wise level 1 - 0.05 / m (Bonferroni), so that the finding as a "
+              "whole is right with probability >= 95% and a true claim is not failed by the "
+              "one case in twenty that a 95% interval misses. OUT/findings.csv has one row "
+              "per finding: id, claim, margin, value, interval, cases, verdict, reason."),
+        ("list", [f"{i + 1}. {f.key}: margin {f.margin}; {' '.join(f.rule.split())}"
                   for i, f in enumerate(report.findings)]),
         ("p", "Uncertainties: P_B - P_A of one run deviates from N m g / L by exactly "
               "-[Px(t1) - Px(t0)] / (L T) (the momentum identity), so its standard error "

@@ -14,8 +14,13 @@ from .stats import integrated_autocorrelation_time
 PAPER_WINDOW = (250.0, 500.0)
 
 
-def default_window(duration: float) -> tuple[float, float]:
-    """The paper's 250-500 window, or the last half of a run shorter than 500 (time)."""
+def default_window(duration: float, dumps: dict | None = None) -> tuple[float, float]:
+    """The velocity window a case's analysis uses by default (time): the scene's own dump
+    window (``summary.json`` ``dumps.window``, in time), else the paper's 250-500, or the
+    last half of a run shorter than 500."""
+    window = (dumps or {}).get("window") if isinstance(dumps, dict) else None
+    if isinstance(window, (list, tuple)) and len(window) == 2:
+        return (float(window[0]), float(window[1]))
     if duration >= PAPER_WINDOW[1]:
         return PAPER_WINDOW
     return (0.5 * duration, float(duration))

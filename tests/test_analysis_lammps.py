@@ -332,12 +332,17 @@ def test_report_from_tiny_real_case(tiny_case, tmp_path):
     # the report is filled from this run's numbers
     md = (out / "report.md").read_text()
     assert case.name in md
-    # the evidence of p = C_I^2: the case's interacting fraction and encounters in columns
-    section = next(sec for sec in md.split("\n### ") if "interacting fraction = C_I^2" in
-                   sec.splitlines()[0])
-    row = next(ln for ln in section.splitlines() if ln.startswith(f"| {s['C_E']:g} |"))
-    assert f"| {s['interacting_fraction']:.4f} |" in row and f"| {s['encounters']} |" in row
-    assert "reproduced" in md and "not resolved" in md
+    # 10 time units, under two free-flight round trips: a plumbing check, no physics verdict;
+    # only the exact momentum identity is judged (findings.csv, one row per finding)
+    assert "This run is a plumbing check: 10 time units" in md
+    with (out / "findings.csv").open(newline="") as fh:
+        findings = {r["id"]: r for r in csv.DictReader(fh)}
+    assert findings["identity"]["verdict"] == "reproduced"
+    assert int(findings["identity"]["cases"]) == 1
+    others = [r for k, r in findings.items() if k != "identity"]
+    assert len(others) >= 15
+    assert all(r["verdict"] == "not applicable" and r["reason"].startswith("plumbing check")
+               for r in others), others
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == 4
     # the scene asked for a video: every snapshot is a frame

@@ -47,9 +47,14 @@ def test_report_and_figures_from_smoke_run(reported_smoke_run):
     half = stats.t.ppf(0.975, 1) * dp.std(ddof=1) / math.sqrt(2)
     assert f"{dp.mean():.4g} [{dp.mean() - half:.4g}, {dp.mean() + half:.4g}] (t over 2 seeds)" \
         in md
-    # honesty: 0.5 time units cannot show the steady state of P_B - P_A
-    assert summary_row(md, 1)[-1] == "◐ not resolved"
-    assert "too early or too short for a steady state" in evidence(md, 1)
+    # honesty: 0.5 time units cannot relax: a plumbing check, no physics verdict; only the
+    # exact momentum identity is judged
+    assert summary_row(md, 1)[-1] == "○ not applicable"
+    assert "plumbing check: 0.5 time units" in evidence(md, 1)
+    with (out / "findings.csv").open(newline="") as fh:
+        verdicts = {r["id"]: r["verdict"] for r in csv.DictReader(fh)}
+    assert verdicts.pop("identity") == "reproduced"
+    assert len(verdicts) >= 15 and set(verdicts.values()) == {"not applicable"}, verdicts
     with (out / "analysis.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert [r["case_id"] for r in rows] == [c.name for c in cases]

@@ -17,7 +17,8 @@ import pytest
 import physics
 from analysis import eos
 from analysis.ensemble import Group
-from analysis.findings import CLAIMS, NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, judge_claim
+from analysis.findings import (CLAIMS, NOT_APPLICABLE, NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED,
+                               judge_claim)
 
 N, L, R, M = 400, 20.0, 0.2, 1.0
 ETA = physics.packing_fraction(N, R, L)
@@ -119,12 +120,14 @@ def test_power_law_needs_two_points_synthetic():
 
 
 def supported(ci: float) -> float:
-    """The law the finding claims: the stochastic virial law, Henderson at C_I = 1."""
-    return hypothesis(ci) if ci == 1.0 else physics.stochastic_virial_excess(ci, ETA)
+    """The law the finding claims: the stochastic gas's in the finite box (Henderson's with
+    the box's treatment at C_I = 1)."""
+    return physics.finite_box_excess(ci, N, R, L)
 
 
 def test_judge_supported_law_holds_synthetic():
-    groups = synthetic_groups(supported, (0.0, 0.3, 0.5, 0.7, 1.0))
+    # noise 2e-4 per case: intervals well inside the law's margin, max(5%, 0.002)
+    groups = synthetic_groups(supported, (0.0, 0.3, 0.5, 0.7, 1.0), noise=2e-4)
     j = eos.judge_excess_pressure(groups, groups)
     verdict, lines, extra = j.verdict, j.lines, vars(j)
     assert verdict == REPRODUCED, lines
@@ -176,7 +179,7 @@ def test_judge_not_resolved_without_data_synthetic():
 
 def test_finding_row_is_last_and_fills_summary_synthetic():
     assert CLAIMS[-1].key == "excess_pressure"
-    groups = synthetic_groups(supported, (0.3, 0.5, 0.7, 1.0))
+    groups = synthetic_groups(supported, (0.3, 0.5, 0.7, 1.0), noise=2e-4)
     # the row judged as analysis.findings.all_findings judges every row
     f = judge_claim(CLAIMS[-1], groups)
     assert f.verdict == REPRODUCED and f.summary and f.evidence and f.protocol
@@ -185,7 +188,7 @@ def test_finding_row_is_last_and_fills_summary_synthetic():
         for c in g.cases:
             c.summary["dimension"] = 3
     f3 = judge_claim(CLAIMS[-1], groups)
-    assert f3.verdict == NOT_RESOLVED and f3.ours == ["no 2D case"]
+    assert f3.verdict == NOT_APPLICABLE and f3.ours == ["no 2D case"]
 
 
 def test_two_term_fit_recovers_virial_coefficients_synthetic():

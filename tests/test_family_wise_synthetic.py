@@ -39,7 +39,7 @@ def t_claim() -> Claim:
         return (REPRODUCED if t_interval(item, level).contains(0.0) else NOT_REPRODUCED,
                 "case")
     return Claim("mean_zero", lambda groups: groups, judge, claim="mean 0", paper="0",
-                 rule="t interval holds 0")
+                 rule="t interval holds 0", paper_only=False)
 
 
 def test_family_wise_synthetic_keeps_a_true_claim_reproduced():
@@ -59,7 +59,7 @@ def test_family_wise_synthetic_keeps_a_true_claim_reproduced():
     assert abs(pc.value - 0.95 ** CASES) < 4 * math.sqrt(0.36 * 0.64 / FAMILIES)
 
 
-def binomial_group(rng, C_I: float, seeds: int = 5, encounters: int = 20_000) -> Group:
+def binomial_group(rng, C_I: float, seeds: int = 5, encounters: int = 500_000) -> Group:
     """A group whose cases hold only what judge_collision_probability reads."""
     class Case:
         def __init__(self, k):

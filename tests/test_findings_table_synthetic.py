@@ -18,7 +18,8 @@ from scipy import stats as sps
 
 from analysis.case import CaseResult
 from analysis.ensemble import Group
-from analysis.findings import (CLAIMS, NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, Finding,
+from analysis.findings import (CLAIMS, NOT_APPLICABLE, NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED,
+                               Finding,
                                all_findings, at, by_gravity, judge_claim, levels)
 from analysis.stats import Interval, ci_text, fmt, slope_interval, t_bounds, t_interval, \
     wilson_interval
@@ -151,8 +152,9 @@ def test_findings_table_synthetic_known_verdicts():
     assert by_key["r2_mid"].ours[1] == "(C_E, C_I) = (0.05, 0.3): no dump -> not resolved"
     assert by_key["gravity_independent"].ours[0].startswith(
         "C_I = 0.5: R^2 change over C_E 0-0.05: ")
-    assert by_key["energy"].ours[1] == ("(C_E, C_I) = (0.05, 0): 1.00e-05 after 500 time units "
-                                        "(50000000 steps of 1e-05) -> not reproduced")
+    assert ("(C_E, C_I) = (0.05, 0): 1.00e-05 after 500 time units (50000000 steps of 1e-05) "
+            "-> not reproduced") in by_key["energy"].ours
+    assert len(by_key["energy"].ours) == 10  # every group
     # one line per group the finding is about, and none for the others
     assert len(by_key["steady"].ours) == 4
     assert len(by_key["identity"].ours) == 10
@@ -160,15 +162,16 @@ def test_findings_table_synthetic_known_verdicts():
 
 
 def test_findings_table_synthetic_empty_selections():
-    """Without the C_I a finding is about, its 'none' line and not resolved."""
+    """Without the C_I a finding is about, its 'none' line and not applicable."""
     findings = {f.key: f for f in all_findings(paper_grid(C_E=(0.0,), C_I=(0.5,)))}
     assert findings["r2_poor"].ours == ["no case at C_I = 0"]
     assert findings["r2_low"].ours == ["no case at C_I = 0.1"]
     assert findings["r2_mid"].ours == ["no case at C_I = 0.3"]
     assert findings["gravity_independent"].ours == [
         "fewer than two C_E with dumps at any C_I >= 0.3"]
-    for key in ("r2_poor", "r2_low", "r2_mid", "unsteady", "energy", "gravity_independent"):
-        assert findings[key].verdict == NOT_RESOLVED, key
+    for key in ("r2_poor", "r2_low", "r2_mid", "unsteady", "gravity_independent"):
+        assert findings[key].verdict == NOT_APPLICABLE, key
+    assert findings["energy"].verdict == REPRODUCED  # about every group
     # the identity has no 'none' line: it is about every group
     assert findings["identity"].ours == ["(C_E, C_I) = (0, 0.5): residual 1.00e-14"]
 

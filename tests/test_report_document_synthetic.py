@@ -100,7 +100,7 @@ def test_first_screen_texts_from_a_finding_synthetic():
     assert len(claim) <= 72
     assert short_claim(finding(short="a short claim")) == "a short claim"
     row = summary_rows([finding(verdict="reproduced", ours=groups)])[0]
-    assert row[0] == "1" and row[2] == "1" and row[4] == "reproduced"
+    assert row[0] == "1" and row[2] == "1" and row[5] == "reproduced"
 
 
 def test_markdown_links_figures_relative_to_a_relative_out_synthetic():
