@@ -8,7 +8,9 @@ VENV    := .venv
 PY      := $(VENV)/bin/python
 STAMP   := $(VENV)/.installed
 PLUGIN  := build/rarefiedplugin.so
-OUT     ?= OUT
+SEED_OFFSET ?= 0
+# make run's folder; another block of seeds (SEED_OFFSET=K) gets a folder of its own
+OUT     ?= $(if $(filter-out 0,$(SEED_OFFSET)),OUT-seeds$(SEED_OFFSET),OUT)
 PYTEST_ARGS ?=
 
 .PHONY: all setup system run test clean
@@ -38,11 +40,11 @@ $(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
 # decisive (ten seeds per case, twenty at C_I = 0.1: 240 runs; doc/protocol.md); cached:
 # a second `make run` (or one after an interruption) computes only the missing cases
 run: setup
-	$(PY) -m workflow run scenes/paper.toml --preset exact --protocol decisive --out $(OUT)
+	$(PY) -m workflow run scenes/paper.toml --preset exact --protocol decisive --seed-offset $(SEED_OFFSET) --out $(OUT)
 	$(PY) -m analysis report $(OUT)
 	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, analysis.json, dump.lammpstrj), $(OUT)/summary.csv, $(OUT)/analysis.csv"
-	@echo "report:  $(OUT)/report.md, $(OUT)/report.html, figures $(OUT)/fig2_pressure.png ... fig5_delta_p.png"
-	@echo "videos:  $(OUT)/CE0.03_CI0_seed1/video.mp4, $(OUT)/CE0.05_CI0.5_seed1/video.mp4 (scenes/paper.toml, outputs.video)"
+	@echo "report:  $(OUT)/report.md, $(OUT)/report.html, $(OUT)/findings.csv, figures $(OUT)/fig2_pressure.png ... fig5_delta_p.png"
+	@echo "videos:  $(OUT)/CE0.03_CI0_seed$$((1 + $(SEED_OFFSET)))/video.mp4, $(OUT)/CE0.05_CI0.5_seed$$((1 + $(SEED_OFFSET)))/video.mp4 (scenes/paper.toml, outputs.video)"
 
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS)

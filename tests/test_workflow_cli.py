@@ -149,3 +149,31 @@ def test_interrupt_while_loading_a_scene_is_one_line(monkeypatch, capsys):
     assert cli.main(["list", "scenes/paper.toml"]) == 130
     err = capsys.readouterr().err
     assert err == "interrupted\n"
+
+
+def test_seed_offset_shifts_every_seed_of_the_protocol(tmp_path):
+    """--seed-offset K: the same protocol on the block of seeds K + 1, K + 2, ...; case ids,
+    the seeds the cases run and the video case follow; a bad K is one line."""
+    base = workflow("list", PAPER, "--preset", "exact", "--protocol", "decisive")
+    shifted = workflow("list", PAPER, "--preset", "exact", "--protocol", "decisive",
+                       "--seed-offset", "1000")
+    assert shifted.returncode == 0, shifted.stderr
+
+    def seeds(run):
+        return [int(ln.split("seed=")[1].split()[0]) for ln in run.stdout.splitlines()[1:]]
+    assert len(seeds(base)) == len(seeds(shifted)) == 240
+    assert seeds(shifted) == [s + 1000 for s in seeds(base)]
+    ids = [ln.split()[0] for ln in shifted.stdout.splitlines()[1:]]
+    assert ids[0] == "CE0_CI0_seed1001" and "CE0.05_CI0.1_seed1020" in ids
+    # the rendered case runs the shifted seed: its data file's signs and the decision hash
+    one = workflow("render", PAPER, "--preset", "exact", "--set", "C_E=0", "--set", "C_I=0.5",
+                   "--set", "seed=3", "--seed-offset", "1000")
+    assert one.returncode == 0, one.stderr
+    assert "pair_style      harmonic/stochastic 0.5 1003 " in one.stdout
+    for bad, say in (("-1", "--seed-offset -1: allowed >= 0"),
+                     ("x", "argument --seed-offset: invalid int value: 'x'"),
+                     ("2000000000", "--seed-offset 2000000000: allowed an integer 0 <= K <= "
+                                    "1000000000")):
+        run = workflow("list", PAPER, "--seed-offset", bad)
+        assert run.returncode == 2 and run.stderr.count("\n") == 1, run.stderr
+        assert say in run.stderr, run.stderr

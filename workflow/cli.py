@@ -2,7 +2,8 @@
 
 ::
 
-    python -m workflow run SCENE [--preset P] [--out DIR] [--jobs N] [--ranks K] [--set key=value ...]
+    python -m workflow run SCENE [--preset P] [--protocol NAME] [--seed-offset K] [--out DIR]
+                               [--jobs N] [--ranks K] [--set key=value ...]
                                [--executor local|dask|slurm] [--scheduler ADDRESS]
                                [--partition P] [--time T] [--cores C] [--memory M]
     python -m workflow render SCENE [--preset P] [--set key=value ...] [--dir DIR]
@@ -57,6 +58,9 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                        help="fix a value (short name C_E, C_I, seed, dt, duration, N, or a "
                        "dotted path); a comma list sweeps over it")
+        p.add_argument("--seed-offset", type=at_least(0), default=0, metavar="K",
+                       help="add K to every case's seed: the same protocol on another block "
+                       "of seeds (default 0)")
 
     run = sub.add_parser("run", help="run every case of the scene")
     scene_args(run)
@@ -122,7 +126,8 @@ def cmd_accuracy(args) -> int:
 
 
 def _cases(args):
-    scene = load_scene(args.scene, args.preset, parse_sets(args.sets), args.protocol)
+    scene = load_scene(args.scene, args.preset, parse_sets(args.sets), args.protocol,
+                       args.seed_offset)
     return scene, scene.cases()
 
 

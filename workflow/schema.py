@@ -862,6 +862,8 @@ class SceneFile:
     # C_E, C_I and seed -> their values in the scene file itself (before --set), which
     # outputs.video.cases and .seeds may name
     file_values: dict = field(default_factory=dict)
+    #: added to every case's seed (--seed-offset): the same protocol on another block of seeds
+    seed_offset: int = 0
 
     def sweeps(self) -> list[dict]:
         """The sweep, then each of the protocol's extra sweeps (the sweep with its keys
@@ -889,12 +891,19 @@ class SceneFile:
             data = copy.deepcopy(self.base)
             for key, value in zip(keys, combo):
                 _apply(data, key, value, f"sweep.{key} = {value!r}")
+            swept = dict(zip(keys, combo))
+            if self.seed_offset:
+                seed = data.get("particles", {}).get("seed", 1)
+                if isinstance(seed, int) and not isinstance(seed, bool):
+                    _set_path(data, "particles.seed", seed + self.seed_offset)
+                    for k in swept:
+                        if SHORT_NAMES.get(k, k) == "particles.seed":
+                            swept[k] = seed + self.seed_offset
             try:
                 scene = build_scene(data)
             except SceneError as err:
                 where = ", ".join(f"{k} = {v!r}" for k, v in zip(keys, combo))
                 raise SceneError(f"{err} (in the case {where})" if where else str(err)) from None
-            swept = dict(zip(keys, combo))
             values = {"C_E": scene.effects.gravity.C_E, "C_I": scene.effects.collisions.C_I,
                       "seed": scene.particles.seed, **swept}
             cid = case_id_for(values)
@@ -1069,9 +1078,13 @@ def _video_table(raw: dict, preset: str | None) -> None:
             out["video"][dotted.rsplit(".", 1)[1]] = value
 
 
+#: the largest --seed-offset (a seed stays below 2^31 - 1)
+MAX_SEED_OFFSET = 10**9
+
+
 def load_scene(path: str | Path, preset: str | None = None,
                sets: list[tuple[str, object]] | None = None,
-               protocol: str | None = None) -> SceneFile:
+               protocol: str | None = None, seed_offset: int = 0) -> SceneFile:
     """Read and validate a scene file, apply a preset and ``--set`` values.
 
     Parameters
@@ -1086,6 +1099,9 @@ def load_scene(path: str | Path, preset: str | None = None,
     protocol
         A name of the scene's ``[protocols]`` table: its ``key = [values]``
         replace the scene's sweep of those keys (before ``sets``).
+    seed_offset
+        Added to every case's seed (0 <= K <= :data:`MAX_SEED_OFFSET`): the same
+        protocol on a disjoint block of seeds.
 
     Raises
     ------
@@ -1093,6 +1109,10 @@ def load_scene(path: str | Path, preset: str | None = None,
         With a one-line message naming the offending key.
     """
     path = Path(path)
+    if isinstance(seed_offset, bool) or not isinstance(seed_offset, int) or not (
+            0 <= seed_offset <= MAX_SEED_OFFSET):
+        raise SceneError(f"--seed-offset {seed_offset!r}: allowed an integer 0 <= K <= "
+                         f"{MAX_SEED_OFFSET}")
     try:
         with path.open("rb") as fh:
             raw = tomllib.load(fh)
@@ -1164,7 +1184,8 @@ def load_scene(path: str | Path, preset: str | None = None,
                 extra[k] = [v for v in extra[k] if v in wanted]
     also = [e for e in also if e and all(e.values())]
     return SceneFile(name=name, preset=preset or "none", base=raw, sweep=sweep,
-                     protocol=protocol_name, also=also, file_values=file_values)
+                     protocol=protocol_name, also=also, file_values=file_values,
+                     seed_offset=seed_offset)
 
 
 def iter_fields(cls=Scene, path: str = ""):
