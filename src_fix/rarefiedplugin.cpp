@@ -1,8 +1,8 @@
 /* ----------------------------------------------------------------------
    Registration of the styles of the rarefied-gas plugin with LAMMPS:
    pair harmonic/stochastic (with its internal fix STOCHASTIC_ENCOUNTERS),
-   fix wall/impulse, fix nve/subcycle and the two output fixes print/csv and
-   snapshots/text. Loaded by `plugin load`, or
+   fix wall/impulse, fix nve/subcycle, the two output fixes print/csv and
+   snapshots/text, and compute velocity/moments. Loaded by `plugin load`, or
    automatically from a folder in LAMMPS_PLUGIN_PATH (file name ends in
    plugin.so).
 
@@ -14,6 +14,7 @@
 
 #include "lammps.h"
 
+#include "compute_velocity_moments.h"
 #include "fix_stochastic_encounters.h"
 #include "fix_nve_subcycle.h"
 #include "fix_print_csv.h"
@@ -51,6 +52,11 @@ static Fix *print_csv_creator(LAMMPS *lmp, int argc, char **argv)
 static Fix *snapshots_text_creator(LAMMPS *lmp, int argc, char **argv)
 {
   return new FixSnapshotsText(lmp, argc, argv);
+}
+
+static Compute *velocity_moments_creator(LAMMPS *lmp, int argc, char **argv)
+{
+  return new ComputeVelocityMoments(lmp, argc, argv);
 }
 
 extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
@@ -97,5 +103,11 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.name = "snapshots/text";
   plugin.info = "snapshots/text: per-atom snapshots in the text format of dump custom";
   plugin.creator.v2 = (lammpsplugin_factory2 *) &snapshots_text_creator;
+  (*register_plugin)(&plugin, lmp);
+
+  plugin.style = "compute";
+  plugin.name = "velocity/moments";
+  plugin.info = "velocity/moments: sums of v_d^k, k = 1..4, over the group's atoms";
+  plugin.creator.v2 = (lammpsplugin_factory2 *) &velocity_moments_creator;
   (*register_plugin)(&plugin, lmp);
 }

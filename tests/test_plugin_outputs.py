@@ -129,6 +129,53 @@ def test_snapshots_text_equal_dump_custom_on_one_and_two_ranks(gas_data, tmp_pat
     assert contacts_seen > 0
 
 
+def test_velocity_moments_equal_the_sums_of_the_dumped_velocities_on_one_and_two_ranks(
+        gas_data, tmp_path):
+    """compute velocity/moments (doc/compute_velocity_moments.md) against numpy's sums of
+    v_x^k, v_y^k over the atoms of the same steps' dump, and against compute reduce of
+    atom-style variables; from the +-v0 start (excess kurtosis of v_x exactly -2) into the
+    collisions that change it."""
+    powers = [(f"v{c}", k) for c in "xy" for k in (2, 3, 4)]
+    runs = run_on_ranks(tmp_path, (1, 2), lambda n: [
+        *gas_commands(gas_data),
+        *[f"variable {c}{k} atom {'*'.join([c] * k)}" for c, k in powers],
+        "compute moments all velocity/moments",
+        "compute reduced all reduce sum vx v_vx2 v_vx3 v_vx4 vy v_vy2 v_vy3 v_vy4",
+        "fix rows all print/csv 20 step " + " ".join(f"c_moments[{k}]" for k in range(1, 9))
+        + " " + " ".join(f"c_reduced[{k}]" for k in range(1, 9)) + " file m.csv",
+        "dump snaps all custom 20 v.lammpstrj id vx vy",
+        "dump_modify snaps sort id format float %.17g",
+        "run 200"])
+    for n, (folder, _proc) in runs.items():
+        rows = np.loadtxt(folder / "m.csv", delimiter=",", ndmin=2)
+        text = (folder / "v.lammpstrj").read_text().split("ITEM: ATOMS id vx vy\n")[1:]
+        assert len(rows) == len(text) == 11, n
+        kurtosis = []
+        for row, frame in zip(rows, text):
+            v = np.array([[float(s) for s in ln.split()] for ln in frame.splitlines()[:400]])
+            expected = [np.sum(v[:, c] ** k) for c in (1, 2) for k in (1, 2, 3, 4)]
+            # the same doubles up to the order of the additions over atoms and ranks
+            np.testing.assert_allclose(row[1:9], expected, rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(row[1:9], row[9:17], rtol=1e-12, atol=1e-12)
+            vx = v[:, 1]
+            mu2, mu4 = np.mean((vx - vx.mean()) ** 2), np.mean((vx - vx.mean()) ** 4)
+            kurtosis.append(mu4 / mu2**2 - 3.0)
+        # the start: every v_x is +-v0, so <v_x^4> / <v_x^2>^2 = 1 exactly, and about
+        # the mean (p of them +v0, 1 - p of them -v0) 1 / (p (1 - p)) - 6, near -2
+        assert rows[0][4] * 400 / rows[0][2] ** 2 == pytest.approx(1.0, abs=1e-14)
+        share = (1 + rows[0][1] / 400) / 2    # v0 = 1
+        assert kurtosis[0] == pytest.approx(1 / (share * (1 - share)) - 6, abs=1e-12)
+        assert abs(kurtosis[-1] + 2.0) > 1e-6, kurtosis
+
+
+def test_velocity_moments_takes_no_arguments(tmp_path):
+    x, v = paper_state(seed=1, nx=4)
+    data = write_data(tmp_path / "small.data", x, v)
+    text = error_of([*box_commands(data, 1e-3), "compute m all velocity/moments 2"])
+    assert text.startswith("ERROR") and "expected 'compute ID group-ID velocity/moments' (no " \
+        "arguments)" in text.splitlines()[0], text
+
+
 def error_of(commands: list[str]) -> str:
     with lammps_instance() as lmp:
         with pytest.raises(Exception) as caught:

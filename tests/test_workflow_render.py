@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workflow.render import SUBCYCLE_COLUMNS, derive, initial_state, prepare, render_data, \
+from workflow.render import MOMENT_COLUMNS, SUBCYCLE_COLUMNS, derive, initial_state, prepare, render_data, \
     wall_columns
 from workflow.runner import piece_ends, split_final_run
 from workflow.schema import PRESETS, SceneError, describe_schema, load_scene, parse_sets
@@ -216,7 +216,8 @@ def test_subcycle_changes_only_the_integrator_and_adds_its_counts_to_the_rows():
 def test_subcycle_wall_columns_only_when_it_integrates():
     walls = {"A": "xlo", "B": "xhi", "C": "ylo", "D": "yhi"}
     plain = wall_columns(walls, 2)
-    assert plain[-2:] == ["encounters", "interacting"]  # walls.csv of Verlet cases unchanged
+    # walls.csv of Verlet cases: the gas's columns, then the velocity moments
+    assert plain[-10:] == ["encounters", "interacting", *MOMENT_COLUMNS]
     assert wall_columns(walls, 2, subcycle=True) == plain + [
         "contacts_resolved", "rk4_substeps", "wall_hits_resolved", "exact_contacts",
         "contacts_drawn_ahead"]

@@ -152,6 +152,12 @@ SUBCYCLE_COLUMNS = {"contacts_resolved": 1, "rk4_substeps": 2, "wall_hits_resolv
                     "exact_contacts": 9, "contacts_drawn_ahead": 10}
 
 
+#: walls_raw.csv columns of the velocity moments (compute reduce vmoments of
+#: lammps_inputs/wall_data.lmp): sums over atoms of v_x^k and v_y^k, k = 1..4
+MOMENT_COLUMNS = ("sum_vx", "sum_vx2", "sum_vx3", "sum_vx4",
+                  "sum_vy", "sum_vy2", "sum_vy3", "sum_vy4")
+
+
 def wall_columns(walls: dict, dimension: int, adaptive: bool = False,
                  subcycle: bool = False) -> list[str]:
     """Columns of walls_raw.csv (walls.csv without Pwin_W), in order; ``dt`` if adaptive,
@@ -161,6 +167,7 @@ def wall_columns(walls: dict, dimension: int, adaptive: bool = False,
         cols += [f"I_{w}", f"hits_{w}", f"P_{w}"]
     cols += ["px", "py"] + (["pz"] if dimension == 3 else [])
     cols += ["ke", "pe", "etotal", "encounters", "interacting"]
+    cols += list(MOMENT_COLUMNS)
     cols += list(SUBCYCLE_COLUMNS) if subcycle else []
     return cols + (["dt"] if adaptive else [])
 
@@ -247,6 +254,7 @@ def render_input(case: Case) -> str:
     # the pair style's counts directly; without it the variables that are 0
     row += ["c_encounters[1]", "c_encounters[2]"] if col.C_I > 0 else ["v_encounters",
                                                                        "v_interacting"]
+    row += [f"c_vmoments[{k + 1}]" for k in range(len(MOMENT_COLUMNS))]
     if d.subcycle:
         row += [f"f_integrate[{k}]" for k in SUBCYCLE_COLUMNS.values()]
     if d.adaptive:

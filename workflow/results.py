@@ -22,7 +22,7 @@ import numpy as np
 import physics
 
 from .files import flatten, num, write_json_atomic, write_table_csv
-from .render import SUBCYCLE_COLUMNS, Derived
+from .render import MOMENT_COLUMNS, SUBCYCLE_COLUMNS, Derived
 from .schema import Case, longest_step
 
 LOG_TAIL_LINES = 30
@@ -77,7 +77,7 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
             out[f"Pwin_{wall}"] = physics.windowed_pressure(t, impulse, length)
     # the counts of fix nve/subcycle only if it integrated (render.wall_columns)
     for name in ("px", "py", "pz", "ke", "pe", "etotal", "encounters", "interacting",
-                 *SUBCYCLE_COLUMNS, "dt"):
+                 *MOMENT_COLUMNS, *SUBCYCLE_COLUMNS, "dt"):
         if name in raw:
             out[name] = raw[name]
     integer = {"step", "encounters", "interacting", *SUBCYCLE_COLUMNS} | \
