@@ -9,7 +9,7 @@ from pathlib import Path
 import physics
 import numpy as np
 
-from . import theory
+from . import theory, transients
 from .io import CaseDump, OutputFormatError, read_summary, read_walls, write_json_atomic
 from .maxwell import DEFAULT_BINS
 from .pressure import WallPressure
@@ -49,6 +49,10 @@ class CaseResult:
         Time window of the velocity histograms (time).
     notes : list of str
         Deviations from doc/output_format.md noticed while reading.
+    transient : dict or None
+        The series of :func:`analysis.transients.case_series` (p_x, excess kurtosis of
+        v_x and v_y, interacting collisions per particle, every row); None without the
+        velocity moments in walls.csv.
     """
 
     folder: Path
@@ -58,6 +62,7 @@ class CaseResult:
     velocity_window: tuple | None
     notes: list = field(default_factory=list)
     results: dict = field(default_factory=dict)
+    transient: dict | None = None
 
     @property
     def case_id(self) -> str:
@@ -229,7 +234,8 @@ def analyse_case(folder: Path, window=None, bins: int = DEFAULT_BINS, n_null: in
         add["free_flight_fraction"] = velocity.free_flight_fraction
         add["mean_vx"] = velocity.mean_vx
     summary.update(add)
-    result = CaseResult(folder, summary, pressure, velocity, vwindow, notes, results=add)
+    result = CaseResult(folder, summary, pressure, velocity, vwindow, notes, results=add,
+                        transient=transients.case_series(walls, N))
     if write:
         write_results(result)
     return result

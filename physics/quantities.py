@@ -348,3 +348,67 @@ def stochastic_virial_excess(C_I: float, eta: float) -> float:
     p = float(C_I) ** 2
     c1, c2 = HENDERSON_SERIES
     return p * c1 * eta + p**3 * c2 * eta**2
+
+
+# --------------------------------------------------------------------------
+# kinetic theory of the interacting contacts (doc/model.md 2)
+
+
+def henderson_contact_value(eta: float) -> float:
+    """Contact value g(sigma) of the pair distribution of hard disks at packing eta (-).
+
+    Henderson's ``(1 - 7 eta / 16) / (1 - eta)^2``, the contact value of his equation of
+    state (:func:`henderson_z`, Z = 1 + 2 eta g(sigma)).
+    """
+    return (1.0 - 7.0 * eta / 16.0) / (1.0 - eta) ** 2
+
+
+def stochastic_contact_value(C_I: float, eta: float) -> float:
+    """Contact value of the pair distribution of the stochastic gas, for the pairs about to
+    interact (-) (2D).
+
+    A pair that meets interacts with probability p = C_I^2, else passes through, every
+    encounter drawing anew; in equilibrium that is the gas of penetrable disks whose
+    Boltzmann factor is 1 - p inside the core (:func:`stochastic_virial_excess`). Pairs
+    arrive at contact with the density y(sigma) of the cavity function, whose first order
+    in density is n times the overlap of two cores at contact, each Mayer bond weighted by
+    -p: y = 1 + p^2 (25/16) eta + ..., against Henderson's 1 + (25/16) eta + .... So
+
+        y(sigma) = 1 + C_I^4 (g_H(eta) - 1),
+
+    exact to first order in density and at C_I = 1 (hard disks, Henderson), an
+    approximation between (the next terms carry p^3 and higher). It is not the
+    interpolation 1 + C_I^2 (g_H - 1), which would weight the partner's neighbours once
+    instead of twice.
+    """
+    return 1.0 + float(C_I) ** 4 * (henderson_contact_value(eta) - 1.0)
+
+
+def interacting_collision_rate(N: int, r: float, L: float, C_I: float, kT: float,
+                               m: float) -> float:
+    """Interacting contacts per particle per time unit of the stochastic gas in the
+    square box (1 / time) (2D), from the parameters alone.
+
+    Enskog's frequency of hard disks, nu = 2 n sigma g(sigma) sqrt(pi kT / m)
+    (sigma = 2 r, sqrt(pi kT / m) the mean relative speed of a 2D Maxwellian), times the
+    fraction C_I^2 of arrivals that interact, with the contact value
+    :func:`stochastic_contact_value` of the stochastic gas. In the box the centres fill
+    the accessible square of side l = L - 2 r, so n = N / l^2 and eta = N pi r^2 / l^2;
+    a centre within sigma of its side loses the part of its contact circle beyond it
+    (arccos(u / sigma) / pi of it at distance u), on average 4 sigma / (pi l) of the
+    contacts over the square. Left out: the walls' adsorption (penetrable disks pile up
+    at a wall, by C_I^2 n^2 2 sigma^3 / 3 per unit length, about C_I^2 x 0.9% of the
+    particles in the paper's box), which lowers the bulk density and so the rate.
+
+    Returns
+    -------
+    float
+        2 x (contacts per time unit) / N; 0 at C_I = 0.
+    """
+    sigma = 2.0 * float(r)
+    side = float(L) - sigma
+    n = N / side**2
+    eta = N * math.pi * float(r) ** 2 / side**2
+    cut = 1.0 - 4.0 * sigma / (math.pi * side)
+    return (float(C_I) ** 2 * 2.0 * n * sigma * stochastic_contact_value(C_I, eta)
+            * math.sqrt(math.pi * kT / m) * cut)
