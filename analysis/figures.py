@@ -246,10 +246,143 @@ def figure_delta_p(groups: list[Group], out: Path) -> list[Path]:
     return _save(fig, out, "fig5_delta_p")
 
 
+def _no_data(ax, text="no velocity moments in walls.csv"):
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes, fontsize=8)
+
+
+def figure_momentum(groups: list[Group], out: Path) -> list[Path]:
+    """Figure 6: mean p_x(t) over seeds with its 95% band over the whole run, one panel
+    per C_E, one colour per C_I (analysis.transients)."""
+    from .transients import group_transient  # noqa: PLC0415
+
+    ces = sorted({g.C_E for g in groups})
+    cis = sorted({g.C_I for g in groups})
+    colours = plt.get_cmap("viridis")(np.linspace(0, 0.9, max(len(cis), 1)))
+    fig, axes = plt.subplots(1, len(ces), figsize=(max(4.2 * len(ces), 6.0), 3.2),
+                             squeeze=False, constrained_layout=True)
+    for j, ce in enumerate(ces):
+        ax = axes[0][j]
+        drawn = False
+        for g in groups:
+            tr = group_transient(g) if g.C_E == ce else None
+            if tr is None:
+                continue
+            c = colours[cis.index(g.C_I)]
+            ax.plot(tr.t, tr.px, color=c, lw=0.7, label=f"C_I = {g.C_I:g} ({tr.n_seeds})")
+            if np.isfinite(tr.px_lo).any():
+                ax.fill_between(tr.t, tr.px_lo, tr.px_hi, color=c, alpha=0.2, lw=0)
+            s0, s1 = tr.steady_window
+            drawn = True
+        if drawn:
+            ax.axvspan(s0, s1, color="0.93", zorder=0)
+            ax.axhline(0, color="k", lw=0.5)
+            ax.legend(fontsize=6, loc="lower left")
+        else:
+            _no_data(ax)
+        ax.set_title(f"C_E = {ce:g}", fontsize=8)
+        ax.set_xlabel("time", fontsize=7)
+        ax.set_ylabel("mean p_x over seeds", fontsize=7)
+        ax.tick_params(labelsize=7)
+    _title(fig, "Figure 6: the gas's momentum p_x, mean over seeds with its 95% band (seeds in "
+                "brackets): the motion the seeds share; grey the steady window")
+    return _save(fig, out, "fig6_momentum")
+
+
+def figure_relaxation(groups: list[Group], out: Path) -> list[Path]:
+    """Figure 7: the excess kurtosis of v_x against time and against the measured
+    interacting collisions per particle, its 1/e times against C_I with the kinetic-theory
+    line, and the measured contact rates against the theory's."""
+    from .transients import group_transient  # noqa: PLC0415
+
+    fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.6), constrained_layout=True)
+    (a_t, a_n), (a_tau, a_rate) = axes
+    ces = sorted({g.C_E for g in groups})
+    cis = sorted({g.C_I for g in groups})
+    colours = plt.get_cmap("viridis")(np.linspace(0, 0.9, max(len(cis), 1)))
+    styles = ["-", "--", ":", "-."]
+    rows = []
+    for g in groups:
+        tr = group_transient(g)
+        if tr is None:
+            continue
+        c = colours[cis.index(g.C_I)]
+        ls = styles[ces.index(g.C_E) % len(styles)]
+        lab = f"({g.C_E:g}, {g.C_I:g})"
+        a_t.plot(np.maximum(tr.t, 1e-2), tr.kx, color=c, ls=ls, lw=0.8, label=lab)
+        if g.C_I > 0 and np.isfinite(tr.coll).all():
+            a_n.plot(np.maximum(tr.coll, 1e-3), tr.kx, color=c, ls=ls, lw=0.8, label=lab)
+        if g.C_I > 0:
+            rows.append((g, tr))
+    if not rows and not a_t.lines:
+        for ax in axes.ravel():
+            _no_data(ax)
+        _title(fig, "Figure 7: relaxation of the v_x distribution (no data)")
+        return _save(fig, out, "fig7_relaxation")
+    for ax in (a_t, a_n):
+        ax.set_xscale("log")
+        ax.axhline(-2, color="0.6", lw=0.5)
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_ylabel("excess kurtosis of v_x (mean over seeds)", fontsize=7)
+        ax.tick_params(labelsize=7)
+    a_t.set_xlabel("time", fontsize=7)
+    a_t.set_xlim(0.1, None)
+    a_n.set_xlabel("interacting collisions per particle (measured)", fontsize=7)
+    a_n.set_xlim(0.05, None)
+    a_t.legend(fontsize=5, ncol=2, title="(C_E, C_I)", title_fontsize=6)
+    a_t.set_title("from the +-v0 start (-2) to the Maxwellian (0)", fontsize=8)
+    a_n.set_title("the same against collisions: they collapse if kinetic theory holds",
+                  fontsize=8)
+    ncoll = [tr.tau_collisions.value for _, tr in rows if np.isfinite(tr.tau_collisions.value)]
+    n_e = float(np.mean(ncoll)) if ncoll else math.nan
+    for g, tr in rows:
+        c = colours[cis.index(g.C_I)]
+        mk = "os^D"[ces.index(g.C_E) % 4]
+        if np.isfinite(tr.tau.value):
+            err = [[tr.tau.value - tr.tau.lo], [tr.tau.hi - tr.tau.value]] if tr.tau.defined \
+                else None
+            a_tau.errorbar(g.C_I, tr.tau.value, yerr=err, fmt=mk, color=c, ms=4, capsize=2)
+        if np.isfinite(tr.rate.value) and tr.rate_theory > 0:
+            err = [[tr.rate.value - tr.rate.lo], [tr.rate.hi - tr.rate.value]] \
+                if tr.rate.defined else None
+            a_rate.errorbar(g.C_I, tr.rate.value / tr.rate_theory, yerr=None if err is None
+                            else np.asarray(err) / tr.rate_theory, fmt=mk, color=c, ms=4,
+                            capsize=2, label=f"C_E = {g.C_E:g}" if g.C_I == max(
+                                x.C_I for x, _ in rows if x.C_E == g.C_E) else None)
+    ci_line = np.linspace(max(min(cis[1:] or [0.1]), 0.05), max(cis), 100)
+    g0 = rows[0][0] if rows else None
+    if g0 is not None and np.isfinite(n_e):
+        import physics  # noqa: PLC0415
+
+        s = g0.first.summary
+        nu = np.array([physics.interacting_collision_rate(
+            int(s["N"]), float(s["r"]), float(s["L"]), ci, float(s["m"]) * float(
+                s.get("v0", 1.0)) ** 2, float(s["m"])) for ci in ci_line])
+        a_tau.plot(ci_line, n_e / nu, color="k", lw=0.8,
+                   label=f"{n_e:.2f} collisions / kinetic-theory rate")
+        a_tau.legend(fontsize=6)
+    a_tau.set_xscale("log")
+    a_tau.set_yscale("log")
+    a_tau.set_xlabel("C_I", fontsize=7)
+    a_tau.set_ylabel("1/e time of the kurtosis (time)", fontsize=7)
+    a_tau.set_title("decay time against C_I, 95% jackknife intervals", fontsize=8)
+    a_rate.axhline(1, color="k", lw=0.8)
+    a_rate.set_xlabel("C_I", fontsize=7)
+    a_rate.set_ylabel("measured / kinetic-theory contact rate", fontsize=7)
+    a_rate.set_title("interacting contacts over the steady window, 95% t intervals", fontsize=8)
+    if a_rate.lines:
+        a_rate.legend(fontsize=6)
+    for ax in (a_tau, a_rate):
+        ax.tick_params(labelsize=7)
+    _title(fig, "Figure 7: relaxation of the v_x distribution from the lattice start, and "
+                "kinetic theory's rate of interacting contacts")
+    return _save(fig, out, "fig7_relaxation")
+
+
 def make_figures(groups: list[Group], out: Path) -> list[Path]:
-    """All four figures into ``out`` (PNG and SVG each)."""
+    """All figures into ``out`` (PNG and SVG each)."""
     out = Path(out)
     paths = []
-    for fn in (figure_pressure, figure_velocity, figure_r2, figure_delta_p):
+    for fn in (figure_pressure, figure_velocity, figure_r2, figure_delta_p, figure_momentum,
+               figure_relaxation):
         paths += fn(groups, out)
     return paths

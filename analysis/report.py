@@ -19,6 +19,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 import physics
 
 from .case import CaseResult, analyse_case, write_results
@@ -394,6 +396,98 @@ def figure_blocks(out: Path, video_paths: list) -> list:
     return b
 
 
+TRANSIENT_HEADER = ["(C_E, C_I)", "seeds", "rate theory", "rate measured", "diff",
+                    "1/e time", "collisions at 1/e", "collisions before window",
+                    "p_x shared until", "steady window"]
+
+
+def _iv(x, spec=".3g") -> str:
+    if not np.isfinite(x.value):
+        return "-"
+    if not x.defined:
+        return f"{x.value:{spec}}"
+    return f"{x.value:{spec}} [{x.lo:{spec}}, {x.hi:{spec}}]"
+
+
+def transient_blocks(groups: list[Group], out: Path) -> list:
+    """The transients of the lattice start: Figures 6 and 7, a table per group, and what
+    they say about C_I = 0.1 (analysis.transients)."""
+    from .transients import (E_FOLDS, KURTOSIS_MARGIN, MOMENTUM_MARGIN,  # noqa: PLC0415
+                             collisions_before_window, group_transient, steady_state)
+
+    rows = []
+    for g in groups:
+        tr = group_transient(g)
+        if tr is None:
+            continue
+        before, bi = collisions_before_window(g)
+        ok, why = steady_state(g)
+        settle = ("never (to the end)" if tr.settle == math.inf else "none resolved"
+                  if tr.settle == 0 else f"t = {tr.settle:g}")
+        rows.append([f"({g.C_E:g}, {g.C_I:g})", tr.n_seeds, f"{tr.rate_theory:.4g}",
+                     _iv(tr.rate, ".4g"), f"{100 * tr.rate_rel_diff:+.1f}%"
+                     if np.isfinite(tr.rate_rel_diff) else "-",
+                     _iv(tr.tau) if g.C_I > 0 else "no decay (C_I = 0)",
+                     _iv(tr.tau_collisions), _iv(bi), settle, why])
+    b: list = [("h", 2, "Transients of the lattice start")]
+    if not rows:
+        return b + [("p", "walls.csv has no velocity moments (sum_vx ... sum_vx4): the "
+                          "transients are not shown.")]
+    low = [r for g, r in zip(groups, rows) if abs(g.C_I - 0.1) < 1e-9]
+    b += [
+        ("p", "The start is a lattice of uniform density with every velocity component +v0 "
+              "or -v0. Under gravity that is not the barometric state, and the gas moves as "
+              "a whole, the same way in every seed (the seeds share the lattice): Figure 6 "
+              "shows the mean p_x over seeds. Its velocity distribution starts with an excess "
+              "kurtosis of -2 and relaxes to a Maxwellian's (about 0; "
+              f"{-9 / 401:+.3f} for 400 sampled velocities) only through interacting contacts "
+              "(Figure 7). At C_I = 0 neither relaxes: there is no decay to fit."),
+        ("p", "Kinetic theory gives the rate of interacting contacts per particle from the "
+              "scene's parameters alone: C_I^2 times Enskog's 2 n sigma g(sigma) sqrt(pi kT / "
+              "m) (sigma = 2 r, kT = m v0^2), with n = N / (L - 2r)^2 over the square the "
+              "centres reach, minus the contact circles cut by the walls (4 sigma / (pi (L - "
+              "2r)) of them), and the contact value of the stochastic gas, g = 1 + C_I^4 "
+              "(g_Henderson - 1): pairs that do not interact pass through, so each of the "
+              "two bonds to a third disc counts with C_I^2 (exact at first order in density "
+              "and at C_I = 1). 'rate measured' is 2 x contacts / N per time unit over the "
+              "steady window, from fix nve/subcycle's count. Theory leaves out the walls' "
+              "adsorption, which lowers the bulk density by about C_I^2 x 0.9%."),
+        ("p", "Decay time: the 1/e time of the kurtosis's deficit (K - K_eq) / (K(0) - "
+              "K_eq), from a straight line through ln of the deficit between 0.7 and 0.15 of "
+              "it, with a jackknife 95% interval over seeds; the relaxation starts late (the "
+              "lattice's first contacts are head-on and swap velocities), so no single "
+              "exponential fits it from t = 0. In collisions per particle (the measured count "
+              "at that time) the decay times collapse if the theory holds. 'p_x shared "
+              "until': the end of the last 10-time-unit block whose mean p_x over seeds "
+              "excludes 0 at the family-wise 95% level (Bonferroni over the blocks)."),
+        ("p", f"Steady window (analysis.transients.steady_state): it starts at least "
+              f"{E_FOLDS:g} upper-bound 1/e times after t = 0; the mean kurtosis over it lies "
+              f"within +-{KURTOSIS_MARGIN:g} of the relaxed value (a Gram-Charlier density of "
+              f"excess kurtosis 0.1 changes R^2 of a Maxwellian fit by 6e-5); and with two "
+              f"seeds or more, the mean p_x over each half of it lies within +-"
+              f"{MOMENTUM_MARGIN:g} sqrt(N m kT) (one run's own thermal fluctuation of p_x "
+              "is sqrt(N m kT)) at the 97.5% level."),
+        ("figure", out / "fig6_momentum.png", "Figure 6: mean p_x over seeds with its 95% "
+                                               "band, the whole run"),
+        ("figure", out / "fig7_relaxation.png", "Figure 7: excess kurtosis of v_x against "
+                                                 "time and against collisions per particle; "
+                                                 "1/e times against C_I with kinetic "
+                                                 "theory's line; contact rates"),
+        ("table", TRANSIENT_HEADER, rows),
+    ]
+    if low:
+        b.append(("p", "The paper's 'transition' between C_I = 0.1 and 0.3 is the number of "
+                       "interacting collisions per particle before the window: the "
+                       "velocity distribution needs about 3 of them for each 1/e of its "
+                       "relaxation, at every C_I. At C_I = 0.1 the window starts after "
+                       f"{low[0][7]} of them, about one 1/e time, so over 250-500 the "
+                       "distribution is still relaxing from the lattice's (kurtosis between "
+                       "-0.7 and -0.2) and, under gravity, the shared motion is still "
+                       "decaying; at C_I = 0.3 about 32 have passed, ten 1/e times, and the "
+                       "window is steady."))
+    return b
+
+
 def case_blocks(report: AnalysedRun) -> list:
     cases, groups = report.cases, report.groups
     b: list = [("h", 2, "Cases"), ("table", CASE_HEADER, [case_row(c) for c in cases]),
@@ -486,6 +580,7 @@ def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
     """
     b = first_screen(report, out)
     b += figure_blocks(out, video_paths)
+    b += transient_blocks(report.groups, out)
     b.append(("h", 2, "Evidence per finding"))
     b += [evidence_blocks(i, f) for i, f in enumerate(report.findings)]
     b += protocol_blocks(report.groups, report.findings)
