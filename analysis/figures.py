@@ -263,16 +263,26 @@ def figure_momentum(groups: list[Group], out: Path) -> list[Path]:
     for j, ce in enumerate(ces):
         ax = axes[0][j]
         drawn = False
+        scale = []
         for g in groups:
             tr = group_transient(g) if g.C_E == ce else None
             if tr is None:
                 continue
             c = colours[cis.index(g.C_I)]
-            ax.plot(tr.t, tr.px, color=c, lw=0.7, label=f"C_I = {g.C_I:g} ({tr.n_seeds})")
+            label = f"C_I = {g.C_I:g} ({tr.n_seeds})"
+            if g.C_I > 0:
+                band = np.r_[tr.px_lo, tr.px_hi] if np.isfinite(tr.px_lo).any() else tr.px
+                scale.append(np.nanmax(np.abs(band)))
+            else:
+                # no collisions: the motion never decays and would hide the others
+                label += f", up to {np.nanmax(np.abs(tr.px)):.0f}"
+            ax.plot(tr.t, tr.px, color=c, lw=0.7, label=label)
             if np.isfinite(tr.px_lo).any():
                 ax.fill_between(tr.t, tr.px_lo, tr.px_hi, color=c, alpha=0.2, lw=0)
             s0, s1 = tr.steady_window
             drawn = True
+        if drawn and scale:
+            ax.set_ylim(-1.15 * max(scale), 1.15 * max(scale))
         if drawn:
             ax.axvspan(s0, s1, color="0.93", zorder=0)
             ax.axhline(0, color="k", lw=0.5)
