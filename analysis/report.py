@@ -480,11 +480,10 @@ def transient_blocks(groups: list[Group], out: Path) -> list:
                        "interacting collisions per particle before the window: the "
                        "velocity distribution needs about 3 of them for each 1/e of its "
                        "relaxation, at every C_I. At C_I = 0.1 the window starts after "
-                       f"{low[0][7]} of them, about one 1/e time, so over 250-500 the "
-                       "distribution is still relaxing from the lattice's (kurtosis between "
-                       "-0.7 and -0.2) and, under gravity, the shared motion is still "
-                       "decaying; at C_I = 0.3 about 32 have passed, ten 1/e times, and the "
-                       "window is steady."))
+                       f"{low[0][7]} of them, about one 1/e time, so over the window the "
+                       "distribution is still relaxing from the lattice's (Figure 7); at "
+                       "C_I = 0.3 about nine times as many have passed (C_I^2), ten 1/e "
+                       "times, and the distribution has relaxed before the window."))
     return b
 
 
