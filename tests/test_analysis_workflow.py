@@ -54,4 +54,5 @@ def test_report_and_figures_from_smoke_run(reported_smoke_run):
         rows = list(csv.DictReader(fh))
     assert [r["case_id"] for r in rows] == [c.name for c in cases]
     assert [float(r["mb_r2"]) for r in rows] == [s["mb"]["r2"] for s in summaries]
-    assert (out / "report.html").read_text().count("data:image/png;base64,") == 4
+    # Figures 2-5 and the transients' Figures 6 and 7
+    assert (out / "report.html").read_text().count("data:image/png;base64,") == 6

@@ -22,7 +22,7 @@ from analysis import browser
 from analysis.browser import BrowserError, headless_chromium, page_state
 
 REPO = Path(__file__).resolve().parent.parent
-FIGURES = 4
+FIGURES = 6    # Figures 2-5 and the transients' 6 and 7
 VIDEOS = 2  # one per seed: the scene asked for them (outputs.video = true)
 
 
