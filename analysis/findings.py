@@ -441,20 +441,13 @@ def steady_state(g: Group) -> tuple[bool, str]:
         ok, why = relaxed(g)
         if not ok:
             return False, f"not relaxed: {why}"
-    gate = _transient_gate()
-    if gate is not None:
-        ok, why = gate(g)
+    from . import transients  # noqa: PLC0415 (it reads walls.csv of every case)
+
+    if transients.group_transient(g) is not None:
+        ok, why = transients.steady_state(g)
         if not ok:
-            return False, why
+            return False, why.removeprefix("not steady: ")
     return True, ""
-
-
-def _transient_gate():
-    try:
-        from .transients import steady_state as gate  # noqa: PLC0415
-    except ImportError:
-        return None
-    return gate
 
 
 def paper_mismatch(g: Group) -> str:

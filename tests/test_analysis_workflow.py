@@ -50,7 +50,8 @@ def test_report_and_figures_from_smoke_run(reported_smoke_run):
     # honesty: 0.5 time units cannot relax: a plumbing check, no physics verdict; only the
     # exact momentum identity is judged
     assert summary_row(md, 1)[-1] == "○ not applicable"
-    assert "plumbing check: 0.5 time units" in evidence(md, 1)
+    assert "plumbing check" in evidence(md, 1)
+    assert "0.5 time units, under two free-flight round trips" in evidence(md, 1)
     with (out / "findings.csv").open(newline="") as fh:
         verdicts = {r["id"]: r["verdict"] for r in csv.DictReader(fh)}
     assert verdicts.pop("identity") == "reproduced"
