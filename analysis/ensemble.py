@@ -17,9 +17,10 @@ from .case import CaseResult
 from .maxwell import MBFit, fit_maxwell_boltzmann, null_r2_band
 from .stats import Interval, normal_interval, t_interval, wilson_interval
 
-#: parameters that, with C_E and C_I, make two cases the same physics (all but seed)
+#: parameters that, with C_E and C_I, make two cases the same physics (all but seed, and how
+#: the seed was derived); the start is the physics of the transient (doc/model.md 1)
 GROUP_KEYS = ("scene", "preset", "C_E", "C_I", "N", "L", "r", "m", "v0", "dt", "duration", "K",
-              "dimension")
+              "dimension", "start", "jitter")
 
 
 @dataclass

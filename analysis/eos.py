@@ -147,7 +147,8 @@ def weak_gravity(groups: list[Group]) -> list[Group]:
 
 
 #: what makes two cases of one C_I the same run (a seed given twice, e.g. by two scenes)
-RUN_KEYS = ("C_E", "seed", "preset", "N", "L", "r", "dt", "duration", "K", "integrator")
+RUN_KEYS = ("C_E", "seed", "case_seed", "start", "jitter", "preset", "N", "L", "r", "dt",
+            "duration", "K", "integrator")
 
 
 def distinct_cases(groups: list[Group]) -> list:

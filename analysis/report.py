@@ -351,6 +351,18 @@ def evidence_blocks(i: int, f) -> tuple:
     return ("details", f"{i + 1}. {MARKS[f.verdict]} {f.verdict}: {short_claim(f)}", inner)
 
 
+def start_and_seeding(cases: list) -> str:
+    """The cases' initial state and seeding (doc/model.md 1), e.g. "lattice start, seeds per
+    case (each case its own initial state)"; a summary without the keys is the lattice
+    with shared seeds."""
+    starts = sorted({str(c.summary.get("start") or "lattice") for c in cases})
+    seedings = sorted({str(c.summary.get("seeding") or "shared") for c in cases})
+    text = {"per_case": "seeds per case (each case its own initial state)",
+            "shared": "seeds shared (seed k: one initial state at every C_E, C_I)"}
+    return (f"{' and '.join(starts)} start, "
+            f"{' and '.join(text.get(s, s) for s in seedings)}")
+
+
 def headline(report: AnalysedRun) -> str:
     """The title line: scene, preset and protocol, cases, the findings counts."""
     cases, groups = report.cases, report.groups
@@ -364,7 +376,8 @@ def headline(report: AnalysedRun) -> str:
     return (f"Scene {', '.join(scenes)}, preset {', '.join(presets)}, protocol "
             f"{', '.join(protocols)}: {len(cases)} cases"
             f"{failed} in {len(groups)} (C_E, C_I) groups, {', '.join(map(str, seeds))} "
-            f"seed(s) each, {', '.join(f'{d:g}' for d in durations)} time units. Findings: "
+            f"seed(s) each, {', '.join(f'{d:g}' for d in durations)} time units, "
+            f"{start_and_seeding(cases)}. Findings: "
             f"{MARKS[REPRODUCED]} {counts[REPRODUCED]} reproduced, {MARKS[NOT_REPRODUCED]} "
             f"{counts[NOT_REPRODUCED]} not reproduced, {MARKS[NOT_RESOLVED]} "
             f"{counts[NOT_RESOLVED]} not resolved (95% intervals; a claim the data cannot "

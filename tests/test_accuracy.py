@@ -320,6 +320,33 @@ def test_subcycle_cases_of_the_study():
         {"subcycle200-dt0.01_d0.01_CE0.05_CI0_seed1", "subcycle200-dt0.01_d0.01_CE0.05_CI0_seed2"}
 
 
+def test_study_settings_share_the_initial_state_and_draws_at_one_seed_and_case():
+    """The paper scene seeds each (C_E, C_I) apart (particles.seeding = per_case); the
+    settings the study compares (dt, stiffness, integrator, adaptive) stay paired: at one
+    seed and case, the same data file and the same pair-style seed."""
+    scene_file = _scene_file(None, [])
+    plan = PLANS["default"]
+    settings = [REFERENCE, Setting(2e-4, 0.1), Setting(0.01, 0.01, substeps=400)]
+    by_case: dict = {}
+    for setting in settings:
+        for c in cases_for(scene_file, setting, plan.short):
+            assert c.scene.particles.seeding == "per_case"
+            r = prepare(c)
+            pair = [ln.split()[2] for ln in r.input_text.splitlines()
+                    if ln.startswith("pair_style")]
+            key = (c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I,
+                   c.scene.particles.seed)
+            by_case.setdefault(key, []).append((r.data_text.split("\n", 1)[1], pair))
+    assert len(by_case) == 3 * len(plan.short.seeds)
+    for key, runs in by_case.items():
+        assert len(runs) == len(settings)
+        assert all(run == runs[0] for run in runs), key  # state and draws paired
+    # and the cases of one seed differ between C_I (their own initial state)
+    states = {k: v[0][0] for k, v in by_case.items()}
+    seed = plan.short.seeds[0]
+    assert len({states[(0.05, ci, seed)] for ci in (0.0, 0.1, 0.7)}) == 3
+
+
 def test_subcycle_settings_leave_the_verlet_long_tier_and_recommendation_alone():
     def row(setting, steps, energy, integrator="verlet"):
         return {"setting": setting.label, "adaptive": False, "dt": setting.dt,

@@ -75,6 +75,35 @@ SCENE_CASES = {
     "radius overlapping its neighbours on the grid": (
         "[particles]\nC_r = 0.03\n", [],
         ["particles.C_r = 0.03 with particles.grid = [20, 20]", "allowed C_r < 0.025"]),
+    "unknown start": ("[particles]\nstart = \"random\"\n", [],
+                      ["particles.start = 'random' is not allowed",
+                       "allowed 'lattice', 'jittered', 'random_directions'"]),
+    "unknown seeding": ("[particles]\nseeding = \"per_seed\"\n", [],
+                        ["particles.seeding = 'per_seed' is not allowed",
+                         "allowed 'shared', 'per_case'"]),
+    "jitter of 0": ("[particles]\nstart = \"jittered\"\njitter = 0.0\n", [],
+                    ["particles.jitter = 0.0 is out of range", "allowed 0 < jitter (length)"]),
+    # spacing 1, r = 0.2, vicinity 2: neighbours 1 - 2 x 0.15 = 0.7 apart < 0.8
+    "jitter that brings neighbours into the vicinity": (
+        "[particles]\nstart = \"jittered\"\njitter = 0.15\n", [],
+        ["particles.jitter = 0.15 could bring two neighbours (spacing 1) 0.7 apart, within "
+         "the vicinity x 2 r = 0.8", "allowed 0 < particles.jitter < (spacing - 2 vicinity r) "
+         "/ 2 = 0.1 (length), which also keeps every sphere off the walls"]),
+    # spacing 1, r = 0.45: a jitter of 0.1 would put a centre 0.4 < r from wall A
+    "jitter that would put a sphere through a wall": (
+        "[particles]\nC_r = 0.0225\nstart = \"jittered\"\njitter = 0.06\n"
+        "[effects.collisions]\nvicinity = 1.05\n", [],
+        ["particles.jitter = 0.06 could bring two neighbours (spacing 1) 0.88 apart",
+         "(spacing - 2 vicinity r) / 2 = 0.0275 (length), which also keeps every sphere off "
+         "the walls"]),
+    "jitter with the lattice start": (
+        "[particles]\njitter = 0.05\n", [],
+        ["particles.jitter = 0.05 with particles.start = 'lattice'", "allowed particles.jitter "
+         "with particles.start = 'jittered', or no particles.jitter"]),
+    "jittered start of a lattice that starts encounters": (
+        "[particles]\ngrid = [40, 40]\nstart = \"jittered\"\n", [],
+        ["particles.start = 'jittered' with grid spacing 0.5", "allowed a spacing above "
+         "vicinity x 2 r"]),
     "dump window past the end of the run": (
         "[outputs.dumps]\nwindow = [0.5, 1.5]\n", [],
         ["outputs.dumps.window[1] = 1.5 is out of range", "allowed 0 <= window <= 1 "

@@ -113,3 +113,19 @@ def test_markdown_links_figures_relative_to_a_relative_out_synthetic():
     assert relative(Path("OUT") / "fig2_pressure.png", Path("OUT")) == "fig2_pressure.png"
     assert relative(Path("/x/OUT/fig2.png"), Path("/x/OUT")) == "fig2.png"
     assert relative(Path("CASE/video.mp4"), Path("OUT")) == "CASE/video.mp4"
+
+
+def test_headline_names_the_start_and_the_seeding_synthetic():
+    from types import SimpleNamespace
+
+    from analysis.report import start_and_seeding
+
+    def cases(*summaries):
+        return [SimpleNamespace(summary=s) for s in summaries]
+
+    per_case = {"start": "lattice", "seeding": "per_case"}
+    assert start_and_seeding(cases(per_case, per_case)) == \
+        "lattice start, seeds per case (each case its own initial state)"
+    # a summary without the keys is the lattice with shared seeds
+    assert start_and_seeding(cases({}, {"start": "jittered", "seeding": "shared"})) == \
+        "jittered and lattice start, seeds shared (seed k: one initial state at every C_E, C_I)"

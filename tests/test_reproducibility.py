@@ -73,3 +73,85 @@ def test_different_seed_gives_different_numbers(outs):
     assert one["energy_rel_error"] != two["energy_rel_error"]
     # both obey the momentum identity of doc/model.md 2 all the same
     assert max(one["momentum_residual"], two["momentum_residual"]) <= 1e-9
+
+
+# ---------------------------------------------------------------------------
+# particles.start and particles.seeding through the real CLI, LAMMPS and plugin
+
+
+@pytest.fixture(scope="module")
+def starts(tmp_path_factory):
+    """The two smoke cases (C_E = 0.05, C_I = 0 and 0.5) with seeds per case, from a
+    start of random directions and from a jittered one."""
+    where = tmp_path_factory.mktemp("starts")
+    for name, start in (("random", "random_directions"), ("jittered", "jittered")):
+        result = subprocess.run(
+            [sys.executable, "-m", "workflow", "run", str(SCENE), "--preset", "smoke", "--out",
+             str(where / name), "--no-bars", "--set", f"particles.start={start}",
+             "--set", "particles.seeding=per_case", "--set", "seed=2"],
+            cwd=REPO, capture_output=True, text=True, timeout=240)
+        assert result.returncode == 0, result.stdout + result.stderr
+    return where
+
+
+def _documented_case_seed(seed: int, C_E: float, C_I: float) -> int:
+    """doc/model.md 1: 1 + (first 8 bytes of SHA-256("seed C_E C_I") mod 2^31 - 1)."""
+    import hashlib
+    digest = hashlib.sha256(f"{seed} {C_E!r} {C_I!r}".encode()).digest()
+    return 1 + int.from_bytes(digest[:8], "big") % (2**31 - 1)
+
+
+def _first_row(folder: Path) -> dict:
+    import csv
+    with (folder / "walls.csv").open(newline="") as fh:
+        return next(csv.DictReader(fh))
+
+
+def test_per_case_seeds_reach_the_data_file_the_pair_style_and_the_summary(starts):
+    folders = {ci: starts / "random" / f"CE0.05_CI{ci}_seed2" for ci in ("0", "0.5")}
+    data = {ci: (f / "data.lammps").read_text().split("\n", 1)[1] for ci, f in folders.items()}
+    assert data["0"] != data["0.5"]  # each case its own initial state
+    for ci, f in folders.items():
+        s = physics(f)
+        assert (s["seed"], s["seeding"], s["start"], s["jitter"]) == (2, "per_case",
+                                                                       "random_directions", None)
+        assert s["case_seed"] == _documented_case_seed(2, 0.05, float(ci))
+        assert f"default_rng({s['case_seed']})" in (f / "data.lammps").read_text()[:300]
+    pair = [ln.split() for ln in (folders["0.5"] / "in.lammps").read_text().splitlines()
+            if ln.startswith("pair_style")]
+    assert pair == [["pair_style", "harmonic/stochastic", "0.5",
+                     str(_documented_case_seed(2, 0.05, 0.5)), "vicinity", "2"]]
+    s = physics(folders["0.5"])
+    assert s["encounters"] > 100 and s["interacting_encounters"] > 0
+
+
+def test_random_directions_start_with_the_lattice_energy_and_run(starts):
+    for ci in ("0", "0.5"):
+        f = starts / "random" / f"CE0.05_CI{ci}_seed2"
+        row = _first_row(f)
+        # LAMMPS's kinetic energy at t = 0 is the lattice's N d m v0^2 / 2 = 400
+        assert float(row["time"]) == 0.0
+        assert float(row["ke"]) == pytest.approx(400.0, rel=1e-12)
+        s = physics(f)
+        assert s["momentum_residual"] <= 1e-9 and min(s["hits"].values()) > 0
+
+
+def test_jittered_start_runs_with_its_jitter_recorded(starts):
+    for ci in ("0", "0.5"):
+        f = starts / "jittered" / f"CE0.05_CI{ci}_seed2"
+        s = physics(f)
+        assert (s["start"], s["jitter"], s["seeding"]) == ("jittered", 0.01, "per_case")
+        assert s["case_seed"] == _documented_case_seed(2, 0.05, float(ci))
+        assert float(_first_row(f)["ke"]) == pytest.approx(400.0, rel=1e-12)
+        assert s["momentum_residual"] <= 1e-9
+    # the jittered start keeps the lattice's velocities: the same Velocities section as the
+    # lattice of the same case seed, other positions
+    from workflow.render import render_data
+    from workflow.schema import load_scene
+    (case,) = load_scene(SCENE, "smoke", [("C_I", 0.5), ("seed", 2),
+                                          ("particles.seeding", "per_case")]).cases()
+    lattice = render_data(case)
+    jittered = (starts / "jittered" / "CE0.05_CI0.5_seed2" / "data.lammps").read_text()
+    assert lattice.split("Velocities")[1] == jittered.split("Velocities")[1]
+    assert lattice.split("Velocities")[0].split("Atoms")[1] != \
+        jittered.split("Velocities")[0].split("Atoms")[1]

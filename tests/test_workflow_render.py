@@ -1,8 +1,11 @@
 """Rendered LAMMPS inputs against golden files, and what a scene derives (no LAMMPS).
 
 The golden files in tests/golden/ are the inputs the templates must render for:
-C_I = 0 (no pair style), C_E = 0 (no gravity fix), both on, no dumps, and the
-``exact`` preset (fix nve/subcycle instead of fix nve). After a
+C_I = 0 (no pair style), C_E = 0 (no gravity fix), both on, no dumps, the
+``exact`` preset (fix nve/subcycle instead of fix nve), shared seeds (the
+``_shared`` files: the paper scene's inputs before it took seeds per case, which
+a scene that keeps the default start and seeding still renders byte for byte)
+and a jittered start. After a
 deliberate change of the templates, regenerate them with
 ``WORKFLOW_UPDATE_GOLDEN=1 .venv/bin/python -m pytest tests/test_workflow_render.py``
 and review the diff.
@@ -34,6 +37,14 @@ GOLDEN_CASES = {
     "paper_CE0.05_CI0.5": (PAPER, "paper", [("C_E", 0.05), ("C_I", 0.5)]),
     "no_dumps_CE0.05_CI0.5": (GOLDEN / "no_dumps.toml", None, []),
     "paper_CE0.05_CI0.5_exact": (PAPER, "exact", [("C_E", 0.05), ("C_I", 0.5)]),
+    # shared seeds and the lattice start: the inputs the paper scene rendered before it
+    # took seeds per case, byte for byte
+    "paper_CE0.05_CI0.5_shared": (PAPER, "paper", [("C_E", 0.05), ("C_I", 0.5),
+                                                   ("particles.seeding", "shared")]),
+    "paper_CE0.05_CI0.5_exact_shared": (PAPER, "exact", [("C_E", 0.05), ("C_I", 0.5),
+                                                         ("particles.seeding", "shared")]),
+    "paper_CE0.05_CI0.1_jittered_exact": (PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1),
+                                                           ("particles.start", "jittered")]),
 }
 
 
@@ -318,3 +329,168 @@ def test_subcycle_counts_reach_walls_csv_and_summary_synthetic(tmp_path):
                                    "contacts_drawn_ahead": 0, "max_step_safety": 0.31}
     assert (summary["integrator"], summary["substeps"], summary["steps_per_contact"]) == \
         ("subcycle", 200, 200)
+
+
+# ---------------------------------------------------------------------------
+# particles.start and particles.seeding (doc/model.md 1)
+
+NO_DUMPS = GOLDEN / "no_dumps.toml"  # a scene with neither key: lattice, shared seeds
+CUBE = GOLDEN / "cube.toml"
+
+
+def _pair_seed(text: str) -> int:
+    (line,) = [c for c in _words(text) if c.startswith("pair_style")]
+    return int(line.split()[3])
+
+
+def _documented_case_seed(seed: int, C_E: float, C_I: float) -> int:
+    """doc/model.md 1, written out again: 1 + (first 8 bytes of SHA-256("seed C_E C_I")
+    mod 2^31 - 1)."""
+    import hashlib
+    digest = hashlib.sha256(f"{seed} {C_E!r} {C_I!r}".encode()).digest()
+    return 1 + int.from_bytes(digest[:8], "big") % (2**31 - 1)
+
+
+def test_shared_seeds_give_every_case_the_same_start_and_the_seed_itself():
+    cases = load_scene(NO_DUMPS, None, [("C_E", [0.0, 0.05]), ("C_I", [0.1, 0.5]),
+                                        ("seed", 3)]).cases()
+    assert len(cases) == 4 and {c.scene.particles.seeding for c in cases} == {"shared"}
+    rendered = [prepare(c) for c in cases]
+    # one initial state for every case (the first line names the case)
+    assert len({r.data_text.split("\n", 1)[1] for r in rendered}) == 1
+    assert {_pair_seed(r.input_text) for r in rendered} == {3}
+    assert "default_rng(3)" in rendered[0].data_text.splitlines()[0]
+    # the default start and seeding add nothing to the input
+    assert "start " not in rendered[0].input_text and "per case" not in rendered[0].input_text
+
+
+def test_per_case_seeds_differ_between_cases_and_follow_the_documented_hash():
+    sets = [("C_E", [0.0, 0.01, 0.03, 0.05]), ("C_I", [0.0, 0.1, 0.3, 0.5, 0.7]), ("seed", 1)]
+    cases = load_scene(PAPER, "exact", sets).cases()
+    assert {c.scene.particles.seeding for c in cases} == {"per_case"}  # the paper scene's
+    seeds = {}
+    for c in cases:
+        ce, ci = c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I
+        r = prepare(c)
+        seeds[(ce, ci)] = _documented_case_seed(1, ce, ci)
+        assert f"default_rng({seeds[(ce, ci)]})" in r.data_text.splitlines()[0]
+        if ci > 0:
+            assert _pair_seed(r.input_text) == seeds[(ce, ci)]
+        assert f"seed 1 -> {seeds[(ce, ci)]} here" in r.input_text
+    assert len(set(seeds.values())) == 20 and 1 not in seeds.values()
+    assert all(1 <= s <= 2**31 - 1 for s in seeds.values())
+    # 20 cases, 20 initial states
+    states = {initial_state(c.scene)[1].tobytes() for c in cases}
+    assert len(states) == 20
+    # an integer C_E is the float it parses to: the same case, the same seed
+    case = _one_case(PAPER, "exact", [("C_E", 0), ("C_I", 0.1), ("seed", 1)])
+    assert _pair_seed(prepare(case).input_text) == seeds[(0.0, 0.1)]
+
+
+def test_per_case_seed_ignores_dt_stiffness_integrator_and_preset():
+    """What the accuracy study varies at one (seed, C_E, C_I) keeps its initial state and
+    draws (the pairing of its comparisons)."""
+    base = [("C_E", 0.05), ("C_I", 0.7), ("seed", 4)]
+    variants = [("paper", []), ("exact", []), ("fast", []),
+                ("paper", [("dt", 2e-5)]),
+                ("paper", [("effects.collisions.delta_max_over_r", 0.05)]),
+                ("exact", [("run.substeps", 50)]),
+                ("paper", [("run.integrator", "subcycle"), ("dt", 0.01)])]
+    rendered = [prepare(_one_case(PAPER, preset, base + extra)) for preset, extra in variants]
+    assert len({r.data_text.split("\n", 1)[1] for r in rendered}) == 1
+    assert {_pair_seed(r.input_text) for r in rendered} == {_documented_case_seed(4, 0.05, 0.7)}
+    assert len({r.input_text for r in rendered}) == len(variants)  # the settings do differ
+    # the seed itself does enter: seed 5 is another state
+    other = prepare(_one_case(PAPER, "paper", [("C_E", 0.05), ("C_I", 0.7), ("seed", 5)]))
+    assert other.data_text.split("\n", 1)[1] != rendered[0].data_text.split("\n", 1)[1]
+
+
+def _min_pair_distance(x: np.ndarray) -> float:
+    d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    return float(d.min())
+
+
+def test_jittered_start_is_the_lattice_displaced_inside_the_walls_and_the_vicinity():
+    sets = [("C_E", 0.0), ("C_I", 0.1), ("particles.start", "jittered"),
+            ("particles.jitter", 0.0999)]
+    case = _one_case(PAPER, "exact", sets)
+    x, v = initial_state(case.scene)
+    lattice = _one_case(PAPER, "exact", sets[:2])
+    x0, v0 = initial_state(lattice.scene)
+    # the lattice's velocities (the same draws of the signs), positions displaced
+    assert np.array_equal(v, v0)
+    disp = x - x0
+    assert not disp[:, 2].any()
+    rho = np.linalg.norm(disp[:, :2], axis=1)
+    assert 0 < rho.min() and rho.max() <= 0.0999
+    # uniform in the disc: rho^2 / j^2 is uniform on [0, 1], mean 1/2 with sd of the
+    # mean sqrt(1/12 / 400) = 0.014; 5 sd margin
+    assert abs(np.mean((rho / 0.0999) ** 2) - 0.5) < 0.072
+    # isotropic: the mean direction is near 0 (sd of each component sqrt(1/2 / 400))
+    unit = disp[:, :2] / rho[:, None]
+    assert np.all(np.abs(unit.mean(axis=0)) < 5 * math.sqrt(0.5 / 400))
+    # no pair within the vicinity 2 (r_i + r_j) = 0.8, no sphere within r = 0.2 of a wall
+    assert 0.8 < _min_pair_distance(x[:, :2]) < 1.0
+    assert x[:, :2].min() > 0.2 and x[:, :2].max() < 19.8
+    # deterministic: the same case renders the same data file; another seed another one
+    assert render_data(case) == render_data(_one_case(PAPER, "exact", sets))
+    x2, _ = initial_state(_one_case(PAPER, "exact", sets + [("seed", 2)]).scene)
+    assert not np.array_equal(x, x2)
+    # the default jitter is 0.01 of the spacing, and the data file says so
+    default = _one_case(PAPER, "exact", sets[:3])
+    xd, _ = initial_state(default.scene)
+    assert 0 < np.linalg.norm(xd - x0, axis=1).max() <= 0.01
+    assert "jittered by up to 0.01" in render_data(default).splitlines()[0]
+    assert "disc of radius 0.01" in prepare(default).input_text
+
+
+def test_random_directions_keep_the_lattice_speed_and_energy():
+    sets = [("C_E", 0.05), ("C_I", 0.1), ("particles.start", "random_directions")]
+    case = _one_case(PAPER, "exact", sets)
+    x, v = initial_state(case.scene)
+    x0, v0 = initial_state(_one_case(PAPER, "exact", sets[:2]).scene)
+    assert np.array_equal(x, x0) and not v[:, 2].any()
+    speed = np.linalg.norm(v[:, :2], axis=1)
+    assert np.allclose(speed, math.sqrt(2), rtol=1e-14, atol=0)
+    # the kinetic energy is the lattice's, N d m v0^2 / 2 = 400, to round-off
+    assert 0.5 * np.sum(v**2) == pytest.approx(0.5 * np.sum(v0**2), rel=1e-13)
+    assert 0.5 * np.sum(v0**2) == 400.0
+    # directions uniform on the circle: v_x^2 / |v|^2 = cos^2 has mean 1/2 and sd
+    # 1 / sqrt(8) per particle; not the lattice's +-1 components
+    cos2 = v[:, 0] ** 2 / speed**2
+    assert abs(cos2.mean() - 0.5) < 5 / math.sqrt(8 * 400)
+    assert np.sum(np.isclose(np.abs(v[:, 0]), 1.0, atol=1e-3)) < 20
+    assert render_data(case) == render_data(_one_case(PAPER, "exact", sets))
+    assert "velocity directions from numpy" in render_data(case).splitlines()[0]
+    # in 3D the speed is sqrt(3) v0
+    (cube,) = load_scene(CUBE, None, [("particles.start", "random_directions")]).cases()
+    _, v3 = initial_state(cube.scene)
+    assert np.allclose(np.linalg.norm(v3, axis=1), math.sqrt(3), rtol=1e-14, atol=0)
+
+
+def test_jittered_start_in_3d_stays_in_its_ball():
+    (cube,) = load_scene(CUBE, None, [("particles.start", "jittered"),
+                                      ("particles.jitter", 0.5)]).cases()
+    (lattice,) = load_scene(CUBE, None, []).cases()
+    x, _ = initial_state(cube.scene)
+    x0, _ = initial_state(lattice.scene)
+    rho = np.linalg.norm(x - x0, axis=1)
+    assert rho.max() <= 0.5 and np.all(np.abs(x - x0).max(axis=0) > 0.2)  # all three axes
+    # spacing 2, vicinity 2 x 0.4: neighbours stay beyond 0.8, spheres off the walls
+    assert _min_pair_distance(x) > 0.8 and x.min() > 0.2 and x.max() < 9.8
+    assert "ball of radius 0.5" in prepare(cube).input_text
+
+
+def test_summary_parameters_record_the_start_and_the_seed_used():
+    from workflow.results import parameters
+    case = _one_case(PAPER, "exact", [("C_E", 0.03), ("C_I", 0.3), ("seed", 7),
+                                      ("particles.start", "jittered")])
+    p = parameters(case, prepare(case))
+    assert (p["seed"], p["start"], p["jitter"], p["seeding"]) == (7, "jittered", 0.01,
+                                                                  "per_case")
+    assert p["case_seed"] == _documented_case_seed(7, 0.03, 0.3)
+    shared = _one_case(NO_DUMPS, None, [("seed", 7)])
+    q = parameters(shared, prepare(shared))
+    assert (q["start"], q["jitter"], q["seeding"], q["case_seed"]) == ("lattice", None,
+                                                                       "shared", 7)

@@ -35,7 +35,8 @@ LMP = Path(sys.prefix) / "bin" / "lmp"
 CASES = ["CE0.05_CI0.5_seed1", "CE0.05_CI0_seed1"]
 
 # doc/output_format.md
-SUMMARY_KEYS = {"status", "case_id", "scene", "preset", "C_E", "C_I", "seed", "dt", "steps",
+SUMMARY_KEYS = {"status", "case_id", "scene", "preset", "C_E", "C_I", "seed", "start", "jitter",
+                "seeding", "case_seed", "dt", "steps",
                 "duration", "N", "L", "r", "m", "v0", "g", "K", "dimension", "pressure",
                 "steady_window", "delta_p", "delta_p_theory", "momentum_residual",
                 "energy_rel_error", "encounters", "interacting_encounters", "wall_seconds",

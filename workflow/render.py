@@ -22,8 +22,8 @@ import numpy as np
 
 from .plugin import REPO_ROOT
 from .files import num, write_json_atomic
-from .schema import (SUBCYCLE_SPEED_CAP, WALL_NAMES, Case, Scene, contact_time,
-                     encounter_detection_limit, stiffness)
+from .schema import (SUBCYCLE_SPEED_CAP, WALL_NAMES, Case, Scene, case_seed, contact_time,
+                     encounter_detection_limit, jitter_radius, stiffness)
 
 TEMPLATE_DIR = REPO_ROOT / "lammps_inputs"
 WORKFLOW_DIR = Path(__file__).resolve().parent
@@ -195,7 +195,8 @@ def render_input(case: Case) -> str:
                            f"{d.contact_time:.4g}")
     else:
         integrator_text = ""
-    common = dict(integrator_text=integrator_text, gravity_text=gravity_text, collisions_text=collisions_text, case_id=case.case_id, scene=case.scene_name, preset=case.preset,
+    common = dict(start_text=start_text(s), case_seed=case_seed(s),
+                  integrator_text=integrator_text, gravity_text=gravity_text, collisions_text=collisions_text, case_id=case.case_id, scene=case.scene_name, preset=case.preset,
                   L=num(s.box.L), dimension=dim, N=d.N,
                   grid_text=" x ".join(str(n) for n in p.grid),
                   walls=", ".join(f"{w} {f}" for w, f in d.walls.items()) or "none",
@@ -310,29 +311,73 @@ def run_plan(case: Case) -> dict:
     return {"steps": d.max_steps, "adaptive": adaptive, "end_variables": end}
 
 
+def start_text(scene: Scene) -> str:
+    """The input's comment line on the start and the seeding; empty for the paper's lattice
+    with shared seeds (whose input it leaves as it was)."""
+    p = scene.particles
+    if p.start == "lattice" and p.seeding == "shared":
+        return ""
+    if p.start == "jittered":
+        start = (f"jittered: grid positions displaced uniformly within a "
+                 f"{'disc' if scene.box.dimension == 2 else 'ball'} of radius "
+                 f"{num(jitter_radius(scene))}, velocity components +-v0")
+    elif p.start == "random_directions":
+        start = (f"random_directions: grid positions, speed sqrt({scene.box.dimension}) v0 "
+                 "in a random direction")
+    else:
+        start = "lattice (the paper's): grid positions, velocity components +-v0"
+    if p.seeding == "shared":
+        seeding = f"seeds shared: seed {p.seed} in every case"
+    else:
+        seeding = (f"seeds per case: seed {p.seed} -> {case_seed(scene)} here, from the "
+                   f"SHA-256 of \"{p.seed} {float(scene.effects.gravity.C_E)!r} "
+                   f"{float(scene.effects.collisions.C_I)!r}\" (doc/model.md 1)")
+    return f"\n#   start      {start}\n#              {seeding}"
+
+
+def _unit_vectors(rng: np.random.Generator, n: int, dim: int) -> np.ndarray:
+    """``n`` directions uniform on the circle (sphere in 3D), shape (n, dim)."""
+    u = rng.standard_normal((n, dim))
+    return u / np.linalg.norm(u, axis=1, keepdims=True)
+
+
 def initial_state(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
-    """Grid positions and +-v0 velocities (doc/model.md 1), ordered by atom ID.
+    """The initial positions and velocities of particles.start (doc/model.md 1), by atom ID.
+
+    All three starts draw from ``numpy.random.default_rng(case_seed(scene))``.
+    ``lattice``: grid positions, each velocity component +v0 or -v0 (the signs
+    the first draw). ``jittered``: the same signs, then each position displaced
+    uniformly within a disc (ball) of radius particles.jitter. ``random_directions``:
+    grid positions, each velocity sqrt(dim) v0 in a uniformly random direction.
 
     Returns
     -------
     x, v : ndarray, shape (N, 3)
         Positions (length; spacing L/n, offset half a spacing) and velocities
-        (length/time; each component +v0 or -v0, signs from
-        ``numpy.random.default_rng(seed)``; z components 0 in 2D).
+        (length/time); z components 0 in 2D.
     """
     L = scene.box.L
-    grid = scene.particles.grid
+    p = scene.particles
+    grid = p.grid
     dim = scene.box.dimension
     axes = [(np.arange(n) + 0.5) * (L / n) for n in grid]
     # ID order: x fastest, then y, then z
     mesh = np.meshgrid(*axes, indexing="ij")
     coords = np.stack([m.ravel(order="F") for m in mesh], axis=1)
-    x = np.zeros((coords.shape[0], 3))
+    n = coords.shape[0]
+    x = np.zeros((n, 3))
     x[:, :dim] = coords
-    rng = np.random.default_rng(scene.particles.seed)
-    signs = 2 * rng.integers(0, 2, size=(coords.shape[0], dim)) - 1
+    rng = np.random.default_rng(case_seed(scene))
     v = np.zeros_like(x)
-    v[:, :dim] = signs * scene.particles.v0
+    if p.start == "random_directions":
+        v[:, :dim] = math.sqrt(dim) * p.v0 * _unit_vectors(rng, n, dim)
+        return x, v
+    signs = 2 * rng.integers(0, 2, size=(n, dim)) - 1
+    v[:, :dim] = signs * p.v0
+    if p.start == "jittered":
+        # uniform in the ball: a uniform direction, a radius with density ~ rho^(dim - 1)
+        radius = jitter_radius(scene) * rng.random(n) ** (1.0 / dim)
+        x[:, :dim] += radius[:, None] * _unit_vectors(rng, n, dim)
     return x, v
 
 
@@ -345,8 +390,15 @@ def render_data(case: Case) -> str:
     # LAMMPS gives a sphere of atom_style sphere the volume 4/3 pi r^3 in 2D too
     density = s.particles.mass / (4.0 / 3.0 * math.pi * d.r**3)
     zlo, zhi = (0.0, L) if s.box.dimension == 3 else (-0.5, 0.5)
+    if s.particles.start == "jittered":
+        how = (f"on a grid jittered by up to {num(jitter_radius(s))}, velocity signs and "
+               "displacements")
+    elif s.particles.start == "random_directions":
+        how = "on a grid, velocity directions"
+    else:
+        how = "on a grid, velocity signs"
     lines = [f"LAMMPS data file of case {case.case_id}, scene {case.scene_name}: N = {d.N} "
-             f"on a grid, velocity signs from numpy default_rng({s.particles.seed})", "",
+             f"{how} from numpy default_rng({case_seed(s)})", "",
              f"{d.N} atoms", "1 atom types", "",
              f"0 {num(L)} xlo xhi", f"0 {num(L)} ylo yhi", f"{num(zlo)} {num(zhi)} zlo zhi", "",
              "Atoms # sphere", ""]

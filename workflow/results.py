@@ -23,7 +23,7 @@ import physics
 
 from .files import flatten, num, write_json_atomic, write_table_csv
 from .render import SUBCYCLE_COLUMNS, Derived
-from .schema import Case, longest_step
+from .schema import Case, case_seed, jitter_radius, longest_step
 
 LOG_TAIL_LINES = 30
 
@@ -194,7 +194,12 @@ def parameters(case: Case, rendered) -> dict:
         "case_id": case.case_id, "scene": case.scene_name, "preset": case.preset,
         "protocol": case.protocol,
         "C_E": s.effects.gravity.C_E, "C_I": s.effects.collisions.C_I,
-        "seed": s.particles.seed, "dt": s.run.dt, "steps": d.steps,
+        "seed": s.particles.seed,
+        # the initial state and how the case's seed follows from particles.seed: the seed
+        # numpy drew the initial state from and the pair style's draws took (doc/model.md 1)
+        "start": s.particles.start, "jitter": jitter_radius(s),
+        "seeding": s.particles.seeding, "case_seed": case_seed(s),
+        "dt": s.run.dt, "steps": d.steps,
         "duration": s.run.duration, "N": d.N, "L": s.box.L, "r": d.r, "m": s.particles.mass,
         "v0": s.particles.v0, "g": d.g, "K": d.K, "dimension": s.box.dimension,
         "delta_max": d.delta_max, "vicinity": s.effects.collisions.vicinity,

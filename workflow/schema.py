@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import hashlib
 import itertools
 import math
 import re
@@ -106,9 +107,18 @@ class Box:
                         choices=(2, 3))
 
 
+#: the initial states (doc/model.md 1)
+STARTS = ("lattice", "jittered", "random_directions")
+#: how a case's seed follows from particles.seed (doc/model.md 1)
+SEEDINGS = ("shared", "per_case")
+#: particles.jitter's default, as a fraction of the smallest grid spacing
+DEFAULT_JITTER_FRACTION = 0.01
+
+
 @dataclass(frozen=True)
 class Particles:
-    """The gas: identical soft spheres on a regular grid, velocity components +-v0."""
+    """The gas: identical soft spheres on a regular grid, velocity components +-v0
+    (particles.start: or a start without the lattice's degeneracy)."""
 
     grid: list[int] = _f([20, 20], "-", "particles per side along x, y (and z): N is their "
                          "product; spacing L/n, offset half a spacing", range=Range(1, 1000))
@@ -116,9 +126,31 @@ class Particles:
                     range=Range(0.0, 0.5, lo_open=True, hi_open=True))
     mass: float = _f(1.0, "mass", "particle mass m (not given in the paper; 1)", range=POSITIVE)
     v0: float = _f(1.0, "length/time", "initial speed per velocity component (each +-v0, "
-                   "random sign)", range=POSITIVE)
-    seed: int = _f(1, "-", "seed of the initial signs (numpy default_rng) and of the "
-                   "encounter draws", range=Range(1, 2**31 - 1))
+                   "random sign; with start = random_directions a speed sqrt(dimension) v0)",
+                   range=POSITIVE)
+    seed: int = _f(1, "-", "seed of the initial state (numpy default_rng) and of the "
+                   "encounter draws; with seeding = per_case the case's seed is derived from "
+                   "it", range=Range(1, 2**31 - 1))
+    start: str = _f("lattice", "-", "initial state. lattice: the paper's, grid positions and "
+                    "each velocity component +-v0 (random sign); jittered: the lattice's "
+                    "velocities, each position displaced uniformly within a disc (ball in "
+                    "3D) of radius particles.jitter; random_directions: grid positions, each "
+                    "velocity of the lattice's speed sqrt(dimension) v0 in a uniformly random "
+                    "direction (the same kinetic energy). The lattice's particles, before "
+                    "they have collided, meet only head-on, which merely swaps their "
+                    "velocities; the other two starts have no such degeneracy",
+                    choices=STARTS)
+    jitter: float | None = _f(None, "length", "with start = jittered: radius of the disc "
+                              "(ball) each displacement is uniform in; below (spacing - 2 "
+                              "vicinity r) / 2, so that no pair starts within the vicinity "
+                              "(nor a sphere on a wall), as on the lattice; null: 0.01 of the "
+                              "smallest grid spacing", range=POSITIVE)
+    seeding: str = _f("shared", "-", "shared: particles.seed is the seed of every case (seed "
+                      "k gives the same initial state at every C_E and C_I); per_case: the "
+                      "seed of the initial state and of the encounter draws is derived from "
+                      "(seed, C_E, C_I) by SHA-256 (doc/model.md 1), so each case has its own; "
+                      "nothing else enters (not dt, stiffness, integrator or start)",
+                      choices=SEEDINGS)
 
 
 @dataclass(frozen=True)
@@ -512,6 +544,7 @@ def check_scene(scene: Scene) -> None:
                          f"the diameter 2 C_r L = {diameter:g} must be below the grid spacing "
                          f"L/n = {spacing:g} (neighbours would overlap): allowed C_r < "
                          f"{spacing / (2 * scene.box.L):g}")
+    check_start(scene)
     faces = scene.effects.walls.faces
     if faces is not None:
         if len(set(faces)) != len(faces):
@@ -600,6 +633,80 @@ def check_video(scene: Scene) -> None:
         raise SceneError(f"run.duration = {run.duration:g} must be a whole number of "
                          f"outputs.video.interval = {video.interval:g} (the last frame is the "
                          "end of the run)")
+
+
+def grid_spacing(scene: Scene) -> float:
+    """The smallest grid spacing min L / n (length)."""
+    return min(scene.box.L / n for n in scene.particles.grid)
+
+
+def jitter_radius(scene: Scene) -> float | None:
+    """The radius of a jittered start's displacements (length), None for another start."""
+    p = scene.particles
+    if p.start != "jittered":
+        return None
+    if p.jitter is not None:
+        return p.jitter
+    return DEFAULT_JITTER_FRACTION * grid_spacing(scene)
+
+
+def largest_jitter(scene: Scene) -> float:
+    """The bound a jitter must stay below (length): (spacing - 2 F r) / 2.
+
+    Two neighbours a spacing s apart, each displaced by less than j, stay more than
+    s - 2 j apart: with j below (s - 2 F r) / 2 no pair starts within the vicinity
+    F (r_i + r_j), as on the lattice. It also keeps every centre more than r from the
+    walls (half a spacing from them on the lattice, F > 1), and inside the box on a
+    periodic axis.
+    """
+    r = scene.particles.C_r * scene.box.L
+    return (grid_spacing(scene) - 2 * scene.effects.collisions.vicinity * r) / 2
+
+
+def check_start(scene: Scene) -> None:
+    """particles.start, jitter and seeding fit together and the grid."""
+    p = scene.particles
+    if p.jitter is not None and p.start != "jittered":
+        raise SceneError(f"particles.jitter = {p.jitter:g} with particles.start = "
+                         f"{p.start!r}: only a jittered start is displaced: allowed "
+                         "particles.jitter with particles.start = 'jittered', or no "
+                         "particles.jitter")
+    if p.start != "jittered":
+        return
+    j, bound = jitter_radius(scene), largest_jitter(scene)
+    r = p.C_r * scene.box.L
+    F = scene.effects.collisions.vicinity
+    s = grid_spacing(scene)
+    if bound <= 0:
+        raise SceneError(f"particles.start = 'jittered' with grid spacing {s:g}: the lattice "
+                         f"itself starts pairs within the vicinity F (r_i + r_j) = {2 * F * r:g} "
+                         "(vicinity x 2 r): allowed a spacing above vicinity x 2 r, or "
+                         "particles.start = 'lattice' or 'random_directions'")
+    if not j < bound:
+        given = "particles.jitter" if p.jitter is not None else \
+            f"the default particles.jitter ({DEFAULT_JITTER_FRACTION:g} spacing)"
+        raise SceneError(f"{given} = {j:g} could bring two neighbours (spacing {s:g}) "
+                         f"{s - 2 * j:.6g} apart, within the vicinity x 2 r = {2 * F * r:g}: "
+                         f"allowed 0 < particles.jitter < (spacing - 2 vicinity r) / 2 = "
+                         f"{bound:.6g} (length), which also keeps every sphere off the walls")
+
+
+def case_seed(scene: Scene) -> int:
+    """The seed of the case's initial state and encounter draws (doc/model.md 1).
+
+    ``particles.seeding = "shared"``: particles.seed itself. ``"per_case"``:
+    1 + (H mod (2^31 - 1)), H the first 8 bytes (big-endian) of the SHA-256 of
+    the ASCII text ``"<seed> <C_E> <C_I>"``, the numbers in Python's shortest
+    round-trip form (``repr`` of the float: ``"1 0.05 0.1"``, ``"3 0.0 0.7"``).
+    Only C_E and C_I enter, so settings that differ in dt, stiffness or
+    integrator keep the same seed at the same (seed, C_E, C_I).
+    """
+    p = scene.particles
+    if p.seeding == "shared":
+        return p.seed
+    text = f"{p.seed} {float(scene.effects.gravity.C_E)!r} {float(scene.effects.collisions.C_I)!r}"
+    h = int.from_bytes(hashlib.sha256(text.encode("ascii")).digest()[:8], "big")
+    return 1 + h % (2**31 - 1)
 
 
 def stiffness(scene: Scene) -> tuple[float, float]:
