@@ -461,6 +461,9 @@ def paper_mismatch(g: Group) -> str:
             ok = False
         if not ok:
             return f"{key} = {have} where the paper has {want:g}"
+    start = s.get("start", "lattice")
+    if start != "lattice":
+        return f"start = {start} where the paper has the lattice"
     walls = s.get("walls")
     if walls is not None and len(walls) != 4:
         return f"{len(walls)} walls where the paper has 4"

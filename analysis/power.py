@@ -33,13 +33,18 @@ from .stats import family_level, fmt
 #: the columns of a pilot (one row per (C_E, C_I))
 PILOT_COLUMNS = ("C_E", "C_I", "seeds", "r2_mean", "r2_sd", "range_mean", "range_sd",
                  "memory_mean", "memory_sd", "memory_noise", "delta_p_err", "delta_p_sd",
-                 "delta_p_theory")
+                 "delta_p_theory", "delta_p_mean")
 
 #: the decision boundaries of the findings (analysis.findings)
 MEMORY_THRESHOLD_SPREADS = 3.0
 R2_HIGH = 0.99
-R2_SAME = 0.01
-NMG_L_AT_001 = 0.005  # N m g / L at C_E = 0.01 in the paper's box
+R2_SAME = 0.01  # analysis.findings.R2_SAME: the r2_low deficit, the gravity_independent band
+R2_RISE = 0.0  # analysis.findings.R2_RISE: the gravity_helps rise
+NMG_L_AT_001 = 0.005  # N m g / L at C_E = 0.01 in the paper's box: the delta_p margin
+#: the steady C_I of P_B - P_A's pool (C_I = 0 and 0.1 fail the steady-state test)
+STEADY_C_I = 0.3
+#: the chance of the expected verdict a protocol is chosen for, per finding
+TARGET = 0.99
 
 
 def pilot_rows(groups) -> list[dict]:
@@ -54,13 +59,14 @@ def pilot_rows(groups) -> list[dict]:
         r2m, r2s = mean_sd("mb.r2")
         rgm, rgs = mean_sd("running_range")
         mm, ms = mean_sd("periodic_memory")
-        _, dps = mean_sd("analysis.delta_p")
+        dpm, dps = mean_sd("analysis.delta_p")
         rows.append({"C_E": g.C_E, "C_I": g.C_I, "seeds": g.n_seeds, "r2_mean": r2m,
                      "r2_sd": r2s, "range_mean": rgm, "range_sd": rgs, "memory_mean": mm,
                      "memory_sd": ms,
                      "memory_noise": float(np.nanmean(g.values("periodic_memory_noise"))),
                      "delta_p_err": float(np.nanmean(g.values("delta_p_err"))),
-                     "delta_p_sd": dps, "delta_p_theory": g.delta_p_theory()})
+                     "delta_p_sd": dps, "delta_p_theory": g.delta_p_theory(),
+                     "delta_p_mean": dpm})
     return rows
 
 
@@ -168,14 +174,16 @@ def predict(pilot: list[dict], seeds) -> list[Prediction]:
     at = {(r["C_E"], r["C_I"]): r for r in rows}
     n = {k: int(seeds(*k)) for k in at}
     out: list[Prediction] = []
-    # P_B - P_A per gravity, pooled over C_I > 0
+    # P_B - P_A per gravity, pooled over the steady C_I, inside N m g / L +- the margin
     for ce in ces:
-        coll = [r for r in rows if r["C_E"] == ce and r["C_I"] > 0]
+        coll = [r for r in rows if r["C_E"] == ce and r["C_I"] >= STEADY_C_I - 1e-9]
         w = sum(n[(ce, r["C_I"])] / r["delta_p_err"] ** 2 for r in coll)
         se = 1.0 / math.sqrt(w) if w > 0 else math.inf
         th = coll[0]["delta_p_theory"] if coll else math.nan
-        out.append(Prediction(f"delta_p_CE{ce:g}", "P_B - P_A pooled over C_I > 0", 0.95, th,
-                              th if th > 0 else NMG_L_AT_001,
+        mean = (sum(n[(ce, r["C_I"])] * r["delta_p_mean"] / r["delta_p_err"] ** 2
+                    for r in coll) / w) if w > 0 else math.nan
+        out.append(Prediction(f"delta_p_CE{ce:g}", "P_B - P_A pooled over C_I >= 0.3", 0.95,
+                              mean, NMG_L_AT_001 - abs(mean - th),
                               float(_stats.norm.ppf(0.975)) * se, se))
 
     def per_case(key, statistic, cis, value, margin, sd_key, single="none"):
@@ -227,8 +235,9 @@ def predict(pilot: list[dict], seeds) -> list[Prediction]:
             return d, h, q
         worst = min(items, key=lambda p: diff_half(p)[0] - diff_half(p)[1])
         d, h, q = diff_half(worst)
+        bound = R2_SAME if key == "r2_low" else 0.0
         out.append(Prediction(key, f"{statistic} (worst of {len(items)} gravities)", level, d,
-                              d, h, q))
+                              d - bound, h, q))
     # the change of R^2 across the gravities
     span = ces[-1] - ces[0] if len(ces) >= 2 else math.nan
 
@@ -248,7 +257,7 @@ def predict(pilot: list[dict], seeds) -> list[Prediction]:
 
     change, half, q = change_half(0.1, 0.95)
     out.append(Prediction("gravity_helps", "R^2 change over C_E at C_I = 0.1", 0.95, change,
-                          abs(change), half, q))
+                          abs(change - R2_RISE), half, q))
     level = family_level(3)
     worst = None
     for ci in (0.3, 0.5, 0.7):

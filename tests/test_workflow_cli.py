@@ -169,7 +169,11 @@ def test_seed_offset_shifts_every_seed_of_the_protocol(tmp_path):
     one = workflow("render", PAPER, "--preset", "exact", "--set", "C_E=0", "--set", "C_I=0.5",
                    "--set", "seed=3", "--seed-offset", "1000")
     assert one.returncode == 0, one.stderr
-    assert "pair_style      harmonic/stochastic 0.5 1003 " in one.stdout
+    same = workflow("render", PAPER, "--preset", "exact", "--set", "C_E=0", "--set", "C_I=0.5",
+                    "--set", "seed=1003")
+    assert one.stdout == same.stdout and "Case CE0_CI0.5_seed1003 " in one.stdout
+    assert one.stdout != workflow("render", PAPER, "--preset", "exact", "--set", "C_E=0",
+                                  "--set", "C_I=0.5", "--set", "seed=3").stdout
     for bad, say in (("-1", "--seed-offset -1: allowed >= 0"),
                      ("x", "argument --seed-offset: invalid int value: 'x'"),
                      ("2000000000", "--seed-offset 2000000000: allowed an integer 0 <= K <= "

@@ -362,7 +362,7 @@ def test_shared_seeds_give_every_case_the_same_start_and_the_seed_itself():
     assert {_pair_seed(r.input_text) for r in rendered} == {3}
     assert "default_rng(3)" in rendered[0].data_text.splitlines()[0]
     # the default start and seeding add nothing to the input
-    assert "start " not in rendered[0].input_text and "per case" not in rendered[0].input_text
+    assert "#   start  " not in rendered[0].input_text and "per case" not in rendered[0].input_text
 
 
 def test_per_case_seeds_differ_between_cases_and_follow_the_documented_hash():

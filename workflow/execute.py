@@ -143,7 +143,7 @@ def _mark_protocol(out: Path, case) -> None:
 #: that one OUT holds one value of: another value is another scene, never mixed into it
 SCENE_SETTINGS = ("scene", "preset", "dimension", "L", "N", "grid", "r", "m", "v0", "dt",
                   "duration", "K", "delta_max", "vicinity", "walls", "wall_interval", "dumps",
-                  "integrator", "substeps", "adaptive")
+                  "integrator", "substeps", "adaptive", "start", "jitter", "seeding")
 #: what tells the cases of one scene apart (with any other swept key)
 CASE_SETTINGS = ("C_E", "C_I", "seed")
 #: where a completed case replaced by a rerun of other code is kept: replaced/<code_version>/
