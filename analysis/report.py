@@ -608,6 +608,9 @@ def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
     b = first_screen(report, out)
     b += figure_blocks(out, video_paths)
     b += transient_blocks(report.groups, out)
+    from .start_effect import start_blocks  # noqa: PLC0415
+
+    b += start_blocks(report.groups)
     b.append(("h", 2, "Evidence per finding"))
     b += [evidence_blocks(i, f) for i, f in enumerate(report.findings)]
     b += protocol_blocks(report.groups, report.findings)
