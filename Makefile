@@ -1,7 +1,9 @@
 # Two commands: `make run` (set-up if needed, then the main job) and
 # `make test` (set-up if needed, then the whole test suite). Set-up creates
-# .venv/ with every Python dependency pinned, builds the plugin into build/ and
-# installs the few Debian packages of system-packages.txt that are missing.
+# .venv/ with every Python dependency pinned and builds the plugin into build/:
+# no system package, no root. `make test` also installs the few Debian packages
+# that only tests use (system-packages.txt: ffprobe, chromium, Slurm; root or
+# sudo); `make test-core` runs every test that needs none of them.
 
 PYTHON3 ?= python3
 VENV    := .venv
@@ -13,15 +15,15 @@ SEED_OFFSET ?= 0
 OUT     ?= $(if $(filter-out 0,$(SEED_OFFSET)),OUT-seeds$(SEED_OFFSET),OUT)
 PYTEST_ARGS ?=
 
-.PHONY: all setup system run test clean
+.PHONY: all setup test-packages run test test-core clean
 
 all: setup
 
-setup: system $(STAMP) $(PLUGIN)
+setup: $(STAMP) $(PLUGIN)
 
-# Debian packages of system-packages.txt (ffprobe, chromium, slurm, munge): apt-get only if
-# one is missing
-system:
+# the Debian packages only tests use (system-packages.txt: ffprobe, chromium, slurm, munge):
+# apt-get only if one is missing
+test-packages:
 	@tools/system-packages.sh
 
 $(STAMP): requirements.txt requirements.lock pyproject.toml
@@ -46,8 +48,12 @@ run: setup
 	@echo "report:  $(OUT)/report.md, $(OUT)/report.html, $(OUT)/findings.csv, figures $(OUT)/fig2_pressure.png ... fig5_delta_p.png"
 	@echo "videos:  $(OUT)/CE0.03_CI0_seed$$((1 + $(SEED_OFFSET)))/video.mp4, $(OUT)/CE0.05_CI0.5_seed$$((1 + $(SEED_OFFSET)))/video.mp4 (scenes/paper.toml, outputs.video)"
 
-test: setup
+test: setup test-packages
 	$(PY) -m pytest $(PYTEST_ARGS)
+
+# every test that needs no system package and no service (not the slurm and system markers)
+test-core: setup
+	$(PY) -m pytest -m "not slurm and not system" $(PYTEST_ARGS)
 
 clean:
 	rm -rf build build.log

@@ -90,7 +90,7 @@ def headless_chromium(width: int = 1400, height: int = 1000):
     missing = _missing()
     if missing:
         raise BrowserError(f"{' and '.join(missing)} not found: install the Debian packages "
-                           "chromium and chromium-driver (make setup does)")
+                           "chromium and chromium-driver (make test does, or apt-get install chromium chromium-driver)")
     from selenium import webdriver  # noqa: PLC0415 (only for the browser)
     from selenium.common.exceptions import WebDriverException  # noqa: PLC0415
     from selenium.webdriver.chrome.service import Service  # noqa: PLC0415

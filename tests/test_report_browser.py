@@ -38,6 +38,7 @@ def loaded_everything(state: dict) -> None:
 
 
 @pytest.mark.lammps
+@pytest.mark.system
 def test_report_in_chromium_at_1400_by_1000(reported_smoke_run):
     out, _ = reported_smoke_run
     with headless_chromium(1400, 1000) as driver:
@@ -56,6 +57,7 @@ def test_report_in_chromium_at_1400_by_1000(reported_smoke_run):
 
 
 @pytest.mark.lammps
+@pytest.mark.system
 def test_report_in_chromium_at_phone_width(reported_smoke_run):
     out, _ = reported_smoke_run
     with headless_chromium(390, 844) as driver:
@@ -87,6 +89,7 @@ def test_checks_catch_a_broken_page_synthetic(tmp_path):
 
 
 @pytest.mark.lammps
+@pytest.mark.system
 def test_screenshot_command_shows_the_first_screen(reported_smoke_run, tmp_path):
     out, _ = reported_smoke_run
     png = tmp_path / "shot.png"

@@ -58,7 +58,7 @@ def _run(*args, timeout=300):
 def _ffprobe(path: Path) -> dict:
     """Frames counted by decoding, duration, size and pixel format of the video stream."""
     if not FFPROBE.is_file():
-        pytest.fail(f"{FFPROBE} is missing: install Debian's ffmpeg (make setup does, from "
+        pytest.fail(f"{FFPROBE} is missing: install Debian's ffmpeg (make test does, from "
                     "system-packages.txt)")
     proc = subprocess.run([str(FFPROBE), "-v", "error", "-select_streams", "v:0",
                            "-count_frames", "-show_entries",
@@ -124,6 +124,7 @@ def test_only_the_chosen_case_has_a_video(tiny_run):
 
 
 @pytest.mark.lammps
+@pytest.mark.system
 def test_mp4_has_the_frames_and_duration_the_scene_asked(tiny_run):
     out, _ = tiny_run
     summary = json.loads((out / CHOSEN / "summary.json").read_text())
