@@ -14,7 +14,7 @@ from .io import CaseDump, OutputFormatError, read_summary, read_walls, write_jso
 from .maxwell import DEFAULT_BINS
 from .pressure import WallPressure
 from .stats import Interval, wilson_interval
-from .velocity import VelocityDistribution, default_window
+from .velocity import default_window, velocity_distribution
 
 #: bumped when the analysis's results change meaning
 ANALYSIS_VERSION = "1"
@@ -44,7 +44,8 @@ class CaseResult:
     pressure : MDAnalysis.analysis.results.Results
         :class:`analysis.pressure.WallPressure` results.
     velocity : MDAnalysis.analysis.results.Results or None
-        :class:`analysis.velocity.VelocityDistribution` results; None without a dump.
+        :func:`analysis.velocity.velocity_distribution` results (those of
+        :class:`~analysis.velocity.VelocityDistribution`); None without a dump.
     velocity_window : (float, float) or None
         Time window of the velocity histograms (time).
     notes : list of str
@@ -169,10 +170,14 @@ def analyse_case(folder: Path, window=None, bins: int = DEFAULT_BINS, n_null: in
                 notes.append(f"no dump frame in the velocity window {vwindow[0]:g}-"
                              f"{vwindow[1]:g}; frames span {dump.times[0]:g}-{dump.times[-1]:g}")
             else:
-                vd = VelocityDistribution(
-                    dump.universe.atoms, m=m, dimension=d, bins=bins, n_null=n_null,
-                    free_flight=(v0, free_flight_half_width(v0, g, L))).run(frames=frames)
-                velocity = vd.results
+                # float32 values, as MDAnalysis holds them (VelocityDistribution)
+                v = dump.frames.velocities(d)[frames].astype(float)
+                contacts = dump.frames.column("v_contacts")[frames] \
+                    if "v_contacts" in dump.frames.columns else None
+                velocity = velocity_distribution(
+                    v, np.mean(contacts > 0, axis=1) if contacts is not None else None,
+                    m=m, dimension=d, bins=bins, n_null=n_null,
+                    free_flight=(v0, free_flight_half_width(v0, g, L)))
                 # the pooled samples are only needed for v_x (pooled fits, Figure 3)
                 velocity.samples = {"vx": velocity.samples["vx"].astype(np.float32)}
                 vwindow = (float(dump.times[frames[0]]), float(dump.times[frames[-1]]))

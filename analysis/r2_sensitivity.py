@@ -46,6 +46,7 @@ import numpy as np
 from scipy import optimize
 
 from .ensemble import Group
+from .io import read_dump
 from .maxwell import (COMPONENT_SPAN, DEFAULT_BINS, component_cdf, component_pdf,
                       bin_model, density_histogram, fit_histogram, histogram_edges, r_squared)
 from .stats import ci_text, fmt, integrated_autocorrelation_time, t_interval
@@ -129,12 +130,9 @@ def variants() -> list[Variant]:
 
 def case_frames(folder: Path, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Times (time) and v_x (velocity) of every snapshot of a case's dump, shape (frames, atoms)."""
-    from .io import CaseDump  # noqa: PLC0415 (MDAnalysis only when a dump is read)
-
-    with CaseDump(Path(folder) / "dump.lammpstrj", dt) as dump:
-        vx = np.array([np.array(ts.velocities[:, 0], dtype=float)
-                       for ts in dump.universe.trajectory])
-        return np.asarray(dump.times, dtype=float), vx
+    frames = read_dump(Path(folder) / "dump.lammpstrj", dt)
+    # float32 values, as MDAnalysis holds them (the case analysis's histograms)
+    return np.asarray(frames.times, dtype=float), frames.velocities(1)[:, :, 0].astype(float)
 
 
 def select_frames(times: np.ndarray, window, snapshots: int | None) -> np.ndarray | None:

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 from MDAnalysis.analysis.base import AnalysisBase
+from MDAnalysis.analysis.results import Results
 
 from .maxwell import DEFAULT_BINS, fit_maxwell_boltzmann, null_r2_band
 from .stats import integrated_autocorrelation_time
@@ -87,33 +88,60 @@ class VelocityDistribution(AnalysisBase):
             self._contacts.append(float(np.mean(np.asarray(c)[self._ag.ix] > 0)))
 
     def _conclude(self):
-        res = self.results
         v = np.stack(self._v) if self._v else np.zeros((0, self._ag.n_atoms, self.dimension))
-        n_frames, n_atoms = v.shape[0], v.shape[1]
-        vx = v[:, :, 0]
-        speed = np.sqrt(np.sum(v * v, axis=2))
-        res.samples = {"vx": vx.ravel(), "vy": v[:, :, 1].ravel(), "speed": speed.ravel()}
-        res.vx = fit_maxwell_boltzmann(res.samples["vx"], self.m, "component", self.dimension,
-                                       self.bins)
-        res.vy = fit_maxwell_boltzmann(res.samples["vy"], self.m, "component", self.dimension,
-                                       self.bins)
-        res.speed = fit_maxwell_boltzmann(res.samples["speed"], self.m, "speed", self.dimension,
-                                          self.bins)
-        res.mean_vx = float(vx.mean()) if vx.size else math.nan
-        res.n_frames = n_frames
-        # only collisions change |v_x| (walls flip its sign, gravity bends it
-        # slightly), so v_x^2 measures how long a particle's sample repeats
-        res.tau_frames = integrated_autocorrelation_time(vx ** 2) if n_frames else math.nan
-        res.n_eff = int(max(n_atoms, round(n_atoms * n_frames / res.tau_frames))) \
-            if n_frames else 0
-        res.r2_null = null_r2_band(res.vx, res.n_eff, self.n_null) if self.n_null else \
-            np.full(3, math.nan)
-        res.vx.extra = {"r2_null_p05": float(res.r2_null[0]), "r2_null_p50": float(res.r2_null[1]),
-                        "r2_null_p95": float(res.r2_null[2]), "n_eff": res.n_eff,
-                        "frames": n_frames}
-        res.contact_fraction = float(np.mean(self._contacts)) if self._contacts else math.nan
-        if self.free_flight is not None and vx.size:
-            v0, half = self.free_flight
-            res.free_flight_fraction = float(np.mean(np.abs(np.abs(vx) - v0) <= half))
-        else:
-            res.free_flight_fraction = math.nan
+        contacts = np.array(self._contacts) if self._contacts else None
+        self.results.update(velocity_distribution(
+            v, contacts, m=self.m, dimension=self.dimension, bins=self.bins, n_null=self.n_null,
+            free_flight=self.free_flight))
+
+
+def velocity_distribution(v, contact_fractions=None, m=1.0, dimension=2, bins=DEFAULT_BINS,
+                          n_null=200, free_flight=None) -> Results:
+    """The histograms and fits of :class:`VelocityDistribution`, from arrays of frames.
+
+    What :class:`VelocityDistribution` computes from an MDAnalysis trajectory,
+    here from velocities already read (:func:`analysis.io.read_dump`), so that
+    a dump is parsed once; the same arrays give the same numbers.
+
+    Parameters
+    ----------
+    v : ndarray, shape (frames, atoms, dimension)
+        Velocities (velocity), float64 (of float32 values, as MDAnalysis holds them).
+    contact_fractions : ndarray, shape (frames,), optional
+        Fraction of atoms with ``v_contacts > 0`` in each frame (-).
+    m, dimension, bins, n_null, free_flight
+        As for :class:`VelocityDistribution`.
+
+    Returns
+    -------
+    MDAnalysis.analysis.results.Results
+        The attributes ``results.*`` of :class:`VelocityDistribution`.
+    """
+    res = Results()
+    dimension = int(dimension)
+    n_frames, n_atoms = v.shape[0], v.shape[1]
+    vx = v[:, :, 0]
+    speed = np.sqrt(np.sum(v * v, axis=2))
+    res.samples = {"vx": vx.ravel(), "vy": v[:, :, 1].ravel(), "speed": speed.ravel()}
+    res.vx = fit_maxwell_boltzmann(res.samples["vx"], m, "component", dimension, bins)
+    res.vy = fit_maxwell_boltzmann(res.samples["vy"], m, "component", dimension, bins)
+    res.speed = fit_maxwell_boltzmann(res.samples["speed"], m, "speed", dimension, bins)
+    res.mean_vx = float(vx.mean()) if vx.size else math.nan
+    res.n_frames = n_frames
+    # only collisions change |v_x| (walls flip its sign, gravity bends it
+    # slightly), so v_x^2 measures how long a particle's sample repeats
+    res.tau_frames = integrated_autocorrelation_time(vx ** 2) if n_frames else math.nan
+    res.n_eff = int(max(n_atoms, round(n_atoms * n_frames / res.tau_frames))) \
+        if n_frames else 0
+    res.r2_null = null_r2_band(res.vx, res.n_eff, n_null) if n_null else np.full(3, math.nan)
+    res.vx.extra = {"r2_null_p05": float(res.r2_null[0]), "r2_null_p50": float(res.r2_null[1]),
+                    "r2_null_p95": float(res.r2_null[2]), "n_eff": res.n_eff,
+                    "frames": n_frames}
+    res.contact_fraction = float(np.mean(contact_fractions)) \
+        if contact_fractions is not None and len(contact_fractions) else math.nan
+    if free_flight is not None and vx.size:
+        v0, half = free_flight
+        res.free_flight_fraction = float(np.mean(np.abs(np.abs(vx) - v0) <= half))
+    else:
+        res.free_flight_fraction = math.nan
+    return res
