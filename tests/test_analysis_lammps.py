@@ -195,41 +195,32 @@ def tiny_case(tmp_path_factory):
     return case, params, held
 
 
-def _dump_text_velocities(path: Path, n_atoms: int):
-    """vx vy vz of every frame parsed from the dump's text as float64, by frame, sorted by id."""
-    frames = []
-    lines = path.read_text().splitlines()
-    i = 0
-    while i < len(lines):
-        if lines[i].startswith("ITEM: ATOMS"):
-            cols = lines[i].split()[2:]
-            block = np.array([ln.split() for ln in lines[i + 1:i + 1 + n_atoms]], dtype=float)
-            block = block[np.argsort(block[:, cols.index("id")])]
-            frames.append(block[:, [cols.index("vx"), cols.index("vy"), cols.index("vz")]])
-            i += n_atoms
-        i += 1
-    return frames
-
-
 @pytest.mark.lammps
-def test_dump_velocities_read_by_mdanalysis_as_lammps_has_them(tiny_case):
-    """MDAnalysis reads our dumps' velocities as LAMMPS held them on the same step.
+def test_dump_velocities_read_as_lammps_has_them(tiny_case):
+    """read_dump and MDAnalysis read our dumps' velocities as LAMMPS held them on the same step.
 
-    MDAnalysis stores coordinates and velocities as float32 (its Timestep
-    dtype is fixed), so its values must equal LAMMPS's doubles rounded to
-    float32, exactly; the dump text itself (%.17g) must give the doubles back
-    bit for bit.
+    The dump text (%.17g) must give the doubles back bit for bit (read_dump's
+    values). MDAnalysis stores coordinates and velocities as float32 (its
+    Timestep dtype is fixed), so its values, and read_dump's float32
+    velocities that the analysis histograms, must equal LAMMPS's doubles
+    rounded to float32, exactly.
     """
     case, params, held = tiny_case
     assert len(held) == params["steps"] // DUMP_STEPS  # every dump step was seen
-    text = _dump_text_velocities(case / "dump.lammpstrj", params["N"])
     with CaseDump(case / "dump.lammpstrj", params["dt"]) as dump:
         assert dump.has_written_time
         assert np.allclose(dump.times, dump.steps * params["dt"], rtol=0, atol=1e-12)
+        frames = dump.frames
+        assert frames.values.shape == (len(dump.steps), params["N"], 9)
+        assert frames.column("id")[0].tolist() == list(range(1, params["N"] + 1))
+        text = np.stack([frames.column(c) for c in ("vx", "vy", "vz")], axis=2)
+        as_float32 = frames.velocities(3)
         u = dump.universe
-        assert u.trajectory.n_frames == len(dump.steps) == len(text)
+        assert u.trajectory.n_frames == len(dump.steps)
         compared = 0
         for ts in u.trajectory:
+            assert np.array_equal(ts.velocities, as_float32[ts.frame])
+            assert np.array_equal(ts.data["v_contacts"], frames.column("v_contacts")[ts.frame])
             step = int(dump.steps[ts.frame])
             if step not in held:
                 continue

@@ -320,3 +320,85 @@ def test_case_dump_synthetic_times_and_order(tmp_path, with_time):
         assert ts.data["v_contacts"].tolist() == [1.0, 0.0]
         ts = u.trajectory[1]
         assert ts.data["v_contacts"].tolist() == [0.0, 2.0]
+        # read_dump gives the same frames, atoms sorted by id, as doubles
+        assert dump.frames.column("id").tolist() == [[1, 2], [1, 2]]
+        assert dump.frames.column("vx").tolist() == [[0.75, -0.5], [0.7, -0.5]]
+        assert np.array_equal(dump.frames.velocities(3)[1], u.trajectory[1].velocities)
+
+
+#: two frames of two atoms; values with many digits, ids of frame 1 out of order
+SYNTHETIC_FRAMES = [(0, 0.0, [(2, 1.0, 1.0, -0.5, 0.25, 0), (1, 3.0, 2.0, 0.1 + 0.2, -1.0, 1)]),
+                    (500, 0.0625, [(1, 3.1, 1.9, 1 / 3, -1.1, 0), (2, 0.9, 1.0, -0.5, 2 / 3, 2)])]
+
+
+def test_read_dump_synthetic_values_exact(tmp_path):
+    """Every value as Python's float reads the text; times, steps and box of every frame."""
+    from analysis.io import read_dump
+
+    path = tmp_path / "dump.lammpstrj"
+    path.write_text(_dump_text(SYNTHETIC_FRAMES, True))
+    frames = read_dump(path)
+    assert frames.columns == ("id", "type", "x", "y", "z", "vx", "vy", "vz", "v_contacts")
+    assert frames.values.shape == (2, 2, 9)
+    assert frames.steps.tolist() == [0, 500]
+    assert frames.times.tolist() == [0.0, 0.0625]
+    assert frames.box[1].tolist() == [[0.0, 4.0], [0.0, 4.0], [-0.5, 0.5]]
+    assert frames.column("vx").tolist() == [[0.1 + 0.2, -0.5], [1 / 3, -0.5]]  # sorted by id
+    assert frames.column("vy")[1, 1] == 2 / 3
+    v = frames.velocities(2)
+    assert v.dtype == np.float32 and v.shape == (2, 2, 2)
+    assert v[0, 0, 0] == np.float32(0.1 + 0.2)
+    with pytest.raises(OutputFormatError, match="no column fx"):
+        frames.column("fx")
+
+
+def _broken(text: str, what: str) -> str:
+    lines = text.splitlines(keepends=True)
+    # frame 2 of SYNTHETIC_FRAMES with ITEM: TIME: lines 14-26, its atoms on 25 and 26
+    if what == "cut in a line":
+        return text[:-7]
+    if what == "cut at a line":
+        return "".join(lines[:-1])
+    if what == "not a number":
+        lines[24] = lines[24].replace("3.1", "3.1.2")
+    elif what == "a value missing":
+        lines[25] = lines[25].rsplit(" ", 2)[0] + " 2\n"
+    elif what == "other columns":
+        lines[23] = "ITEM: ATOMS id type x y z vy vx vz v_contacts\n"
+    elif what == "a label moved":
+        lines[15], lines[17] = lines[17], lines[15]
+    elif what == "other ids":
+        lines[25] = "3" + lines[25][1:]
+    elif what == "an id twice":
+        lines[25] = "1" + lines[25][1:]
+    elif what == "empty":
+        return ""
+    return "".join(lines)
+
+
+@pytest.mark.parametrize("what, message", [
+    ("cut in a line", "cut short, the last line has no end of line"),
+    ("cut at a line", "cut short or a frame of another length: 25 lines are 1 frames of 13 "
+                      "lines \\(2 atoms\\) and 12 lines more"),
+    ("not a number", "line 25 \\(frame 2\\): '3.1.2' is not a number"),
+    ("a value missing", "line 26 \\(frame 2\\): 8 values on an atom line, expected 9"),
+    ("other columns", "line 24 \\(frame 2\\): other columns than in frame 1"),
+    ("a label moved", "line 16 \\(frame 2\\): expected 'ITEM: TIMESTEP', found 'ITEM: NUMBER OF ATOMS'"),
+    ("other ids", "line 25 \\(frame 2\\): other atom ids than in frame 1"),
+    ("an id twice", "line 25 \\(frame 2\\): an atom id written twice"),
+    ("empty", "empty file"),
+])
+def test_read_dump_synthetic_broken_frames(tmp_path, what, message):
+    """A broken or cut dump is an OutputFormatError naming the file, the line and what is wrong."""
+    from analysis.io import CaseDump, read_dump
+
+    path = tmp_path / "dump.lammpstrj"
+    whole = _dump_text(SYNTHETIC_FRAMES, True)
+    path.write_text(whole)
+    assert read_dump(path).values.shape == (2, 2, 9)  # the file unbroken
+    path.write_text(_broken(whole, what))
+    assert path.read_text() != whole
+    with pytest.raises(OutputFormatError, match=f"^{path}: {message}"):
+        read_dump(path)
+    with pytest.raises(OutputFormatError, match=message):
+        CaseDump(path, dt=1e-4)
