@@ -9,11 +9,13 @@ scene asked for one, ``report.md`` and ``report.html``.
 
 Modules (imported on demand; this package import stays light):
 
-- :mod:`analysis.io`: walls.csv, summary.json, dumps (MDAnalysis), summary.csv
+- :mod:`analysis.io`: walls.csv, summary.json, dumps (read whole into arrays by
+  :func:`~analysis.io.read_dump`; an MDAnalysis Universe on request), summary.csv
 - :mod:`analysis.pressure`: :class:`~analysis.pressure.WallPressure`, running and
   windowed pressure, P_B - P_A with its uncertainty, momentum balance
-- :mod:`analysis.velocity`: :class:`~analysis.velocity.VelocityDistribution`
-  (an MDAnalysis ``AnalysisBase``), v_x / v_y / speed histograms
+- :mod:`analysis.velocity`: v_x / v_y / speed histograms and their fits, from arrays
+  (:func:`~analysis.velocity.velocity_distribution`) or an MDAnalysis trajectory
+  (:class:`~analysis.velocity.VelocityDistribution`, an ``AnalysisBase``)
 - :mod:`analysis.maxwell`: least-squares Maxwell-Boltzmann fits, R^2 and its null band
 - :mod:`analysis.theory`: the paper's closed forms for one case (defined in :mod:`physics`)
 - :mod:`analysis.stats`: Student-t, normal, Wilson and slope intervals (SciPy), and the

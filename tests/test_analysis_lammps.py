@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis.case import analyse_case, free_flight_half_width
 from analysis.io import CaseDump, read_summary, read_walls
 from analysis.pressure import WallPressure
 from analysis.velocity import VelocityDistribution
@@ -274,6 +275,30 @@ def test_velocity_distribution_on_real_dump(tiny_case):
     assert r.vx.kT_moment == pytest.approx(np.mean(r.samples["vx"].astype(float) ** 2), rel=1e-12)
     assert r.vx.kT == pytest.approx(r.vx.kT_moment, rel=0.3)
     assert params["N"] <= r.n_eff <= r.vx.n_samples
+
+
+@pytest.mark.lammps
+def test_case_velocities_from_read_dump_equal_mdanalysis(tiny_case):
+    """analyse_case's histograms and fits (read_dump's arrays) are VelocityDistribution's on
+    the MDAnalysis Universe of the same dump, number for number."""
+    case, params, _ = tiny_case
+    g = float(read_summary(case / "summary.json")["g"])
+    band = (params["v0"], free_flight_half_width(params["v0"], g, params["L"]))
+    ours = analyse_case(case, window=(5.0, 10.0), n_null=50, write=False).velocity
+    with CaseDump(case / "dump.lammpstrj", params["dt"]) as dump:
+        theirs = VelocityDistribution(dump.universe.atoms, m=params["m"], n_null=50,
+                                      free_flight=band).run(
+            frames=dump.frames_in_window(5.0, 10.0)).results
+    assert ours.vx.n_samples == theirs.vx.n_samples == 11 * params["N"]
+    for key in ("vx", "vy", "speed"):
+        a, b = ours[key], theirs[key]
+        assert np.array_equal(a.edges, b.edges) and np.array_equal(a.pdf, b.pdf)
+        assert (a.kT, a.kT_err, a.r2, a.kT_moment) == (b.kT, b.kT_err, b.r2, b.kT_moment)
+    assert np.array_equal(ours.samples["vx"], theirs.samples["vx"].astype(np.float32))
+    assert np.array_equal(ours.r2_null, theirs.r2_null)
+    for key in ("mean_vx", "tau_frames", "n_eff", "contact_fraction", "free_flight_fraction"):
+        assert ours[key] == theirs[key], key
+    assert 0 < ours.contact_fraction < 1 and 0 < ours.free_flight_fraction < 1
 
 
 def _copy_case(tiny_case, out: Path, **summary_changes) -> Path:
