@@ -260,9 +260,16 @@ def read_dump(path: str | os.PathLike, dt: float | None = None) -> DumpFrames:
         return OutputFormatError(f"{path}: line {line_no + 1} (frame {frame + 1}): {what}")
 
     frame_len = 0
-    if len(lines) < head or lines[head - 9] != b"ITEM: TIMESTEP":
+    if lines[0] not in (b"ITEM: TIME", b"ITEM: TIMESTEP"):
         raise OutputFormatError(f"{path}: does not begin with 'ITEM: TIME' or "
                                 "'ITEM: TIMESTEP', not a LAMMPS dump")
+    if len(lines) < head:
+        raise OutputFormatError(f"{path}: cut short in the header of frame 1 "
+                                f"({len(lines)} lines, a header has {head})")
+    for j, label in enumerate(labels):
+        if label is not None and not lines[j].startswith(label.encode()):
+            raise bad(j, f"expected {label!r}, found "
+                         f"{lines[j][:60].decode(errors='replace')!r}")
     try:
         n_atoms = int(lines[head - 6])
     except ValueError:

@@ -373,23 +373,34 @@ def _broken(text: str, what: str) -> str:
         lines[25] = "1" + lines[25][1:]
     elif what == "empty":
         return ""
+    elif what == "cut in the first header":
+        return "".join(lines[:5])
+    elif what == "not a dump":
+        return "step,time\n0,0.0\n"
+    elif what == "no atom count":
+        lines[5] = "two\n"
     return "".join(lines)
 
 
-@pytest.mark.parametrize("what, message", [
-    ("cut in a line", "cut short, the last line has no end of line"),
-    ("cut at a line", "cut short or a frame of another length: 25 lines are 1 frames of 13 "
-                      "lines \\(2 atoms\\) and 12 lines more"),
-    ("not a number", "line 25 \\(frame 2\\): '3.1.2' is not a number"),
-    ("a value missing", "line 26 \\(frame 2\\): 8 values on an atom line, expected 9"),
-    ("other columns", "line 24 \\(frame 2\\): other columns than in frame 1"),
-    ("a label moved", "line 16 \\(frame 2\\): expected 'ITEM: TIMESTEP', found 'ITEM: NUMBER OF ATOMS'"),
-    ("other ids", "line 25 \\(frame 2\\): other atom ids than in frame 1"),
-    ("an id twice", "line 25 \\(frame 2\\): an atom id written twice"),
-    ("empty", "empty file"),
+@pytest.mark.parametrize("what, where, names", [
+    ("cut in a line", None, ["cut short", "last line", "no end of line"]),
+    ("cut at a line", None, ["cut short", "25 lines", "1 frames of 13 lines", "2 atoms",
+                             "12 lines more"]),
+    ("not a number", (25, 2), ["'3.1.2'", "not a number"]),
+    ("a value missing", (26, 2), ["8 values", "expected 9"]),
+    ("other columns", (24, 2), ["other columns than in frame 1"]),
+    ("a label moved", (16, 2), ["expected 'ITEM: TIMESTEP'", "found 'ITEM: NUMBER OF ATOMS'"]),
+    ("other ids", (25, 2), ["other atom ids than in frame 1"]),
+    ("an id twice", (25, 2), ["id written twice"]),
+    ("empty", None, ["empty file"]),
+    ("cut in the first header", None, ["cut short", "header of frame 1", "5 lines",
+                                       "a header has 11"]),
+    ("not a dump", None, ["'ITEM: TIME'", "'ITEM: TIMESTEP'", "not a LAMMPS dump"]),
+    ("no atom count", (6, 1), ["number of atoms", "'two'", "not an integer"]),
 ])
-def test_read_dump_synthetic_broken_frames(tmp_path, what, message):
-    """A broken or cut dump is an OutputFormatError naming the file, the line and what is wrong."""
+def test_read_dump_synthetic_broken_frames(tmp_path, what, where, names):
+    """A broken or cut dump is one OutputFormatError naming the file, the line and frame, and
+    what is wrong."""
     from analysis.io import CaseDump, read_dump
 
     path = tmp_path / "dump.lammpstrj"
@@ -398,7 +409,11 @@ def test_read_dump_synthetic_broken_frames(tmp_path, what, message):
     assert read_dump(path).values.shape == (2, 2, 9)  # the file unbroken
     path.write_text(_broken(whole, what))
     assert path.read_text() != whole
-    with pytest.raises(OutputFormatError, match=f"^{path}: {message}"):
-        read_dump(path)
-    with pytest.raises(OutputFormatError, match=message):
-        CaseDump(path, dt=1e-4)
+    for read in (read_dump, lambda p: CaseDump(p, dt=1e-4)):
+        with pytest.raises(OutputFormatError) as err:
+            read(path)
+        message = str(err.value)
+        assert message.startswith(f"{path}: ") and "\n" not in message
+        if where is not None:
+            assert f"line {where[0]} (frame {where[1]})" in message
+        assert all(n in message for n in names), message
