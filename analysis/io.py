@@ -281,8 +281,8 @@ def read_dump(path: str | os.PathLike, dt: float | None = None) -> DumpFrames:
     n_frames, extra = divmod(len(lines), frame_len)
     if extra:
         raise OutputFormatError(
-            f"{path}: cut short or a frame of another length: {len(lines)} lines are "
-            f"{n_frames} frames of {frame_len} lines ({n_atoms} atoms) and {extra} lines more")
+            f"{path}: cut short or a frame of another length: {len(lines)} lines, "
+            f"{n_frames} whole frame(s) of {frame_len} lines ({n_atoms} atoms) then {extra}")
     for j, label in enumerate(labels):
         if label is None:
             continue

@@ -384,8 +384,8 @@ def _broken(text: str, what: str) -> str:
 
 @pytest.mark.parametrize("what, where, names", [
     ("cut in a line", None, ["cut short", "last line", "no end of line"]),
-    ("cut at a line", None, ["cut short", "25 lines", "1 frames of 13 lines", "2 atoms",
-                             "12 lines more"]),
+    ("cut at a line", None, ["cut short", "25 lines", "1 whole frame(s) of 13 lines",
+                             "2 atoms", "then 12"]),
     ("not a number", (25, 2), ["'3.1.2'", "not a number"]),
     ("a value missing", (26, 2), ["8 values", "expected 9"]),
     ("other columns", (24, 2), ["other columns than in frame 1"]),
