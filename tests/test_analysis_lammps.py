@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis.case import analyse_case, free_flight_half_width
 from analysis.io import CaseDump, read_summary, read_walls
 from analysis.pressure import WallPressure
 from analysis.velocity import VelocityDistribution
@@ -195,41 +196,32 @@ def tiny_case(tmp_path_factory):
     return case, params, held
 
 
-def _dump_text_velocities(path: Path, n_atoms: int):
-    """vx vy vz of every frame parsed from the dump's text as float64, by frame, sorted by id."""
-    frames = []
-    lines = path.read_text().splitlines()
-    i = 0
-    while i < len(lines):
-        if lines[i].startswith("ITEM: ATOMS"):
-            cols = lines[i].split()[2:]
-            block = np.array([ln.split() for ln in lines[i + 1:i + 1 + n_atoms]], dtype=float)
-            block = block[np.argsort(block[:, cols.index("id")])]
-            frames.append(block[:, [cols.index("vx"), cols.index("vy"), cols.index("vz")]])
-            i += n_atoms
-        i += 1
-    return frames
-
-
 @pytest.mark.lammps
-def test_dump_velocities_read_by_mdanalysis_as_lammps_has_them(tiny_case):
-    """MDAnalysis reads our dumps' velocities as LAMMPS held them on the same step.
+def test_dump_velocities_read_as_lammps_has_them(tiny_case):
+    """read_dump and MDAnalysis read our dumps' velocities as LAMMPS held them on the same step.
 
-    MDAnalysis stores coordinates and velocities as float32 (its Timestep
-    dtype is fixed), so its values must equal LAMMPS's doubles rounded to
-    float32, exactly; the dump text itself (%.17g) must give the doubles back
-    bit for bit.
+    The dump text (%.17g) must give the doubles back bit for bit (read_dump's
+    values). MDAnalysis stores coordinates and velocities as float32 (its
+    Timestep dtype is fixed), so its values, and read_dump's float32
+    velocities that the analysis histograms, must equal LAMMPS's doubles
+    rounded to float32, exactly.
     """
     case, params, held = tiny_case
     assert len(held) == params["steps"] // DUMP_STEPS  # every dump step was seen
-    text = _dump_text_velocities(case / "dump.lammpstrj", params["N"])
     with CaseDump(case / "dump.lammpstrj", params["dt"]) as dump:
         assert dump.has_written_time
         assert np.allclose(dump.times, dump.steps * params["dt"], rtol=0, atol=1e-12)
+        frames = dump.frames
+        assert frames.values.shape == (len(dump.steps), params["N"], 9)
+        assert frames.column("id")[0].tolist() == list(range(1, params["N"] + 1))
+        text = np.stack([frames.column(c) for c in ("vx", "vy", "vz")], axis=2)
+        as_float32 = frames.velocities(3)
         u = dump.universe
-        assert u.trajectory.n_frames == len(dump.steps) == len(text)
+        assert u.trajectory.n_frames == len(dump.steps)
         compared = 0
         for ts in u.trajectory:
+            assert np.array_equal(ts.velocities, as_float32[ts.frame])
+            assert np.array_equal(ts.data["v_contacts"], frames.column("v_contacts")[ts.frame])
             step = int(dump.steps[ts.frame])
             if step not in held:
                 continue
@@ -283,6 +275,30 @@ def test_velocity_distribution_on_real_dump(tiny_case):
     assert r.vx.kT_moment == pytest.approx(np.mean(r.samples["vx"].astype(float) ** 2), rel=1e-12)
     assert r.vx.kT == pytest.approx(r.vx.kT_moment, rel=0.3)
     assert params["N"] <= r.n_eff <= r.vx.n_samples
+
+
+@pytest.mark.lammps
+def test_case_velocities_from_read_dump_equal_mdanalysis(tiny_case):
+    """analyse_case's histograms and fits (read_dump's arrays) are VelocityDistribution's on
+    the MDAnalysis Universe of the same dump, number for number."""
+    case, params, _ = tiny_case
+    g = float(read_summary(case / "summary.json")["g"])
+    band = (params["v0"], free_flight_half_width(params["v0"], g, params["L"]))
+    ours = analyse_case(case, window=(5.0, 10.0), n_null=50, write=False).velocity
+    with CaseDump(case / "dump.lammpstrj", params["dt"]) as dump:
+        theirs = VelocityDistribution(dump.universe.atoms, m=params["m"], n_null=50,
+                                      free_flight=band).run(
+            frames=dump.frames_in_window(5.0, 10.0)).results
+    assert ours.vx.n_samples == theirs.vx.n_samples == 11 * params["N"]
+    for key in ("vx", "vy", "speed"):
+        a, b = ours[key], theirs[key]
+        assert np.array_equal(a.edges, b.edges) and np.array_equal(a.pdf, b.pdf)
+        assert (a.kT, a.kT_err, a.r2, a.kT_moment) == (b.kT, b.kT_err, b.r2, b.kT_moment)
+    assert np.array_equal(ours.samples["vx"], theirs.samples["vx"].astype(np.float32))
+    assert np.array_equal(ours.r2_null, theirs.r2_null)
+    for key in ("mean_vx", "tau_frames", "n_eff", "contact_fraction", "free_flight_fraction"):
+        assert ours[key] == theirs[key], key
+    assert 0 < ours.contact_fraction < 1 and 0 < ours.free_flight_fraction < 1
 
 
 def _copy_case(tiny_case, out: Path, **summary_changes) -> Path:

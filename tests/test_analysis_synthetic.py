@@ -320,3 +320,100 @@ def test_case_dump_synthetic_times_and_order(tmp_path, with_time):
         assert ts.data["v_contacts"].tolist() == [1.0, 0.0]
         ts = u.trajectory[1]
         assert ts.data["v_contacts"].tolist() == [0.0, 2.0]
+        # read_dump gives the same frames, atoms sorted by id, as doubles
+        assert dump.frames.column("id").tolist() == [[1, 2], [1, 2]]
+        assert dump.frames.column("vx").tolist() == [[0.75, -0.5], [0.7, -0.5]]
+        assert np.array_equal(dump.frames.velocities(3)[1], u.trajectory[1].velocities)
+
+
+#: two frames of two atoms; values with many digits, ids of frame 1 out of order
+SYNTHETIC_FRAMES = [(0, 0.0, [(2, 1.0, 1.0, -0.5, 0.25, 0), (1, 3.0, 2.0, 0.1 + 0.2, -1.0, 1)]),
+                    (500, 0.0625, [(1, 3.1, 1.9, 1 / 3, -1.1, 0), (2, 0.9, 1.0, -0.5, 2 / 3, 2)])]
+
+
+def test_read_dump_synthetic_values_exact(tmp_path):
+    """Every value as Python's float reads the text; times, steps and box of every frame."""
+    from analysis.io import read_dump
+
+    path = tmp_path / "dump.lammpstrj"
+    path.write_text(_dump_text(SYNTHETIC_FRAMES, True))
+    frames = read_dump(path)
+    assert frames.columns == ("id", "type", "x", "y", "z", "vx", "vy", "vz", "v_contacts")
+    assert frames.values.shape == (2, 2, 9)
+    assert frames.steps.tolist() == [0, 500]
+    assert frames.times.tolist() == [0.0, 0.0625]
+    assert frames.box[1].tolist() == [[0.0, 4.0], [0.0, 4.0], [-0.5, 0.5]]
+    assert frames.column("vx").tolist() == [[0.1 + 0.2, -0.5], [1 / 3, -0.5]]  # sorted by id
+    assert frames.column("vy")[1, 1] == 2 / 3
+    v = frames.velocities(2)
+    assert v.dtype == np.float32 and v.shape == (2, 2, 2)
+    assert v[0, 0, 0] == np.float32(0.1 + 0.2)
+    with pytest.raises(OutputFormatError, match="no column fx"):
+        frames.column("fx")
+
+
+def _broken(text: str, what: str) -> str:
+    lines = text.splitlines(keepends=True)
+    # frame 2 of SYNTHETIC_FRAMES with ITEM: TIME: lines 14-26, its atoms on 25 and 26
+    if what == "cut in a line":
+        return text[:-7]
+    if what == "cut at a line":
+        return "".join(lines[:-1])
+    if what == "not a number":
+        lines[24] = lines[24].replace("3.1", "3.1.2")
+    elif what == "a value missing":
+        lines[25] = lines[25].rsplit(" ", 2)[0] + " 2\n"
+    elif what == "other columns":
+        lines[23] = "ITEM: ATOMS id type x y z vy vx vz v_contacts\n"
+    elif what == "a label moved":
+        lines[15], lines[17] = lines[17], lines[15]
+    elif what == "other ids":
+        lines[25] = "3" + lines[25][1:]
+    elif what == "an id twice":
+        lines[25] = "1" + lines[25][1:]
+    elif what == "empty":
+        return ""
+    elif what == "cut in the first header":
+        return "".join(lines[:5])
+    elif what == "not a dump":
+        return "step,time\n0,0.0\n"
+    elif what == "no atom count":
+        lines[5] = "two\n"
+    return "".join(lines)
+
+
+@pytest.mark.parametrize("what, where, names", [
+    ("cut in a line", None, ["cut short", "last line", "no end of line"]),
+    ("cut at a line", None, ["cut short", "25 lines", "1 whole frame(s) of 13 lines",
+                             "2 atoms", "then 12"]),
+    ("not a number", (25, 2), ["'3.1.2'", "not a number"]),
+    ("a value missing", (26, 2), ["8 values", "expected 9"]),
+    ("other columns", (24, 2), ["other columns than in frame 1"]),
+    ("a label moved", (16, 2), ["expected 'ITEM: TIMESTEP'", "found 'ITEM: NUMBER OF ATOMS'"]),
+    ("other ids", (25, 2), ["other atom ids than in frame 1"]),
+    ("an id twice", (25, 2), ["id written twice"]),
+    ("empty", None, ["empty file"]),
+    ("cut in the first header", None, ["cut short", "header of frame 1", "5 lines",
+                                       "a header has 11"]),
+    ("not a dump", None, ["'ITEM: TIME'", "'ITEM: TIMESTEP'", "not a LAMMPS dump"]),
+    ("no atom count", (6, 1), ["number of atoms", "'two'", "not an integer"]),
+])
+def test_read_dump_synthetic_broken_frames(tmp_path, what, where, names):
+    """A broken or cut dump is one OutputFormatError naming the file, the line and frame, and
+    what is wrong."""
+    from analysis.io import CaseDump, read_dump
+
+    path = tmp_path / "dump.lammpstrj"
+    whole = _dump_text(SYNTHETIC_FRAMES, True)
+    path.write_text(whole)
+    assert read_dump(path).values.shape == (2, 2, 9)  # the file unbroken
+    path.write_text(_broken(whole, what))
+    assert path.read_text() != whole
+    for read in (read_dump, lambda p: CaseDump(p, dt=1e-4)):
+        with pytest.raises(OutputFormatError) as err:
+            read(path)
+        message = str(err.value)
+        assert message.startswith(f"{path}: ") and "\n" not in message
+        if where is not None:
+            assert f"line {where[0]} (frame {where[1]})" in message
+        assert all(n in message for n in names), message
