@@ -24,11 +24,17 @@ class CellList {
  public:
   void build(double *const *x, int n, int ndim, double size)
   {
+    // LAMMPS keeps x contiguous: x[0] as one array
+    build(n > 0 ? x[0] : nullptr, n, ndim, size);
+  }
+
+  // the same over positions stored as one array of 3 n coordinates
+  void build(const double *xx, int n, int ndim, double size)
+  {
     ndim_ = ndim;
     n_ = n;
-    // the bounding box, over x[0] as one array (LAMMPS keeps x contiguous)
+    // the bounding box
     double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-    const double *xx = n > 0 ? x[0] : nullptr;
     for (int i = 0; i < n; i++)
       for (int d = 0; d < 3; d++) {
         const double c = xx[3 * i + d];
@@ -56,7 +62,7 @@ class CellList {
     for (int i = 0; i < n; i++) {
       int c[3] = {0, 0, 0};
       for (int d = 0; d < ndim; d++)
-        c[d] = std::min((int) ((x[i][d] - lo_[d]) * inverse), ncell_[d] - 1);
+        c[d] = std::min((int) ((xx[3 * (std::size_t) i + d] - lo_[d]) * inverse), ncell_[d] - 1);
       cell_[i] = (c[2] * ncell_[1] + c[1]) * ncell_[0] + c[0];
       for (int d = 0; d < 3; d++) coord_[3 * (std::size_t) i + d] = c[d];
       start_[cell_[i] + 1]++;
@@ -65,14 +71,18 @@ class CellList {
     order_.resize(count);
     xs_.resize(3 * (std::size_t) count);
     fill_ = start_;
+    place_.resize(count);
     for (int i = 0; i < n; i++) {
       const int e = fill_[cell_[i]]++;
       order_[e] = i;
-      for (int d = 0; d < 3; d++) xs_[3 * (std::size_t) e + d] = x[i][d];
+      place_[i] = e;
+      for (int d = 0; d < 3; d++) xs_[3 * (std::size_t) e + d] = xx[3 * (std::size_t) i + d];
     }
   }
 
   double cell_size() const { return size_; }
+  // atom i's coordinates as the build copied them
+  const double *xi_of(int i) const { return &xs_[3 * (std::size_t) place_[i]]; }
 
   // take(j) for every atom j != i of the cells within `span` of atom i's cell
   // (every atom closer than span to atom i, and more)
@@ -92,6 +102,32 @@ class CellList {
           for (int e = start_[id]; e < start_[id + 1]; e++)
             if (order_[e] != i) take(order_[e]);
         }
+  }
+
+  // take(j, rsq) for every atom j != i closer than `span` to atom i (rsq
+  // their squared distance, from the positions of the build)
+  template <class Take> void visit_within(int i, double span, Take &&take) const
+  {
+    const int *c = &coord_[3 * (std::size_t) i];
+    const int k = std::max(1, (int) std::ceil(span / size_));
+    const double spansq = span * span;
+    const double *xs = xs_.data();
+    // atom i's coordinates as copied (its place in the sorted order is not kept)
+    const double *xi = xi_of(i);
+    int lo3[3], hi3[3];
+    for (int d = 0; d < 3; d++) {
+      lo3[d] = std::max(0, c[d] - (d < ndim_ ? k : 0));
+      hi3[d] = std::min(ncell_[d] - 1, c[d] + (d < ndim_ ? k : 0));
+    }
+    for (int cz = lo3[2]; cz <= hi3[2]; cz++)
+      for (int cy = lo3[1]; cy <= hi3[1]; cy++) {
+        const int row = (cz * ncell_[1] + cy) * ncell_[0];
+        for (int e = start_[row + lo3[0]]; e < start_[row + hi3[0] + 1]; e++) {
+          const double dx = xi[0] - xs[3 * e], dy = xi[1] - xs[3 * e + 1], dz = xi[2] - xs[3 * e + 2];
+          const double rsq = dx * dx + dy * dy + dz * dz;
+          if (rsq < spansq && order_[e] != i) take(order_[e], rsq);
+        }
+      }
   }
 
   // take(a, b, rsq) once for every pair of atoms closer than `span`, which
@@ -140,14 +176,14 @@ class CellList {
   double memory_usage() const
   {
     return (double) (start_.capacity() + fill_.capacity() + cell_.capacity() +
-                     coord_.capacity() + order_.capacity()) * sizeof(int) + (double) xs_.capacity() * sizeof(double);
+                     coord_.capacity() + order_.capacity() + place_.capacity()) * sizeof(int) + (double) xs_.capacity() * sizeof(double);
   }
 
  private:
   int ndim_ = 3, n_ = 0;
   double lo_[3] = {0.0, 0.0, 0.0}, hi_[3] = {0.0, 0.0, 0.0}, size_ = 1.0;
   int ncell_[3] = {1, 1, 1};
-  std::vector<int> start_, fill_, cell_, coord_, order_;
+  std::vector<int> start_, fill_, cell_, coord_, order_, place_;
   std::vector<double> xs_;
 };
 

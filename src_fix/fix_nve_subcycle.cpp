@@ -42,11 +42,19 @@ using namespace FixConst;
 
 // interacting encounters one atom may have at once (sizes the ghost exchange)
 static constexpr int MAXPARTNER = PartnerTable::MAX;
-// forward communication per ghost: velocity, acceleration, count, partner IDs
-static constexpr int FORWARD = 7 + MAXPARTNER;
+// forward communication per ghost: velocity, acceleration, count, partner IDs;
+// after the step, its path (count_passes): end position and velocity, path
+// bound, the kind of its last piece, the knots (time, position, velocities
+// before and after, kind)
+static constexpr int FORWARD_STEP = 7 + MAXPARTNER;
+static constexpr int FORWARD_PATH = 9 + 11 * FixNVESubcycle::MAX_KNOTS;
+static constexpr int FORWARD = FORWARD_STEP > FORWARD_PATH ? FORWARD_STEP : FORWARD_PATH;
 // the search ahead tries every seeker against every reacher up to this many
 // pairs (a few microseconds); beyond, it builds a cell list
 static constexpr std::size_t BRUTE_FORCE_PAIRS = 1024;
+// count_passes: the pair style lists the pairs closer than SHELL times the
+// vicinity; the faster atoms look for theirs beyond
+static constexpr double SHELL = 1.0625;
 
 namespace {
 
@@ -305,6 +313,54 @@ template <int D> void orbit_state(const Orbit &o, double sigma, double *p, doubl
   }
 }
 
+// c[0] + c[1] s + ... + c[n] s^n
+inline double poly_eval(const double *c, int n, double s)
+{
+  double v = c[n];
+  for (int k = n - 1; k >= 0; k--) v = v * s + c[k];
+  return v;
+}
+
+// the real roots of the polynomial c (degree n <= 6) in the open interval
+// (lo, hi), ascending, into out; returns how many. The roots of its
+// derivative cut the interval into pieces on which it is monotone, and each
+// piece whose ends differ in sign holds one root, found by bisection.
+int poly_roots(const double *c, int n, double lo, double hi, double *out)
+{
+  while (n > 0 && c[n] == 0.0) n--;
+  if (n == 0) return 0;
+  if (n == 1) {
+    const double r = -c[0] / c[1];
+    if (r > lo && r < hi) {
+      out[0] = r;
+      return 1;
+    }
+    return 0;
+  }
+  double d[6], crit[6];
+  for (int k = 1; k <= n; k++) d[k - 1] = k * c[k];
+  const int ncrit = poly_roots(d, n - 1, lo, hi, crit);
+  int count = 0;
+  double a = lo, fa = poly_eval(c, n, lo);
+  for (int k = 0; k <= ncrit; k++) {
+    const double b = k < ncrit ? crit[k] : hi;
+    const double fb = poly_eval(c, n, b);
+    if ((fa < 0.0) != (fb < 0.0)) {
+      const bool below = fa < 0.0;
+      double l = a, h = b;
+      for (int it = 0; it < 200; it++) {
+        const double m = 0.5 * (l + h);
+        if (!(m > l && m < h)) break;
+        if ((poly_eval(c, n, m) < 0.0) == below) l = m; else h = m;
+      }
+      out[count++] = 0.5 * (l + h);
+    }
+    a = b;
+    fa = fb;
+  }
+  return count;
+}
+
 }    // namespace
 
 /* per-cluster arrays of fix nve/subcycle */
@@ -465,6 +521,9 @@ void FixNVESubcycle::init()
   if (pair && !(min_radius > 0.0))
     error->all(FLERR, "Fix nve/subcycle requires atoms of positive radius with pair style "
                       "harmonic/stochastic");
+  // the pair style's pass lists the pairs just outside the vicinity for
+  // count_passes
+  if (pair) pair->shell_span = SHELL * vicinity * 2.0 * max_radius;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -562,7 +621,10 @@ void FixNVESubcycle::initial_integrate(int)
   // a sphere placed beyond a wall plane is mirrored back by the wall fix, with
   // the signed impulse that keeps the momentum balance exact
   if (walls) walls->reflect_beyond();
-  if (pair) pair->carried.clear();
+  if (pair) {
+    pair->carried.clear();
+    pair->renewed.clear();
+  }
 
   // resize() keeps the capacity: the per-atom arrays are allocated once
   vel.resize(3 * (std::size_t) nall);
@@ -610,6 +672,14 @@ void FixNVESubcycle::initial_integrate(int)
     for (int d = 0; d < 3; d++) x0[3 * i + d] = x[i][d];
   path.assign(nall, 0.0);
   moved = false;
+  if (pair) {
+    // the paths of the step, for count_passes
+    vel0 = vel;
+    nknot.assign(nall, 0);
+    tail_contact.assign(nall, 0);
+    if (knots.size() < (std::size_t) nall * MAX_KNOTS) knots.resize((std::size_t) nall * MAX_KNOTS);
+  }
+  span_start = 0.0;
   integrate_span(dt, 0);
 
   if (pair) {
@@ -634,6 +704,7 @@ void FixNVESubcycle::initial_integrate(int)
                  "{:.6g} (an encounter could begin, touch and end between two step ends); use "
                  "a timestep below {:.6g}",
                  dt, largest, margin, dt / ratio);
+    count_passes(dt);
   }
 }
 
@@ -732,7 +803,9 @@ void FixNVESubcycle::integrate_span(double h, int depth)
         comm->forward_comm(this, 6);
         comm_mode = COMM_STEP;
       }
+      span_start += 0.5 * h;
       integrate_span(0.5 * h, depth + 1);
+      span_start -= 0.5 * h;
       return;
     }
   }
@@ -762,7 +835,10 @@ void FixNVESubcycle::integrate_span(double h, int depth)
       binary ? integrate_cluster<3, 2>(members, h) : integrate_cluster<3, 0>(members, h);
   }
   for (int i = 0; i < nlocal; i++)
-    if (!in_cluster[i]) integrate_free(i, h);
+    if (!in_cluster[i]) {
+      integrate_free(i, h);
+      if (pair) tail_contact[i] = 0;
+    }
   for (int i = 0; i < nlocal; i++) path[i] += reach[i];
 
 }
@@ -1191,9 +1267,11 @@ void FixNVESubcycle::integrate_free(int i, double T)
     if (dim < 0) break;
     x[dim] = (side < 0) ? lo[dim] + rad : hi[dim] - rad;
     walls->record_hit(side < 0 ? lo_face[dim] : hi_face[dim], 2.0 * m * fabs(u[dim]));
+    double uin[3] = {u[0], u[1], u[2]};
     u[dim] = -u[dim];
     stat[WALL_HITS] += 1.0;
     t += s;
+    if (pair) record_knot(i, span_start + t, x, uin, u, 0);
     if (hit > 100000) error->one(FLERR, "Fix nve/subcycle: atom {} hit walls without end", atom->tag[i]);
   }
   for (int d = 0; d < 3; d++) v[d] = u[d];
@@ -1310,6 +1388,23 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   const int nlink = links.size();
   const Link *L = links.data();
   const Member *M = mem.data();
+  // each member's links in contact, and the knots of its path (count_passes):
+  // where its motion leaves its parabola, with its state there
+  auto &mcontact = member_contacts;
+  mcontact.assign(n, 0);
+  for (const auto &l : links)
+    if (l.active) mcontact[l.a]++, mcontact[l.b]++;
+  auto knot = [&](int p, double when, const double *vin, int contact) {
+    const int i = atoms[p];
+    if (i >= nlocal) return;
+    double xk[3] = {0.0, 0.0, atom->x[i][2]}, vi[3] = {0.0, 0.0, 0.0}, vo[3] = {0.0, 0.0, 0.0};
+    for (int d = 0; d < D; d++) {
+      xk[d] = X[D * p + d];
+      vi[d] = vin ? vin[d] : V[D * p + d];
+      vo[d] = V[D * p + d];
+    }
+    record_knot(i, span_start + when, xk, vi, vo, contact);
+  };
   const bool owner = atoms[0] < nlocal;
   if (owner) {
     stat[CLUSTERS] += 1.0;
@@ -1395,12 +1490,16 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   const int ncand = candidates.size();
   const Event *E = candidates.data();
 
-  auto apply = [&](const Event &e) {
+  auto apply = [&](const Event &e, double when) {
     if (e.kind == 1) {
       auto &l = links[e.id];
+      knot(l.a, when, nullptr, mcontact[l.a] > 0);
+      knot(l.b, when, nullptr, mcontact[l.b] > 0);
       l.active = !l.active;
       if (l.active) l.touched = 1;
       nactive += l.active ? 1 : -1;
+      mcontact[l.a] += l.active ? 1 : -1;
+      mcontact[l.b] += l.active ? 1 : -1;
       if (l.active && atoms[l.a] < nlocal) stat[CONTACTS] += 1.0;
     } else if (e.kind == 2) {
       const int p = e.id, d = e.dim;
@@ -1410,7 +1509,10 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
                           2.0 * mem[p].m * fabs(V[D * p + d]));
         stat[WALL_HITS] += 1.0;
       }
+      double vin[D];
+      for (int c = 0; c < D; c++) vin[c] = V[D * p + c];
       V[D * p + d] = -V[D * p + d];
+      knot(p, when, vin, mcontact[p] > 0);
     }
   };
 
@@ -1551,7 +1653,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
       // a sphere that crossed a wall plane in it is put back onto the plane and
       // reflected there, its hit counted as any other
       for (int ci = 0; ci < ncand; ci++)
-        if (E[ci].kind == 2 && gap(E[ci], X) < 0.0) apply(E[ci]);
+        if (E[ci].kind == 2 && gap(E[ci], X) < 0.0) apply(E[ci], T);
       t = T;
       break;
     }
@@ -1607,6 +1709,8 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
           if (alone) orbit_state<D>(orbit, sigma + within, pout, uout);
         }
         if (alone) {
+          knot(l.a, t + s, nullptr, 0);
+          knot(l.b, t + s, nullptr, 0);
           jump(next.id, within, pout, uout);
           l.touched = 1;
           if (atoms[l.a] < nlocal) {
@@ -1616,6 +1720,8 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
             if (ends) stat[EXACT_CONTACTS] += 1.0;
           }
           if (ends) {
+            knot(l.a, t + s + duration, nullptr, 1);
+            knot(l.b, t + s + duration, nullptr, 1);
             exited = next.id;
             t += s + duration;
             if (!(t < T)) t = T;
@@ -1623,6 +1729,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
             // in contact at the span's end
             l.active = 1;
             nactive = 1;
+            mcontact[l.a] = mcontact[l.b] = 1;
             t = T;
           }
           sample_speeds();
@@ -1630,7 +1737,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
         }
       }
       t = (next.kind == 0) ? T : t + s;
-      apply(next);
+      apply(next, t);
       if (next.kind != 0) exited = -1;
       sample_speeds();
       continue;
@@ -1667,8 +1774,11 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
             if (ends) stat[EXACT_CONTACTS] += 1.0;
           }
           if (ends) {
+            knot(l.a, t + left, nullptr, 1);
+            knot(l.b, t + left, nullptr, 1);
             l.active = 0;
             nactive = 0;
+            mcontact[l.a] = mcontact[l.b] = 0;
             exited = li;
             t += left;
             if (!(t < T)) t = T;
@@ -1744,7 +1854,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     std::swap(X, X1);
     std::swap(V, V1);
     t = (first.kind == 0 && htrial >= rest) ? T : t + h;
-    apply(first);
+    apply(first, t);
     sample_speeds();
   }
 
@@ -1760,6 +1870,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   for (int p = 0; p < n; p++) {
     const int i = atoms[p];
     if (i >= nlocal) continue;
+    tail_contact[i] = mcontact[p] > 0 ? 1 : 0;
     // the path over the step: between two samples the speed exceeds theirs by
     // at most about the velocity change of a sub-step (the force is smooth
     // within it), counted twice
@@ -1776,18 +1887,336 @@ template void FixNVESubcycle::integrate_cluster<2, 0>(std::vector<int> &, double
 template void FixNVESubcycle::integrate_cluster<3, 2>(std::vector<int> &, double);
 template void FixNVESubcycle::integrate_cluster<3, 0>(std::vector<int> &, double);
 
+
+/* ----------------------------------------------------------------------
+   a knot of local atom i's path at time t of the step (count_passes):
+   position, velocity before and after, and whether the piece that ends here
+   was in contact. Beyond MAX_KNOTS the last knot is replaced, and the piece
+   that ends at it followed as a contact (a cubic through its ends' states).
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::record_knot(int i, double t, const double *x, const double *vin,
+                                 const double *vout, int contact)
+{
+  int &n = nknot[i];
+  int slot = n;
+  if (n == MAX_KNOTS) {
+    slot = MAX_KNOTS - 1;
+    contact = 1;
+  } else {
+    n++;
+  }
+  Knot &k = knots[(std::size_t) i * MAX_KNOTS + slot];
+  k.t = std::min(std::max(t, 0.0), update->dt);
+  for (int d = 0; d < 3; d++) {
+    k.x[d] = x[d];
+    k.vin[d] = vin[d];
+    k.vout[d] = vout[d];
+  }
+  k.contact = contact;
+}
+
+/* ----------------------------------------------------------------------
+   the position of atom a on its piece k (from knot k to k + 1; knot 0 is the
+   step start, knot nknot + 1 its end) as a cubic c[0] + c[1] s + c[2] s^2 +
+   c[3] s^3 in s = t - ta: its parabola from knot k, or, for a piece in
+   contact, the cubic Hermite curve of the two knots' positions and velocities
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::piece_poly(int a, int k, double ta, double (*c)[3]) const
+{
+  const double T = update->dt;
+  const int m = nknot[a];
+  const Knot *K = &knots[(std::size_t) a * MAX_KNOTS];
+  const double t0 = k == 0 ? 0.0 : K[k - 1].t;
+  const double *X0 = k == 0 ? &x0[3 * (std::size_t) a] : K[k - 1].x;
+  const double *U0 = k == 0 ? &vel0[3 * (std::size_t) a] : K[k - 1].vout;
+  const bool last = k == m;
+  const int contact = last ? tail_contact[a] : K[k].contact;
+  const double sg = ta - t0;
+  if (!contact) {
+    const double *A = &acc[3 * (std::size_t) a];
+    for (int d = 0; d < 3; d++) {
+      c[0][d] = X0[d] + (U0[d] + 0.5 * A[d] * sg) * sg;
+      c[1][d] = U0[d] + A[d] * sg;
+      c[2][d] = 0.5 * A[d];
+      c[3][d] = 0.0;
+    }
+    return;
+  }
+  const double t1 = last ? T : K[k].t;
+  const double *X1 = last ? &x1[3 * (std::size_t) a] : K[k].x;
+  const double *U1 = last ? &v1[3 * (std::size_t) a] : K[k].vin;
+  const double h = t1 - t0;
+  for (int d = 0; d < 3; d++) {
+    const double b1 = U0[d];
+    const double b2 = h > 0.0 ? (3.0 * (X1[d] - X0[d]) / h - 2.0 * U0[d] - U1[d]) / h : 0.0;
+    const double b3 = h > 0.0 ? (2.0 * (X0[d] - X1[d]) / h + U0[d] + U1[d]) / (h * h) : 0.0;
+    c[0][d] = X0[d] + ((b3 * sg + b2) * sg + b1) * sg;
+    c[1][d] = b1 + (2.0 * b2 + 3.0 * b3 * sg) * sg;
+    c[2][d] = b2 + 3.0 * b3 * sg;
+    c[3][d] = b3;
+  }
+}
+
+/* ----------------------------------------------------------------------
+   how many times atoms i and j entered the vicinity V = F (r_i + r_j) during
+   the step, on their paths (knots): inside at the start (s0) and at the end
+   (s1) as the pair style tests them; in between, on each interval where both
+   follow one piece, |x_i - x_j|^2 - V^2 is a polynomial (degree 2 for two
+   parabolas of the same acceleration, at most 6), whose sign is read at its
+   extrema and at the interval's end
+------------------------------------------------------------------------- */
+
+int FixNVESubcycle::count_entries(int i, int j, double V, bool s0, bool s1, double T) const
+{
+  const int mi = nknot[i], mj = nknot[j];
+  const Knot *Ki = &knots[(std::size_t) i * MAX_KNOTS];
+  const Knot *Kj = &knots[(std::size_t) j * MAX_KNOTS];
+  auto end_of = [&](const Knot *K, int m, int k) { return k == m ? T : K[k].t; };
+  bool inside = s0;
+  int entries = 0;
+  auto state = [&](bool now) {
+    if (now != inside) {
+      if (now) entries++;
+      inside = now;
+    }
+  };
+  int ki = 0, kj = 0;
+  double ta = 0.0;
+  while (true) {
+    const double ei = end_of(Ki, mi, ki), ej = end_of(Kj, mj, kj);
+    const double tb = std::min(ei, ej);
+    const bool final = (ki == mi && ei <= tb) && (kj == mj && ej <= tb);
+    if (tb > ta) {
+      double ci[4][3], cj[4][3], p[4][3];
+      piece_poly(i, ki, ta, ci);
+      piece_poly(j, kj, ta, cj);
+      for (int k = 0; k < 4; k++)
+        for (int d = 0; d < 3; d++) p[k][d] = ci[k][d] - cj[k][d];
+      const double H = tb - ta;
+      // far from the vicinity's edge all along: one state
+      const double r0 = sqrt(dot3(p[0], p[0]));
+      const double move = (sqrt(dot3(p[1], p[1])) +
+                           (sqrt(dot3(p[2], p[2])) + sqrt(dot3(p[3], p[3])) * H) * H) * H;
+      if (r0 - move > V * (1.0 + 1e-9) || r0 + move < V * (1.0 - 1e-9)) {
+        if (!final) state(r0 < V);
+        if (final) break;
+        if (ei <= tb && ki < mi) ki++;
+        if (ej <= tb && kj < mj) kj++;
+        ta = tb;
+        continue;
+      }
+      double F[7] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+      for (int k = 0; k < 4; k++)
+        for (int l = 0; l < 4; l++) F[k + l] += dot3(p[k], p[l]);
+      F[0] -= V * V;
+      double dF[6], crit[6];
+      for (int k = 1; k <= 6; k++) dF[k - 1] = k * F[k];
+      const int ncrit = poly_roots(dF, 5, 0.0, H, crit);
+      for (int c = 0; c < ncrit; c++) state(poly_eval(F, 6, crit[c]) < 0.0);
+      if (!final) state(poly_eval(F, 6, H) < 0.0);
+    }
+    if (final) break;
+    if (ei <= tb && ki < mi) ki++;
+    if (ej <= tb && kj < mj) kj++;
+    ta = tb;
+  }
+  state(s1);
+  return entries;
+}
+
+/* ----------------------------------------------------------------------
+   The encounters that begin and end within the step. The pair style sees the
+   pairs inside the vicinity at the step ends only; an encounter whose whole
+   stay falls between two of them (a grazing pass: one that touches stays
+   longer than a step, which the step check ensures) is found here, on the
+   paths the atoms took, and drawn and counted like any other (ordinal k of
+   the pair's such encounters in the step). A pair inside at both ends that
+   left and came back has a new encounter (renewed, which the pair style
+   begins anew). Between knots two atoms of the same acceleration move on a
+   straight line relative to each other, so a pair of atoms without knots
+   outside at both ends entered and left if its closest approach in the step
+   is inside; and both its ends are then within sqrt(V^2 + D^2) of each other
+   (D the two path bounds), which limits the pairs looked at. Pairs with an
+   atom with knots are followed piece by piece (count_entries) if they are
+   within V + D at the start. Counted on the rank that owns the atom of the
+   smaller ID; the same on every rank count.
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::count_passes(double T)
+{
+  double **x = atom->x;
+  double **v = atom->v;
+  double *radius = atom->radius;
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const bigint step = update->ntimestep;
+
+  x1.resize(3 * (std::size_t) nall);
+  v1.resize(3 * (std::size_t) nall);
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) {
+      x1[3 * i + d] = x[i][d];
+      v1[3 * i + d] = v[i][d];
+    }
+  // the ghosts' paths from their owners
+  if (comm->nprocs > 1 || atom->nghost > 0) {
+    comm_mode = COMM_PATH;
+    comm->forward_comm(this);
+    comm_mode = COMM_STEP;
+  }
+  if (nlocal == 0) return;
+
+  // simple: no knot, the step's parabola of a common acceleration (that of
+  // the first local atom; another only makes the atom followed piece by piece)
+  const double *aref = &acc[0];
+  simple.assign(nall, 0);
+  double dmax = 0.0;
+  for (int i = 0; i < nall; i++) {
+    const double *a = &acc[3 * i];
+    simple[i] = nknot[i] == 0 && !tail_contact[i] && a[0] == aref[0] && a[1] == aref[1] &&
+        a[2] == aref[2];
+    dmax = std::max(dmax, path[i]);
+  }
+  const double vmax = vicinity * 2.0 * max_radius;
+
+  // the pairs just outside the vicinity at the step start (closer than
+  // shell_span) and a cell list over the start: from the pair style's pass at
+  // the last step end if it made them, else made here
+  const double shell_span = pair->shell_span;
+  const std::vector<std::pair<int, int>> *shell = &pair->shell;
+  const CellList *grid = &pair->cell_list();
+  if (pair->shell_step != update->ntimestep - 1 || pair->shell_nall != nall) {
+    pass_cells.build(x0.data(), nall, domain->dimension, shell_span);
+    own_shell.clear();
+    pass_cells.pairs(shell_span, [&](int a, int b, double rsq) {
+      if (a >= nlocal) return;
+      const double V = vicinity * (radius[a] + radius[b]);
+      if (rsq >= V * V) own_shell.emplace_back(a, b);
+    });
+    shell = &own_shell;
+    grid = &pass_cells;
+  }
+
+  double *count = pair->encounter_fix()->count;
+  auto found = [&](int a, int b, int completed, bool renew) {
+    const tagint ta = tag[a], tb = tag[b];
+    if (renew) pair->renewed.emplace_back(std::min(ta, tb), std::max(ta, tb));
+    // a pair with a ghost is seen on two ranks: counted where the smaller ID is owned
+    const bool here = (a < nlocal && b < nlocal) || (a < nlocal ? ta < tb : tb < ta);
+    if (!here) return;
+    if (renew) stat[RENEWED] += 1.0;
+    stat[PASSES] += completed;
+    for (int k = 1; k <= completed; k++) {
+      count[FixStochasticEncounters::BEGUN] += 1.0;
+      if (pair->draw_interaction(ta, tb, step, k))
+        count[FixStochasticEncounters::INTERACTING] += 1.0;
+    }
+  };
+  auto end_distsq = [&](int a, int b) {
+    const double delx = x1[3 * a] - x1[3 * b];
+    const double dely = x1[3 * a + 1] - x1[3 * b + 1];
+    const double delz = x1[3 * a + 2] - x1[3 * b + 2];
+    return delx * delx + dely * dely + delz * delz;
+  };
+  // two simple atoms outside the vicinity at the start (squared distance rsq):
+  // a straight line relative to each other
+  auto simple_pair = [&](int a, int b, double rsq) {
+    if (tag[a] == tag[b]) return;
+    const double V = vicinity * (radius[a] + radius[b]);
+    const double D = path[a] + path[b];
+    if (rsq >= (V * V + D * D) * (1.0 + 1e-9)) return;
+    if (end_distsq(a, b) < V * V) return;    // inside at the end: it entered once
+    double P[3], U[3];
+    for (int d = 0; d < 3; d++) {
+      P[d] = x0[3 * a + d] - x0[3 * b + d];
+      U[d] = vel0[3 * a + d] - vel0[3 * b + d];
+    }
+    const double uu = dot3(U, U);
+    if (!(uu > 0.0)) return;
+    const double s = -dot3(P, U) / uu;
+    if (!(s > 0.0 && s < T)) return;
+    double Q[3];
+    for (int d = 0; d < 3; d++) Q[d] = P[d] + U[d] * s;
+    if (dot3(Q, Q) < V * V) found(a, b, 1, false);
+  };
+  for (const auto &pr : *shell)
+    if (simple[pr.first] && simple[pr.second])
+      simple_pair(pr.first, pr.second, start_distsq(pr.first, pr.second));
+  // two simple atoms farther apart than shell_span: (D)^2 above shell_span^2 -
+  // V^2, so one of them has a path bound above half of that root (fast),
+  // which looks for them (each pair once)
+  const double beyond = 0.5 * sqrt(std::max(0.0, shell_span * shell_span - vmax * vmax));
+  const double shellsq = shell_span * shell_span;
+  for (int a = 0; a < nall; a++) {
+    if (!simple[a] || !(path[a] > beyond)) continue;
+    const double reach_a = sqrt(vmax * vmax + (path[a] + dmax) * (path[a] + dmax));
+    grid->visit_within(a, reach_a, [&](int b, double rsq) {
+      if (rsq < shellsq) return;    // in the shell list
+      if (!simple[b] || (a >= nlocal && b >= nlocal)) return;
+      if (path[b] > beyond && b < a) return;
+      simple_pair(a, b, rsq);
+    });
+  }
+
+  // an atom with knots (or another acceleration): piece by piece with every
+  // atom within reach, each pair once
+  for (int i = 0; i < nall; i++) {
+    if (simple[i]) continue;
+    grid->visit_within(i, (vmax + path[i] + dmax) * 1.001, [&](int j, double rsq) {
+      if (i >= nlocal && j >= nlocal) return;
+      if (!simple[j] && j < i) return;
+      if (tag[i] == tag[j]) return;
+      const double V = vicinity * (radius[i] + radius[j]);
+      const double D = path[i] + path[j];
+      const double lim = (V + D) * 1.001;
+      if (rsq >= lim * lim) return;
+      // inside all along: no entry
+      const double deep = V - D * 1.001;
+      if (deep > 0.0 && rsq < deep * deep && end_distsq(i, j) < V * V) return;
+      const bool s0 = rsq < V * V, s1 = end_distsq(i, j) < V * V;
+      const int entries = count_entries(i, j, V, s0, s1, T);
+      const int completed = s1 ? std::max(entries - 1, 0) : entries;
+      found(i, j, completed, s0 && s1 && entries >= 1);
+    });
+  }
+}
+
 /* ---------------------------------------------------------------------- */
 
 int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int pbc_flag, int *pbc)
 {
   int m = 0;
-  if (comm_mode == COMM_STATE) {
+  if (comm_mode == COMM_STATE || comm_mode == COMM_PATH) {
     // positions (shifted as LAMMPS shifts a periodic image) and velocities
     double dx = 0.0, dy = 0.0, dz = 0.0;
     if (pbc_flag) {
       dx = pbc[0] * domain->xprd + pbc[5] * domain->xy + pbc[4] * domain->xz;
       dy = pbc[1] * domain->yprd + pbc[3] * domain->yz;
       dz = pbc[2] * domain->zprd;
+    }
+    if (comm_mode == COMM_PATH) {
+      // the step's path (count_passes), from x1, v1 (a ghost forwarded on has them too)
+      const double shift[3] = {dx, dy, dz};
+      for (int k = 0; k < n; k++) {
+        const int j = list[k];
+        for (int d = 0; d < 3; d++) buf[m++] = x1[3 * j + d] + shift[d];
+        for (int d = 0; d < 3; d++) buf[m++] = v1[3 * j + d];
+        buf[m++] = path[j];
+        buf[m++] = (double) tail_contact[j];
+        buf[m++] = (double) nknot[j];
+        for (int q = 0; q < nknot[j]; q++) {
+          const Knot &kn = knots[(std::size_t) j * MAX_KNOTS + q];
+          buf[m++] = kn.t;
+          for (int d = 0; d < 3; d++) buf[m++] = kn.x[d] + shift[d];
+          for (int d = 0; d < 3; d++) buf[m++] = kn.vin[d];
+          for (int d = 0; d < 3; d++) buf[m++] = kn.vout[d];
+          buf[m++] = (double) kn.contact;
+        }
+      }
+      return m;
     }
     for (int k = 0; k < n; k++) {
       const int j = list[k];
@@ -1815,6 +2244,24 @@ int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int pbc_fla
 void FixNVESubcycle::unpack_forward_comm(int n, int first, double *buf)
 {
   int m = 0;
+  if (comm_mode == COMM_PATH) {
+    for (int j = first; j < first + n; j++) {
+      for (int d = 0; d < 3; d++) x1[3 * j + d] = buf[m++];
+      for (int d = 0; d < 3; d++) v1[3 * j + d] = buf[m++];
+      path[j] = buf[m++];
+      tail_contact[j] = (int) buf[m++];
+      nknot[j] = (int) buf[m++];
+      for (int q = 0; q < nknot[j]; q++) {
+        Knot &kn = knots[(std::size_t) j * MAX_KNOTS + q];
+        kn.t = buf[m++];
+        for (int d = 0; d < 3; d++) kn.x[d] = buf[m++];
+        for (int d = 0; d < 3; d++) kn.vin[d] = buf[m++];
+        for (int d = 0; d < 3; d++) kn.vout[d] = buf[m++];
+        kn.contact = (int) buf[m++];
+      }
+    }
+    return;
+  }
   if (comm_mode == COMM_STATE) {
     for (int j = first; j < first + n; j++) {
       for (int d = 0; d < 3; d++) atom->x[j][d] = buf[m++];

@@ -23,6 +23,7 @@ FixStyle(nve/subcycle,FixNVESubcycle);
 #include "cell_list.h"
 
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -45,7 +46,9 @@ class FixNVESubcycle : public Fix {
   // largest cluster, wall hits resolved, contact time, largest penetration,
   // largest step-safety ratio, binary contacts solved exactly, contacts of
   // encounters that began within the same step (drawn ahead), spans split in
-  // two because a cluster grew too large or too wide for the ghost atoms
+  // two because a cluster grew too large or too wide for the ghost atoms,
+  // encounters begun and ended within a step, encounters that ended and began
+  // anew within a step (count_passes)
   enum {
     CONTACTS = 0,
     SUBSTEPS,
@@ -58,12 +61,17 @@ class FixNVESubcycle : public Fix {
     EXACT_CONTACTS,
     ANTICIPATED,
     SPLITS,
+    PASSES,
+    RENEWED,
     NSTAT
   };
 
   struct Member;
   struct Link;
   struct Event;
+
+  // knots of an atom's path per step (count_passes); beyond, the last is replaced
+  static constexpr int MAX_KNOTS = 8;
 
  protected:
   int substeps;        // RK4 sub-steps per contact time t_c = pi sqrt(mu / K)
@@ -104,10 +112,36 @@ class FixNVESubcycle : public Fix {
   bool moved = false;          // whether the span begins after the step start
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
   std::vector<double> path;    // each local atom's path bound over the step (its spans)
+
+  // The path of every atom over the step, for counting the encounters that
+  // begin and end within it (count_passes): the step start (x0, vel0), knots
+  // where its motion leaves its parabola (a wall hit, a contact's entry or
+  // exit), and the step end (x1, v1). Between two knots the atom flies its
+  // parabola, or, if it was in contact, follows the cubic Hermite curve of the
+  // two knots' positions and velocities. The local atoms' knots are recorded
+  // by the integration, the ghosts' sent with their end states.
+  struct Knot {
+    double t;                   // time from the step start
+    double x[3], vin[3], vout[3];
+    int contact;                // 1: the piece that ends here was in contact
+  };
+  std::vector<Knot> knots;               // MAX_KNOTS per atom
+  std::vector<int> nknot;
+  std::vector<int> tail_contact;         // the piece that ends at the step end was in contact
+  std::vector<double> vel0, x1, v1;      // velocities at the step start; end state
+  double span_start = 0.0;               // the time of the current span from the step start
+  CellList pass_cells;                   // cell list of count_passes, over x0, and
+  std::vector<std::pair<int, int>> own_shell;    // its pairs, when the pair style's are stale
+  std::vector<char> simple;             // count_passes: no knot, one parabola over the step
+  void record_knot(int i, double t, const double *x, const double *vin, const double *vout,
+                   int contact);
+  void count_passes(double);
+  int count_entries(int, int, double, bool, bool, double) const;
+  void piece_poly(int, int, double, double (*)[3]) const;
   // a span whose largest cluster has more atoms than this (or reaches beyond
   // the ghost cutoff) is halved, at most MAX_SPLIT times
   static constexpr int SPLIT_SIZE = 16, MAX_SPLIT = 4;
-  enum { COMM_STEP, COMM_STATE };
+  enum { COMM_STEP, COMM_STATE, COMM_PATH };
   int comm_mode;    // forward communication: the step's data, or mid-step positions
   std::vector<double> missing;      // > 0: a partner of the atom may not be on this rank
                                     // (the ghost cutoff it needs; INFINITY: one is not)
@@ -136,6 +170,7 @@ class FixNVESubcycle : public Fix {
   std::vector<Member> cluster_members;
   std::vector<Link> cluster_links;
   std::vector<Event> cluster_events;
+  std::vector<int> member_contacts;    // per member: its links in contact
 
   // wall planes the surface of a sphere may reach, per dimension
   double lo[3], hi[3];

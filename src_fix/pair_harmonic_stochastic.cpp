@@ -92,7 +92,8 @@ PairHarmonicStochastic::~PairHarmonicStochastic()
 
 /* ---------------------------------------------------------------------- */
 
-bool PairHarmonicStochastic::draw_interaction(tagint a, tagint b, bigint begin) const
+bool PairHarmonicStochastic::draw_interaction(tagint a, tagint b, bigint begin,
+                                              int ordinal) const
 {
   const uint64_t lo = (uint64_t) (a < b ? a : b);
   const uint64_t hi = (uint64_t) (a < b ? b : a);
@@ -100,6 +101,8 @@ bool PairHarmonicStochastic::draw_interaction(tagint a, tagint b, bigint begin) 
   h = mix64(h ^ lo);
   h = mix64(h ^ hi);
   h = mix64(h ^ (uint64_t) begin);
+  // an encounter begun and ended within the step: its own dice
+  if (ordinal > 0) h = mix64(h ^ (0x8000000000000000ULL | (uint64_t) ordinal));
   // one die per particle of the pair (paper, "Numerical analysis")
   const double u_first = unit_double(mix64(h ^ 1ULL));
   const double u_second = unit_double(mix64(h ^ 2ULL));
@@ -192,8 +195,17 @@ void PairHarmonicStochastic::compute_cells(int eflag)
   const int nall = nlocal + atom->nghost;
   auto &lists = fix_encounters->encounters;
   if (nlocal > 0) memset(fix_encounters->contacts, 0, sizeof(double) * nlocal);
+  // the encounters fix nve/subcycle found ended and begun anew within the
+  // step: the old one is forgotten, so that the pass below begins the new one
+  for (const auto &pr : renewed) {
+    const int a = atom->map(pr.first), b = atom->map(pr.second);
+    if (a >= 0 && a < nlocal) erase_encounter(lists[a], pr.second);
+    if (b >= 0 && b < nlocal) erase_encounter(lists[b], pr.first);
+  }
+  renewed.clear();
   next_stamp();
 
+  shell.clear();
   PartnerTable *table = partners;
   if (table) {
     table->reserve_atoms(std::max(nlocal, 1));
@@ -203,15 +215,19 @@ void PairHarmonicStochastic::compute_cells(int eflag)
     double **x = atom->x;
     const double *radius = atom->radius;
     const tagint *tag = atom->tag;
-    const double span = cell_span;
+    const double span = std::max(cell_span, shell_span);
     cells.build(x, nall, domain->dimension, span);
     double fi[3] = {0.0, 0.0, 0.0};    // no force under nve/subcycle
     const int mark = stamp;
+    const bool listing = shell_span > 0.0;
     cells.pairs(span, [&](int i, int j, double rsq) {
       if (i >= nlocal) return;    // two ghosts
       const double radsum = radius[i] + radius[j];
       const double reach = vicinity * radsum;
-      if (rsq >= reach * reach) return;
+      if (rsq >= reach * reach) {
+        if (listing) shell.emplace_back(i, j);
+        return;
+      }
       Encounter *known = find_encounter(lists[i], tag[j]);
       if (known) {
         if (mark_seen(i, known, mark)) {
@@ -235,6 +251,9 @@ void PairHarmonicStochastic::compute_cells(int eflag)
       in_vicinity(i, j, e, rsq, radsum, delx, dely, delz, fi, eflag);
     });
   }
+
+  shell_step = update->ntimestep;
+  shell_nall = nall;
 
   // the encounters not seen inside the vicinity have ended
   drop_unseen();
@@ -573,8 +592,11 @@ void PairHarmonicStochastic::init_style()
   subcycled = modify->get_fix_by_style("^nve/subcycle$").empty() ? 0 : 1;
   // fix nve/subcycle hands its table of partners over in its init(), after this
   partners = nullptr;
+  shell_span = 0.0;
+  shell_step = -1;
   if (!subcycled) neighbor->add_request(this, NeighConst::REQ_NEWTON_OFF);
   carried.clear();
+  renewed.clear();
 
   ensure_encounter_fix();
 

@@ -46,8 +46,11 @@ class PairHarmonicStochastic : public Pair {
   double memory_usage() override;
 
   // the decision of the encounter of atoms a and b begun at step `begin`:
-  // true if both atoms' draws fall below CI (a pure function of SEED, the IDs, the step)
-  bool draw_interaction(tagint a, tagint b, bigint begin) const;
+  // true if both atoms' draws fall below CI (a pure function of SEED, the IDs,
+  // the step). ordinal 0: the encounter that goes on at the step end (the one
+  // this style sees begin); k >= 1: the k-th of the pair's encounters that
+  // began and ended within the step (fix nve/subcycle finds them)
+  bool draw_interaction(tagint a, tagint b, bigint begin, int ordinal = 0) const;
 
   // The encounter state lives per atom in the fix (it migrates with the atoms
   // and goes into restart files) and is changed there only when an encounter
@@ -67,9 +70,24 @@ class PairHarmonicStochastic : public Pair {
   // contacts of such encounters still in progress at the step end
   // (smaller ID, larger ID): they begin interacting, not overlapped.
   std::vector<std::pair<tagint, tagint>> carried;
+  // fix nve/subcycle's pairs (smaller ID, larger ID) inside the vicinity at
+  // both ends of the step that left it and came back within the step: their
+  // encounter ended and a new one began, which this style begins at the step
+  // end (a new draw) instead of going on with the old one
+  std::vector<std::pair<tagint, tagint>> renewed;
   // fix nve/subcycle's table of interacting partners, filled for the local
   // atoms at every pass of compute_cells (null: none wanted)
   PartnerTable *partners = nullptr;
+  // for fix nve/subcycle's count of the encounters within a step (set by it:
+  // 0 none): the pass also lists the pairs just outside the vicinity, closer
+  // than shell_span (the pairs of a local atom), and keeps its cell list,
+  // both over the positions of the step end, which the fix's next step starts from
+  double shell_span = 0.0;
+  std::vector<std::pair<int, int>> shell;
+  bigint shell_step = -1;    // the step of the pass that listed them
+  int shell_nall = 0;        // the local and ghost atoms then
+  const CellList &cell_list() const { return cells; }
+  double vicinity_span() const { return cell_span; }
   FixStochasticEncounters *encounter_fix() const { return fix_encounters; }
   double vicinity_factor() const { return vicinity; }
   double stiffness(int itype, int jtype) const { return k[itype][jtype]; }

@@ -96,6 +96,8 @@ COUNTS = (
     "exact_contacts",
     "drawn_ahead",
     "splits",
+    "passes",
+    "renewed",
 )
 
 TOL_VELOCITY = 1e-8  # relative, outgoing velocities of a contact (RK4 at t_c/200: 2e-11)
@@ -791,7 +793,11 @@ def test_three_bodies_in_contact_at_once_collinear(tmp_path):
     np.testing.assert_allclose(ref.v[:, 0], [-1.0, 0.0, 1.0], rtol=0, atol=1e-10)
     out = run_spheres(tmp_path, x, v, 60)
     assert out["fix"]["largest_cluster"] == 3  # the three were integrated together
-    assert tuple(out["counts"][:2]) == (2, 2)
+    # the outer two come to 2 (r_i + r_j) = 0.8 at the moment they touch the middle one and
+    # closer by their depths while in contact: an encounter of theirs (drawn to interact at
+    # C_I = 1) begins and ends inside that step, besides the two of the contacts
+    assert out["fix"]["passes"] == 1
+    assert tuple(out["counts"][:2]) == (3, 3)
     compare_with_reference(out, ref)
     assert abs(out["v"][:, 0].sum()) <= 1e-12
 
@@ -1067,6 +1073,7 @@ MPI_COUNTS_PRINT = (
     + " $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[1]) $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[2])"
     " $(f_HARMONIC_STOCHASTIC_ENCOUNTERS[3]) "
     + " ".join(f"$(f_walls[{i}]:%.17g)" for i in range(1, 13))
+    + " $(f_integrate[12]:%.17g) $(f_integrate[13]:%.17g)"
     + '" file counts.txt screen no'
 )
 
@@ -1185,9 +1192,10 @@ def test_pair_style_sees_every_pair_inside_the_vicinity_at_every_step(tmp_path, 
     """Under fix nve/subcycle the pair style finds its pairs in a cell list of each step
     instead of a neighbor list. The paper's box at C_E = 1, dt = 0.05 (the exact preset's
     step and skin), 4 time units on 1 and 2 ranks (ghost pairs across the cut): the
-    encounters it begins equal those counted from the positions of every step end, pairs
-    inside the vicinity 2 (r_i + r_j) at step 0 plus the pairs that enter it at each later
-    step."""
+    encounters it begins, less those fix nve/subcycle found begun and ended within a step
+    or ended and begun anew within one (its vector [12] and [13]), equal those counted
+    from the positions of every step end, pairs inside the vicinity 2 (r_i + r_j) at step 0
+    plus the pairs that enter it at each later step."""
     x, v = paper_state(seed=7)
     data = write_data(tmp_path / "box.data", x, v)
     steps = 80
@@ -1208,7 +1216,9 @@ def test_pair_style_sees_every_pair_inside_the_vicinity_at_every_step(tmp_path, 
         before = inside
     assert counts[0] >= 50  # contacts resolved: the encounters moved the gas
     assert begun >= 500
-    assert counts[11] == begun, (counts[11], begun)
+    within = counts[26] + counts[27]
+    assert within >= 1  # encounters within a step happened, and were told apart
+    assert counts[11] - within == begun, (counts[11], within, begun)
 
 @pytest.mark.lammps
 @pytest.mark.parametrize("in_progress", [True, False], ids=["contact-in-progress", "no-contact-at-split"])
