@@ -105,29 +105,48 @@ class CellList {
   }
 
   // take(j, rsq) for every atom j != i closer than `span` to atom i (rsq
-  // their squared distance, from the positions of the build)
+  // their squared distance, from the positions of the build). Only the cells
+  // the disk (ball) of radius span around the atom reaches are looked into:
+  // per row, the run of cells its chord spans
   template <class Take> void visit_within(int i, double span, Take &&take) const
   {
-    const int *c = &coord_[3 * (std::size_t) i];
-    const int k = std::max(1, (int) std::ceil(span / size_));
     const double spansq = span * span;
     const double *xs = xs_.data();
-    // atom i's coordinates as copied (its place in the sorted order is not kept)
     const double *xi = xi_of(i);
-    int lo3[3], hi3[3];
-    for (int d = 0; d < 3; d++) {
-      lo3[d] = std::max(0, c[d] - (d < ndim_ ? k : 0));
-      hi3[d] = std::min(ncell_[d] - 1, c[d] + (d < ndim_ ? k : 0));
+    // a margin for round-off in the cell indices of the build
+    const double wide = span * (1.0 + 1e-9) + 1e-9 * size_;
+    const double inverse = 1.0 / size_;
+    auto cell_of = [&](int d, double c) {
+      const double f = (c - lo_[d]) * inverse;
+      if (!(f > 0.0)) return 0;
+      return std::min((int) f, ncell_[d] - 1);
+    };
+    // distance from coordinate c to cell k's slab along d (0 inside)
+    auto gap = [&](int d, int k, double c) {
+      const double a = lo_[d] + k * size_, b = a + size_;
+      return std::max(0.0, std::max(a - c, c - b) - 1e-9 * size_);
+    };
+    int lo3[3] = {0, 0, 0}, hi3[3] = {0, 0, 0};
+    for (int d = 1; d < ndim_; d++) {
+      lo3[d] = cell_of(d, xi[d] - wide);
+      hi3[d] = cell_of(d, xi[d] + wide);
     }
-    for (int cz = lo3[2]; cz <= hi3[2]; cz++)
+    for (int cz = lo3[2]; cz <= hi3[2]; cz++) {
+      const double gz = ndim_ == 3 ? gap(2, cz, xi[2]) : 0.0;
       for (int cy = lo3[1]; cy <= hi3[1]; cy++) {
+        const double gy = gap(1, cy, xi[1]);
+        const double rem = wide * wide - gy * gy - gz * gz;
+        if (rem < 0.0) continue;
+        const double half = std::sqrt(rem);
         const int row = (cz * ncell_[1] + cy) * ncell_[0];
-        for (int e = start_[row + lo3[0]]; e < start_[row + hi3[0] + 1]; e++) {
+        const int end = start_[row + cell_of(0, xi[0] + half) + 1];
+        for (int e = start_[row + cell_of(0, xi[0] - half)]; e < end; e++) {
           const double dx = xi[0] - xs[3 * e], dy = xi[1] - xs[3 * e + 1], dz = xi[2] - xs[3 * e + 2];
           const double rsq = dx * dx + dy * dy + dz * dz;
           if (rsq < spansq && order_[e] != i) take(order_[e], rsq);
         }
       }
+    }
   }
 
   // take(a, b, rsq) once for every pair of atoms closer than `span`, which

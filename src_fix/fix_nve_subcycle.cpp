@@ -16,6 +16,9 @@
    fix checks every step that 2 x (largest path of an atom) stays below the
    encounter margin (F - 1)(r_i + r_j), so the pair style always draws the
    decision before the contact.
+   3. After the step, the encounters that began and ended within it (and the
+      pairs that left the vicinity and came back) are found on the atoms'
+      paths and counted (count_passes).
 ------------------------------------------------------------------------- */
 
 #include "fix_nve_subcycle.h"
@@ -337,7 +340,7 @@ int poly_roots(const double *c, int n, double lo, double hi, double *out)
     }
     return 0;
   }
-  double d[6], crit[6];
+  double d[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0}, crit[6];
   for (int k = 1; k <= n; k++) d[k - 1] = k * c[k];
   const int ncrit = poly_roots(d, n - 1, lo, hi, crit);
   int count = 0;
@@ -1945,8 +1948,8 @@ void FixNVESubcycle::piece_poly(int a, int k, double ta, double (*c)[3]) const
     return;
   }
   const double t1 = last ? T : K[k].t;
-  const double *X1 = last ? &x1[3 * (std::size_t) a] : K[k].x;
-  const double *U1 = last ? &v1[3 * (std::size_t) a] : K[k].vin;
+  const double *X1 = last ? &xend[3 * (std::size_t) a] : K[k].x;
+  const double *U1 = last ? &vend[3 * (std::size_t) a] : K[k].vin;
   const double h = t1 - t0;
   for (int d = 0; d < 3; d++) {
     const double b1 = U0[d];
@@ -2054,38 +2057,51 @@ void FixNVESubcycle::count_passes(double T)
   const int nall = nlocal + atom->nghost;
   const bigint step = update->ntimestep;
 
-  x1.resize(3 * (std::size_t) nall);
-  v1.resize(3 * (std::size_t) nall);
-  for (int i = 0; i < nlocal; i++)
-    for (int d = 0; d < 3; d++) {
-      x1[3 * i + d] = x[i][d];
-      v1[3 * i + d] = v[i][d];
-    }
-  // the ghosts' paths from their owners
+  // the end states: the atoms' own (LAMMPS keeps x and v contiguous), or with
+  // ghosts a copy that their paths from their owners complete
+  xend = nlocal > 0 ? x[0] : nullptr;
+  vend = nlocal > 0 ? v[0] : nullptr;
   if (comm->nprocs > 1 || atom->nghost > 0) {
+    x1.resize(3 * (std::size_t) nall);
+    v1.resize(3 * (std::size_t) nall);
+    for (int i = 0; i < nlocal; i++)
+      for (int d = 0; d < 3; d++) {
+        x1[3 * i + d] = x[i][d];
+        v1[3 * i + d] = v[i][d];
+      }
     comm_mode = COMM_PATH;
     comm->forward_comm(this);
     comm_mode = COMM_STEP;
+    xend = x1.data();
+    vend = v1.data();
   }
   if (nlocal == 0) return;
 
   // simple: no knot, the step's parabola of a common acceleration (that of
   // the first local atom; another only makes the atom followed piece by piece)
+  const double vmax = vicinity * 2.0 * max_radius;
+  const double shell_span = pair->shell_span;
+  // two simple atoms farther apart than shell_span: D^2 above shell_span^2 -
+  // V^2, so one of them has a path bound above half of that root (fast)
+  const double beyond = 0.5 * sqrt(std::max(0.0, shell_span * shell_span - vmax * vmax));
   const double *aref = &acc[0];
-  simple.assign(nall, 0);
+  simple.resize(nall);
+  fast.clear();
+  others.clear();
   double dmax = 0.0;
   for (int i = 0; i < nall; i++) {
     const double *a = &acc[3 * i];
-    simple[i] = nknot[i] == 0 && !tail_contact[i] && a[0] == aref[0] && a[1] == aref[1] &&
-        a[2] == aref[2];
+    const bool plain = nknot[i] == 0 && !tail_contact[i] && a[0] == aref[0] &&
+        a[1] == aref[1] && a[2] == aref[2];
+    simple[i] = plain;
     dmax = std::max(dmax, path[i]);
+    if (!plain) others.push_back(i);
+    else if (path[i] > beyond) fast.push_back(i);
   }
-  const double vmax = vicinity * 2.0 * max_radius;
 
   // the pairs just outside the vicinity at the step start (closer than
   // shell_span) and a cell list over the start: from the pair style's pass at
   // the last step end if it made them, else made here
-  const double shell_span = pair->shell_span;
   const std::vector<std::pair<int, int>> *shell = &pair->shell;
   const CellList *grid = &pair->cell_list();
   if (pair->shell_step != update->ntimestep - 1 || pair->shell_nall != nall) {
@@ -2116,9 +2132,9 @@ void FixNVESubcycle::count_passes(double T)
     }
   };
   auto end_distsq = [&](int a, int b) {
-    const double delx = x1[3 * a] - x1[3 * b];
-    const double dely = x1[3 * a + 1] - x1[3 * b + 1];
-    const double delz = x1[3 * a + 2] - x1[3 * b + 2];
+    const double delx = xend[3 * a] - xend[3 * b];
+    const double dely = xend[3 * a + 1] - xend[3 * b + 1];
+    const double delz = xend[3 * a + 2] - xend[3 * b + 2];
     return delx * delx + dely * dely + delz * delz;
   };
   // two simple atoms outside the vicinity at the start (squared distance rsq):
@@ -2145,13 +2161,10 @@ void FixNVESubcycle::count_passes(double T)
   for (const auto &pr : *shell)
     if (simple[pr.first] && simple[pr.second])
       simple_pair(pr.first, pr.second, start_distsq(pr.first, pr.second));
-  // two simple atoms farther apart than shell_span: (D)^2 above shell_span^2 -
-  // V^2, so one of them has a path bound above half of that root (fast),
-  // which looks for them (each pair once)
-  const double beyond = 0.5 * sqrt(std::max(0.0, shell_span * shell_span - vmax * vmax));
+  // two simple atoms farther apart than shell_span: the fast one looks for
+  // them (each pair once)
   const double shellsq = shell_span * shell_span;
-  for (int a = 0; a < nall; a++) {
-    if (!simple[a] || !(path[a] > beyond)) continue;
+  for (int a : fast) {
     const double reach_a = sqrt(vmax * vmax + (path[a] + dmax) * (path[a] + dmax));
     grid->visit_within(a, reach_a, [&](int b, double rsq) {
       if (rsq < shellsq) return;    // in the shell list
@@ -2163,8 +2176,7 @@ void FixNVESubcycle::count_passes(double T)
 
   // an atom with knots (or another acceleration): piece by piece with every
   // atom within reach, each pair once
-  for (int i = 0; i < nall; i++) {
-    if (simple[i]) continue;
+  for (int i : others) {
     grid->visit_within(i, (vmax + path[i] + dmax) * 1.001, [&](int j, double rsq) {
       if (i >= nlocal && j >= nlocal) return;
       if (!simple[j] && j < i) return;

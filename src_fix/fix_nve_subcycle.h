@@ -133,6 +133,8 @@ class FixNVESubcycle : public Fix {
   CellList pass_cells;                   // cell list of count_passes, over x0, and
   std::vector<std::pair<int, int>> own_shell;    // its pairs, when the pair style's are stale
   std::vector<char> simple;             // count_passes: no knot, one parabola over the step
+  std::vector<int> fast, others;         // simple atoms of long paths; the atoms not simple
+  const double *xend = nullptr, *vend = nullptr;    // end states of local and ghost atoms
   void record_knot(int i, double t, const double *x, const double *vin, const double *vout,
                    int contact);
   void count_passes(double);

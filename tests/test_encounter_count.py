@@ -100,3 +100,36 @@ def test_free_spheres_count_the_same_on_two_ranks(tmp_path, reference):
     assert counts[2][1] > 0  # encounters within a step were found
     np.testing.assert_array_equal(counts[2], counts[1])
     assert abs(counts[1][0] - exact) <= 0.001 * exact
+
+
+@pytest.mark.lammps
+def test_a_pair_that_leaves_and_comes_back_within_a_step_has_a_new_encounter(tmp_path):
+    """Sphere B starts inside the vicinity 0.8 of sphere A (at rest), at 0.79, moving away
+    at speed 1; C comes at it head-on. B leaves A's vicinity at t = 0.01, touches C at
+    t = 0.015 (B at 0.805 from A), bounces back (equal masses: the velocities swap, the
+    contact lasting t_c = 2.2e-3) and is inside again at t = 0.0222, all within the first
+    step of 0.05. So A and B have two encounters: the one begun at the setup and a new one
+    begun within step 1 (vector [13] of fix nve/subcycle), which then touches at t = 0.42.
+    With B and C's, begun at the setup: 3 in the first time unit (C_I = 1: all interact);
+    the step ends alone see A and B inside at both ends of step 1, 2."""
+    x = np.array([[10.0, 10.0, 0.0], [10.79, 10.0, 0.0], [11.23, 10.0, 0.0]])
+    v = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    data = write_data(tmp_path / "three.data", x, v, radius=RADIUS, box=20.0)
+    with lammps_instance() as lmp:
+        lmp.commands_list([
+            *box_commands(data, DT), "pair_style harmonic/stochastic 1.0 1 vicinity 2.0",
+            f"pair_coeff * * {K!r}", "fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE",
+            "fix integrate all nve/subcycle", "fix flat all enforce2d"])
+        lmp.command("run 1")
+        after_step = encounter_counts(lmp)[0], fix_vector(lmp, "integrate", 13)
+        lmp.command("run 19")
+        begun, interacting, overlapped = encounter_counts(lmp)
+        fix = fix_vector(lmp, "integrate", 13)
+        vx = np.asarray(lmp.numpy.extract_atom("v"))[:3, 0].copy()
+        ids = np.asarray(lmp.numpy.extract_atom("id"))[:3].copy()
+    assert after_step[0] == 3 and after_step[1][12] == 1  # renewed at the end of step 1
+    assert fix[0] == 2  # contacts: B with C, then A with B
+    assert (begun, interacting, overlapped) == (3, 3, 0)
+    assert fix[11] == 0 and fix[12] == 1
+    # after both contacts A carries B's speed away, B is at rest, C moves on at 1
+    np.testing.assert_allclose(vx[np.argsort(ids)], [-1.0, 0.0, 1.0], atol=1e-9)
