@@ -11,10 +11,14 @@ count at the step ends only misses more than that.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
-from plugin_support import box_commands, encounter_counts, fix_vector, lammps_instance, run_lmp, write_data
+from plugin_support import (atoms_by_id, box_commands, encounter_counts, fix_vector, lammps_instance, run_lmp,
+                            write_data)
+from test_subcycle import ContactReference
 from vicinity_reference import FreePaths, exact_count, step_end_count
 
 BOX = 8.0
@@ -133,3 +137,197 @@ def test_a_pair_that_leaves_and_comes_back_within_a_step_has_a_new_encounter(tmp
     assert fix[11] == 0 and fix[12] == 1
     # after both contacts A carries B's speed away, B is at rest, C moves on at 1
     np.testing.assert_allclose(vx[np.argsort(ids)], [-1.0, 0.0, 1.0], atol=1e-9)
+
+
+# --- with interaction: the model's draws, contacts resolved event by event -----------
+
+MASK64 = (1 << 64) - 1
+
+
+def _mix64(x: int) -> int:
+    """SplitMix64's finaliser (doc/pair_harmonic_stochastic.md, "Encounters")."""
+    x = (x + 0x9E3779B97F4A7C15) & MASK64
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & MASK64
+    return x ^ (x >> 31)
+
+
+def draws_interaction(seed: int, a: int, b: int, step: int, ordinal: int, ci: float) -> bool:
+    """The documented decision of the encounter of atom IDs a, b begun at `step`: both
+    atoms' numbers below C_I; ordinal k >= 1 for the k-th that began and ended within it."""
+    h = _mix64(seed)
+    for word in (min(a, b), max(a, b), step):
+        h = _mix64(h ^ word)
+    if ordinal:
+        h = _mix64(h ^ ((1 << 63) | ordinal))
+    return all((_mix64(h ^ k) >> 11) * 2.0**-53 < ci for k in (1, 2))
+
+
+class StochasticReference(ContactReference):
+    """ContactReference (tests/test_subcycle.py: exact free flight between events, RK4 at
+    t_c / n_sub while a pair is in contact) with the model's encounters: every entry into
+    the vicinity F (r_i + r_j) is an event that begins an encounter, whose decision is the
+    documented hash of the step it began in (the step (n - 1) dt < t <= n dt; the pairs
+    inside at t = 0 at step 0), or, if it ends within that same step, of its ordinal
+    there. Only pairs of an encounter drawn to interact touch; the others pass through."""
+
+    def __init__(self, x, v, *, ci, seed, dt, vicinity=2.0, **kw):
+        super().__init__(x, v, **kw)
+        self.all_pairs = self.pairs
+        self.ci, self.seed, self.dt = ci, seed, dt
+        self.vsq = {p: (vicinity * self.sigma(p)) ** 2 for p in self.all_pairs}
+        self.current = {}  # pair -> (step begun, decision) of its encounter going on
+        self.within = {}  # (pair, step) -> encounters of the pair begun and ended in it
+        self.encounters = self.interacting = 0
+        for p in self.all_pairs:
+            if self._inside(self.x, p):
+                self._begin(p, 0)
+        self._interacting_pairs()
+
+    def _inside(self, x, p):
+        d = x[p[0]] - x[p[1]]
+        return float(d @ d) < self.vsq[p]
+
+    def _step_of(self, t):
+        return max(1, math.ceil(t / self.dt - 1e-12))
+
+    def _begin(self, p, step):
+        decision = draws_interaction(self.seed, p[0] + 1, p[1] + 1, step, 0, self.ci)
+        self.current[p] = (step, decision)
+        self.encounters += 1
+
+    def _end(self, p, t):
+        step, decision = self.current.pop(p)
+        if self._step_of(t) == step and step > 0:  # begun and ended within one step
+            k = self.within[(p, step)] = self.within.get((p, step), 0) + 1
+            decision = draws_interaction(self.seed, p[0] + 1, p[1] + 1, step, k, self.ci)
+        self.interacting += decision
+
+    def _interacting_pairs(self):
+        self.pairs = [p for p, (_, decision) in self.current.items() if decision]
+
+    def finish(self):
+        """Count the decisions of the encounters going on at the end."""
+        for p in list(self.current):
+            self.interacting += self.current.pop(p)[1]
+        return self
+
+    def _vicinity_events(self, t_new, x_new):
+        for p in self.all_pairs:
+            now = self._inside(x_new, p)
+            if now and p not in self.current:
+                self._begin(p, self._step_of(t_new))
+            elif not now and p in self.current:
+                self._end(p, t_new)
+        self._interacting_pairs()
+
+    def free_events(self):
+        best = super().free_events()  # contacts of the interacting pairs, walls
+        for p in self.all_pairs:  # the next entry or exit of the vicinity
+            d = self.x[p[0]] - self.x[p[1]]
+            u = self.v[p[0]] - self.v[p[1]]
+            a, b, c = u @ u, d @ u, d @ d - self.vsq[p]
+            disc = b * b - a * c
+            if a == 0.0 or disc <= 0.0:
+                continue
+            if p in self.current:  # inside: the exit, at the larger root
+                s = (-b + math.sqrt(disc)) / a
+            elif b < 0.0 and c > 0.0:  # outside, approaching: the entry, at the smaller
+                s = c / (-b + math.sqrt(disc))
+            else:
+                continue
+            if 0.0 < s < best[0]:
+                best = (s, "vicinity", p)
+        return best
+
+    def apply(self, kind, what):
+        if kind != "vicinity":
+            super().apply(kind, what)
+
+    def advance(self, t_end):
+        while self.t < t_end:
+            if not self.active:
+                s, kind, what = self.free_events()
+                if self.t + s >= t_end:
+                    s, kind = t_end - self.t, None
+                self.x += self.v * s + 0.5 * self.g * s * s
+                self.v += self.g * s
+                self.t = t_end if kind is None else self.t + s
+                if kind == "vicinity":  # just across the edge: decided from the event
+                    p = what
+                    if p in self.current:
+                        self._end(p, self.t)
+                    else:
+                        self._begin(p, self._step_of(self.t))
+                    self._interacting_pairs()
+                elif kind:
+                    self.apply(kind, what)
+                continue
+            s = min(self.h, t_end - self.t)
+            xn, vn = self.rk4(s)
+            events = self.step_events(s, xn, vn)
+            kind = what = None
+            if events:
+                s, kind, what = min(events, key=lambda e: e[0])
+                xn, vn = self.rk4(s)
+            self._vicinity_events(self.t + s, xn)
+            self.x, self.v = xn, vn
+            self.t += s
+            if kind:
+                self.apply(kind, what)
+        return self
+
+
+SMALL_BOX, SMALL_N, SMALL_STEPS = 4.0, 10, 100  # 5 time units: the trajectories agree to 1e-5
+
+
+def small_gas(seed: int):
+    """SMALL_N spheres placed apart at random in a box of side SMALL_BOX, velocity components
+    normal with standard deviation SPEED."""
+    rng = np.random.default_rng(seed)
+    placed = []
+    while len(placed) < SMALL_N:
+        p = rng.uniform(RADIUS, SMALL_BOX - RADIUS, 2)
+        if all(np.hypot(*(p - q)) > 2.02 * RADIUS for q in placed):
+            placed.append(p)
+    x = np.zeros((SMALL_N, 3))
+    x[:, :2] = placed
+    v = np.zeros((SMALL_N, 3))
+    v[:, :2] = rng.normal(0.0, SPEED, size=(SMALL_N, 2))
+    return x, v
+
+
+@pytest.mark.lammps
+def test_interacting_gas_encounters_equal_the_event_driven_reference(tmp_path):
+    """C_I = 0.5 (draw seed 7): 40 small boxes of 10 spheres, 5 time units each, gravity and
+    walls, against StochasticReference (every entry an event, the documented draws, contacts
+    by RK4 at t_c / 200). The trajectories agree to 1e-4 in every box (the comparison
+    holds), and the encounters begun, those drawn to interact and the contacts agree to
+    0.1 % over the 2000 or so encounters; encounters within a step (begun and ended inside
+    one, or ended and begun anew) happen and are among them."""
+    ci, draw_seed = 0.5, 7
+    ref_total = np.zeros(3)
+    lmp_total = np.zeros(3)
+    within = 0.0
+    for seed in range(1, 41):
+        x, v = small_gas(seed)
+        ref = StochasticReference(x, v, ci=ci, seed=draw_seed, dt=DT, box=SMALL_BOX, g=G, n_sub=200)
+        ref.advance(SMALL_STEPS * DT).finish()
+        data = write_data(tmp_path / f"gas{seed}.data", x, v, radius=RADIUS, box=SMALL_BOX)
+        with lammps_instance() as lmp:
+            lmp.commands_list([
+                *box_commands(data, DT), f"pair_style harmonic/stochastic {ci!r} {draw_seed} vicinity 2.0",
+                f"pair_coeff * * {K!r}", "fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE",
+                f"fix gravity all gravity {G!r} vector 1 0 0", "fix integrate all nve/subcycle",
+                "fix flat all enforce2d"])
+            lmp.command(f"run {SMALL_STEPS}")
+            begun, interacting, _ = encounter_counts(lmp)
+            fix = fix_vector(lmp, "integrate", 13)
+            x_end = atoms_by_id(lmp, "x")[:, :2]
+        assert np.abs(x_end - ref.x).max() < 1e-4, seed
+        ref_total += (ref.encounters, ref.interacting, ref.contacts)
+        lmp_total += (begun, interacting, fix[0])
+        within += fix[11] + fix[12]
+    assert ref_total[0] >= 2000 and ref_total[2] >= 200
+    assert within >= 10
+    np.testing.assert_allclose(lmp_total, ref_total, rtol=1e-3, atol=0)
