@@ -2325,8 +2325,12 @@ void FixNVESubcycle::write_restart(FILE *fp)
 {
   sum_stats();
   if (comm->me == 0) {
-    int size = NSTAT * sizeof(double);
+    // -NSTAT, then the counters (a file of 11 counters, without [12] and [13],
+    // starts with the first, which is >= 0: read as such)
+    const double count = -(double) NSTAT;
+    int size = (NSTAT + 1) * sizeof(double);
     fwrite(&size, sizeof(int), 1, fp);
+    fwrite(&count, sizeof(double), 1, fp);
     fwrite(total, sizeof(double), NSTAT, fp);
   }
 }
@@ -2334,9 +2338,15 @@ void FixNVESubcycle::write_restart(FILE *fp)
 void FixNVESubcycle::restart(char *buf)
 {
   auto *list = (double *) buf;
+  int stored = 11;
+  if (list[0] < 0.0) {
+    stored = std::min((int) -list[0], (int) NSTAT);
+    list++;
+  }
   for (int n = 0; n < NSTAT; n++) {
     const bool maximum = (n == LARGEST_CLUSTER || n == PENETRATION || n == SAFETY);
-    stat[n] = (maximum || comm->me == 0) ? list[n] : 0.0;
+    const double value = n < stored ? list[n] : 0.0;
+    stat[n] = (maximum || comm->me == 0) ? value : 0.0;
   }
   total_step = -1;
 }
