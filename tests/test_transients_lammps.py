@@ -59,8 +59,14 @@ def test_decay_times_finite_ordered_and_contact_rate_as_kinetic_theory(short_swe
     assert sorted(groups) == [0.3, 0.7]
     tr = {ci: group_transient(g) for ci, g in groups.items()}
     for ci, t in tr.items():
-        # the start is the lattice's: every v_x is +-v0
-        assert t.kx[0] == pytest.approx(-2.0, abs=0.01)
+        # the start is the lattice's: every v_x is +-v0, a two-point distribution whose
+        # excess kurtosis about its mean is 1 / (p (1 - p)) - 6, p the share of + signs
+        # (-2 when the signs are balanced), per seed
+        for c in groups[ci].cases:
+            p = 0.5 * (1.0 + c.transient["px"][0] / (400 * 1.0))  # m = v0 = 1
+            assert c.transient["kx"][0] == pytest.approx(1.0 / (p * (1.0 - p)) - 6.0,
+                                                         abs=1e-9)
+        assert t.kx[0] == pytest.approx(-2.0, abs=0.05)
         assert t.tau.defined and 0 < t.tau.lo < t.tau.value < t.tau.hi < 50, (ci, t.tau)
         assert t.rate.defined and t.rate.value > 0
         assert abs(t.rate_rel_diff) < RATE_MARGIN, (ci, t.rate, t.rate_theory)
