@@ -1,4 +1,4 @@
-"""``python -m workflow accuracy``: what accuracy costs in time (issue 5, doc/accuracy.md).
+"""``python -m workflow accuracy``: what accuracy costs in time (doc/accuracy.md).
 
 The study runs the reference cases (the paper's box at C_E = 0.05 with C_I = 0,
 0.1 and 0.7, or the cases of a given scene) at every timestep dt of
@@ -68,12 +68,12 @@ from workflow.schema import (Case, SceneError, SceneFile, contact_time, load_sce
 ENERGY_TOLERANCE = 1e-4
 R2_TOLERANCE = 0.002
 
-#: the grid of the study (issue 5)
+#: the grid of the study: Verlet timesteps x allowed penetrations delta_max / r
 DTS = (1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4)
 DELTAS = (0.01, 0.03, 0.1)
 REFERENCE_DT, REFERENCE_DELTA = 1e-5, 0.01
 
-#: contacts resolved inside the step (issue 10): fix nve/subcycle at the paper's
+#: contacts resolved inside the step: fix nve/subcycle at the paper's
 #: K = 1e6, dt x RK4 sub-steps per contact; beside the Verlet grid, never instead:
 #: they get a long run each, and the recommendation (the ``fast`` preset, a
 #: Verlet setting) is chosen among the Verlet settings only
@@ -443,7 +443,7 @@ COLUMNS = [
     "r2", "r2_diff", "r2_diff_ci_lo", "r2_diff_ci_hi", "kT", "kT_rel_diff", "kT_moment",
     "kT_moment_rel_diff",
     "energy_ok", "r2_ok", "delta_p_ok",
-    # fix nve/subcycle (issue 10): the integrator, its sub-steps per contact, the RK4
+    # fix nve/subcycle: the integrator, its sub-steps per contact, the RK4
     # sub-steps it took per time unit, its largest step-safety ratio (below 1)
     "integrator", "substeps", "rk4_substeps_per_time", "max_step_safety",
 ]

@@ -14,15 +14,15 @@ the variants interleaved so that a noisy machine slows all of them alike. Each
 run's LAMMPS timing breakdown (Pair, Neigh, Comm, Modify, Other) says where
 the time goes. Output: bench.csv, bench.png and bench.svg, and a table on stdout.
 
-``--scaling`` measures the strong scaling instead (issue 7, doc/scaling.md):
+``--scaling`` measures the strong scaling instead (doc/scaling.md):
 ours at N = 102400 (a 320 x 320 grid, the paper's density) on 1 and 2 MPI
 ranks, the rank counts interleaved repeat by repeat, and the speed-up
 steps/s(2 ranks) / steps/s(1 rank); its rows are merged into bench.csv
 (column ``speedup``), with LAMMPS's own "% CPU use" of each run and the load
 average of the machine, so that a figure taken on a busy machine says so.
 
-``--presets`` compares the project's presets on the paper's case (issue 10,
-doc/accuracy.md): scenes/paper.toml at (C_E, C_I) = (0.05, 0.7), seed 1, run
+``--presets`` compares the project's presets on the paper's case
+(doc/accuracy.md): scenes/paper.toml at (C_E, C_I) = (0.05, 0.7), seed 1, run
 through the workflow's executor as ``python -m workflow run`` would, one at a
 time and interleaved repeat by repeat: ``exact`` (fix nve/subcycle, dt 0.01,
 K = 1e6) and ``fast`` (Verlet, dt 2e-4, K = 1e4) over the paper's 500 time
@@ -497,7 +497,7 @@ def measured_run(plan: str, measure, rows, table, out: Path) -> int:
 
 
 # ---------------------------------------------------------------------------
-# --presets: the project's presets on the paper's case (issue 10)
+# --presets: the project's presets on the paper's case
 
 #: the case the presets are compared on (scenes/paper.toml, seed 1)
 PRESET_CASE = {"C_E": 0.05, "C_I": 0.7}

@@ -1,4 +1,4 @@
-"""Issue 5: the contact guard, adaptive stepping, and ``python -m workflow accuracy --quick``.
+"""The contact guard (at least 10 steps per contact), adaptive stepping, and ``python -m workflow accuracy --quick``.
 
 The guard and the schema are checked through the CLI (no LAMMPS until a case
 runs); adaptive stepping and the study run the real LAMMPS and plugin. The

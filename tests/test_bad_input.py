@@ -1,4 +1,4 @@
-"""Bad input is one line naming the field and what is allowed, exit 2, and no result (issue 6).
+"""Bad input is one line naming the field and what is allowed, exit 2, and no result.
 
 Every case goes through the real CLI (``python -m workflow run ... --out OUT``,
 a child process, as a user types it) and must end before LAMMPS starts: exit

@@ -1,4 +1,4 @@
-"""Issue 10: ``python -m workflow bench --presets``, the presets side by side.
+"""``python -m workflow bench --presets``, the presets side by side.
 
 A short bench (exact and fast over 1 time unit, paper over 0.1 extrapolated
 to 1) through the real LAMMPS and plugin. No timing is asserted: the rows

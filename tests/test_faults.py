@@ -1,4 +1,4 @@
-"""Faults never lose a result or fake one (issue 6): kill -9, a LAMMPS error, a full disk.
+"""Faults never lose a result or fake one: kill -9, a LAMMPS error, a full disk.
 
 Every test runs the real CLI (``python -m workflow run``) on the real LAMMPS
 and plugin, with the smoke preset and short runs, and provokes the fault for

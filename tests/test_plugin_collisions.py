@@ -1,6 +1,8 @@
 """pair_style harmonic/stochastic on the real LAMMPS: collisions, statistics, energy.
 
-Issue 2, tests 1, 2, 5 and 6. Every test checks that its event happened
+A head-on pair that interacts or passes through, C_I = 1 against gran/hooke, the
+interacting fraction C_I^2, energy conservation, newton on/off and two instances
+under pair hybrid. Every test checks that its event happened
 (encounters begun, contacts seen) before it checks the physics.
 """
 

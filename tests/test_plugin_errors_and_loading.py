@@ -1,6 +1,6 @@
 """Bad input to the styles, and how the plugin gets loaded.
 
-Issue 2, test 9: each bad argument is a LAMMPS ERROR naming it. Loading: the
+Each bad argument is a LAMMPS ERROR naming it. Loading: the
 plugin comes up by itself in the venv's lmp and in the project's Python, and by
 `plugin load` in a LAMMPS that was not told about it.
 """

@@ -1,6 +1,6 @@
 """Decisions and trajectories independent of the MPI decomposition and of restarts.
 
-Issue 2, tests 7 and 8. The decision of an encounter is a function of
+The decision of an encounter is a function of
 (SEED, IDs, start step) and its state travels with the atoms, so 1 and 2 ranks,
 and a run split by write_restart / read_restart, must agree.
 """

@@ -1,6 +1,6 @@
 """fix wall/impulse on the real LAMMPS: reflection, impulse accounting, pressure.
 
-Issue 2, tests 3 and 4: the walls move atoms exactly as fix wall/reflect placed
+The walls move atoms exactly as fix wall/reflect placed
 at r from each edge, and the impulses satisfy the exact momentum balance of
 doc/model.md section 2 to round-off.
 """

@@ -1,4 +1,4 @@
-"""The same scene and seed give the same numbers; another seed gives others (issue 6).
+"""The same scene and seed give the same numbers; another seed gives others.
 
 One smoke case of the paper's box with gravity and collisions (C_E = 0.05,
 C_I = 0.5, 5000 steps, snapshots) runs through the real CLI as a sweep over

@@ -1,4 +1,4 @@
-"""Large boxes on MPI ranks: N = 1e5 in 2D and 3D, one rank against two (issue 7).
+"""Large boxes on MPI ranks: N = 1e5 in 2D and 3D, one rank against two.
 
 scenes/large_2d.toml (N = 102400) and scenes/large_3d.toml (N = 100000, six
 walls) run through ``python -m workflow run`` on 1 and on 2 ranks for 500

@@ -1,4 +1,4 @@
-"""Hard cases stay numerically stable (issue 6, the plugin's part).
+"""Hard cases stay numerically stable (the plugin's part).
 
 Each case asserts energy and momentum bounds, that no atom is lost or leaves
 the box, and that the hard event really happened (the penetration reached, the

@@ -1,6 +1,6 @@
 """fix nve/subcycle on the real LAMMPS: exact free flight, exact wall hits, sub-stepped contacts.
 
-Issue 10. Each step dt = 0.01 (4.5 contact times) every atom flies its exact
+Each step dt = 0.01 (4.5 contact times) every atom flies its exact
 parabola, walls of fix wall/impulse are hit at the crossing time and each
 contact of pair harmonic/stochastic is integrated inside the step by RK4 in
 sub-steps of t_c / N. The tests compare with references integrated here in

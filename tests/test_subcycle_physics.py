@@ -1,4 +1,4 @@
-"""fix nve/subcycle against a published equation of state (issue 10, Done when 3).
+"""fix nve/subcycle against a published equation of state.
 
 At C_I = 1 and C_E = 0 every encounter interacts and the gas is a gas of stiff
 disks at packing eta = N pi r^2 / L^2 (0.126 in the paper's box). Henderson's

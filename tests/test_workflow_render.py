@@ -161,7 +161,7 @@ def test_run_is_split_into_pieces_that_end_at_the_run_end():
 
 
 # ---------------------------------------------------------------------------
-# run.integrator = "subcycle" (fix nve/subcycle, issue 10)
+# run.integrator = "subcycle" (fix nve/subcycle)
 
 
 def _words(text: str) -> list[str]:
