@@ -39,7 +39,8 @@ $(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
 
 # the paper's 20 cases (scenes/paper.toml) with the exact preset (the paper's springs,
 # every contact resolved inside the step by fix nve/subcycle) under the protocol
-# decisive (ten seeds per case, twenty at C_I = 0.1: 240 runs; doc/protocol.md); cached:
+# decisive (575 runs: 15 seeds per case and more where a finding needs them; doc/protocol.md);
+# SEED_OFFSET=K shifts every seed by K (another block of seeds, into OUT-seedsK); cached:
 # a second `make run` (or one after an interruption) computes only the missing cases
 run: setup
 	$(PY) -m workflow run scenes/paper.toml --preset exact --protocol decisive --seed-offset $(SEED_OFFSET) --out $(OUT)

@@ -329,7 +329,7 @@ def protocols() -> dict:
     scene's own ``paper`` and ``decisive`` beside uniform seed counts."""
     return {"paper (1 seed)": seeds_of_scene_protocol("paper"), "3 seeds": seeds_of_protocol(3),
             "5 seeds": seeds_of_protocol(5),
-            "decisive (10, 20 at C_I = 0.1)": seeds_of_scene_protocol("decisive"),
+            "decisive (make run's)": seeds_of_scene_protocol("decisive"),
             "10 seeds": seeds_of_protocol(10)}
 
 
@@ -355,8 +355,10 @@ def protocol_blocks(groups, findings, pilot_path: Path = PILOT) -> list:
                    f"{'/'.join(map(str, seeds))}; {', '.join(f'{d:g}' for d in durations)} "
                    "time units. The paper's own protocol is one run of 500 time units per "
                    "case (python -m workflow run scenes/paper.toml --protocol paper); make run "
-                   "uses 'decisive' (ten seeds, twenty at C_I = 0.1), chosen by the power "
-                   "calculation below so that every finding is decided (doc/protocol.md)."))
+                   "uses 'decisive' (15 seeds per case, 20 at C_I = 0.1 and 100 there at C_E = 0 "
+                   "and 0.05, C_I = 1 at C_E = 0, and the random_directions start at C_I = "
+                   "0.1), chosen by the power "
+                   "calculation below so that each verdict is stable (doc/protocol.md)."))
     try:
         pilot = read_pilot(pilot_path)
     except OSError:
