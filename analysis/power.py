@@ -300,7 +300,9 @@ def pilot_of_out(out: Path) -> list[dict]:
 
     cases = [CaseResult(Path(str(s.get("case_id"))), s, None, None, None)
              for records in read_groups(out).values() for s in records]
-    return pilot_rows(make_groups(cases, n_null=0))
+    groups = [g for g in make_groups(cases, n_null=0)
+              if str(g.first.summary.get("start") or "lattice") == "lattice"]
+    return pilot_rows(groups)
 
 
 #: the protocols the doc and the report compare: seeds per case (and at C_I = 0.1)
@@ -319,7 +321,8 @@ def seeds_of_scene_protocol(name: str, scene: Path = PAPER_SCENE):
     sweep with ``--protocol name``), so the table shows what ``make run`` runs."""
     from workflow.schema import load_scene  # noqa: PLC0415
 
-    cases = load_scene(scene, protocol=name).cases()
+    cases = [c for c in load_scene(scene, protocol=name).cases()
+             if c.scene.particles.start == "lattice"]  # the paper's findings' cases
     return seeds_per_case(Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
                                   for c in cases))
 
