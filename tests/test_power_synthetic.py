@@ -31,15 +31,18 @@ def synthetic_pilot() -> list[dict]:
                          "range_mean": 0.02 if ci == 0.1 else 0.012, "range_sd": 0.004,
                          "memory_mean": 0.9 if ci == 0 else 0.0, "memory_sd": 0.05,
                          "memory_noise": 0.1, "delta_p_err": 0.006, "delta_p_sd": 0.006,
-                         "delta_p_theory": 0.025 if ce else 0.0})
+                         "delta_p_theory": 0.025 if ce else 0.0,
+                         "delta_p_mean": 0.025 if ce else 0.0})
     return rows
 
 
 def test_power_synthetic_closed_forms():
     preds = {p.key: p for p in predict(synthetic_pilot(), seeds_of_protocol(5))}
-    # P_B - P_A: 4 C_I > 0 x 5 seeds, each 0.006: 1.96 x 0.006 / sqrt 20
+    # P_B - P_A: the 3 steady C_I >= 0.3 x 5 seeds, each 0.006: 1.96 x 0.006 / sqrt 15,
+    # against the margin N m g / L +- 0.005 (the pilot's value on the theory: 0.005 to go)
     assert preds["delta_p_CE0.05"].half_width == pytest.approx(
-        sps.norm.ppf(0.975) * 0.006 / math.sqrt(20), rel=1e-12)
+        sps.norm.ppf(0.975) * 0.006 / math.sqrt(15), rel=1e-12)
+    assert preds["delta_p_CE0.05"].margin == pytest.approx(0.005)
     assert preds["delta_p_CE0"].margin == 0.005 and preds["delta_p_CE0.05"].decided
     # r2_high: 4 cases at 1 - 0.05 / 4, t with 4 degrees of freedom
     p = preds["r2_high"]
@@ -51,7 +54,8 @@ def test_power_synthetic_closed_forms():
     va, vb = 0.02 ** 2 / 5, 0.001 ** 2 / 5
     dof = (va + vb) ** 2 / (va ** 2 / 4 + vb ** 2 / 4)
     assert p.half_width == pytest.approx(sps.t.ppf(1 - 0.025 / 2, dof) * math.sqrt(va + vb))
-    assert p.margin == pytest.approx(0.998 - 0.96)  # the worse gravity, C_E = 0.05
+    # the worse gravity, C_E = 0.05: its deficit beyond the margin 0.01
+    assert p.margin == pytest.approx(0.998 - 0.96 - 0.01)
     # gravity_helps: slope 0.2 x span 0.05; slope se from 10 runs at two gravities
     p = preds["gravity_helps"]
     assert p.value == pytest.approx(0.2 * 0.05, rel=1e-9)
@@ -73,18 +77,23 @@ def test_power_synthetic_pilot_round_trip(tmp_path):
     assert back == rows
 
 
-def test_power_project_pilot_decides_every_finding_under_make_runs_protocol():
-    """The committed pilot (exact preset, five seeds, ten at C_I = 0.1): the decisive protocol
-    (ten seeds, twenty at C_I = 0.1) is predicted to decide every finding with an interval,
-    each with a chance of at least 85%, the paper's not."""
+def test_power_project_pilot_under_make_runs_protocol():
+    """The committed pilot (make run's first block: 15 seeds per case, 100 at C_I = 0.1 at the
+    ends of the C_E range, 20 between; C_I = 1 at C_E = 0): under the decisive protocol every
+    finding with an interval is expected decided, each at 99.5% or more but gravity_helps,
+    whose rise sits 1.5-3 standard errors from 0 (doc/protocol.md); the paper's protocol
+    leaves five or more undecided."""
     pilot = read_pilot(PILOT)
-    assert {(r["C_E"], r["C_I"]) for r in pilot} == {(ce, ci) for ce in (0.0, 0.01, 0.03, 0.05)
-                                                    for ci in (0.0, 0.1, 0.3, 0.5, 0.7)}
-    assert min(r["seeds"] for r in pilot) >= 5
-    decisive = predict(pilot, protocols()["decisive (10, 20 at C_I = 0.1)"])
+    pairs = {(r["C_E"], r["C_I"]) for r in pilot}
+    assert pairs == {(ce, ci) for ce in (0.0, 0.01, 0.03, 0.05)
+                     for ci in (0.0, 0.1, 0.3, 0.5, 0.7)} | {(0.0, 1.0)}
+    assert min(r["seeds"] for r in pilot) >= 15
+    decisive = predict(pilot, protocols()["decisive (make run's)"])
     undecided = [p.key for p in decisive if not p.decided]
     assert not undecided, undecided
-    assert min(p.power for p in decisive) >= 0.85, [(p.key, p.power) for p in decisive]
+    weak = {p.key: p.power for p in decisive if p.power < 0.995}
+    assert set(weak) == {"gravity_helps"}, weak
+    assert 0.3 < weak["gravity_helps"] < 0.99
     paper = predict(pilot, protocols()["paper (1 seed)"])
     assert sum(not p.decided for p in paper) >= 5
 
@@ -93,7 +102,7 @@ def test_power_command_prints_the_table_and_refuses_a_bad_pilot(tmp_path):
     ok = subprocess.run([sys.executable, "-m", "analysis", "power", "--pilot", str(PILOT)],
                         capture_output=True, text=True, cwd=REPO)
     assert ok.returncode == 0, ok.stderr
-    assert "decisive (10, 20 at C_I = 0.1): half-width (chance decided)" in ok.stdout
+    assert "decisive (make run's): half-width (chance decided)" in ok.stdout
     assert ok.stdout.count("\n") >= 12
     bad = tmp_path / "bad.csv"
     bad.write_text("a,b\n1,2\n")
