@@ -56,6 +56,25 @@ def start_blocks(groups: list[Group]) -> list:
         changes.append(f"{start} start: R^2 change over C_E {fmt(ces[0], 'g')}-"
                        f"{fmt(ces[-1], 'g')} = {ci_text(change, '.3g')} from {change.n} runs "
                        f"(gravity_helps's statistic: {verdict} against a rise above 0)")
+    others = [k for k in by if k != "lattice"]
+    for other in others:
+        for name, dotted, what in (("R^2", "mb.r2", "the R^2 of v_x"),
+                                   ("range", "running_range", "the running-pressure range")):
+            diffs = []
+            for g in by["lattice"]:
+                h = next((x for x in by[other] if abs(x.C_E - g.C_E) < 1e-12), None)
+                if h is not None:
+                    diffs.append(welch_interval(h.values(dotted), g.values(dotted)))
+            if not diffs:
+                continue
+            apart = sum(1 for d in diffs if d.defined and (d.lo > 0 or d.hi < 0))
+            lo = min(d.value for d in diffs)
+            hi = max(d.value for d in diffs)
+            owner = ("the start makes it" if apart == len(diffs) else
+                     "it belongs to the gas" if apart == 0 else "partly the start's")
+            changes.append(f"{what}, {other} minus lattice: {fmt(lo, '.3g')} to {fmt(hi, '.3g')} "
+                           f"over the {len(diffs)} C_E, the 95% Welch interval excluding 0 at "
+                           f"{apart} of them: {owner}")
     return [("h", 2, "What belongs to the start (C_I = 0.1)"),
             ("p", "The same C_I = 0.1 cases with the paper's lattice start and with a start "
                   "without its degeneracy (particles.start; doc/model.md). On the lattice, "
