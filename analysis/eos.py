@@ -44,6 +44,7 @@ from scipy import stats as _stats
 import physics
 
 from .ensemble import Group, has_steady_state
+from .judging import NOT_RESOLVED, Judged, combine, levels, same, within
 from .stats import Interval, bounds_text, ci_text, family_level, fmt, normal_interval, t_interval
 
 #: the walls whose mean pressure enters Z (2D box)
@@ -166,7 +167,6 @@ def distinct_cases(groups: list[Group]) -> list:
 
 def eos_points(groups: list[Group], level: float = 0.95) -> list[EOSPoint]:
     """One :class:`EOSPoint` per C_I of the 2D groups, C_I rising, intervals at ``level``."""
-    from .findings import levels, same  # noqa: PLC0415 (findings imports this module)
 
     groups = weak_gravity(two_d(groups))
     points = []
@@ -357,7 +357,6 @@ def point_verdict(p: EOSPoint, law: str = "virial") -> str:
     ``law`` is the attribute of the point holding the law's value
     (``"hypothesis"``, ``"virial"``).
     """
-    from .findings import within  # noqa: PLC0415
 
     value = getattr(p, law)
     m = margin_of(value)
@@ -391,7 +390,6 @@ def evidence(points: list[EOSPoint], level: float) -> tuple[list, list]:
 
 def henderson_text(points: list[EOSPoint], level: float) -> str:
     """Z - 1 at C_I = 1 against Henderson, or why there is none."""
-    from .findings import same  # noqa: PLC0415
 
     one = [p for p in points if same(p.C_I, 1.0)]
     if not one:
@@ -439,7 +437,6 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95):
         The verdict, its lines, and the Finding's ``summary``, ``evidence``
         and ``protocol``.
     """
-    from .findings import NOT_RESOLVED, Judged, combine, levels  # noqa: PLC0415
 
     points = eos_points(members)
     level = points_level(points)

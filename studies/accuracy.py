@@ -1,4 +1,4 @@
-"""``python -m workflow accuracy``: what accuracy costs in time (doc/accuracy.md).
+"""``python -m studies accuracy``: what accuracy costs in time (doc/accuracy.md).
 
 The study runs the reference cases (the paper's box at C_E = 0.05 with C_I = 0,
 0.1 and 0.7, or the cases of a given scene) at every timestep dt of
@@ -40,7 +40,7 @@ second run computes only what is missing) into ``OUT/short/`` and
 
 ::
 
-    python -m workflow accuracy [SCENE] [--out DIR] [--quick | --full] [--jobs N]
+    python -m studies accuracy [SCENE] [--out DIR] [--quick | --full] [--jobs N]
                                 [--set KEY=VALUE ...] [--plan] [--no-bars]
 """
 

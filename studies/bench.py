@@ -1,4 +1,4 @@
-"""``python -m workflow bench``: what the project's styles cost against LAMMPS's own.
+"""``python -m studies bench``: what the project's styles cost against LAMMPS's own.
 
 The paper's box (and boxes of 10x and 100x as many particles at the same
 density), the same initial state, dt and steps, run with four sets of styles:
@@ -402,10 +402,10 @@ def _sizes(text: str) -> list[int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = OneLineParser(prog="python -m workflow bench", lead="error: workflow bench: ",
-                           hint=" (see python -m workflow bench --help)",
+    parser = OneLineParser(prog="python -m studies bench", lead="error: studies bench: ",
+                           hint=" (see python -m studies bench --help)",
                            description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=Path("OUT/bench"), help="output folder (OUT/bench)")
+    parser.add_argument("--out", type=Path, default=Path("OUT-bench"), help="output folder (OUT-bench)")
     parser.add_argument("--repeats", type=at_least(1, "must be >= 1"), default=3,
                         help="runs per figure, median taken (3)")
     parser.add_argument("--sizes", type=_sizes, default="400,4000,40000",
@@ -431,7 +431,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     sizes = args.sizes
     if args.scaling and args.presets:
-        print("error: workflow bench: --scaling and --presets are separate runs", file=sys.stderr)
+        print("error: studies bench: --scaling and --presets are separate runs", file=sys.stderr)
         return 2
     if args.scaling:
         return scaling_main(args)
@@ -460,7 +460,7 @@ def main(argv: list[str] | None = None) -> int:
 def scaling_main(args) -> int:
     """``bench --scaling``: measure, print the speed-up and the load, merge into bench.csv."""
     if args.ranks < 2:
-        print("error: workflow bench: --scaling needs --ranks >= 2", file=sys.stderr)
+        print("error: studies bench: --scaling needs --ranks >= 2", file=sys.stderr)
         return 2
 
     def table(results: list[Measurement]) -> str:
@@ -729,7 +729,7 @@ def format_presets(runs: list[PresetRun]) -> str:
 def presets_main(args) -> int:
     """``bench --presets``: measure, print side by side, merge into bench.csv."""
     if args.paper_duration > args.duration:
-        print("error: workflow bench: --paper-duration must be at most --duration",
+        print("error: studies bench: --paper-duration must be at most --duration",
               file=sys.stderr)
         return 2
     from workflow.schema import SceneError
@@ -739,7 +739,7 @@ def presets_main(args) -> int:
                           ("paper", args.paper_duration)):
             preset_case(preset, d)
     except SceneError as err:
-        print(f"error: workflow bench --presets: {err}", file=sys.stderr)
+        print(f"error: studies bench --presets: {err}", file=sys.stderr)
         return 2
     return measured_run(
         f"presets: exact and fast over {args.duration:g} time units, paper over "

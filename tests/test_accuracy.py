@@ -1,4 +1,4 @@
-"""The contact guard (at least 10 steps per contact), adaptive stepping, and ``python -m workflow accuracy --quick``.
+"""The contact guard (at least 10 steps per contact), adaptive stepping, and ``python -m studies accuracy --quick``.
 
 The guard and the schema are checked through the CLI (no LAMMPS until a case
 runs); adaptive stepping and the study run the real LAMMPS and plugin. The
@@ -33,6 +33,11 @@ T_C = math.pi * math.sqrt(1.0 / 2e6)
 
 def workflow(*args, timeout=240):
     return subprocess.run([sys.executable, "-m", "workflow", *map(str, args)], cwd=REPO,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def study(*args, timeout=240):
+    return subprocess.run([sys.executable, "-m", "studies", *map(str, args)], cwd=REPO,
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -180,7 +185,7 @@ def test_recommendation_rule_on_synthetic_rows():
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     out = tmp_path_factory.mktemp("accuracy") / "acc"
-    result = workflow("accuracy", "--quick", "--out", out, "--no-bars", timeout=600)
+    result = study("accuracy", "--quick", "--out", out, "--no-bars", timeout=600)
     assert result.returncode == 0, result.stdout + result.stderr[-3000:]
     with (out / "accuracy.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -378,7 +383,7 @@ def test_accuracy_subcycle_only_reuses_the_study_runs(quick, tmp_path):
     sub_out = tmp_path / "acc"
     for tier in ("short", "long"):
         shutil.copytree(out / tier, sub_out / tier)
-    result = workflow("accuracy", "--quick", "--subcycle-only", "--out", sub_out, "--no-bars")
+    result = study("accuracy", "--quick", "--subcycle-only", "--out", sub_out, "--no-bars")
     assert result.returncode == 0, result.stdout + result.stderr[-3000:]
     data = json.loads((sub_out / "accuracy.json").read_text())
     # every run cached: the reference and the subcycle setting, nothing else

@@ -1,4 +1,4 @@
-"""``python -m workflow bench --presets``, the presets side by side.
+"""``python -m studies bench --presets``, the presets side by side.
 
 A short bench (exact and fast over 1 time unit, paper over 0.1 extrapolated
 to 1) through the real LAMMPS and plugin. No timing is asserted: the rows
@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def bench(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "workflow", "bench", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "studies", "bench", *map(str, args)],
                           cwd=REPO, capture_output=True, text=True, timeout=timeout)
 
 

@@ -47,5 +47,14 @@ def test_processor_share_of_a_spinning_child():
 
     result, share = processor_share(spin, 0.3)
     assert result == 0
-    # the child spun 0.3 s of processor time (plus its start-up) within the elapsed time
-    assert 0.0 < share <= 1.0
+    # the child spun 0.3 s of processor time (plus its start-up) within the elapsed time: on
+    # a core most of it, even on a shared machine
+    assert 0.3 < share <= 1.0, share
+
+    def sleep(seconds):
+        code = f"import time\ntime.sleep({seconds})"
+        return subprocess.run([sys.executable, "-c", code], check=True).returncode
+
+    # a child that sleeps spends almost none of its elapsed time on a core
+    result, share = processor_share(sleep, 0.5)
+    assert result == 0 and 0.0 <= share < 0.2, share

@@ -1,4 +1,4 @@
-"""``python -m workflow run|render|list|schema|accuracy|bench``.
+"""``python -m workflow run|render|list|schema``.
 
 ::
 
@@ -9,11 +9,9 @@
     python -m workflow render SCENE [--preset P] [--set key=value ...] [--dir DIR]
     python -m workflow list SCENE [--preset P] [--set key=value ...]
     python -m workflow schema
-    python -m workflow accuracy [SCENE] [--out DIR] [--quick | --full] [--subcycle-only] [--plan]   (doc/accuracy.md)
-    python -m workflow bench [--presets | --scaling] ...   (python -m workflow bench --help)
 
-``accuracy`` and ``bench`` are the studies (:mod:`studies.accuracy`,
-:mod:`studies.bench`), imported only when asked for.
+The studies (what accuracy and speed cost) are a layer above: ``python -m studies
+accuracy|bench`` (:mod:`studies`); the workflow imports none of them.
 
 Bad input (unknown key, value out of range, a ``render`` that selects more
 than one case, an OUT that cannot take the sweep) is one line on stderr and
@@ -92,37 +90,7 @@ def _parser() -> argparse.ArgumentParser:
 
     sub.add_parser("schema", help="every scene field with unit, range and description")
 
-    bench = sub.add_parser("bench", add_help=False,
-                           help="steps/s of our styles against LAMMPS's own (python -m workflow bench --help)")
-    bench.add_argument("bench_args", nargs=argparse.REMAINDER)
-
-    acc = sub.add_parser("accuracy", help="what accuracy costs in time: dt x stiffness x "
-                         "adaptive against the paper's setting (doc/accuracy.md)")
-    acc.add_argument("scene", type=Path, nargs="?", default=None,
-                     help="a scene whose cases to study (default: scenes/paper.toml at "
-                     "C_E = 0.05, C_I = 0, 0.1, 0.7)")
-    acc.add_argument("--out", type=Path, default=Path("OUT/accuracy"),
-                     help="output folder (OUT/accuracy)")
-    size = acc.add_mutually_exclusive_group()
-    size.add_argument("--quick", action="store_true", help="a minute or two: a test")
-    size.add_argument("--full", action="store_true",
-                      help="every setting at the paper's 500 time units (hours)")
-    acc.add_argument("--jobs", type=at_least(1), default=None,
-                     help="cases at a time (default: cores)")
-    acc.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                     help="as for run (the study sets dt, duration, seed and the stiffness)")
-    acc.add_argument("--subcycle-only", action="store_true",
-                     help="only the reference and the fix nve/subcycle settings (their rows "
-                     "in a shorter study; the cached runs of a whole study are reused)")
-    acc.add_argument("--plan", action="store_true", help="say what would run, run nothing")
-    acc.add_argument("--no-bars", action="store_true", help="one line per case, no bars")
     return parser
-
-
-def cmd_accuracy(args) -> int:
-    from studies.accuracy import main as accuracy_main
-
-    return accuracy_main(args)
 
 
 def _cases(args):
@@ -207,17 +175,16 @@ def cmd_run(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["bench"]:  # its own options, which argparse would not pass on
-        from studies.bench import main as bench_main
-
-        return bench_main(argv[1:])
+    if argv[:1] in (["bench"], ["accuracy"]):  # the studies are a layer above the workflow
+        print(f"error: workflow {argv[0]}: the studies run as python -m studies {argv[0]} "
+              "(doc/accuracy.md)", file=sys.stderr)
+        return 2
     try:
         args = _parser().parse_args(argv)
         if args.command == "schema":
             print(describe_schema())
             return 0
-        return {"run": cmd_run, "render": cmd_render, "list": cmd_list,
-                "accuracy": cmd_accuracy}[args.command](args)
+        return {"run": cmd_run, "render": cmd_render, "list": cmd_list}[args.command](args)
     except SceneError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
