@@ -251,7 +251,10 @@ def predict(pilot: list[dict], seeds) -> list[Prediction]:
         sxx = float(((x - x.mean()) ** 2).sum())
         vals = [r["r2_mean"] for r in rows if math.isclose(r["C_I"], ci)]
         xs = [r["C_E"] for r in rows if math.isclose(r["C_I"], ci)]
-        slope = float(np.polyfit(xs, vals, 1)[0]) if len(xs) >= 2 else math.nan
+        # the least-squares slope over every seed of the protocol: the means weighted by
+        # its seeds per C_E (np.polyfit weights multiply the residuals)
+        ws = [math.sqrt(k) for _, k, _ in pts]
+        slope = float(np.polyfit(xs, vals, 1, w=ws)[0]) if len(xs) >= 2 else math.nan
         se = sd * span / math.sqrt(sxx)
         return slope * span, _t(level, x.size - 2) * se, se
 

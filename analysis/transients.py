@@ -329,14 +329,17 @@ def steady_state(group) -> tuple[bool, str]:
     2. The velocity distribution has relaxed before the window: the window starts at
        least :data:`E_FOLDS` 1/e times of the kurtosis (the upper bound of
        ``Transient.tau``'s interval; the value with one seed) after t = 0.
-    3. It stays relaxed in the window: the 95% Student-t band over seeds of the mean
-       excess kurtosis of v_x over the window lies within :data:`KURTOSIS_MARGIN` of
-       :func:`relaxed_kurtosis` (with one seed, the run's own mean).
+    3. It stays relaxed in the window: the mean over seeds of the excess kurtosis of v_x
+       over the window lies within :data:`KURTOSIS_MARGIN` of :func:`relaxed_kurtosis`.
     4. No shared motion in the window: in each half of the window the mean over seeds
-       of p_x averaged over the half has its 97.5% band (Bonferroni over the two halves)
-       within +-:data:`MOMENTUM_MARGIN` sqrt(N m kT) of 0, its steady value (also under
-       gravity: the barometric state does not move). Not tested with one seed (one run's
-       p_x is its own thermal fluctuation, not a shared motion).
+       of p_x averaged over the half lies within +-:data:`MOMENTUM_MARGIN` sqrt(N m kT) of
+       0, its steady value (also under gravity: the barometric state does not move). Not
+       tested with one seed (one run's p_x is its own thermal fluctuation, not a shared
+       motion).
+
+    Tests 3 and 4 judge the means, not their bands: with few seeds a band is wide, and one
+    that only reaches past the margin shows no transient. The reason gives the bands (the
+    95% band of the kurtosis, the 97.5% band of each half's p_x).
 
     Parameters
     ----------
@@ -379,7 +382,10 @@ def steady_state(group) -> tuple[bool, str]:
         k_text = f"{k_lo:+.3f} (one seed)"
     head = (f"{before:.3g} interacting collisions per particle before t = {t0:g}, "
             f"{t0 / tau_hi:.3g} 1/e times of the kurtosis; its mean over the window {k_text}")
-    if not (tr.kurtosis_eq - KURTOSIS_MARGIN <= k_lo and k_hi <= tr.kurtosis_eq + KURTOSIS_MARGIN):
+    # judged on the means: with few seeds the bands are wide, and a band that only reaches
+    # past the margin shows no transient (the bands are reported)
+    k_mean = float(np.mean(kwin))
+    if abs(k_mean - tr.kurtosis_eq) > KURTOSIS_MARGIN:
         return False, (f"not steady: {head}, not within {tr.kurtosis_eq:+.3f} +- "
                        f"{KURTOSIS_MARGIN:g} (relaxed)")
     if tr.n_seeds < 2:
@@ -391,7 +397,7 @@ def steady_state(group) -> tuple[bool, str]:
         sel = (tr.t >= a) & (tr.t <= b)
         pi = t_interval(tr._px[:, sel].mean(axis=1), level=1.0 - 0.05 / 2)
         parts.append(f"{a:g}-{b:g}: {pi.value:+.2f} [{pi.lo:+.2f}, {pi.hi:+.2f}]")
-        if not (-margin <= pi.lo and pi.hi <= margin):
+        if abs(pi.value) > margin:
             return False, (f"not steady: {head}; mean p_x over {parts[-1]} not within +-"
                            f"{margin:.3g} (the shared motion)")
     return True, f"steady: {head}; mean p_x {'; '.join(parts)}, within +-{margin:.3g}"

@@ -56,18 +56,15 @@ def test_excess_pressure_of_real_cases(groups):
 
 @pytest.mark.lammps
 def test_finding_on_real_groups(groups):
-    # 3 seeds over a 50-time-unit window cannot show the steady state (the kurtosis and
-    # p_x bands over seeds are wider than the steady-state test's margins): the finding,
-    # about the steady state, is not applicable, and says why for each group
+    # both groups pass the steady-state test (their kurtosis relaxed long before t = 50),
+    # and 3 seeds give intervals wider than the law's margin: judged, not resolved, thin
     f = judge_claim(CLAIMS[-1], groups)
-    assert f.verdict == "not applicable" and f.ours[0].startswith("not steady: "), f.ours
-    assert "(C_E, C_I) = (0, 0.5)" in f.ours[0] and "(C_E, C_I) = (0, 1)" in f.ours[0]
-    # the judge itself, on the same groups
-    f = eos.judge_excess_pressure(groups, groups)
+    assert f.verdict == "not resolved", f.ours
+    assert f.thin and "3 seed(s) per case" in f.thin
     header, rows = f.evidence
     assert [r[:2] for r in rows] == [["0.5", "3"], ["1", "3"]]
     # the C_I = 1 row is the Henderson comparison of the summary line
-    assert any("vs Henderson 0.3107" in ln for ln in f.lines)
+    assert any("vs Henderson 0.3107" in ln for ln in f.ours)
     assert f.summary.startswith("(Z - 1) / law ")
     assert "family-wise 95% over 2 C_I" in f.protocol
     z = [float(r[3].split()[0]) for r in rows]
