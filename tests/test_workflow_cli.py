@@ -97,18 +97,26 @@ def test_protocols_of_the_paper_scene_sweep_the_seeds(tmp_path):
     decisive = workflow("list", PAPER, "--preset", "exact", "--protocol", "decisive")
     assert decisive.returncode == 0, decisive.stderr
     lines = decisive.stdout.splitlines()
-    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 240 cases, "
-                               "C_E (4) x C_I (5) x seed (10) + C_I (1) x seed (10)")
-    seeds = {(ln.split("C_I=")[1].split()[0], int(ln.split("seed=")[1].split()[0]))
+    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 575 cases, "
+                               "C_E (4) x C_I (5) x seed (15) + C_I (1) x seed (5) + C_E (2) x "
+                               "C_I (1) x seed (80) + C_E (1) x C_I (1) x seed (15) + C_I (1) "
+                               "x particles.start (1) x seed (20)")
+    seeds = {(ln.split("C_E=")[1].split()[0], ln.split("C_I=")[1].split()[0],
+              int(ln.split("seed=")[1].split()[0]), "start" in ln.split()[0])
              for ln in lines[1:]}
-    assert sorted({s for c, s in seeds if c != "0.1"}) == list(range(1, 11))
-    assert sorted({s for c, s in seeds if c == "0.1"}) == list(range(1, 21))
+    lattice = {(e, c, s) for e, c, s, other in seeds if not other}
+    assert sorted({s for e, c, s in lattice if c not in ("0.1", "1")}) == list(range(1, 16))
+    assert sorted({s for e, c, s in lattice if c == "0.1" and e in ("0", "0.05")}) == \
+        list(range(1, 101))
+    assert sorted({s for e, c, s in lattice if c == "0.1" and e == "0.03"}) == list(range(1, 21))
+    assert {(e, s) for e, c, s in lattice if c == "1"} == {("0", s) for s in range(1, 16)}
+    assert sorted({s for e, c, s, other in seeds if other}) == list(range(1, 21))
     # a --set narrows the extra sweep (C_I = 0.1 only) or drops it
     at_05 = workflow("list", PAPER, "--protocol", "decisive", "--set", "C_I=0.5")
-    assert at_05.stdout.splitlines()[0].split(": ")[1].startswith("40 cases")
+    assert at_05.stdout.splitlines()[0].split(": ")[1].startswith("60 cases")
     at_01 = workflow("list", PAPER, "--protocol", "decisive", "--set", "C_I=0.1,0.3",
                      "--set", "C_E=0")
-    assert at_01.stdout.splitlines()[0].split(": ")[1].startswith("30 cases")
+    assert at_01.stdout.splitlines()[0].split(": ")[1].startswith("135 cases")
     paper = workflow("list", PAPER, "--protocol", "paper")
     assert paper.stdout.splitlines()[0].startswith("scene paper (preset none, protocol paper): "
                                                    "20 cases")
@@ -161,7 +169,7 @@ def test_seed_offset_shifts_every_seed_of_the_protocol(tmp_path):
 
     def seeds(run):
         return [int(ln.split("seed=")[1].split()[0]) for ln in run.stdout.splitlines()[1:]]
-    assert len(seeds(base)) == len(seeds(shifted)) == 240
+    assert len(seeds(base)) == len(seeds(shifted)) == 575
     assert seeds(shifted) == [s + 1000 for s in seeds(base)]
     ids = [ln.split()[0] for ln in shifted.stdout.splitlines()[1:]]
     assert ids[0] == "CE0_CI0_seed1001" and "CE0.05_CI0.1_seed1020" in ids

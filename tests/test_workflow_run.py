@@ -43,7 +43,9 @@ SUMMARY_KEYS = {"status", "case_id", "scene", "preset", "C_E", "C_I", "seed", "s
                 "steps_per_second", "code_version"}
 WALLS_COLUMNS = (["step", "time"]
                  + [f"{q}_{w}" for w in "ABCD" for q in ("I", "hits", "P", "Pwin")]
-                 + ["px", "py", "ke", "pe", "etotal", "encounters", "interacting"])
+                 + ["px", "py", "ke", "pe", "etotal", "encounters", "interacting"]
+                 # compute velocity/moments: the relaxation of the velocity distribution
+                 + [f"sum_v{a}{k}" for a in "xy" for k in ("", "2", "3", "4")])
 
 
 def workflow(*args, timeout=240, cwd=REPO):
