@@ -22,6 +22,16 @@ def run_sweep(out: Path, *args: str, scene: str = "scenes/paper.toml",
     return out
 
 
+def default_sigint() -> None:
+    """For ``subprocess.Popen(preexec_fn=...)``: the child takes Ctrl-C as a terminal's
+    process would, even when the tests run with SIGINT ignored (a background job of a
+    non-interactive shell inherits it ignored, and Python then never raises
+    KeyboardInterrupt)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def processes_mentioning(text: str) -> list[int]:
     """PIDs of the processes whose command line contains `text` (Linux /proc)."""
     pids = []

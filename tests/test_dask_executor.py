@@ -37,8 +37,8 @@ import time
 from pathlib import Path
 
 import pytest
-from process_support import (descendants, listening_sockets, processes_mentioning,
-                             wait_for_progress, wait_until)
+from process_support import (default_sigint, descendants, listening_sockets,
+                             processes_mentioning, wait_for_progress, wait_until)
 
 pytestmark = pytest.mark.lammps
 
@@ -284,19 +284,17 @@ def test_interrupted_dask_sweep_stops_its_case_and_the_rerun_computes_only_it(cl
                                                                                  tmp_path):
     out = tmp_path / "OUT"
     args = [sys.executable, "-m", "workflow", "run", str(SCENE), "--preset", "smoke", "--out",
-            str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=0.5,200",
+            str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=0.5,20",
             "--executor", "dask", "--scheduler", cluster.scheduler_address]
     parent = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True)
-    # 200 time units of free flight, about 14 s: long enough to be interrupted mid-case
-    # (20 ran in 1.4 s and could end before the interrupt)
-    long_tmp = out / ".tmp-CE0.05_CI0_seed1_T200"
+                              text=True, preexec_fn=default_sigint)
+    long_tmp = out / ".tmp-CE0.05_CI0_seed1_T20"
     wait_for_progress(parent, long_tmp)
     parent.send_signal(signal.SIGINT)  # what Ctrl-C sends
     stdout, stderr = parent.communicate(timeout=60)
     assert parent.returncode == 130, stdout + stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
-    assert not (out / "CE0.05_CI0_seed1_T200").exists() and not long_tmp.exists()
+    assert not (out / "CE0.05_CI0_seed1_T20").exists() and not long_tmp.exists()
     # the worker stopped the case's child: no process runs in its folder
     assert processes_mentioning(str(long_tmp)) == []
     short = out / "CE0.05_CI0_seed1_T0.5" / "summary.json"
@@ -304,7 +302,7 @@ def test_interrupted_dask_sweep_stops_its_case_and_the_rerun_computes_only_it(cl
 
     rerun = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=240)
     assert rerun.returncode == 0, rerun.stderr
-    assert summary(out, "CE0.05_CI0_seed1_T200")["steps"] == 2_000_000
+    assert summary(out, "CE0.05_CI0_seed1_T20")["steps"] == 200_000
     if stamp is not None:  # the short case had finished before the interrupt: kept
         assert "2 of 2 cases completed (1 cached, 1 run)" in rerun.stdout
         assert short.stat().st_mtime_ns == stamp

@@ -40,7 +40,7 @@ import time
 from pathlib import Path
 
 import pytest
-from process_support import processes_mentioning, wait_for_progress, wait_until
+from process_support import default_sigint, processes_mentioning, wait_for_progress, wait_until
 from process_support import descendants, listening_sockets
 from test_dask_executor import (TIMING, StderrReader, hold_case, strangers_refused, summary,
                                 summary_rows, workflow)
@@ -336,7 +336,7 @@ def test_interrupted_slurm_sweep_stops_its_case_and_cancels_its_job(slurm, tmp_p
     args = [sys.executable, "-m", "workflow", "run", str(TWO), "--preset", "smoke", "--out",
             str(out), "--no-bars", "--set", "C_I=0", "--set", "duration=300", *SLURM]
     sweep = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True)
+                             text=True, preexec_fn=default_sigint)
     tmp = out / ".tmp-CE0.05_CI0_seed1"
     wait_for_progress(sweep, tmp)
     (job,) = [p.stem.removeprefix("rarefied-") for p in (out / ".slurm-logs").glob("*.err")]

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from workflow.results import read_table
-from process_support import processes_mentioning, wait_for_progress
+from process_support import default_sigint, processes_mentioning, wait_for_progress
 
 pytestmark = pytest.mark.lammps
 
@@ -222,7 +222,7 @@ def test_interrupt_stops_the_case_cleanly_and_the_rerun_computes_only_it(tmp_pat
     args = [sys.executable, "-m", "workflow", "run", str(SCENE), "--preset", "smoke", "--out",
             str(out), "--no-bars", "--jobs", "1", "--set", "C_I=0", "--set", "duration=0.5,5"]
     parent = subprocess.Popen(args, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True)
+                              text=True, preexec_fn=default_sigint)
     long_tmp = out / ".tmp-CE0.05_CI0_seed1_T5"
     wait_for_progress(parent, long_tmp)
     parent.send_signal(signal.SIGINT)  # what Ctrl-C sends
