@@ -106,6 +106,11 @@ class Group:
             self.pooled_r2_null = null_r2_band(self.pooled, n_eff, n_null)
 
 
+def start_of(summary: dict) -> str:
+    """A case's initial state (``particles.start``; a record without it had the lattice)."""
+    return str(summary.get("start") or "lattice")
+
+
 def has_steady_state(C_I: float) -> bool:
     """Whether a gas at this C_I reaches a steady state: only with collisions (C_I > 0). At
     C_I = 0 it bounces coherently with one period, so a window's wall pressures, and its

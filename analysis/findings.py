@@ -38,7 +38,7 @@ from functools import partial
 import physics
 import numpy as np
 
-from .ensemble import Group, has_steady_state
+from .ensemble import Group, has_steady_state, start_of
 from .judging import (NOT_APPLICABLE, NOT_REPRODUCED, NOT_RESOLVED, PARAMETER_ABS_TOL,  # noqa: F401
                       PARAMETER_REL_TOL, REPRODUCED, VERDICTS, Judged, above, above_or_below,
                       at_least, below, combine, levels, nonzero_and_holds, point_interval,
@@ -316,7 +316,7 @@ def paper_mismatch(g: Group) -> str:
             ok = False
         if not ok:
             return f"{key} = {have} where the paper has {want:g}"
-    start = s.get("start", "lattice")
+    start = start_of(s)
     if start != "lattice":
         return f"start = {start} where the paper has the lattice"
     walls = s.get("walls")

@@ -299,13 +299,13 @@ def pilot_of_out(out: Path) -> list[dict]:
     summary.json with analysis.json over them, grouped over seeds, not analysed again."""
     from .case import CaseResult  # noqa: PLC0415
     from .compare import read_groups  # noqa: PLC0415
-    from .ensemble import make_groups  # noqa: PLC0415
+    from .ensemble import make_groups, start_of  # noqa: PLC0415
 
     cases = [CaseResult(Path(str(s.get("case_id"))), s, None, None, None)
              for records in read_groups(out).values() for s in records]
-    groups = [g for g in make_groups(cases, n_null=0)
-              if str(g.first.summary.get("start") or "lattice") == "lattice"]
-    return pilot_rows(groups)
+    # the lattice start's groups: those the paper's findings judge
+    return pilot_rows([g for g in make_groups(cases, n_null=0)
+                       if start_of(g.first.summary) == "lattice"])
 
 
 #: the protocols the doc and the report compare: seeds per case (and at C_I = 0.1)

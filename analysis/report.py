@@ -25,7 +25,7 @@ import physics
 
 from .case import CaseResult, analyse_case, write_results
 from .document import MARKS, to_html, to_markdown
-from .ensemble import Group, make_groups
+from .ensemble import Group, make_groups, start_of
 from .findings import (NOT_APPLICABLE, NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, VERDICTS,
                        all_findings, findings_rows, plumbing_check, r2_interval)
 from .io import case_folders, read_summary, write_analysis_csv, write_table_csv, write_text_atomic
@@ -362,7 +362,7 @@ def start_and_seeding(cases: list) -> str:
     """The cases' initial state and seeding (doc/model.md 1), e.g. "lattice start, seeds per
     case (each case its own initial state)"; a summary without the keys is the lattice
     with shared seeds."""
-    starts = sorted({str(c.summary.get("start") or "lattice") for c in cases})
+    starts = sorted({start_of(c.summary) for c in cases})
     seedings = sorted({str(c.summary.get("seeding") or "shared") for c in cases})
     text = {"per_case": "seeds per case (each case its own initial state)",
             "shared": "seeds shared (seed k: one initial state at every C_E, C_I)"}

@@ -14,7 +14,7 @@ statistic), so the report can say which of the paper's C_I = 0.1 effects the sta
 
 from __future__ import annotations
 
-from .ensemble import Group
+from .ensemble import Group, start_of
 from .findings import R2_RISE, R2_SAME, above_or_below, at, r2_change, r2_interval, reference, \
     with_dumps
 from .stats import ci_text, fmt, welch_interval
@@ -23,15 +23,15 @@ HEADER = ["start", "C_E", "seeds", "R^2 of v_x", "R^2 deficit to the reference",
           "running-pressure range"]
 
 
-def start_of(g: Group) -> str:
-    return str(g.first.summary.get("start") or "lattice")
+def group_start(g: Group) -> str:
+    return start_of(g.first.summary)
 
 
 def start_groups(groups: list[Group]) -> dict[str, list[Group]]:
     """The C_I = 0.1 groups with dumps, by start; empty unless there are two starts."""
     by: dict[str, list[Group]] = {}
     for g in with_dumps(at(0.1)(groups)):
-        by.setdefault(start_of(g), []).append(g)
+        by.setdefault(group_start(g), []).append(g)
     return by if len(by) >= 2 and "lattice" in by else {}
 
 
@@ -40,7 +40,7 @@ def start_blocks(groups: list[Group]) -> list:
     by = start_groups(groups)
     if not by:
         return []
-    lattice = [g for g in groups if start_of(g) == "lattice"]
+    lattice = [g for g in groups if group_start(g) == "lattice"]
     rows, changes = [], []
     for start, members in by.items():
         for g in sorted(members, key=lambda g: g.C_E):

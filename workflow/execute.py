@@ -157,22 +157,14 @@ def _shown(key: str, value) -> str:
 
 def completed_records(out: Path) -> dict[str, dict]:
     """The ``summary.json`` of every completed case folder of ``out``, by case id."""
-    records = {}
-    for path in sorted(out.glob("*/summary.json")) if out.is_dir() else []:
-        if path.parent.name.startswith("."):
-            continue
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
-            continue
-        if isinstance(data, dict) and data.get("status") == "completed":
-            records[path.parent.name] = data
-    return records
+    return {name: data for name, data in results.case_records(out).items()
+            if data.get("status") == "completed"}
 
 
-def check_out_holds(out: Path, rendered_cases: list[Rendered]) -> list[Rendered]:
+def check_out_holds(out: Path, rendered_cases: list[Rendered]) -> list[tuple[Rendered, str]]:
     """Refuse a sweep that would mix another scene into ``out``, or replace a completed case
-    of other settings; the cases that replace a completed case of the same settings.
+    of other settings; the cases that replace a completed case of the same settings, each
+    with the ``code_version`` of the case it replaces.
 
     An OUT holds one scene: every key of :data:`SCENE_SETTINGS` that has a single value
     over the completed cases of ``out`` and a single value over this sweep must have the
@@ -221,18 +213,17 @@ def check_out_holds(out: Path, rendered_cases: list[Rendered]) -> list[Rendered]
                                                                         sort_keys=True):
                 raise OutError(f"{what}: its case {case_id} has {_shown(key, old.get(key))}, "
                                f"this sweep's has {_shown(key, mine.get(key))}: {todo}")
-        replacing.append(rendered)
+        replacing.append((rendered, str(old.get("code_version"))))
     return replacing
 
 
-def _say_replacing(out: Path, replacing: list[Rendered], say) -> None:
-    """The line of a sweep that computes completed cases again (other code or outputs)."""
+def _say_replacing(out: Path, replacing: list[tuple[Rendered, str]], say) -> None:
+    """The line of a sweep that computes completed cases again (other code or outputs);
+    ``replacing`` as :func:`check_out_holds` gives it."""
     if not replacing:
         return
-    records = completed_records(out)
-    versions = sorted({str(records.get(r.case.case_id, {}).get("code_version")) for r in
-                       replacing})
-    ours = replacing[0].code_version
+    versions = sorted({version for _, version in replacing})
+    ours = replacing[0][0].code_version
     why = ("made by other code (code_version " + ", ".join(versions) + f"; this one is {ours})"
            if ours not in versions else "rendered with other outputs")
     say(f"{len(replacing)} completed case{'s' if len(replacing) != 1 else ''} {why}: computed "

@@ -240,20 +240,28 @@ def log_tail(folder: Path, lines: int = LOG_TAIL_LINES) -> str:
     return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
 
 
-def write_summary_csv(out: Path) -> Path:
-    """Rebuild ``out/summary.csv`` from every ``out/*/summary.json``, sorted by case_id.
-
-    The workflow's record of each case, one row each (the analysis writes its own
-    table, ``analysis.csv``).
-    """
-    rows = []
-    for path in sorted(out.glob("*/summary.json")):
+def case_records(out: Path) -> dict[str, dict]:
+    """The ``summary.json`` of every case folder of ``out`` (not the hidden ones), by folder
+    name; a file that cannot be read or is no JSON object is left out."""
+    records = {}
+    for path in sorted(out.glob("*/summary.json")) if out.is_dir() else []:
         if path.parent.name.startswith("."):
             continue
         try:
             data = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError):
             continue
-        rows.append(flatten(data))
+        if isinstance(data, dict):
+            records[path.parent.name] = data
+    return records
+
+
+def write_summary_csv(out: Path) -> Path:
+    """Rebuild ``out/summary.csv`` from every ``out/*/summary.json``, sorted by case_id.
+
+    The workflow's record of each case, one row each (the analysis writes its own
+    table, ``analysis.csv``).
+    """
+    rows = [flatten(data) for data in case_records(out).values()]
     rows.sort(key=lambda r: str(r.get("case_id", "")))
     return write_table_csv(out / "summary.csv", rows)
