@@ -104,6 +104,25 @@ def strangers_refused(address: str) -> list[str]:
     return said
 
 
+def finished_one_case(sweep: subprocess.Popen, err: "StderrReader") -> tuple[str, str]:
+    """The stdout and stderr of a one-case sweep let go after :func:`hold_case`, which must
+    end completed (this asserts it)."""
+    stdout = sweep.stdout.read()
+    sweep.wait(timeout=120)
+    stderr = err.text()
+    assert sweep.returncode == 0, stdout + stderr
+    assert "1 of 1 cases completed (0 cached, 1 run), 0 failed" in stdout
+    return stdout, stderr
+
+
+def assert_turned_away(said: list[str]) -> None:
+    """Each stranger of :func:`strangers_refused` reached the scheduler and was turned away:
+    its plain connection reset, its client without certificates unable to start, its own
+    certificate refused in the TLS handshake."""
+    assert "ConnectionResetError" in said[0] and "TLS expects a `ssl_context`" in said[1]
+    assert "TLS certificate does not match" in said[2], said
+
+
 def hold_case(parent: subprocess.Popen, case_tmp: Path) -> int:
     """Wait until the case of ``case_tmp`` runs, then stop its process group (SIGSTOP), so the
     sweep cannot end while it is looked at; the group's id (SIGCONT it)."""
@@ -355,14 +374,8 @@ def test_dask_without_scheduler_starts_a_tls_cluster_on_the_loopback_only(both, 
         said = strangers_refused(address)
     finally:
         os.killpg(group, signal.SIGCONT)
-    stdout = sweep.stdout.read()
-    sweep.wait(timeout=120)
-    stderr = err.text()
-    assert sweep.returncode == 0, stdout + stderr
-    assert "1 of 1 cases completed (0 cached, 1 run), 0 failed" in stdout
-    # each stranger reached the scheduler and was turned away there (or by its own client)
-    assert "ConnectionResetError" in said[0] and "TLS expects a `ssl_context`" in said[1]
-    assert "TLS certificate does not match" in said[2], said
+    stdout, stderr = finished_one_case(sweep, err)
+    assert_turned_away(said)
     assert stderr.count("TLS handshake failed with remote") >= 2, stderr
     # the sweep itself: the local executor's numbers (all but the cost and "swept", what the
     # sweep varied: C_I in the two-case sweep, nothing in this one of --set C_I=0)

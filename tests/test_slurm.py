@@ -42,7 +42,8 @@ from pathlib import Path
 import pytest
 from process_support import default_sigint, processes_mentioning, wait_for_progress, wait_until
 from process_support import descendants, listening_sockets
-from test_dask_executor import (TIMING, StderrReader, hold_case, strangers_refused, summary,
+from test_dask_executor import (TIMING, StderrReader, assert_turned_away, finished_one_case,
+                                hold_case, strangers_refused, summary,
                                 summary_rows, workflow)
 
 pytestmark = [pytest.mark.lammps, pytest.mark.slurm]
@@ -272,15 +273,8 @@ def test_slurm_scheduler_takes_only_tls_clients_with_its_credentials_on_the_loop
         said = strangers_refused(address)
     finally:
         os.killpg(group, signal.SIGCONT)
-    stdout = sweep.stdout.read()
-    sweep.wait(timeout=120)
-    stderr = err.text()
-    assert sweep.returncode == 0, stdout + stderr
-    assert "1 of 1 cases completed (0 cached, 1 run), 0 failed" in stdout
-    # each stranger reached the scheduler: its plain connection reset, its own certificate
-    # refused in the TLS handshake
-    assert "ConnectionResetError" in said[0] and "TLS expects a `ssl_context`" in said[1]
-    assert "TLS certificate does not match" in said[2], said
+    stdout, stderr = finished_one_case(sweep, err)
+    assert_turned_away(said)
     assert not folder.exists()  # the credentials went with the sweep
     # the sweep itself: the local executor's numbers (all but the cost and "swept")
     local = four[0]
