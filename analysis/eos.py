@@ -473,10 +473,13 @@ def judge_excess_pressure(members: list[Group], groups, level: float = 0.95):
               if judged(p) and getattr(p, supported_law(p)) > 0]
     summary = (f"(Z - 1) / law {fmt(min(ratios), '.3f')} to {fmt(max(ratios), '.3f')} over "
                f"{len(ratios)} C_I; b = {fmt(law.b.value, '.3f')}" if ratios else details)
-    seeds = levels(c.seed for g in members for c in g.cases if isinstance(c.seed, (int, float)))
-    protocol = (f"{sum(len(p.values) for p in points)} cases, seeds {len(seeds)} per (C_E, C_I), "
-                f"steady window {fmt(members[0].first.pressure.steady_window[0], 'g')}-"
-                f"{fmt(members[0].first.pressure.steady_window[1], 'g')}; intervals Student t at "
+    seeds = "/".join(str(int(n)) for n in levels(g.n_seeds for g in members))
+    windows = sorted({tuple(c.pressure.steady_window) for g in members for c in g.cases
+                      if getattr(c, "pressure", None) is not None})
+    shown = ", ".join(f"{fmt(a, 'g')}-{fmt(b, 'g')}" for a, b in windows)
+    protocol = (f"{sum(len(p.values) for p in points)} cases, {seeds} seeds per case, "
+                f"steady window{'s' if len(windows) > 1 else ''} {shown}; "
+                "intervals Student t at "
                 f"{100 * level:.2f}% each (family-wise 95% over "
                 f"{sum(map(judged, points))} C_I > 0)")
     return Judged(verdict, lines, summary=summary, evidence=evidence(points, level),

@@ -311,6 +311,8 @@ def pilot_of_out(out: Path) -> list[dict]:
 #: the protocols the doc and the report compare: seeds per case (and at C_I = 0.1)
 #: the scene whose named protocols the table shows
 PAPER_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "paper.toml"
+#: the paper's run (time units): the pilot's and the findings' cases
+PAPER_DURATION = 500.0
 
 
 def seeds_per_case(counts: dict):
@@ -324,10 +326,33 @@ def seeds_of_scene_protocol(name: str, scene: Path = PAPER_SCENE):
     sweep with ``--protocol name``), so the table shows what ``make run`` runs."""
     from workflow.schema import load_scene  # noqa: PLC0415
 
+    # the paper's findings' cases: its start and its 500 time units (not the longer runs
+    # that the excess pressure's C_I = 0.1 needs)
     cases = [c for c in load_scene(scene, protocol=name).cases()
-             if c.scene.particles.start == "lattice"]  # the paper's findings' cases
+             if c.scene.particles.start == "lattice" and c.scene.run.duration == PAPER_DURATION]
     return seeds_per_case(Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
                                   for c in cases))
+
+
+def decisive_text(scene: Path = PAPER_SCENE) -> str:
+    """The seeds of make run's protocol, read from the scene: its runs and the seeds per case
+    of the paper's 500 time units (the others named by what sets them apart)."""
+    from workflow.schema import load_scene  # noqa: PLC0415
+
+    cases = load_scene(scene, protocol="decisive").cases()
+    paper = Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
+                    for c in cases if c.scene.particles.start == "lattice"
+                    and c.scene.run.duration == PAPER_DURATION)
+    others = Counter((c.scene.particles.start, c.scene.run.duration) for c in cases
+                     if (c.scene.particles.start, c.scene.run.duration) != ("lattice",
+                                                                          PAPER_DURATION))
+    counts = sorted(set(paper.values()))
+    text = (f"{len(cases)} runs: {' to '.join(map(str, counts[::max(1, len(counts) - 1)]))} "
+            f"seeds per (C_E, C_I) of the paper's 500 time units")
+    for (start, duration), n in sorted(others.items()):
+        what = f"the {start} start" if start != "lattice" else f"{duration:g} time units"
+        text += f", {n} runs of {what}"
+    return text
 
 
 def protocols() -> dict:
@@ -361,10 +386,8 @@ def protocol_blocks(groups, findings, pilot_path: Path = PILOT) -> list:
                    f"{'/'.join(map(str, seeds))}; {', '.join(f'{d:g}' for d in durations)} "
                    "time units. The paper's own protocol is one run of 500 time units per "
                    "case (python -m workflow run scenes/paper.toml --protocol paper); make run "
-                   "uses 'decisive' (15 seeds per case, 20 at C_I = 0.1 and 100 there at C_E = 0 "
-                   "and 0.05, C_I = 1 at C_E = 0, and the random_directions start at C_I = "
-                   "0.1), chosen by the power "
-                   "calculation below so that each verdict is stable (doc/protocol.md)."))
+                   f"uses 'decisive' ({decisive_text()}), chosen by the power calculation "
+                   "below so that each verdict is stable (doc/protocol.md)."))
     try:
         pilot = read_pilot(pilot_path)
     except OSError:

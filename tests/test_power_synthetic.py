@@ -16,7 +16,8 @@ from pathlib import Path
 import pytest
 from scipy import stats as sps
 
-from analysis.power import PILOT, predict, protocols, read_pilot, seeds_of_protocol, write_pilot
+from analysis.power import (PILOT, TARGET, predict, protocols, read_pilot, seeds_of_protocol,
+                            write_pilot)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -78,22 +79,22 @@ def test_power_synthetic_pilot_round_trip(tmp_path):
 
 
 def test_power_project_pilot_under_make_runs_protocol():
-    """The committed pilot (make run's first block: 15 seeds per case, 100 at C_I = 0.1 at the
-    ends of the C_E range, 20 between; C_I = 1 at C_E = 0): under the decisive protocol every
-    finding with an interval is expected decided, each at 99.5% or more but gravity_helps,
-    whose rise sits 1.5-3 standard errors from 0 (doc/protocol.md); the paper's protocol
-    leaves five or more undecided."""
+    """The committed pilot (make run's blocks of seeds: every (C_E, C_I) with 15 seeds or more,
+    C_I = 1 at C_E = 0): under the decisive protocol every finding with an interval is
+    expected decided, each with a chance of at least TARGET (99%) of the pilot's verdict
+    (doc/protocol.md); the paper's protocol leaves five or more undecided, and five seeds per
+    case leave gravity_helps below TARGET."""
     pilot = read_pilot(PILOT)
     pairs = {(r["C_E"], r["C_I"]) for r in pilot}
     assert pairs == {(ce, ci) for ce in (0.0, 0.01, 0.03, 0.05)
                      for ci in (0.0, 0.1, 0.3, 0.5, 0.7)} | {(0.0, 1.0)}
     assert min(r["seeds"] for r in pilot) >= 15
     decisive = predict(pilot, protocols()["decisive (make run's)"])
-    undecided = [p.key for p in decisive if not p.decided]
-    assert not undecided, undecided
-    weak = {p.key: p.power for p in decisive if p.power < 0.995}
-    assert set(weak) == {"gravity_helps"}, weak
-    assert 0.3 < weak["gravity_helps"] < 0.99
+    assert len(decisive) == 12
+    weak = {p.key: round(p.power, 4) for p in decisive if not p.decided or p.power < TARGET}
+    assert not weak, weak
+    five = {p.key: p.power for p in predict(pilot, protocols()["5 seeds"])}
+    assert five["gravity_helps"] < TARGET
     paper = predict(pilot, protocols()["paper (1 seed)"])
     assert sum(not p.decided for p in paper) >= 5
 

@@ -1096,20 +1096,23 @@ def _numbers(values) -> set:
     return out
 
 
-def _file_values(raw: dict, sweep: dict) -> dict:
-    """C_E, C_I and seed -> the set of their values in a scene file (its sweep, or its value)."""
+def _file_values(raw: dict, sweep: dict, also: list[dict] = ()) -> dict:
+    """C_E, C_I and seed -> the set of their values in a scene file (its sweep, or its value,
+    and the values of the protocol's extra sweeps ``also``)."""
     defaults = {dotted: fld.default for dotted, fld, _ in iter_fields()}
     out = {}
     for short in VIDEO_KEYS:
         dotted = SHORT_NAMES[short]
+        extra = set().union(*[_numbers(v) for e in also for k, v in e.items()
+                              if SHORT_NAMES.get(k, k) == dotted])
         swept = [v for k, v in sweep.items() if SHORT_NAMES.get(k, k) == dotted]
         if swept:
-            out[short] = _numbers(swept[0])
+            out[short] = _numbers(swept[0]) | extra
             continue
         node = raw
         for k in dotted.split("."):
             node = node.get(k, None) if isinstance(node, dict) else None
-        out[short] = _numbers([defaults[dotted] if node is None else node])
+        out[short] = _numbers([defaults[dotted] if node is None else node]) | extra
     return out
 
 
@@ -1242,7 +1245,7 @@ def load_scene(path: str | Path, preset: str | None = None,
     protocol_name, also = _apply_protocol(raw.pop("protocols", {}), protocol, sweep)
     # the scene must be valid by itself, whatever a preset or --set changes later
     build_scene(copy.deepcopy(raw))
-    file_values = _file_values(raw, sweep)
+    file_values = _file_values(raw, sweep, also)
     _video_table(raw, None)
     if preset is not None:
         if preset not in PRESETS:
