@@ -44,7 +44,7 @@ $(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
 # a second `make run` (or one after an interruption) computes only the missing cases
 run: setup
 	$(PY) -m workflow run scenes/paper.toml --preset exact --protocol decisive --seed-offset $(SEED_OFFSET) --out $(OUT)
-	$(PY) -m analysis report $(OUT)
+	$(PY) -m report $(OUT)
 	@echo "results: $(OUT)/<case_id>/ (walls.csv, summary.json, analysis.json, dump.lammpstrj), $(OUT)/summary.csv, $(OUT)/analysis.csv"
 	@echo "report:  $(OUT)/report.md, $(OUT)/report.html, $(OUT)/findings.csv, figures $(OUT)/fig2_pressure.png ... fig5_delta_p.png"
 	@echo "videos:  $(OUT)/CE0.03_CI0_seed$$((1 + $(SEED_OFFSET)))/video.mp4, $(OUT)/CE0.05_CI0.5_seed$$((1 + $(SEED_OFFSET)))/video.mp4 (scenes/paper.toml, outputs.video)"

@@ -1,11 +1,11 @@
-"""Wall data and dumps of finished runs -> pressure series, Maxwell-Boltzmann fits, figures.
+"""Wall data and dumps of finished runs -> pressure series, Maxwell-Boltzmann fits, findings.
 
-Command line: ``python -m analysis report OUT`` reads a run output folder
-(doc/output_format.md), writes every case's results to ``analysis.json``
-beside its ``summary.json`` (which it only reads), ``OUT/analysis.csv``, and
-the figures ``fig2_pressure``,
-``fig3_velocity``, ``fig4_r2``, ``fig5_delta_p`` (PNG, SVG), videos where a
-scene asked for one, ``report.md`` and ``report.html``.
+Reads a run output folder (doc/output_format.md): each case's results
+(:func:`analysis.case.analyse_case`, written to ``analysis.json`` beside its
+``summary.json``, which it only reads), the seed ensembles and the paper's findings
+judged on them. Above :mod:`workflow`, below :mod:`report` (``python -m report OUT``
+draws the figures and writes the report) and :mod:`studies`. Command line:
+``python -m analysis compare OUT_A OUT_B``.
 
 Modules (imported on demand; this package import stays light):
 
@@ -23,5 +23,7 @@ Modules (imported on demand; this package import stays light):
 - :mod:`analysis.case`, :mod:`analysis.ensemble`: one case, seed ensembles
 - :mod:`analysis.findings`: the paper's findings as a table of claims, judged on a run
 - :mod:`analysis.compare`: two analysed runs of the same settings, compared over seeds
-- :mod:`analysis.figures`, :mod:`analysis.video`, :mod:`analysis.report`
+- :mod:`analysis.out`: the completed cases of OUT folders, analysed (several at a time)
+- :mod:`analysis.eos`, :mod:`analysis.transients`, :mod:`analysis.r2_sensitivity`,
+  :mod:`analysis.power`: what the findings and the report's sections compute
 """

@@ -1,7 +1,7 @@
 """Two analysed runs of the same settings, compared over seeds: same physics or not.
 
 ``python -m analysis compare OUT_A OUT_B`` takes two folders that
-``python -m analysis report`` has analysed (for example the ``exact`` preset
+``python -m report`` has analysed (for example the ``exact`` preset
 with ``fix nve/subcycle`` and Verlet at dt = 2e-5 with the same springs), groups
 the cases of each by (C_E, C_I) and, for every setting present in both, compares
 the seed means of the quantities in :data:`QUANTITIES` by Welch's t-test. A
@@ -56,7 +56,7 @@ def read_groups(out: str | Path) -> dict[tuple[float, float], list[dict]]:
             summary.update(json.loads((path.parent / "analysis.json").read_text()))
         except (OSError, json.JSONDecodeError):
             raise CompareError(f"{path.parent}: not analysed (no readable analysis.json); run "
-                               f"python -m analysis report {out} first") from None
+                               f"python -m report {out} first") from None
         groups.setdefault((float(summary["C_E"]), float(summary["C_I"])), []).append(summary)
     if not groups:
         raise CompareError(f"'{out}' holds no completed case")

@@ -1,8 +1,8 @@
 """The power calculation behind a protocol: the interval each finding will have, before running.
 
 A *pilot* is the per-case scatter of the numbers the findings read, measured
-once over several seeds (:func:`pilot_rows`, written to ``doc/protocol_pilot.csv``
-by ``python -m analysis power OUT --write-pilot FILE``). From it and a protocol
+once over several seeds (:func:`studies.power.pilot_rows`, written to
+``analysis/protocol_pilot.csv`` by ``python -m studies power --out OUT --write-pilot FILE``). From it and a protocol
 (seeds per C_I) :func:`predict` gives, per finding, the half-width its deciding
 interval will have at the finding's family-wise level, next to the distance of
 the pilot's value from the finding's decision boundary (the *margin*): a finding
@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import csv
 import math
-from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,41 +46,8 @@ STEADY_C_I = 0.3
 TARGET = 0.99
 
 
-def pilot_rows(groups) -> list[dict]:
-    """The pilot of these groups (each with >= 2 seeds for a scatter): one dict per group."""
-    rows = []
-    for g in groups:
-        def mean_sd(dotted):
-            v = g.values(dotted)
-            v = v[np.isfinite(v)]
-            return (float(v.mean()) if v.size else math.nan,
-                    float(v.std(ddof=1)) if v.size >= 2 else math.nan)
-        r2m, r2s = mean_sd("mb.r2")
-        rgm, rgs = mean_sd("running_range")
-        mm, ms = mean_sd("periodic_memory")
-        dpm, dps = mean_sd("analysis.delta_p")
-        rows.append({"C_E": g.C_E, "C_I": g.C_I, "seeds": g.n_seeds, "r2_mean": r2m,
-                     "r2_sd": r2s, "range_mean": rgm, "range_sd": rgs, "memory_mean": mm,
-                     "memory_sd": ms,
-                     "memory_noise": float(np.nanmean(g.values("periodic_memory_noise"))),
-                     "delta_p_err": float(np.nanmean(g.values("delta_p_err"))),
-                     "delta_p_sd": dps, "delta_p_theory": g.delta_p_theory(),
-                     "delta_p_mean": dpm})
-    return rows
-
-
-def write_pilot(rows: list[dict], path: Path) -> Path:
-    path = Path(path)
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(PILOT_COLUMNS)
-        for r in rows:
-            w.writerow([repr(float(r[c])) if c != "seeds" else int(r[c]) for c in PILOT_COLUMNS])
-    return path
-
-
 def read_pilot(path: Path) -> list[dict]:
-    """A pilot CSV (:func:`write_pilot`); ValueError if its columns are not
+    """A pilot CSV (:func:`studies.power.write_pilot`); ValueError if its columns are not
     :data:`PILOT_COLUMNS` or a value is not a number."""
     with Path(path).open() as fh:
         reader = csv.DictReader(fh)
@@ -273,74 +239,14 @@ def predict(pilot: list[dict], seeds) -> list[Prediction]:
     return out
 
 
-def seeds_of_protocol(n: int):
-    """``seeds(C_E, C_I)``: n everywhere."""
-    return lambda ce, ci: n
-
-
-def table(pilot: list[dict], protocols: dict) -> tuple[list[str], list[list[str]]]:
-    """Predicted half-width per finding (rows) under each named protocol (columns)."""
-    preds = {name: predict(pilot, s) for name, s in protocols.items()}
-    first = next(iter(preds.values()))
-    header = ["finding", "deciding statistic", "pilot value", "margin"] + [
-        f"{name}: half-width (chance decided)" for name in preds]
-    rows = []
-    for k, p in enumerate(first):
-        row = [p.key, p.statistic, fmt(p.value, ".4g"), fmt(p.margin, ".3g")]
-        for name in preds:
-            q = preds[name][k]
-            row.append(f"{fmt(q.half_width, '.3g')} ({100 * q.power:.0f}%)")
-        rows.append(row)
-    return header, rows
-
-
-def pilot_of_out(out: Path) -> list[dict]:
-    """The pilot of an analysed OUT folder (python -m analysis report OUT first): its cases'
-    summary.json with analysis.json over them, grouped over seeds, not analysed again."""
-    from .case import CaseResult  # noqa: PLC0415
-    from .compare import read_groups  # noqa: PLC0415
-    from .ensemble import make_groups, start_of  # noqa: PLC0415
-
-    cases = [CaseResult(Path(str(s.get("case_id"))), s, None, None, None)
-             for records in read_groups(out).values() for s in records]
-    # the lattice start's groups: those the paper's findings judge
-    return pilot_rows([g for g in make_groups(cases, n_null=0)
-                       if start_of(g.first.summary) == "lattice"])
-
-
-#: the protocols the doc and the report compare: seeds per case (and at C_I = 0.1)
-#: the scene whose named protocols the table shows
-PAPER_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "paper.toml"
-
-
 def seeds_per_case(counts: dict):
     """``seeds(C_E, C_I)`` from ``(C_E, C_I) -> seeds`` (1 where there is no such case)."""
     return lambda ce, ci: next((k for (e, i), k in counts.items() if math.isclose(e, ce) and
                                 math.isclose(i, ci)), 1)
 
 
-def seeds_of_scene_protocol(name: str, scene: Path = PAPER_SCENE):
-    """``seeds(C_E, C_I)`` of a named protocol of a scene, read from the scene itself (its
-    sweep with ``--protocol name``), so the table shows what ``make run`` runs."""
-    from workflow.schema import load_scene  # noqa: PLC0415
-
-    cases = [c for c in load_scene(scene, protocol=name).cases()
-             if c.scene.particles.start == "lattice"]  # the paper's findings' cases
-    return seeds_per_case(Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
-                                  for c in cases))
-
-
-def protocols() -> dict:
-    """The protocols the doc and the report compare: seeds per case (and at C_I = 0.1); the
-    scene's own ``paper`` and ``decisive`` beside uniform seed counts."""
-    return {"paper (1 seed)": seeds_of_scene_protocol("paper"), "3 seeds": seeds_of_protocol(3),
-            "5 seeds": seeds_of_protocol(5),
-            "decisive (make run's)": seeds_of_scene_protocol("decisive"),
-            "10 seeds": seeds_of_protocol(10)}
-
-
 #: the pilot the report predicts from: 5 seeds per case (10 at C_I = 0.1) of the exact
-#: preset, made by `python -m analysis power --out OUT --write-pilot` (doc/protocol.md)
+#: preset, made by `python -m studies power --out OUT --write-pilot` (doc/protocol.md)
 PILOT = Path(__file__).with_name("protocol_pilot.csv")
 
 

@@ -32,7 +32,8 @@ and :func:`~analysis.maxwell.r_squared`: the base reading is exactly
 fitted model (kT fixed, centre-sampled, peak-normalised, CDF) fit here, with
 :func:`fit_kT`.
 
-Command line: ``python -m analysis r2-sensitivity OUT`` writes
+The report shows :func:`r2_section` over a few seeds per case; ``python -m studies
+r2-sensitivity OUT`` (:mod:`studies.r2_sensitivity`) over every seed, written to
 ``OUT/r2_sensitivity.csv`` and ``OUT/r2_sensitivity.md``.
 """
 
@@ -47,6 +48,7 @@ from scipy import optimize
 
 from .ensemble import Group
 from .io import read_dump
+from .judging import levels, same
 from .maxwell import (COMPONENT_SPAN, DEFAULT_BINS, component_cdf, component_pdf,
                       bin_model, density_histogram, fit_histogram, histogram_edges, r_squared)
 from .stats import ci_text, fmt, integrated_autocorrelation_time, t_interval
@@ -319,8 +321,6 @@ def case_r2s(case, vs: list[Variant], draws: int = 20) -> list[tuple[float, floa
 def sensitivity(groups: list[Group], vs: list[Variant] | None = None,
                 draws: int = 20) -> list[Row]:
     """Every variant's R^2 over the cases (with a dump) of these groups, by C_I."""
-    from .findings import levels, same  # noqa: PLC0415
-
     vs = variants() if vs is None else vs
     r2, null = {}, {}
     for ci in levels(g.C_I for g in groups):
@@ -335,8 +335,6 @@ def sensitivity(groups: list[Group], vs: list[Variant] | None = None,
 
 def mid_groups(groups: list[Group]) -> list[Group]:
     """The 2D groups of the paper's R^2 claims with a dump: C_I = 0.3, 0.5 and 0.7."""
-    from .findings import same  # noqa: PLC0415
-
     return [g for g in groups if any(same(g.C_I, ci) for ci in (0.3, 0.5, 0.7))
             and g.has_velocity() and int(g.first.summary.get("dimension", 2)) == 2]
 
@@ -352,8 +350,6 @@ def reading_matches(row: Row) -> tuple[str, str]:
     (str, str)
         ``"yes"``, ``"no"`` or ``"n/a"`` (no value) for C_I = 0.3 and for 0.5 / 0.7.
     """
-    from .findings import same  # noqa: PLC0415
-
     mid, high = [], []
     for ci in row.values:
         iv = row.interval(ci)
@@ -426,8 +422,6 @@ def r2_section(groups: list[Group], rows: list[Row] | None = None) -> list:
     rows : list of Row, optional
         Precomputed :func:`sensitivity` rows (computed here otherwise).
     """
-    from .findings import same  # noqa: PLC0415
-
     sel = mid_groups(groups)
     blocks = [("h", 2, "R^2 at C_I = 0.3: sensitivity to the reading of the paper's method")]
     if not any(same(g.C_I, 0.3) for g in sel):
@@ -447,18 +441,3 @@ def r2_section(groups: list[Group], rows: list[Row] | None = None) -> list:
     blocks.append(("table", header, body))
     blocks.append(("p", verdict_text(rows)))
     return blocks
-
-
-def write_outputs(out: Path, groups: list[Group]) -> list[Path]:
-    """``OUT/r2_sensitivity.csv`` and ``OUT/r2_sensitivity.md`` for the groups of a run."""
-    from workflow.files import write_table_csv, write_text_atomic  # noqa: PLC0415
-
-    from .document import to_markdown  # noqa: PLC0415
-
-    sel = mid_groups(groups)
-    rows = sensitivity(sel) if sel else []
-    out = Path(out)
-    files = [write_table_csv(out / "r2_sensitivity.csv", csv_rows(rows))]
-    files.append(write_text_atomic(out / "r2_sensitivity.md",
-                                   to_markdown(r2_section(groups, rows), out)))
-    return files

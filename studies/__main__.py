@@ -1,9 +1,13 @@
-"""``python -m studies accuracy|bench``: the studies on top of the workflow and the analysis.
+"""``python -m studies accuracy|bench|eos|r2-sensitivity|power``: the studies on top of the
+workflow, the analysis and the report.
 
 ::
 
     python -m studies accuracy [SCENE] [--out DIR] [--quick | --full] [--subcycle-only] [--plan]
     python -m studies bench [--presets | --scaling] ...   (python -m studies bench --help)
+    python -m studies eos OUT [OUT ...] [--csv FILE] [--figure FILE]
+    python -m studies r2-sensitivity OUT [--quiet]
+    python -m studies power (--out OUT | --pilot FILE) [--write-pilot FILE]
 
 Bad input is one line on stderr and exit status 2, as in ``python -m workflow``.
 """
@@ -20,7 +24,11 @@ from workflow.schema import SceneError
 
 def _parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="studies", hint=" (see python -m studies --help)",
-                           description="What accuracy and speed cost (doc/accuracy.md).")
+                           description="The studies beyond the paper's findings: what accuracy "
+                                       "and speed cost (doc/accuracy.md), the equation of state "
+                                       "(doc/eos.md), R^2's sensitivity to the method "
+                                       "(doc/r2_sensitivity.md), the protocols' power "
+                                       "(doc/protocol.md).")
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", add_help=False,
                            help="steps/s of our styles against LAMMPS's own "
@@ -47,6 +55,25 @@ def _parser() -> argparse.ArgumentParser:
                      "in a shorter study; the cached runs of a whole study are reused)")
     acc.add_argument("--plan", action="store_true", help="say what would run, run nothing")
     acc.add_argument("--no-bars", action="store_true", help="one line per case, no bars")
+    e = sub.add_parser("eos", help="the excess pressure Z - 1 against C_I over one or more OUT "
+                                   "folders (doc/eos.md)")
+    e.add_argument("outs", metavar="OUT", nargs="+",
+                   help="folders written by python -m workflow run")
+    e.add_argument("--csv", metavar="FILE", help="also write one row per C_I as CSV")
+    e.add_argument("--figure", metavar="FILE", help="also draw Z - 1 against C_I (FILE.png, .svg)")
+    s = sub.add_parser("r2-sensitivity",
+                       help="R^2 of the v_x fit at C_I = 0.3 (0.5, 0.7) under readings of the "
+                            "paper's method (doc/r2_sensitivity.md)")
+    s.add_argument("out", metavar="OUT",
+                   help="folder written by python -m workflow run, with dumps")
+    s.add_argument("--quiet", action="store_true", help="no progress lines")
+    w = sub.add_parser("power", help="the interval each finding will have under each protocol, "
+                                     "from a pilot (doc/protocol.md)")
+    src = w.add_mutually_exclusive_group(required=True)
+    src.add_argument("--out", metavar="OUT", help="an analysed folder with several seeds per "
+                                                   "case: its scatter is the pilot")
+    src.add_argument("--pilot", metavar="FILE", help="a pilot CSV (analysis/protocol_pilot.csv)")
+    w.add_argument("--write-pilot", metavar="FILE", help="with --out: also write its pilot CSV")
     return parser
 
 
@@ -58,6 +85,18 @@ def main(argv: list[str] | None = None) -> int:
         return bench_main(argv[1:])
     try:
         args = _parser().parse_args(argv)
+        if args.command == "eos":
+            from .eos import main as eos_main
+
+            return eos_main(args)
+        if args.command == "r2-sensitivity":
+            from .r2_sensitivity import main as r2_main
+
+            return r2_main(args)
+        if args.command == "power":
+            from .power import main as power_main
+
+            return power_main(args)
         from .accuracy import main as accuracy_main
 
         return accuracy_main(args)

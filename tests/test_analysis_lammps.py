@@ -314,14 +314,14 @@ def _copy_case(tiny_case, out: Path, **summary_changes) -> Path:
 
 @pytest.mark.lammps
 def test_report_from_tiny_real_case(tiny_case, tmp_path):
-    """python -m analysis report on a real case: results written back, figures, report, video."""
+    """python -m report on a real case: results written back, figures, report, video."""
     import imageio_ffmpeg
 
     out = tmp_path / "OUT"
     out.mkdir()
     case = _copy_case(tiny_case, out, video=True)
     record = (case / "summary.json").read_bytes()
-    proc = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
+    proc = subprocess.run([sys.executable, "-m", "report", str(out), "--quiet",
                            "--null-draws", "40"], cwd=REPO, capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
@@ -375,7 +375,7 @@ def params_frames(case: Path) -> int:
 @pytest.mark.lammps
 def test_report_rerun_is_idempotent_and_skips_failed(tiny_case, tmp_path):
     """A second report rewrites the same results; a failed case is listed, not analysed."""
-    from analysis.report import make_report
+    from report.build import make_report
 
     out = tmp_path / "OUT"
     out.mkdir()

@@ -2,7 +2,7 @@
 
 Three seeds at C_I = 0.5 and 1 (C_E = 0), 100 time units each: every case's
 Z - 1 from its four walls (steady window 50-100) against the laws of
-doc/eos.md, the finding's row on the real groups, and ``python -m analysis eos``. Per case the noise of
+doc/eos.md, the finding's row on the real groups, and ``python -m studies eos``. Per case the noise of
 Z - 1 over 50 time units is about 0.007 (doc/eos.md); the bounds are 5 to 6
 times that.
 """
@@ -73,7 +73,7 @@ def test_finding_on_real_groups(groups):
 
 @pytest.mark.lammps
 def test_eos_command(run_out, groups, tmp_path):
-    cmd = [sys.executable, "-m", "analysis", "eos", str(run_out), "--csv",
+    cmd = [sys.executable, "-m", "studies", "eos", str(run_out), "--csv",
            str(tmp_path / "eos.csv"), "--figure", str(tmp_path / "eos")]
     res = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
@@ -85,7 +85,7 @@ def test_eos_command(run_out, groups, tmp_path):
     assert [float(r["z_minus_1"]) for r in rows] == pytest.approx(means, rel=1e-12)
     assert (tmp_path / "eos.png").stat().st_size > 10_000
     assert (tmp_path / "eos.svg").stat().st_size > 10_000
-    bad = subprocess.run([sys.executable, "-m", "analysis", "eos", str(run_out),
+    bad = subprocess.run([sys.executable, "-m", "studies", "eos", str(run_out),
                           str(tmp_path / "missing")], cwd=REPO, capture_output=True, text=True,
                          timeout=600)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1

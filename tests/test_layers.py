@@ -1,4 +1,4 @@
-"""The Python layers import one way: physics <- workflow <- analysis <- studies, and no module
+"""The Python layers import one way: physics <- workflow <- analysis <- report <- studies, and no module
 imports itself back through another (every import statement counts, the lazy ones inside
 functions too). Reads the sources with ast; no module is imported."""
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 #: the layers, lowest first: a package may import only those at or below it
-LAYERS = ("physics", "workflow", "analysis", "studies")
+LAYERS = ("physics", "workflow", "analysis", "report", "studies")
 
 
 def module_name(path: Path) -> str:

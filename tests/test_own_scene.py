@@ -52,7 +52,7 @@ def test_own_scene_uses_its_window_and_the_paper_findings_are_not_applicable(tmp
                           "--out", str(out), "--no-bars"], cwd=REPO,
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
-    report = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
+    report = subprocess.run([sys.executable, "-m", "report", str(out), "--quiet",
                              "--null-draws", "50"], cwd=REPO, capture_output=True, text=True,
                             timeout=600)
     assert report.returncode == 0, report.stderr

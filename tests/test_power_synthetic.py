@@ -1,4 +1,4 @@
-"""The power calculation (analysis.power) on synthetic pilots, and on the project's pilot.
+"""The power calculation (analysis.power, studies.power) on synthetic pilots, and on the project's pilot.
 
 The synthetic pilot is made by hand so that each predicted half-width follows
 from its closed form; the project's pilot (analysis/protocol_pilot.csv, measured
@@ -16,7 +16,8 @@ from pathlib import Path
 import pytest
 from scipy import stats as sps
 
-from analysis.power import PILOT, predict, protocols, read_pilot, seeds_of_protocol, write_pilot
+from analysis.power import PILOT, predict, read_pilot
+from studies.power import protocols, seeds_of_protocol, write_pilot
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -99,13 +100,13 @@ def test_power_project_pilot_under_make_runs_protocol():
 
 
 def test_power_command_prints_the_table_and_refuses_a_bad_pilot(tmp_path):
-    ok = subprocess.run([sys.executable, "-m", "analysis", "power", "--pilot", str(PILOT)],
+    ok = subprocess.run([sys.executable, "-m", "studies", "power", "--pilot", str(PILOT)],
                         capture_output=True, text=True, cwd=REPO)
     assert ok.returncode == 0, ok.stderr
     assert "decisive (make run's): half-width (chance decided)" in ok.stdout
     assert ok.stdout.count("\n") >= 12
     bad = tmp_path / "bad.csv"
     bad.write_text("a,b\n1,2\n")
-    res = subprocess.run([sys.executable, "-m", "analysis", "power", "--pilot", str(bad)],
+    res = subprocess.run([sys.executable, "-m", "studies", "power", "--pilot", str(bad)],
                          capture_output=True, text=True, cwd=REPO)
     assert res.returncode == 2 and res.stderr.count("\n") == 1 and "not a pilot CSV" in res.stderr

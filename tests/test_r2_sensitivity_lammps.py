@@ -1,4 +1,4 @@
-"""python -m analysis r2-sensitivity on a small real run (exact preset, real LAMMPS and plugin).
+"""python -m studies r2-sensitivity on a small real run (exact preset, real LAMMPS and plugin).
 
 Two seeds at C_I = 0.3 and 0.7 (C_E = 0), 40 time units, snapshots every
 1.0 over 20-40: the CSV and the section, the base reading equal to the R^2
@@ -22,8 +22,8 @@ from analysis.io import case_folders
 REPO = Path(__file__).resolve().parent.parent
 
 
-def analysis_cli(*args):
-    return subprocess.run([sys.executable, "-m", "analysis", *args], cwd=REPO,
+def studies_cli(*args):
+    return subprocess.run([sys.executable, "-m", "studies", *args], cwd=REPO,
                           capture_output=True, text=True, timeout=600)
 
 
@@ -36,7 +36,7 @@ def out(tmp_path_factory):
 
 @pytest.mark.lammps
 def test_r2_sensitivity_command_on_real_run(out):
-    res = analysis_cli("r2-sensitivity", str(out), "--quiet")
+    res = studies_cli("r2-sensitivity", str(out), "--quiet")
     assert res.returncode == 0, res.stderr
     rows = list(csv.DictReader((out / "r2_sensitivity.csv").open()))
     base = {float(r["C_I"]): r for r in rows if r["aspect"] == "base"}
@@ -60,11 +60,11 @@ def test_r2_sensitivity_command_on_real_run(out):
 
 @pytest.mark.lammps
 def test_r2_sensitivity_bad_input(out, tmp_path):
-    missing = analysis_cli("r2-sensitivity", str(tmp_path / "nope"))
+    missing = studies_cli("r2-sensitivity", str(tmp_path / "nope"))
     assert missing.returncode == 2 and "does not exist" in missing.stderr
     assert len(missing.stderr.strip().splitlines()) == 1
     empty = tmp_path / "empty"
     (empty / "x").mkdir(parents=True)
-    res = analysis_cli("r2-sensitivity", str(empty))
+    res = studies_cli("r2-sensitivity", str(empty))
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1
     assert "C_I = 0.3, 0.5 or 0.7" in res.stderr

@@ -1,7 +1,7 @@
 """report.html of a real smoke run, opened in a real browser (Debian's headless Chromium).
 
 The smoke run (tests/conftest.py: two seeds at (C_E, C_I) = (0.05, 0.5), videos
-asked for, then ``python -m analysis report``) is opened through chromedriver at
+asked for, then ``python -m report``) is opened through chromedriver at
 1400 x 1000 and at a phone's 390 x 844: every image and video must have loaded,
 the page must not be wider than the window, the findings summary table and
 Figure 2 must be on the first screen at 1400 x 1000, and the console must hold
@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from analysis import browser
-from analysis.browser import BrowserError, headless_chromium, page_state
+from report import browser
+from report.browser import BrowserError, headless_chromium, page_state
 
 REPO = Path(__file__).resolve().parent.parent
 FIGURES = 6    # Figures 2-5 and the transients' 6 and 7
@@ -93,7 +93,7 @@ def test_checks_catch_a_broken_page_synthetic(tmp_path):
 def test_screenshot_command_shows_the_first_screen(reported_smoke_run, tmp_path):
     out, _ = reported_smoke_run
     png = tmp_path / "shot.png"
-    proc = subprocess.run([sys.executable, "-m", "analysis", "screenshot",
+    proc = subprocess.run([sys.executable, "-m", "report.browser",
                            str(out / "report.html"), str(png)], cwd=REPO, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
@@ -109,7 +109,7 @@ def test_missing_chromium_is_a_one_line_failure(monkeypatch, tmp_path):
                                            r"packages chromium and chromium-driver"):
         with headless_chromium():
             pass
-    proc = subprocess.run([sys.executable, "-m", "analysis", "screenshot",
+    proc = subprocess.run([sys.executable, "-m", "report.browser",
                            str(tmp_path / "nothing.html"), str(tmp_path / "x.png")], cwd=REPO,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2

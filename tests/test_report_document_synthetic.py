@@ -12,9 +12,9 @@ import base64
 
 import pytest
 
-from analysis.document import MARKS, to_html, to_markdown
+from report.document import MARKS, to_html, to_markdown
 from analysis.findings import Finding
-from analysis.report import short_claim, short_ours, summary_rows
+from report.build import short_claim, short_ours, summary_rows
 
 # the smallest valid PNG: one transparent pixel
 PIXEL = base64.b64decode("iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mNk"
@@ -108,7 +108,7 @@ def test_markdown_links_figures_relative_to_a_relative_out_synthetic():
     OUT/fig2_pressure.png (which would not resolve from the report's own folder)."""
     from pathlib import Path
 
-    from analysis.document import relative
+    from report.document import relative
 
     assert relative(Path("OUT") / "fig2_pressure.png", Path("OUT")) == "fig2_pressure.png"
     assert relative(Path("/x/OUT/fig2.png"), Path("/x/OUT")) == "fig2.png"
@@ -118,7 +118,7 @@ def test_markdown_links_figures_relative_to_a_relative_out_synthetic():
 def test_headline_names_the_start_and_the_seeding_synthetic():
     from types import SimpleNamespace
 
-    from analysis.report import start_and_seeding
+    from report.build import start_and_seeding
 
     def cases(*summaries):
         return [SimpleNamespace(summary=s) for s in summaries]

@@ -3,7 +3,7 @@
 scenes/paper_3d.toml shrunk with ``--set`` to a cube of side 10 with 125
 spheres of r = 0.2 (C_E = 0.05, C_I = 0.7, two seeds, 40 time units at
 dt = 1e-3 with delta_max = r / 10: 22 steps per contact, a second per case)
-runs through the workflow, then ``python -m analysis report``. The report
+runs through the workflow, then ``python -m report``. The report
 must check the momentum identity on each of the three axes (I_F - I_E =
 -(Pz(t) - Pz(0)) along z), compare P_B - P_A with N m g / L^2 (walls of area
 L^2) and P_B with the modified equation of state P_B V = N kT + N m g L
@@ -42,7 +42,7 @@ def cube_out(tmp_path_factory):
                           *[a for s in sets for a in ("--set", s)]],
                          cwd=REPO, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
-    report = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
+    report = subprocess.run([sys.executable, "-m", "report", str(out), "--quiet",
                              "--null-draws", "50"], cwd=REPO, capture_output=True, text=True,
                             timeout=300)
     assert report.returncode == 0, report.stderr

@@ -10,7 +10,7 @@ import numpy as np
 
 from analysis.case import CaseResult
 from analysis.ensemble import Group, group_key
-from analysis.start_effect import start_blocks
+from report.start_effect import start_blocks
 
 
 def case(C_E, C_I, seed, start, r2, rng):

@@ -1,6 +1,6 @@
 """The transients of the lattice start on a small real sweep (real LAMMPS, the plugin's
 fix nve/subcycle and compute velocity/moments): the exact preset over 50 time units at
-C_E = 0.05, C_I = 0.3 and 0.7, three seeds each, reported by python -m analysis report.
+C_E = 0.05, C_I = 0.3 and 0.7, three seeds each, reported by python -m report.
 
 The kurtosis's 1/e time is about 22 time units at C_I = 0.3 and 4.6 at 0.7 (make run's
 cases), so both relax within the run."""
@@ -35,7 +35,7 @@ def short_sweep(tmp_path_factory):
     out = run_sweep(tmp_path_factory.mktemp("trans") / "OUT", "--preset", "exact",
                     "--set", "duration=50", "--set", "C_E=0.05", "--set", "C_I=0.3,0.7",
                     "--set", "seed=1,2,3", timeout=300)
-    report = subprocess.run([sys.executable, "-m", "analysis", "report", str(out), "--quiet",
+    report = subprocess.run([sys.executable, "-m", "report", str(out), "--quiet",
                              "--null-draws", "20", "--no-videos"], cwd=REPO,
                             capture_output=True, text=True, timeout=300)
     assert report.returncode == 0, report.stderr

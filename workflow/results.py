@@ -22,6 +22,7 @@ import numpy as np
 import physics
 
 from .files import flatten, num, write_json_atomic, write_table_csv
+from .lammpstrj import count_frames
 from .render import MOMENT_COLUMNS, SUBCYCLE_COLUMNS, Derived
 from .schema import Case, case_seed, jitter_radius, longest_step
 
@@ -108,22 +109,8 @@ def check_dump(path: Path, derived: Derived) -> None:
     on a 200 kB tmpfs); this check holds whatever wrote or cut the file.
     """
     expected = (derived.dump_last - derived.dump_first) // derived.dump_every + 1
-    frames, whole = 0, 0
-    atom_lines = None  # lines since this frame's ITEM: ATOMS
-    last = b"\n"
-    with path.open("rb") as fh:
-        for last in fh:
-            if last.startswith(b"ITEM: TIMESTEP"):
-                frames += 1
-                atom_lines = None
-            elif atom_lines is not None:
-                atom_lines += last.endswith(b"\n")  # a line cut short is no atom
-                if atom_lines == derived.N:
-                    whole += 1
-                    atom_lines = None
-            elif last.startswith(b"ITEM: ATOMS"):
-                atom_lines = 0
-    if frames != expected or whole != expected or not last.endswith(b"\n"):
+    whole, frames, ends_whole = count_frames(path, derived.N)
+    if frames != expected or whole != expected or not ends_whole:
         raise ValueError(f"dump.lammpstrj is incomplete: {whole} whole frames of {derived.N} "
                          f"atoms ({frames} begun), expected {expected} (a write was lost: is "
                          "the disk full?)")

@@ -211,7 +211,7 @@ class Dumps:
 
 @dataclass(frozen=True)
 class Video:
-    """An MP4 of the whole run (the paper's videos), drawn by ``python -m analysis report``.
+    """An MP4 of the whole run (the paper's videos), drawn by ``python -m report``.
 
     Its frames are their own snapshots, ``video.lammpstrj`` (id, type, x, y and
     the number of interacting contacts of each particle), from t = 0 to the end

@@ -19,10 +19,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .ensemble import Group, grid_layout  # noqa: E402
-from .findings import by_gravity, pooled_delta_p, r2_interval  # noqa: E402
-from .maxwell import component_pdf  # noqa: E402
-from .stats import t_bounds  # noqa: E402
+from analysis.ensemble import Group, grid_layout  # noqa: E402
+from analysis.findings import by_gravity, pooled_delta_p, r2_interval  # noqa: E402
+from analysis.maxwell import component_pdf  # noqa: E402
+from analysis.stats import t_bounds  # noqa: E402
 
 
 def _title(fig, text: str) -> None:
@@ -253,7 +253,7 @@ def _no_data(ax, text="no velocity moments in walls.csv"):
 def figure_momentum(groups: list[Group], out: Path) -> list[Path]:
     """Figure 6: mean p_x(t) over seeds with its 95% band over the whole run, one panel
     per C_E, one colour per C_I (analysis.transients)."""
-    from .transients import group_transient  # noqa: PLC0415
+    from analysis.transients import group_transient  # noqa: PLC0415
 
     ces = sorted({g.C_E for g in groups})
     cis = sorted({g.C_I for g in groups})
@@ -302,7 +302,7 @@ def figure_relaxation(groups: list[Group], out: Path) -> list[Path]:
     """Figure 7: the excess kurtosis of v_x against time and against the measured
     interacting collisions per particle, its 1/e times against C_I with the kinetic-theory
     line, and the measured contact rates against the theory's."""
-    from .transients import group_transient  # noqa: PLC0415
+    from analysis.transients import group_transient  # noqa: PLC0415
 
     fig, axes = plt.subplots(2, 2, figsize=(9.0, 6.6), constrained_layout=True)
     (a_t, a_n), (a_tau, a_rate) = axes

@@ -14,10 +14,10 @@ statistic), so the report can say which of the paper's C_I = 0.1 effects the sta
 
 from __future__ import annotations
 
-from .ensemble import Group, start_of
-from .findings import R2_RISE, R2_SAME, above_or_below, at, r2_change, r2_interval, reference, \
+from analysis.ensemble import Group, start_of
+from analysis.findings import R2_RISE, R2_SAME, above_or_below, at, r2_change, r2_interval, reference, \
     with_dumps
-from .stats import ci_text, fmt, welch_interval
+from analysis.stats import ci_text, fmt, welch_interval
 
 HEADER = ["start", "C_E", "seeds", "R^2 of v_x", "R^2 deficit to the reference",
           "running-pressure range"]
@@ -36,7 +36,7 @@ def start_groups(groups: list[Group]) -> dict[str, list[Group]]:
 
 
 def start_blocks(groups: list[Group]) -> list:
-    """The report's section (blocks of :mod:`analysis.document`), or none."""
+    """The report's section (blocks of :mod:`report.document`), or none."""
     by = start_groups(groups)
     if not by:
         return []

@@ -1,4 +1,4 @@
-"""``python -m analysis report OUT``: each case analysed (``analysis.json``), figures, report.
+"""``python -m report OUT``: each case analysed (``analysis.json``), figures, report.
 
 Writes into OUT: each case's ``analysis.json`` (its results; the workflow's
 ``summary.json`` is only read), ``analysis.csv`` (one row per case), ``fig2_pressure``,
@@ -9,10 +9,7 @@ cases whose scene asked for one (``<case>/video.mp4``), ``report.md`` and
 
 from __future__ import annotations
 
-import concurrent.futures
 import math
-import multiprocessing
-import os
 import re
 import textwrap
 from collections import Counter
@@ -22,16 +19,17 @@ from pathlib import Path
 import numpy as np
 
 import physics
+from analysis.case import CaseResult, write_results
+from analysis.ensemble import Group, make_groups, start_of
+from analysis.findings import (NOT_APPLICABLE, NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, VERDICTS,
+                               all_findings, findings_rows, plumbing_check, r2_interval)
+from analysis.io import case_folders, write_analysis_csv, write_table_csv, write_text_atomic
+from analysis.maxwell import DEFAULT_BINS
+from analysis.out import analyse_all, split_completed
+from analysis.power import protocol_blocks
+from analysis.stats import bounds_text, ci_text, fmt
 
-from .case import CaseResult, analyse_case, write_results
 from .document import MARKS, to_html, to_markdown
-from .ensemble import Group, make_groups, start_of
-from .findings import (NOT_APPLICABLE, NOT_REPRODUCED, NOT_RESOLVED, REPRODUCED, VERDICTS,
-                       all_findings, findings_rows, plumbing_check, r2_interval)
-from .io import case_folders, read_summary, write_analysis_csv, write_table_csv, write_text_atomic
-from .maxwell import DEFAULT_BINS
-from .power import protocol_blocks
-from .stats import bounds_text, ci_text, fmt
 
 
 class ReportError(ValueError):
@@ -72,45 +70,6 @@ def wants_video(summary: dict) -> bool:
     if isinstance(v, dict):
         return bool(v.get("enabled", True))
     return bool(v)
-
-
-def split_completed(folders: list[Path]) -> tuple[list[Path], list[tuple[str, str]]]:
-    """The completed case folders, and ``(case_id, error)`` of the others (summary.json)."""
-    completed, failed = [], []
-    for folder in folders:
-        summary = read_summary(folder / "summary.json")
-        if summary.get("status") != "completed":
-            failed.append((str(summary.get("case_id", folder.name)),
-                           str(summary.get("error", f"status {summary.get('status')!r}"))))
-            continue
-        completed.append(folder)
-    return completed, failed
-
-
-def analyse_all(folders: list[Path], options: dict, jobs: int | None, say) -> list[CaseResult]:
-    """:func:`analyse_case` of every folder, ``jobs`` at a time in child processes (None:
-    one per core; 1: in this process), in the folders' order."""
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(folders)))
-    if jobs == 1:
-        out = []
-        for folder in folders:
-            say(f"analysing {folder.name}")
-            out.append(analyse_case(folder, **options))
-        return out
-    results: dict[Path, CaseResult] = {}
-    ctx = multiprocessing.get_context("fork")
-    with concurrent.futures.ProcessPoolExecutor(jobs, mp_context=ctx) as pool:
-        futures = {pool.submit(analyse_case, folder, **options): folder for folder in folders}
-        try:
-            for fut in concurrent.futures.as_completed(futures):
-                folder = futures[fut]
-                results[folder] = fut.result()  # a bad file: its error, here
-                say(f"analysed {folder.name} ({len(results)} of {len(folders)})")
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
-    return [results[f] for f in folders]
 
 
 def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 200,
@@ -433,7 +392,7 @@ def _iv(x, spec=".3g") -> str:
 def transient_blocks(groups: list[Group], out: Path) -> list:
     """The transients of the lattice start: Figures 6 and 7, a table per group, and what
     they say about C_I = 0.1 (analysis.transients)."""
-    from .transients import (E_FOLDS, KURTOSIS_MARGIN, MOMENTUM_MARGIN,  # noqa: PLC0415
+    from analysis.transients import (E_FOLDS, KURTOSIS_MARGIN, MOMENTUM_MARGIN,  # noqa: PLC0415
                              collisions_before_window, group_transient, steady_state)
 
     rows = []
@@ -572,33 +531,33 @@ def rule_blocks(report: AnalysedRun, out: Path) -> list:
               "number of independent samples (atoms x frames / autocorrelation time of "
               "v_x^2), drawn 200 times ('null 5%' = its 5% quantile)."),
         ("h", 2, "Provenance"),
-        ("p", f"Made by `python -m analysis report {out}` from walls.csv, dump.lammpstrj and "
+        ("p", f"Made by `python -m report {out}` from walls.csv, dump.lammpstrj and "
               "summary.json (doc/output_format.md). Code version(s) of the cases: "
               f"{', '.join(versions)}."),
     ]
 
 
 #: seeds per case the report's R^2 sensitivity section reads again (each dump is read once
-#: more; the full study over every seed: python -m analysis r2-sensitivity OUT)
+#: more; the full study over every seed: python -m studies r2-sensitivity OUT)
 R2_SENSITIVITY_SEEDS = 2
 
 
 def r2_blocks(groups: list[Group]) -> list:
     """The R^2 sensitivity section (analysis.r2_sensitivity) over the first
     :data:`R2_SENSITIVITY_SEEDS` seeds of each case."""
-    from .r2_sensitivity import r2_section  # noqa: PLC0415
+    from analysis.r2_sensitivity import r2_section  # noqa: PLC0415
 
     few = [Group(g.C_E, g.C_I, g.cases[:R2_SENSITIVITY_SEEDS]) for g in groups]
     blocks = r2_section(few)
     seeds = max((g.n_seeds for g in groups), default=1)
     if seeds > R2_SENSITIVITY_SEEDS:
         blocks.insert(1, ("p", f"Over the first {R2_SENSITIVITY_SEEDS} seeds of each case (of "
-                               f"{seeds}); every seed: python -m analysis r2-sensitivity OUT."))
+                               f"{seeds}); every seed: python -m studies r2-sensitivity OUT."))
     return blocks
 
 
 def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
-    """The report as blocks of :mod:`analysis.document`, in reading order.
+    """The report as blocks of :mod:`report.document`, in reading order.
 
     First screen: the title line, the findings summary beside Figure 2; then
     Figures 3-5 and the videos, the evidence of each finding (``details``),

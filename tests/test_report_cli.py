@@ -1,4 +1,5 @@
-"""The command line on bad input: one line on stderr, exit status 2, nothing written (no LAMMPS)."""
+"""python -m report (and python -m analysis) on bad input: one line on stderr, exit status 2,
+nothing written (no LAMMPS)."""
 
 from __future__ import annotations
 
@@ -12,14 +13,14 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 
 
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "analysis", *map(str, args)], cwd=REPO,
+def run_cli(*args, package="report"):
+    return subprocess.run([sys.executable, "-m", package, *map(str, args)], cwd=REPO,
                           capture_output=True, text=True, timeout=60)
 
 
 def run_main(args, capsys):
-    """main() of python -m analysis in this process (no interpreter start-up per test)."""
-    from analysis.__main__ import main
+    """main() of python -m report in this process (no interpreter start-up per test)."""
+    from report.__main__ import main
 
     try:
         status = main([str(a) for a in args])
@@ -41,18 +42,18 @@ def assert_one_line_error(proc, *words):
 
 def test_cli_missing_out(tmp_path):
     """The real command line, as a user runs it."""
-    assert_one_line_error(run_cli("report", tmp_path / "nowhere"), "OUT", "does not exist")
+    assert_one_line_error(run_cli(tmp_path / "nowhere"), "OUT", "does not exist")
 
 
 def test_cli_out_is_a_file(tmp_path, capsys):
     f = tmp_path / "file"
     f.write_text("x")
-    assert_one_line_error(run_main(["report", f], capsys), "OUT", "not a folder")
+    assert_one_line_error(run_main([f], capsys), "OUT", "not a folder")
 
 
 def test_cli_out_without_cases(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
-    assert_one_line_error(run_main(["report", tmp_path], capsys), "no case folder",
+    assert_one_line_error(run_main([tmp_path], capsys), "no case folder",
                           "summary.json")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
 
@@ -60,7 +61,7 @@ def test_cli_out_without_cases(tmp_path, capsys):
 def test_cli_only_failed_cases(tmp_path, capsys):
     (tmp_path / "c1").mkdir()
     (tmp_path / "c1" / "summary.json").write_text(json.dumps({"status": "failed"}))
-    assert_one_line_error(run_main(["report", tmp_path], capsys), "no completed case",
+    assert_one_line_error(run_main([tmp_path], capsys), "no completed case",
                           "1 failed")
     assert not (tmp_path / "report.md").exists()
 
@@ -77,7 +78,7 @@ def test_cli_case_with_bad_walls(tmp_path, capsys):
     good.mkdir()
     (good / "summary.json").write_text(json.dumps({"status": "failed"}))
     before = (c / "summary.json").read_text()
-    assert_one_line_error(run_main(["report", tmp_path], capsys), "walls.csv", "py")
+    assert_one_line_error(run_main([tmp_path], capsys), "walls.csv", "py")
     assert not (tmp_path / "report.md").exists()
     assert not (tmp_path / "summary.csv").exists()
     assert not (tmp_path / "analysis.csv").exists() and not (c / "analysis.json").exists()
@@ -85,11 +86,16 @@ def test_cli_case_with_bad_walls(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args, words", [
-    (("report", ".", "--window", "5", "1"), ("--window", "T0 < T1")),
-    (("report", ".", "--bins", "2"), ("--bins", "at least 5")),
-    (("report", ".", "--window", "a", "1"), ("--window", "invalid float")),
-    (("frobnicate",), ("invalid choice", "report")),
-    ((), ("required",)),
+    ((".", "--window", "5", "1"), ("--window", "T0 < T1")),
+    ((".", "--bins", "2"), ("--bins", "at least 5")),
+    ((".", "--window", "a", "1"), ("--window", "invalid float")),
+    ((), ("required", "OUT")),
 ])
 def test_cli_bad_arguments(args, words, capsys):
     assert_one_line_error(run_main(args, capsys), *words)
+
+
+def test_analysis_cli_names_its_commands():
+    """python -m analysis has only compare: an unknown command names it."""
+    proc = run_cli("report", "OUT", package="analysis")
+    assert_one_line_error(proc, "invalid choice", "'report'", "compare")

@@ -3,7 +3,7 @@
 
 The frames are the snapshots of ``video.lammpstrj`` (``outputs.video`` of the
 scene: t = 0 to the end of the run, id type x y v_contacts), or, for a case
-without one (``python -m analysis report --videos``), those of
+without one (``python -m report OUT --videos``), those of
 ``dump.lammpstrj``. ``v_contacts`` is the per-atom vector of the pair style,
 the number of spheres the atom overlaps in an encounter drawn to interact
 (doc/pair_harmonic_stochastic.md, "Output info"): red where it is > 0.
@@ -27,7 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from .io import OutputFormatError  # noqa: E402
+from workflow.lammpstrj import OutputFormatError, read_dump  # noqa: E402
 
 IN_CONTACT = "tab:red"
 FREE = "tab:blue"
@@ -71,26 +71,9 @@ def video_source(case_folder: Path) -> Path | None:
     return None
 
 
-def _frame_block(chunk: str, path: Path, dt: float) -> tuple[float, np.ndarray]:
-    """Time and the (N, 3) array x, y, v_contacts of one snapshot's text."""
-    lines = chunk.split("\n")
-    step = int(lines[0])
-    time = float(lines[2]) if lines[1] == "ITEM: TIME" else step * dt
-    k = next((i for i, ln in enumerate(lines) if ln.startswith("ITEM: ATOMS")), None)
-    if k is None:
-        raise OutputFormatError(f"{path}: a snapshot at step {step} has no ITEM: ATOMS")
-    n = int(lines[lines.index("ITEM: NUMBER OF ATOMS") + 1])
-    cols = lines[k].split()[2:]
-    missing = [c for c in ("id", "x", "y", "v_contacts") if c not in cols]
-    if missing:
-        raise OutputFormatError(f"{path}: no column(s) {', '.join(missing)} in ITEM: ATOMS")
-    rows = np.array(" ".join(lines[k + 1:k + 1 + n]).split(), dtype=float)
-    rows = rows.reshape(n, len(cols))[:, [cols.index(c) for c in ("id", "x", "y", "v_contacts")]]
-    return time, rows[np.argsort(rows[:, 0])][:, 1:]
-
-
 def read_frames(path: Path, dt: float) -> Frames:
-    """Read the snapshots of a LAMMPS text dump with columns id, x, y and v_contacts.
+    """The snapshots of a LAMMPS text dump with columns id, x, y and v_contacts
+    (:func:`workflow.lammpstrj.read_dump`).
 
     Parameters
     ----------
@@ -102,15 +85,15 @@ def read_frames(path: Path, dt: float) -> Frames:
     Raises
     ------
     OutputFormatError
-        No snapshot, or a snapshot without those columns.
+        Not a whole dump (:func:`~workflow.lammpstrj.read_dump`), or one without those columns.
     """
-    path = Path(path)
-    chunks = path.read_text().split("ITEM: TIMESTEP\n")[1:]
-    if not chunks:
-        raise OutputFormatError(f"{path}: no ITEM: TIMESTEP, not a LAMMPS dump")
-    times, blocks = zip(*(_frame_block(c, path, dt) for c in chunks))
-    data = np.stack(blocks)
-    return Frames(np.asarray(times), data[:, :, :2], data[:, :, 2])
+    dump = read_dump(path, dt)
+    missing = [c for c in ("x", "y", "v_contacts") if c not in dump.columns]
+    if missing:
+        raise OutputFormatError(f"{path}: no column(s) {', '.join(missing)} in ITEM: ATOMS "
+                                f"(columns: {' '.join(dump.columns)})")
+    xy = np.stack([dump.column("x"), dump.column("y")], axis=2)
+    return Frames(dump.times, xy, dump.column("v_contacts"))
 
 
 def _draw_walls(ax, L: float) -> None:

@@ -1,6 +1,6 @@
 """The report in a real browser: Debian's headless Chromium through chromedriver (selenium).
 
-``python -m analysis screenshot REPORT.html SHOT.png`` saves what a reader sees in
+``python -m report.browser REPORT.html SHOT.png`` saves what a reader sees in
 the first 1400 x 1000 pixels and prints where the findings summary and Figure 2
 are; the browser test (tests/test_report_browser.py) reads the same
 :func:`page_state`: every image and video loaded, the page's width against the
@@ -179,3 +179,32 @@ def describe(state: dict) -> str:
             f"{edge(state['figure2'], 'bottom')}; {images} of {len(state['images'])} images "
             f"and {videos} of {len(state['videos'])} videos loaded; "
             f"{len(state['console_errors'])} console errors")
+
+
+def main(argv=None) -> int:
+    """``python -m report.browser REPORT PNG [--width W] [--height H]``: the first screen."""
+    import sys  # noqa: PLC0415
+
+    from workflow.cli_base import OneLineParser, at_least  # noqa: PLC0415
+
+    s = OneLineParser(prog="python -m report.browser", lead="report.browser: ",
+                      description="The first screen of a report.html, by headless chromium, "
+                                  "as PNG.")
+    s.add_argument("page", metavar="REPORT", help="OUT/report.html")
+    s.add_argument("png", metavar="PNG", help="the screenshot to write")
+    s.add_argument("--width", type=at_least(200, "need at least 200"), default=1400,
+                   help="window width in pixels (default 1400)")
+    s.add_argument("--height", type=at_least(200, "need at least 200"), default=1000,
+                   help="window height in pixels (default 1000)")
+    args = s.parse_args(argv)
+    try:
+        state = screenshot(args.page, args.png, args.width, args.height)
+    except BrowserError as exc:
+        print(f"report.browser: {exc}", file=sys.stderr)
+        return 2
+    print(f"screenshot: {args.png}: {describe(state)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
