@@ -8,9 +8,7 @@ A case folder ``OUT/<case_id>/`` holds ``walls.csv``, ``summary.json``,
 
 from __future__ import annotations
 
-import csv
 import json
-import math
 import os
 import shutil
 import tempfile
@@ -19,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from workflow.files import (  # noqa: F401 (the analysis writes through these)
-    flatten, write_json_atomic, write_table_csv, write_text_atomic)
-from workflow.lammpstrj import DumpFrames, OutputFormatError, read_dump  # noqa: F401
+from workflow.files import (  # noqa: F401 (the analysis writes and reads through these)
+    OutputFormatError, flatten, read_table, write_json_atomic, write_table_csv,
+    write_text_atomic)
+from workflow.lammpstrj import DumpFrames, read_dump  # noqa: F401
 
 
 #: walls in the paper's names, in the order of the contract's columns
@@ -74,36 +73,14 @@ def read_walls(path: str | os.PathLike, dimension: int = 2) -> dict[str, np.ndar
     path = Path(path)
     if not path.is_file():
         raise OutputFormatError(f"{path}: missing (walls.csv of the case)")
-    with path.open(newline="") as fh:
-        reader = csv.reader(fh)
-        try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise OutputFormatError(f"{path}: empty file, expected a header line") from None
-        rows = [row for row in reader if row]
-    missing = [c for c in required_wall_columns(dimension) if c not in header]
+    out = read_table(path)
+    missing = [c for c in required_wall_columns(dimension) if c not in out]
     if missing:
         raise OutputFormatError(f"{path}: missing column(s) {', '.join(missing)}")
-    if not rows:
+    if not len(out["time"]):
         raise OutputFormatError(f"{path}: no data rows")
-    if not any(h.startswith("I_") for h in header):
+    if not any(h.startswith("I_") for h in out):
         raise OutputFormatError(f"{path}: no wall column I_W (W in {', '.join(walls_of(dimension))})")
-    if any(len(r) != len(header) for r in rows):
-        raise OutputFormatError(f"{path}: a row has not {len(header)} cells")
-    out: dict[str, np.ndarray] = {}
-    for j, name in enumerate(header):
-        vals = np.empty(len(rows))
-        for i, row in enumerate(rows):
-            cell = row[j].strip() if j < len(row) else ""
-            if cell == "":
-                vals[i] = math.nan
-                continue
-            try:
-                vals[i] = float(cell)
-            except ValueError:
-                raise OutputFormatError(
-                    f"{path}: row {i + 2}, column {name}: {cell!r} is not a number") from None
-        out[name] = vals
     t = out["time"]
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise OutputFormatError(f"{path}: column time must be finite and increasing")

@@ -157,7 +157,9 @@ class WallPressure(SeriesAnalysisBase):
             res.steady_window = (float(t[i0]), float(t[i1]))
             for w in self.wall_names:
                 res.steady[w] = physics.window_pressure(t, impulse[w], self.extent, i0, i1)
-            res.delta_p = res.steady.get("B", math.nan) - res.steady.get("A", math.nan)
+            if "A" in impulse and "B" in impulse:
+                res.delta_p = physics.window_delta_p(t, impulse["A"], impulse["B"],
+                                                     self.extent, i0, i1)
             px = tab["px"][rows][inside]
             if inside.size >= 3 and np.isfinite(res.delta_p):
                 res.delta_p_err = math.sqrt(2.0) * float(np.std(px, ddof=1)) / (self.extent * span)

@@ -35,6 +35,7 @@ from .quantities import (  # noqa: F401
     finite_box_excess,
     running_pressure,
     wall_extent,
+    window_delta_p,
     window_pressure,
     windowed_pressure,
 )

@@ -210,6 +210,14 @@ def window_pressure(t, impulse, extent: float, i0: int, i1: int) -> float:
     return float((impulse[i1] - impulse[i0]) / (extent * (t[i1] - t[i0])))
 
 
+def window_delta_p(t, impulse_a, impulse_b, extent: float, i0: int, i1: int) -> float:
+    """P_B - P_A over the rows i0..i1 (doc/model.md 2): the one definition, used by the
+    workflow's ``summary.json`` and by the analysis (:class:`analysis.pressure.WallPressure`).
+    """
+    return (window_pressure(t, impulse_b, extent, i0, i1)
+            - window_pressure(t, impulse_a, extent, i0, i1))
+
+
 def identity_residuals(walls: Mapping[str, np.ndarray], total_mass: float,
                        g: float) -> dict[str, np.ndarray]:
     """Relative residual of the momentum identity on every walled axis, per row (doc/model.md 2).

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from workflow.lammpstrj import read_dump
 from workflow.lmp import make_lammps
 
 REPO = Path(__file__).resolve().parent.parent
@@ -198,10 +199,10 @@ def thermo_table(stdout: str) -> list[dict[str, float]]:
 
 
 def read_sorted_dump(path: Path) -> np.ndarray:
-    """Atom rows of a single-frame text dump written with `modify sort id`."""
-    lines = path.read_text().splitlines()
-    start = lines.index(next(s for s in lines if s.startswith("ITEM: ATOMS"))) + 1
-    return np.loadtxt(lines[start:])
+    """Atom rows of a single-frame text dump (read_dump; atoms sorted by id)."""
+    dump = read_dump(path, dt=1.0)
+    assert dump.n_frames == 1, f"{path}: {dump.n_frames} frames, expected 1"
+    return dump.values[0]
 
 
 # --- a reference of the decision rule, in Python ---------------------------

@@ -21,6 +21,7 @@ import pytest
 from studies.accuracy import (COLUMNS, PLANS, REFERENCE, Setting, _scene_file, _whole_multiple,
                               cases_for, long_settings, per_setting, recommend, tier_cases)
 from workflow.render import prepare
+from workflow.lammpstrj import read_dump
 from workflow.results import read_table
 from workflow.schema import load_scene
 
@@ -146,9 +147,9 @@ def test_adaptive_walls_times_are_lammps_times_and_agree_with_the_dump(adaptive_
     rhs = 400 * data["g"] * t - (walls["px"] - walls["px"][0])
     assert np.max(np.abs(lhs - rhs)) <= 1e-9 * np.max(walls["I_A"] + walls["I_B"])
     # snapshots on the first step at or after each multiple of 0.05 in [0.5, 1]
-    text = (case / "dump.lammpstrj").read_text().splitlines()
-    frame_t = np.array([float(text[i + 1]) for i, ln in enumerate(text) if ln == "ITEM: TIME"])
-    frame_s = np.array([int(text[i + 1]) for i, ln in enumerate(text) if ln == "ITEM: TIMESTEP"])
+    dump = read_dump(case / "dump.lammpstrj")
+    assert dump.has_written_time
+    frame_t, frame_s = dump.times, dump.steps
     targets = 0.5 + 0.05 * np.arange(11)
     assert len(frame_t) == 11
     assert np.all(frame_t >= targets - 1e-9) and np.all(frame_t - targets < 2.2e-4)

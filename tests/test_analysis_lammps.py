@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from analysis.case import analyse_case, free_flight_half_width
-from analysis.io import CaseDump, read_summary, read_walls
+from analysis.io import CaseDump, read_dump, read_summary, read_walls
 from analysis.pressure import WallPressure
 from analysis.velocity import VelocityDistribution
 from workflow.lmp import make_lammps
@@ -369,7 +369,7 @@ def test_report_from_tiny_real_case(tiny_case, tmp_path):
 
 
 def params_frames(case: Path) -> int:
-    return (case / "dump.lammpstrj").read_text().count("ITEM: TIMESTEP")
+    return read_dump(case / "dump.lammpstrj").n_frames
 
 
 @pytest.mark.lammps

@@ -60,11 +60,8 @@ def test_no_package_imports_one_above_it():
     assert not upward, upward
 
 
-def test_no_import_cycle_between_modules():
-    edges = graph()
-    # a package's __init__ re-exports its modules: an edge into the package itself is not a
-    # cycle of modules
-    edges = {a: {b for b in targets if b not in LAYERS} for a, targets in edges.items()}
+def cycles_of(edges: dict[str, set[str]]) -> list[list[str]]:
+    """Every cycle a depth-first walk of ``edges`` closes (module -> modules it imports)."""
     state, cycles = {}, []
 
     def visit(node, path):
@@ -78,7 +75,47 @@ def test_no_import_cycle_between_modules():
     for node in sorted(edges):
         if node not in state:
             visit(node, [node])
-    assert not cycles, cycles
+    return cycles
+
+
+def test_no_import_cycle_between_modules():
+    edges = graph()
+    # a package's __init__ re-exports its modules: an edge into the package itself is not a
+    # cycle of modules
+    edges = {a: {b for b in targets if b not in LAYERS} for a, targets in edges.items()}
+    assert not cycles_of(edges), cycles_of(edges)
+
+
+def test_the_cycle_walk_finds_a_planted_cycle_synthetic():
+    """The walk on a made-up graph: the two-module cycle of analysis.eos <-> analysis.findings
+    and a longer one are found, an acyclic graph passes."""
+    assert cycles_of({"a.eos": {"a.findings"}, "a.findings": {"a.eos", "a.stats"},
+                      "a.stats": set()}) == [["a.eos", "a.findings", "a.eos"]]
+    assert cycles_of({"x": {"y"}, "y": {"z"}, "z": {"x"}}) == [["x", "y", "z", "x"]]
+    assert cycles_of({"x": {"y", "z"}, "y": {"z"}, "z": set()}) == []
+
+
+#: the common I/O and CLI leaf of workflow: below everything else, importing nothing above it
+LEAF = ("workflow.files", "workflow.cli_base", "workflow.lammpstrj")
+
+
+def test_the_common_leaf_imports_only_physics_and_itself():
+    edges = graph()
+    for name in LEAF:
+        assert edges[name] <= set(LEAF) | {"physics"}, (name, edges[name])
+    # analysis reaches workflow only through the leaf and the scene's schema (read-only)
+    into_workflow = {b for a, targets in edges.items() if a.startswith("analysis")
+                     for b in targets if b.startswith("workflow")}
+    assert into_workflow and into_workflow <= set(LEAF) | {"workflow.schema"}, into_workflow
+
+
+def test_one_lammpstrj_reader():
+    """Only workflow/lammpstrj.py parses the dump's ITEM lines (others name them in docs)."""
+    readers = sorted(str(p.relative_to(REPO)) for layer in LAYERS
+                     for p in (REPO / layer).rglob("*.py")
+                     if any(f'{kind}"ITEM: {item}' in p.read_text()
+                            for kind in ("", "b") for item in ("TIMESTEP", "ATOMS", "NUMBER")))
+    assert readers == ["workflow/lammpstrj.py"], readers
 
 
 def test_the_walk_sees_a_lazy_import():

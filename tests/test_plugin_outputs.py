@@ -18,6 +18,8 @@ import pytest
 from plugin_support import (box_commands, lammps_instance, paper_state, run_on_ranks, stiffness,
                             write_data)
 
+from workflow.lammpstrj import read_dump
+
 pytestmark = pytest.mark.lammps
 
 # the values of a walls_raw.csv row (lammps_inputs/wall_data.lmp), with computes in place
@@ -93,13 +95,11 @@ def test_print_csv_rows_equal_fix_print_rows_and_a_split_run_writes_each_once(ga
 
 
 def frames(path):
-    """(header lines, atom rows) of every frame of a text dump."""
-    text = path.read_text()
-    out = []
-    for chunk in text.split("ITEM: TIME\n")[1:]:
-        lines = chunk.splitlines()
-        out.append((lines[:10], np.array([[float(s) for s in ln.split()] for ln in lines[10:]])))
-    return out
+    """(step, time, box, columns, atom rows) of every frame of a text dump (read_dump)."""
+    d = read_dump(path)
+    assert d.has_written_time
+    return [(int(d.steps[k]), float(d.times[k]), d.box[k], d.columns, d.values[k])
+            for k in range(d.n_frames)]
 
 
 def test_snapshots_text_equal_dump_custom_on_one_and_two_ranks(gas_data, tmp_path):
@@ -115,12 +115,13 @@ def test_snapshots_text_equal_dump_custom_on_one_and_two_ranks(gas_data, tmp_pat
     contacts_seen = 0
     for n, (folder, _proc) in runs.items():
         ours = frames(folder / "ours.lammpstrj")
-        theirs = {int(h[2]): (h, rows) for h, rows in frames(folder / "theirs.lammpstrj")}
-        steps = [int(h[2]) for h, _ in ours]
+        theirs = {f[0]: f for f in frames(folder / "theirs.lammpstrj")}
+        steps = [f[0] for f in ours]
         assert steps == list(range(40, 201, 20)), (n, steps)
-        for header, rows in ours:
-            t_header, t_rows = theirs[int(header[2])]
-            assert header == t_header, (n, header, t_header)
+        for step, time, box, columns, rows in ours:
+            _, t_time, t_box, t_columns, t_rows = theirs[step]
+            assert time == t_time and columns == t_columns == tuple(COLUMNS_DUMP.split()), n
+            assert np.array_equal(box, t_box), (n, step)
             assert rows.shape == (400, 9)
             assert np.array_equal(rows[:, 0], np.arange(1, 401))    # sorted by id
             assert np.array_equal(rows, t_rows), n
@@ -148,11 +149,11 @@ def test_velocity_moments_equal_the_sums_of_the_dumped_velocities_on_one_and_two
         "run 200"])
     for n, (folder, _proc) in runs.items():
         rows = np.loadtxt(folder / "m.csv", delimiter=",", ndmin=2)
-        text = (folder / "v.lammpstrj").read_text().split("ITEM: ATOMS id vx vy\n")[1:]
-        assert len(rows) == len(text) == 11, n
+        dump = read_dump(folder / "v.lammpstrj", dt=1.0)
+        assert dump.columns == ("id", "vx", "vy") and dump.n_atoms == 400
+        assert len(rows) == dump.n_frames == 11, n
         kurtosis = []
-        for row, frame in zip(rows, text):
-            v = np.array([[float(s) for s in ln.split()] for ln in frame.splitlines()[:400]])
+        for row, v in zip(rows, dump.values):
             expected = [np.sum(v[:, c] ** k) for c in (1, 2) for k in (1, 2, 3, 4)]
             # the same doubles up to the order of the additions over atoms and ranks
             np.testing.assert_allclose(row[1:9], expected, rtol=1e-12, atol=1e-12)

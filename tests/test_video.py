@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from workflow.lammpstrj import read_dump
+
 REPO = Path(__file__).resolve().parent.parent
 PAPER = REPO / "scenes" / "paper.toml"
 FFPROBE = Path("/usr/bin/ffprobe")
@@ -69,23 +71,11 @@ def _ffprobe(path: Path) -> dict:
 
 
 def _snapshots(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Times, positions (F, N, 2) and flags (F, N) parsed from the dump's text."""
-    times, xy, flags = [], [], []
-    lines = path.read_text().splitlines()
-    i = 0
-    while i < len(lines):
-        if lines[i] == "ITEM: TIME":
-            times.append(float(lines[i + 1]))
-        if lines[i] == "ITEM: NUMBER OF ATOMS":
-            n = int(lines[i + 1])
-        if lines[i].startswith("ITEM: ATOMS"):
-            cols = lines[i].split()[2:]
-            block = np.array([ln.split() for ln in lines[i + 1:i + 1 + n]], dtype=float)
-            xy.append(block[:, [cols.index("x"), cols.index("y")]])
-            flags.append(block[:, cols.index("v_contacts")])
-            i += n
-        i += 1
-    return np.array(times), np.array(xy), np.array(flags)
+    """Times, positions (F, N, 2) and flags (F, N) of the dump (read_dump, its written times)."""
+    dump = read_dump(path)
+    assert dump.has_written_time
+    xy = np.stack([dump.column("x"), dump.column("y")], axis=2)
+    return dump.times, xy, dump.column("v_contacts")
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +86,7 @@ def tiny_run(tmp_path_factory):
     out = base / "OUT"
     run = _run("workflow", "run", scene, "--preset", "smoke", "--out", out, "--no-bars")
     assert run.returncode == 0, run.stderr
-    report = _run("analysis", "report", out, "--quiet", "--null-draws", "20")
+    report = _run("report", out, "--quiet", "--null-draws", "20")
     assert report.returncode == 0, report.stderr
     # the chosen case again, without its video
     plain = base / "PLAIN"

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from workflow.lammpstrj import read_dump
 from workflow.results import read_table
 from process_support import default_sigint, processes_mentioning, wait_for_progress
 
@@ -140,15 +141,15 @@ def test_encounters_counted_only_with_collisions(smoke_out):
 
 
 def test_dump_has_the_window_frames_with_their_time(smoke_out):
-    text = (smoke_out / "CE0.05_CI0.5_seed1" / "dump.lammpstrj").read_text().splitlines()
-    times = [float(text[i + 1]) for i, ln in enumerate(text) if ln == "ITEM: TIME"]
-    steps = [int(text[i + 1]) for i, ln in enumerate(text) if ln == "ITEM: TIMESTEP"]
+    path = smoke_out / "CE0.05_CI0.5_seed1" / "dump.lammpstrj"
+    dump = read_dump(path)
     # window [0.5, 1] of 0.5 time units every 0.05: steps 2500, 3000, ..., 5000
-    assert steps == list(range(2500, 5001, 500))
-    assert times == pytest.approx([s * 1e-4 for s in steps], rel=1e-12)
-    assert text.count("ITEM: ATOMS id type x y z vx vy vz v_contacts") == 6
-    # floats at %.17g (doc/output_format.md): the doubles come back exactly
-    first_atom = text[text.index("ITEM: ATOMS id type x y z vx vy vz v_contacts") + 1].split()
+    assert dump.has_written_time and dump.steps.tolist() == list(range(2500, 5001, 500))
+    assert dump.times == pytest.approx([s * 1e-4 for s in dump.steps], rel=1e-12)
+    assert dump.columns == ("id", "type", "x", "y", "z", "vx", "vy", "vz", "v_contacts")
+    # floats at %.17g (doc/output_format.md): the doubles come back exactly; the text of
+    # the first atom line of the first frame (after its 11 header lines, with ITEM: TIME)
+    first_atom = path.read_text().splitlines()[11].split()
     x, vx = first_atom[2], first_atom[5]
     assert float(repr(float(x))) == float(x) and len(x.replace(".", "").lstrip("0")) >= 16
     assert abs(float(vx)) != 1.0 and len(vx.replace("-", "").replace(".", "").lstrip("0")) >= 16
@@ -182,14 +183,14 @@ def test_rendered_input_alone_gives_the_same_walls_data(smoke_out, tmp_path):
             assert np.allclose(a[name], b[name], rtol=1e-13, atol=0), name
         else:
             assert np.array_equal(a[name], b[name]), name
-    dump_a = (alone / "dump.lammpstrj").read_text().splitlines()
-    dump_b = (case / "dump.lammpstrj").read_text().splitlines()
-    assert len(dump_a) == len(dump_b) == 6 * (9 + 400) + 6 * 2
-    for i, (x, y) in enumerate(zip(dump_a, dump_b)):
-        if i > 0 and dump_a[i - 1] == "ITEM: TIME":
-            assert float(x) == pytest.approx(float(y), rel=1e-13)
-        else:
-            assert x == y, f"dump line {i + 1}"
+    dump_a, dump_b = read_dump(alone / "dump.lammpstrj"), read_dump(case / "dump.lammpstrj")
+    assert dump_a.n_frames == dump_b.n_frames == 6 and dump_a.n_atoms == 400
+    assert dump_a.has_written_time and dump_b.has_written_time
+    assert dump_a.columns == dump_b.columns and np.array_equal(dump_a.steps, dump_b.steps)
+    # LAMMPS's elapsed time is summed per run command: round-off differs; all else is equal
+    assert dump_a.times == pytest.approx(dump_b.times, rel=1e-13)
+    assert np.array_equal(dump_a.box, dump_b.box)
+    assert np.array_equal(dump_a.values, dump_b.values)
 
 
 def test_second_run_recomputes_nothing_and_a_lost_case_is_rerun_alone(smoke_out, tmp_path):

@@ -1,8 +1,11 @@
-"""The project's file writers, one per format: JSON, text, and CSV tables of flat rows.
+"""The project's file writers, one per format: JSON, text, and CSV tables of flat rows; and the
+one reader of its numeric CSV tables (``walls_raw.csv``, ``walls.csv``).
 
 Every writer writes to a temporary name beside the target and renames it, so
 a reader never sees half a file (doc/output_format.md). :mod:`workflow` and
-:mod:`analysis` both write through these.
+:mod:`analysis` both write through these, and read their tables with :func:`read_table`
+(:func:`analysis.io.read_walls` adds walls.csv's own rules). A leaf: it imports no other
+module of the project.
 """
 
 from __future__ import annotations
@@ -15,6 +18,49 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+
+
+class OutputFormatError(ValueError):
+    """A file of a run output folder does not follow doc/output_format.md."""
+
+
+def read_table(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """A CSV with one header line -> column name -> float64 array (empty cells: nan).
+
+    Cells are read by Python's ``float`` (the doubles the text gives); blank lines are
+    skipped, names and cells stripped of spaces.
+
+    Raises
+    ------
+    OutputFormatError
+        Missing or empty file, a row with another number of cells, or a cell that is not
+        a number (the message names the row and the column).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise OutputFormatError(f"{path}: missing")
+    with path.open(newline="") as fh:
+        reader = csv.reader(fh)
+        try:
+            header = [h.strip() for h in next(reader)]
+        except StopIteration:
+            raise OutputFormatError(f"{path}: empty file, expected a header line") from None
+        rows = [row for row in reader if row]
+    if any(len(r) != len(header) for r in rows):
+        raise OutputFormatError(f"{path}: a row has not {len(header)} cells")
+    data = np.empty((len(rows), len(header)))
+    for i, row in enumerate(rows):
+        for j, cell in enumerate(row):
+            cell = cell.strip()
+            if cell == "":
+                data[i, j] = math.nan
+                continue
+            try:
+                data[i, j] = float(cell)
+            except ValueError:
+                raise OutputFormatError(f"{path}: row {i + 2}, column {header[j]}: {cell!r} "
+                                        "is not a number") from None
+    return {name: data[:, j] for j, name in enumerate(header)}
 
 
 def num(x) -> str:

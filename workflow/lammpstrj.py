@@ -1,6 +1,6 @@
 """The LAMMPS text dump (lammpstrj) of doc/output_format.md: the one reader of the format.
 
-A leaf of the project (it imports only numpy): :mod:`workflow.results` checks a finished
+A leaf of the project (it imports only numpy and :mod:`workflow.files`): :mod:`workflow.results` checks a finished
 run's dump with :func:`count_frames`, the analysis (:class:`analysis.io.CaseDump`), the
 report's videos and the tests read it with :func:`read_dump`.
 """
@@ -12,9 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-class OutputFormatError(ValueError):
-    """A file of a run output folder does not follow doc/output_format.md."""
+from .files import OutputFormatError
 
 
 class DumpFrames:

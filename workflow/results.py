@@ -21,26 +21,12 @@ import numpy as np
 
 import physics
 
-from .files import flatten, num, write_json_atomic, write_table_csv
+from .files import flatten, num, read_table, write_json_atomic, write_table_csv  # noqa: F401
 from .lammpstrj import count_frames
 from .render import MOMENT_COLUMNS, SUBCYCLE_COLUMNS, Derived
 from .schema import Case, case_seed, jitter_radius, longest_step
 
 LOG_TAIL_LINES = 30
-
-
-def read_table(path: Path) -> dict[str, np.ndarray]:
-    """A CSV with one header line -> column name -> float array (empty cells: NaN)."""
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
-    if not rows:
-        raise ValueError(f"{path} is empty")
-    header, body = rows[0], rows[1:]
-    if any(len(r) != len(header) for r in body):
-        raise ValueError(f"{path}: a row has not {len(header)} columns")
-    data = np.array([[float(x) if x != "" else math.nan for x in r] for r in body],
-                    dtype=float).reshape(len(body), len(header))
-    return {name: data[:, i] for i, name in enumerate(header)}
 
 
 def wall_length(case: Case) -> float:
@@ -137,8 +123,7 @@ def summarize(folder: Path, rendered, run_info: dict) -> dict:
     delta_p = None
     length = wall_length(case)
     if "I_A" in walls and "I_B" in walls:
-        delta_p = (physics.window_pressure(t, walls["I_B"], length, i0, i1)
-                   - physics.window_pressure(t, walls["I_A"], length, i0, i1))
+        delta_p = physics.window_delta_p(t, walls["I_A"], walls["I_B"], length, i0, i1)
     energy_rel_error = physics.energy_rel_error(walls["etotal"])
     total_mass = derived.N * s.particles.mass
     summary = parameters(case, rendered)
