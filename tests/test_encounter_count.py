@@ -18,7 +18,7 @@ import pytest
 
 from plugin_support import (atoms_by_id, box_commands, encounter_counts, fix_vector, lammps_instance, run_lmp,
                             write_data)
-from test_subcycle import ContactReference
+from contact_reference import ContactReference
 from vicinity_reference import FreePaths, exact_count, step_end_count
 
 BOX = 8.0
@@ -164,7 +164,7 @@ def draws_interaction(seed: int, a: int, b: int, step: int, ordinal: int, ci: fl
 
 
 class StochasticReference(ContactReference):
-    """ContactReference (tests/test_subcycle.py: exact free flight between events, RK4 at
+    """ContactReference (tests/contact_reference.py: exact free flight between events, RK4 at
     t_c / n_sub while a pair is in contact) with the model's encounters: every entry into
     the vicinity F (r_i + r_j) is an event that begins an encounter, whose decision is the
     documented hash of the step it began in (the step (n - 1) dt < t <= n dt; the pairs
@@ -244,38 +244,18 @@ class StochasticReference(ContactReference):
         if kind != "vicinity":
             super().apply(kind, what)
 
-    def advance(self, t_end):
-        while self.t < t_end:
-            if not self.active:
-                s, kind, what = self.free_events()
-                if self.t + s >= t_end:
-                    s, kind = t_end - self.t, None
-                self.x += self.v * s + 0.5 * self.g * s * s
-                self.v += self.g * s
-                self.t = t_end if kind is None else self.t + s
-                if kind == "vicinity":  # just across the edge: decided from the event
-                    p = what
-                    if p in self.current:
-                        self._end(p, self.t)
-                    else:
-                        self._begin(p, self._step_of(self.t))
-                    self._interacting_pairs()
-                elif kind:
-                    self.apply(kind, what)
-                continue
-            s = min(self.h, t_end - self.t)
-            xn, vn = self.rk4(s)
-            events = self.step_events(s, xn, vn)
-            kind = what = None
-            if events:
-                s, kind, what = min(events, key=lambda e: e[0])
-                xn, vn = self.rk4(s)
-            self._vicinity_events(self.t + s, xn)
-            self.x, self.v = xn, vn
-            self.t += s
-            if kind:
-                self.apply(kind, what)
-        return self
+    def free_event(self, kind, what):
+        if kind == "vicinity":  # just across the edge: decided from the event
+            if what in self.current:
+                self._end(what, self.t)
+            else:
+                self._begin(what, self._step_of(self.t))
+            self._interacting_pairs()
+        else:
+            self.apply(kind, what)
+
+    def after_substep(self, s, xn, vn):
+        self._vicinity_events(self.t + s, xn)
 
 
 SMALL_BOX, SMALL_N, SMALL_STEPS = 4.0, 10, 100  # 5 time units: the trajectories agree to 1e-5
