@@ -370,7 +370,7 @@ PRESETS: dict[str, dict[str, object]] = {
     # the paper's settings (doc/model.md 1)
     "paper": {"run.dt": 1e-5, "run.duration": 500.0, "outputs.wall_interval": 0.1,
               "outputs.dumps.interval": 1.0},
-    # the accuracy study (doc/accuracy.md, python -m workflow accuracy): the cheapest
+    # the accuracy study (doc/accuracy.md, python -m studies accuracy): the cheapest
     # setting within the tolerances is dt = 2e-4 with delta_max / r = 0.1 (K = 1e4,
     # t_c = 0.0222, 111 steps per contact): energy error 1.1e-5 over 5 time units and
     # 8.3e-5 over 40 (paper's setting 2.6e-6, 3.6e-5, both mostly from wall hits
