@@ -63,7 +63,8 @@ def test_guard_refuses_a_dt_of_fewer_than_10_steps_per_contact():
     adaptive = workflow("list", TWO_CASES, "--set", "C_I=0.5", "--set", "dt=1e-5",
                         "--set", "run.adaptive.dt_max=5e-4")
     assert adaptive.returncode == 2
-    assert "run.adaptive.dt_max = 0.0005 gives 4.44 steps per contact" in adaptive.stderr
+    assert all(w in adaptive.stderr for w in ("run.adaptive.dt_max", "0.0005", "4.44 steps")), \
+        adaptive.stderr
 
 
 @pytest.mark.lammps

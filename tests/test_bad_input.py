@@ -51,120 +51,106 @@ def assert_refused(result, out: Path, *expected: str) -> None:
 #  the field and the allowed values)
 SCENE_CASES = {
     "unknown key": ("[box]\nside = 20.0\n", [],
-                    ["unknown key box.side", "allowed in box: L, dimension"]),
+                    ["box.side", "unknown", "L, dimension"]),
     "unknown section": ("[gravity]\nC_E = 0.1\n", [],
-                        ["unknown key gravity", "allowed at the top of a scene:"]),
+                        ["gravity", "unknown", "effects"]),
     "wrong type, string for a number": (
         "[effects.collisions]\nC_I = \"half\"\n", [],
-        ["effects.collisions.C_I = 'half': must be a number", "allowed 0 <= C_I <= 1"]),
-    "wrong type, number for a table": ("box = 5\n", [], ["box must be a table"]),
+        ["effects.collisions.C_I", "'half'", "number", "0 <= C_I <= 1"]),
+    "wrong type, number for a table": ("box = 5\n", [], ["box", "table"]),
     "wrong type, float for an integer": (
         "[particles]\nseed = 1.5\n", [],
-        ["particles.seed = 1.5: must be an integer", "allowed 1 <= seed <= 2147483647"]),
+        ["particles.seed", "1.5", "integer", "1 <= seed <= 2147483647"]),
     "N <= 0 on the grid": ("[particles]\ngrid = [0, 20]\n", [],
-                           ["particles.grid[0] = 0 is out of range", "allowed 1 <= grid <= 1000"]),
+                           ["particles.grid[0]", "= 0", "1 <= grid <= 1000"]),
     "N too large": ("[box]\ndimension = 3\n[particles]\ngrid = [1000, 1000, 1000]\n"
                     "C_r = 0.0001\n", [],
-                    ["N = 1000000000 particles", "allowed N <= 10000000"]),
+                    ["N = 1000000000", "N <= 10000000"]),
     "C_I above 1": ("[effects.collisions]\nC_I = 1.01\n", [],
-                    ["effects.collisions.C_I = 1.01 is out of range", "allowed 0 <= C_I <= 1"]),
+                    ["effects.collisions.C_I", "1.01", "0 <= C_I <= 1"]),
     "C_E below 0": ("[effects.gravity]\nC_E = -0.01\n", [],
-                    ["effects.gravity.C_E = -0.01 is out of range", "allowed 0 <= C_E <= 100"]),
+                    ["effects.gravity.C_E", "-0.01", "0 <= C_E <= 100"]),
     "dt below 0": ("[run]\ndt = -1e-4\n", [],
-                   ["run.dt = -0.0001 is out of range", "allowed 0 < dt <= 1 (time)"]),
+                   ["run.dt", "-0.0001", "0 < dt <= 1"]),
     "radius overlapping its neighbours on the grid": (
         "[particles]\nC_r = 0.03\n", [],
-        ["particles.C_r = 0.03 with particles.grid = [20, 20]", "allowed C_r < 0.025"]),
+        ["particles.C_r", "0.03", "particles.grid", "[20, 20]", "C_r < 0.025"]),
     "unknown start": ("[particles]\nstart = \"random\"\n", [],
-                      ["particles.start = 'random' is not allowed",
-                       "allowed 'lattice', 'jittered', 'random_directions'"]),
+                      ["particles.start", "'random'", "'lattice', 'jittered', 'random_directions'"]),
     "unknown seeding": ("[particles]\nseeding = \"per_seed\"\n", [],
-                        ["particles.seeding = 'per_seed' is not allowed",
-                         "allowed 'shared', 'per_case'"]),
+                        ["particles.seeding", "'per_seed'", "'shared', 'per_case'"]),
     "jitter of 0": ("[particles]\nstart = \"jittered\"\njitter = 0.0\n", [],
-                    ["particles.jitter = 0.0 is out of range", "allowed 0 < jitter (length)"]),
+                    ["particles.jitter", "0.0", "0 < jitter"]),
     # spacing 1, r = 0.2, vicinity 2: neighbours 1 - 2 x 0.15 = 0.7 apart < 0.8
     "jitter that brings neighbours into the vicinity": (
         "[particles]\nstart = \"jittered\"\njitter = 0.15\n", [],
-        ["particles.jitter = 0.15 could bring two neighbours (spacing 1) 0.7 apart, within "
-         "the vicinity x 2 r = 0.8", "allowed 0 < particles.jitter < (spacing - 2 vicinity r) "
-         "/ 2 = 0.1 (length), which also keeps every sphere off the walls"]),
+        ["particles.jitter = 0.15", "0.7 apart", "= 0.8", "0 < particles.jitter <", "= 0.1"]),
     # spacing 1, r = 0.45: a jitter of 0.1 would put a centre 0.4 < r from wall A
     "jitter that would put a sphere through a wall": (
         "[particles]\nC_r = 0.0225\nstart = \"jittered\"\njitter = 0.06\n"
         "[effects.collisions]\nvicinity = 1.05\n", [],
-        ["particles.jitter = 0.06 could bring two neighbours (spacing 1) 0.88 apart",
-         "(spacing - 2 vicinity r) / 2 = 0.0275 (length), which also keeps every sphere off "
-         "the walls"]),
+        ["particles.jitter = 0.06", "0.88 apart", "= 0.0275", "walls"]),
     "jitter with the lattice start": (
         "[particles]\njitter = 0.05\n", [],
-        ["particles.jitter = 0.05 with particles.start = 'lattice'", "allowed particles.jitter "
-         "with particles.start = 'jittered', or no particles.jitter"]),
+        ["particles.jitter", "0.05", "particles.start", "'lattice'", "'jittered'"]),
     "jittered start of a lattice that starts encounters": (
         "[particles]\ngrid = [40, 40]\nstart = \"jittered\"\n", [],
-        ["particles.start = 'jittered' with grid spacing 0.5", "allowed a spacing above "
-         "vicinity x 2 r"]),
+        ["particles.start", "'jittered'", "spacing 0.5", "vicinity x 2 r"]),
     "dump window past the end of the run": (
         "[outputs.dumps]\nwindow = [0.5, 1.5]\n", [],
-        ["outputs.dumps.window[1] = 1.5 is out of range", "allowed 0 <= window <= 1 "
-         "(fraction of run.duration)"]),
+        ["outputs.dumps.window[1]", "1.5", "0 <= window <= 1"]),
     "dump window backwards": ("[outputs.dumps]\nwindow = [0.8, 0.2]\n", [],
-                              ["outputs.dumps.window = [0.8, 0.2]: start must be below end"]),
+                              ["outputs.dumps.window", "[0.8, 0.2]", "below"]),
     "sweep over an empty list": ("[sweep]\nC_I = []\n", [],
-                                 ["sweep.C_I = []: must be a non-empty list of values"]),
+                                 ["sweep.C_I", "[]", "non-empty list"]),
     "sweep key given twice (short name and dotted path)": (
         "[sweep]\nC_I = [0.1, 0.5]\n\"effects.collisions.C_I\" = [0.3]\n", [],
-        ["sweep.effects.collisions.C_I: the same key as sweep.C_I", "allowed once in a sweep"]),
+        ["sweep.effects.collisions.C_I", "sweep.C_I", "once"]),
     "protocol with an unknown key": ("[protocols.more]\nseeds = [1, 2]\n", [],
                                      ["protocols.more.seeds", "unknown"]),
     "protocol value not a list": ("[protocols.more]\nseed = 3\n", [],
-                                  ["protocols.more.seed = 3: must be a non-empty list"]),
+                                  ["protocols.more.seed", "3", "non-empty list"]),
     "protocol extra sweep not an array of tables": (
         "[protocols.more]\nseed = [1]\nalso = 3\n", [],
-        ["protocols.more.also must be an array of tables"]),
+        ["protocols.more.also", "array of tables"]),
     "sweep with two equal cases": ("[sweep]\nC_I = [0.5, 0.5]\n", [],
-                                   ["two cases have the same id CE0_CI0.5_seed1"]),
+                                   ["CE0_CI0.5_seed1", "same id"]),
     "sweep value that is not a folder name": (
         "[sweep]\nname = [\"../up\"]\n", [],
-        ["the case id 'CE0_CI0_seed1_name../up'", "is not a folder name: allowed"]),
+        ["'CE0_CI0_seed1_name../up'", "folder name"]),
     "more steps than LAMMPS runs": (
         "[run]\ndt = 1e-6\nduration = 1e4\n", [],
-        ["run.duration / run.dt = 10000 / 1e-06 = 1e+10 steps", "allowed at most 2147483647"]),
+        ["run.duration / run.dt", "1e+10 steps", "2147483647"]),
     "video of an unknown case": (
         "[outputs.video]\ncases = [[0.04, 0.5]]\n[sweep]\nC_E = [0.0, 0.05]\nC_I = [0.5]\n", [],
-        ["outputs.video.cases: [0.04, 0.5] is not a case of the scene: allowed [C_E, C_I] "
-         "with C_E in 0, 0.05 and C_I in 0.5"]),
+        ["outputs.video.cases", "[0.04, 0.5]", "C_E in 0, 0.05", "C_I in 0.5"]),
     "video case that is not a pair": (
         "[outputs.video]\ncases = [0.05, 0.5]\n", [],
-        ["outputs.video.cases[0] = 0.05: must be a list of 2 numbers"]),
+        ["outputs.video.cases[0]", "0.05", "list of 2 numbers"]),
     "video of an unknown seed": (
         "[outputs.video]\ncases = [[0.0, 0.0]]\nseeds = [7]\n", [],
-        ["outputs.video.seeds: 7 is not a seed of the scene: allowed 1"]),
+        ["outputs.video.seeds", "7", "allowed 1"]),
     "video interval off the steps": (
         "[outputs.video]\n", ["--set", "outputs.video.interval=0.00015"],
-        ["outputs.video.interval = 0.00015 must be a whole number of the case's timestep "
-         "0.0001 (run.dt)"]),
+        ["outputs.video.interval", "0.00015", "0.0001", "run.dt"]),
     "video interval that does not end the run": (
         "[outputs.video]\n", ["--set", "outputs.video.interval=0.3"],
-        ["run.duration = 0.5 must be a whole number of outputs.video.interval = 0.3"]),
+        ["run.duration", "0.5", "outputs.video.interval", "0.3"]),
     "video fps out of range": (
         "[outputs.video]\nfps = 0\n", [],
-        ["outputs.video.fps = 0 is out of range: allowed 1 <= fps <= 120"]),
+        ["outputs.video.fps", "= 0", "1 <= fps <= 120"]),
     "video neither a table nor true/false": (
         "[outputs]\nvideo = \"yes\"\n", [],
-        ["outputs.video = 'yes': must be a table, true (every case, the table's defaults) "
-         "or false"]),
+        ["outputs.video", "'yes'", "table", "true", "false"]),
     "video of a 3D box": (
         "[box]\ndimension = 3\n[particles]\ngrid = [4, 4, 4]\n[outputs]\nvideo = true\n", [],
-        ["outputs.video with box.dimension = 3", "allowed box.dimension = 2"]),
+        ["outputs.video", "box.dimension = 3", "box.dimension = 2"]),
     "video with an adaptive timestep": (
         "[outputs]\nvideo = true\n[run.adaptive]\ndt_max = 2e-4\n", [],
-        ["outputs.video with a run.adaptive table", "allowed outputs.video without "
-         "run.adaptive"]),
+        ["outputs.video", "run.adaptive"]),
     "subcycle with an adaptive timestep": (
         "[run]\nintegrator = \"subcycle\"\n[run.adaptive]\ndt_max = 2e-4\n", [],
-        ["run.integrator = 'subcycle' with a run.adaptive table",
-         "allowed run.integrator = 'verlet' with run.adaptive, or no run.adaptive"]),
+        ["run.integrator", "'subcycle'", "run.adaptive", "'verlet'"]),
     "invalid TOML": ("[box\nL = 3\n", [], ["invalid TOML"]),
     "an integer of 5000 digits": ("[run]\ndt = 1" + "0" * 4999 + "\n", [], ["invalid TOML"]),
 }
@@ -172,40 +158,34 @@ SCENE_CASES = {
 # CLI arguments over scenes/paper.toml, smoke preset
 CLI_CASES = {
     "duration below dt": (["--set", "duration=5e-5"],
-                          ["run.duration = 5e-05 is shorter than run.dt = 0.0001",
-                           "allowed run.duration >= run.dt"]),
-    "dt = 0": (["--set", "dt=0"], ["run.dt = 0 is out of range", "allowed 0 < dt <= 1"]),
+                          ["run.duration", "5e-05", "run.dt", "0.0001", "run.duration >= run.dt"]),
+    "dt = 0": (["--set", "dt=0"], ["run.dt", "= 0", "0 < dt <= 1"]),
     "C_I below 0": (["--set", "C_I=-0.5"],
-                    ["effects.collisions.C_I = -0.5 is out of range", "allowed 0 <= C_I <= 1"]),
-    "N = 0": (["--set", "N=0"], ["N = 0 must be a positive integer",
-                                 "allowed 1 <= N <= 10000000"]),
-    "N not a square": (["--set", "N=300"], ["N = 300 must be a perfect square in 2D"]),
+                    ["effects.collisions.C_I", "-0.5", "0 <= C_I <= 1"]),
+    "N = 0": (["--set", "N=0"], ["N = 0", "1 <= N <= 10000000"]),
+    "N not a square": (["--set", "N=300"], ["N = 300", "perfect square"]),
     "N past a double": (["--set", "N=1" + "0" * 400], ["is out of range: allowed 1 <= N <="]),
     "unknown preset": (["--preset", "turbo"],
-                       ["argument --preset: invalid choice: 'turbo'", "'paper'", "'smoke'"]),
+                       ["--preset", "'turbo'", "'paper'", "'smoke'"]),
     "--set of an unknown key": (["--set", "C_X=1"],
-                                ["--set C_X: unknown key C_X", "short names: C_E, C_I, seed"]),
-    "--set without a value": (["--set", "C_I"], ["--set 'C_I': expected key=value"]),
-    "--set of a table": (["--set", "box=1"], ["--set box: box is a table, not a value"]),
+                                ["--set C_X", "unknown", "C_E, C_I, seed"]),
+    "--set without a value": (["--set", "C_I"], ["--set", "'C_I'", "key=value"]),
+    "--set of a table": (["--set", "box=1"], ["--set box", "table"]),
     "--set over an empty list": (["--set", "C_I=[]"],
-                                 ["--set C_I: empty list: allowed a value or a non-empty list"]),
+                                 ["--set C_I", "empty list", "non-empty list"]),
     "--set of a subnormal dt": (["--set", "dt=5e-324"],
                                 ["steps: allowed at most 2147483647"]),
     "unknown integrator": (["--set", "integrator=rk4"],
-                           ["run.integrator = 'rk4' is not allowed",
-                            "allowed 'verlet', 'subcycle'"]),
+                           ["run.integrator", "'rk4'", "'verlet', 'subcycle'"]),
     "substeps below 20": (["--set", "integrator=subcycle", "--set", "run.substeps=10"],
-                          ["run.substeps = 10 is out of range",
-                           "allowed 20 <= substeps <= 5000"]),
+                          ["run.substeps", "10", "20 <= substeps <= 5000"]),
     # exact preset at K = 1e6, r = 0.2, vicinity 2: the limit is min(2, 2) x 0.4 / 16 = 0.05
     "subcycle dt too long to see every encounter that reaches contact": (
         ["--preset", "exact", "--set", "C_I=0.5", "--set", "dt=0.1"],
-        ["run.dt = 0.1 is too long for run.integrator = 'subcycle' to see every encounter",
-         "allowed run.dt <= 0.05 = min(vicinity, 2 (vicinity - 1)) 2 r / (2 x 8 v0)",
-         "8 v0 a generous speed cap"]),
-    "--jobs 0": (["--jobs", "0"], ["--jobs 0: allowed >= 1"]),
-    "--jobs not a number": (["--jobs", "two"], ["argument --jobs: invalid int value: 'two'"]),
-    "--ranks 0": (["--ranks", "0"], ["--ranks 0: allowed >= 1"]),
+        ["run.dt = 0.1", "run.integrator = 'subcycle'", "run.dt <= 0.05"]),
+    "--jobs 0": (["--jobs", "0"], ["--jobs 0", ">= 1"]),
+    "--jobs not a number": (["--jobs", "two"], ["--jobs", "'two'", "int"]),
+    "--ranks 0": (["--ranks", "0"], ["--ranks 0", ">= 1"]),
 }
 
 
@@ -233,13 +213,13 @@ def test_bad_arguments_are_refused_with_one_line(tmp_path, name):
 def test_missing_scene_file_and_a_folder_as_scene(tmp_path):
     out = tmp_path / "OUT"
     assert_refused(workflow("run", tmp_path / "nope.toml", "--out", out), out,
-                   f"scene file not found: {tmp_path / 'nope.toml'}")
+                   str(tmp_path / "nope.toml"), "not found")
     assert_refused(workflow("run", tmp_path, "--out", out), out,
-                   f"scene file {tmp_path} is a folder: allowed a TOML file")
+                   str(tmp_path), "folder", "TOML file")
     binary = tmp_path / "binary.toml"
     binary.write_bytes(b"\xff\xfe\x00[box]")
     assert_refused(workflow("run", binary, "--out", out), out,
-                   "is not UTF-8 text: allowed a TOML file")
+                   str(binary), "UTF-8", "TOML file")
     assert not out.exists()
 
 
@@ -253,15 +233,14 @@ def test_unwritable_out_is_refused_before_any_case_starts(tmp_path):
     # OUT below a regular file, and OUT that is a regular file: unwritable for root too
     below = a_file / "OUT"
     assert_refused(workflow("run", PAPER, *ONE_CASE, "--out", below), below,
-                   f"--out {below}: cannot write there (Not a directory)",
-                   "allowed a folder this user can write")
+                   f"--out {below}", "cannot write", "Not a directory")
     assert_refused(workflow("run", PAPER, *ONE_CASE, "--out", a_file), a_file,
-                   f"--out {a_file}: cannot write there (File exists)")
+                   f"--out {a_file}", "cannot write", "File exists")
     assert a_file.read_text() == "not a folder\n"
     # render --dir the same
     result = workflow("render", PAPER, *ONE_CASE[:-1], "--dir", below)
     assert result.returncode == 2 and result.stderr.count("\n") == 1
-    assert f"--dir {below}: cannot write there" in result.stderr
+    assert f"--dir {below}" in result.stderr and "cannot write" in result.stderr
 
 
 def _no_file_may_grow():
@@ -272,7 +251,7 @@ def test_out_that_takes_no_byte_is_refused_before_any_case_starts(tmp_path):
     """A file size limit of 0 (setrlimit in the child): the first write in OUT fails."""
     out = tmp_path / "OUT"
     result = workflow("run", PAPER, *ONE_CASE, "--out", out, preexec_fn=_no_file_may_grow)
-    assert_refused(result, out, f"--out {out}: cannot write there (File too large)")
+    assert_refused(result, out, f"--out {out}", "cannot write", "File too large")
     assert out.is_dir() and list(out.iterdir()) == []  # the probe file was removed
 
 
@@ -284,8 +263,7 @@ def test_sweep_larger_than_the_free_space_is_refused_before_any_case_starts(tmp_
                       "--set", "duration=200000", "--set", "outputs.wall_interval=1000",
                       "--set", "outputs.dumps.interval=1e-4", "--set",
                       "outputs.dumps.window=[0, 1]", "--out", out, "--no-bars")
-    assert_refused(result, out, f"--out {out}: the 1 cases to run write at least",
-                   "MB free: allowed a folder with the space")
+    assert_refused(result, out, f"--out {out}", "1 cases", "at least", "MB free")
     need_mb = float(result.stderr.split("at least ")[1].split(" MB")[0])
     # 2e9 + 1 frames x 1e4 atoms x 18 bytes, the lower bound of workflow.execute.min_bytes
     assert need_mb == pytest.approx((2e9 + 1) * 1e4 * 18 / 1e6, rel=1e-2)

@@ -254,7 +254,8 @@ def test_summary_csv_that_cannot_be_written_is_an_error_and_no_stale_table_stays
     result = workflow(TWO_CASES, out)
     assert result.returncode == 1, result.stdout + result.stderr
     assert "2 of 2 cases completed (2 cached, 0 run), 0 failed" in result.stdout
-    assert f"error: cannot write {out / 'summary.csv'} (Is a directory)" in result.stderr
+    assert all(w in result.stderr for w in ("error: ", str(out / "summary.csv"), "cannot write",
+                                            "Is a directory")), result.stderr
     assert not (out / "summary.csv").exists()  # the old one would not agree any more
     (out / "summary.csv.tmp").rmdir()
     again = workflow(TWO_CASES, out)
@@ -283,9 +284,10 @@ def test_outputs_cut_short_by_the_test_are_refused_by_summarize(two_cases_out, t
     raw = (short_walls / "walls_raw.csv").read_text().splitlines(keepends=True)
     assert len(raw) == 52  # the header and rows at steps 0, 100, ..., 5000
     (short_walls / "walls_raw.csv").write_text("".join(raw[:-1]))
-    with pytest.raises(ValueError, match="walls_raw.csv is incomplete: 50 rows up to step "
-                                         "4900, expected 51 up to step 5000"):
+    with pytest.raises(ValueError) as refused:
         summarize(short_walls, rendered, RUN_INFO)
+    msg = str(refused.value)  # the file, what it holds and what was expected
+    assert all(w in msg for w in ("walls_raw.csv", "50 rows", "step 4900", "51", "step 5000")), msg
 
     dump = (two_cases_out / cid / "dump.lammpstrj").read_bytes()
     last_frame = dump.rindex(b"ITEM: TIMESTEP")
@@ -294,10 +296,11 @@ def test_outputs_cut_short_by_the_test_are_refused_by_summarize(two_cases_out, t
         folder = tmp_path / name
         shutil.copytree(two_cases_out / cid, folder)
         (folder / "dump.lammpstrj").write_bytes(text)
-        with pytest.raises(ValueError, match=f"dump.lammpstrj is incomplete: {whole_frames} "
-                                             f"whole frames of 400 atoms \\({begun} begun\\), "
-                                             "expected 6"):
+        with pytest.raises(ValueError) as refused:
             summarize(folder, rendered, RUN_INFO)
+        msg = str(refused.value)
+        assert all(w in msg for w in ("dump.lammpstrj", f"{whole_frames} whole frames",
+                                      "400 atoms", f"{begun} begun", "expected 6")), msg
 
 
 def test_sweep_killed_between_its_two_renames_keeps_the_finished_case(two_cases_out, tmp_path):

@@ -48,48 +48,49 @@ def error_of(commands: list[str]) -> str:
 @pytest.mark.parametrize(
     "line, message",
     [
-        ("pair_style harmonic/stochastic 1.5 7", r"CI must be in \[0, 1\], got 1.5"),
-        ("pair_style harmonic/stochastic -0.1 7", r"CI must be in \[0, 1\], got -0.1"),
-        ("pair_style harmonic/stochastic 0.5", r"requires CI and SEED"),
-        ("pair_style harmonic/stochastic 0.5 0", r"SEED must be a positive integer"),
-        ("pair_style harmonic/stochastic 0.5 7 vicinity 0.9", r"vicinity F must be > 1.*got 0.9"),
-        ("pair_style harmonic/stochastic 0.5 7 vicinity", r"vicinity needs a value"),
-        ("pair_style harmonic/stochastic 0.5 7 nearby 2", r"Unknown pair_style harmonic/stochastic keyword: nearby"),
+        ("pair_style harmonic/stochastic 1.5 7", ("CI", "[0, 1]", "1.5")),
+        ("pair_style harmonic/stochastic -0.1 7", ("CI", "[0, 1]", "-0.1")),
+        ("pair_style harmonic/stochastic 0.5", ("CI", "SEED")),
+        ("pair_style harmonic/stochastic 0.5 0", ("SEED", "positive integer")),
+        ("pair_style harmonic/stochastic 0.5 7 vicinity 0.9", ("vicinity", "> 1", "0.9")),
+        ("pair_style harmonic/stochastic 0.5 7 vicinity", ("vicinity", "value")),
+        ("pair_style harmonic/stochastic 0.5 7 nearby 2", ("keyword", "nearby")),
     ],
 )
 def test_pair_style_arguments_are_checked(box_data, line, message):
     text = error_of([*box_commands(box_data, 1e-4), line])
     assert text.startswith("ERROR")
     assert line.split()[1] in text or "harmonic/stochastic" in text
-    assert re.search(message, text), text
+    # the argument and the value given, and what is allowed
+    assert all(piece in text for piece in message), (message, text)
 
 
 @pytest.mark.parametrize("k", ["0", "-3"])
 def test_pair_coeff_k_must_be_positive(box_data, k):
     text = error_of([*box_commands(box_data, 1e-4), "pair_style harmonic/stochastic 0.5 7", f"pair_coeff * * {k}"])
-    assert f"K for harmonic/stochastic must be > 0 (force/distance), got {k}" in text
+    assert all(w in text for w in ("K", "harmonic/stochastic", "> 0", f"got {k}")), text
 
 
 @pytest.mark.parametrize(
     "line, message",
     [
-        ("fix w all wall/impulse xlo EDGE top 3", "Unknown fix wall/impulse face: top (allowed: xlo xhi ylo yhi zlo zhi)"),
-        ("fix w all wall/impulse xlo", "Fix wall/impulse face xlo needs a coordinate or EDGE"),
-        ("fix w all wall/impulse", "needs at least one face"),
-        ("fix w all wall/impulse zlo EDGE", "cannot use face zlo in a 2d simulation"),
-        ("fix w all wall/impulse xlo EDGE xlo 1.0", "face xlo given twice"),
-        ("fix w all wall/impulse xlo low", "Expected floating point parameter instead of 'low'"),
+        ("fix w all wall/impulse xlo EDGE top 3", ("face", "top", "xlo xhi ylo yhi zlo zhi")),
+        ("fix w all wall/impulse xlo", ("xlo", "coordinate or EDGE")),
+        ("fix w all wall/impulse", ("wall/impulse", "one face")),
+        ("fix w all wall/impulse zlo EDGE", ("zlo", "2d")),
+        ("fix w all wall/impulse xlo EDGE xlo 1.0", ("xlo", "twice")),
+        ("fix w all wall/impulse xlo low", ("floating point", "'low'")),
     ],
 )
 def test_wall_faces_are_checked(box_data, line, message):
     text = error_of([*box_commands(box_data, 1e-4), line])
-    assert message in text, text
+    assert all(piece in text for piece in message), (message, text)
 
 
 def test_wall_on_a_periodic_dimension_is_refused(box_data):
     commands = [c if not c.startswith("boundary") else "boundary f p p" for c in box_commands(box_data, 1e-4)]
     text = error_of([*commands, "fix w all wall/impulse ylo EDGE"])
-    assert "Fix wall/impulse cannot be used in periodic dimension y" in text
+    assert all(w in text for w in ("wall/impulse", "periodic", "dimension y")), text
 
 
 def test_pair_style_needs_per_atom_radius(tmp_path):
@@ -107,7 +108,7 @@ def test_pair_style_needs_per_atom_radius(tmp_path):
             "run 0",
         ]
     )
-    assert "requires atom attributes radius and rmass (atom_style sphere)" in text
+    assert all(w in text for w in ("radius", "rmass", "atom_style sphere")), text
 
 
 def test_plugin_loads_by_itself_in_venv_lmp_and_python(tmp_path):

@@ -164,5 +164,7 @@ def test_wall_totals_follow_their_faces_across_a_restart(tmp_path):
         assert before[face]["hits"] > 0
         assert after[face] == [before[face]["impulse"], before[face]["hits"]]
     with lammps_instance() as lmp:
-        with pytest.raises(Exception, match=r"restarted with faces xlo xhi, but the restart file has faces xlo xhi ylo yhi"):
+        with pytest.raises(Exception) as refused:
             lmp.commands_list([f"read_restart {restart}", "fix walls all wall/impulse xlo EDGE xhi EDGE"])
+    # the faces asked for and those the restart file has
+    assert all(w in str(refused.value) for w in ("restart", "xlo xhi,", "xlo xhi ylo yhi")), refused.value

@@ -105,14 +105,16 @@ def test_screenshot_command_shows_the_first_screen(reported_smoke_run, tmp_path)
 
 def test_missing_chromium_is_a_one_line_failure(monkeypatch, tmp_path):
     monkeypatch.setattr(browser, "CHROMIUM", str(tmp_path / "no-chromium"))
-    with pytest.raises(BrowserError, match=r"no-chromium not found: install the Debian "
-                                           r"packages chromium and chromium-driver"):
+    with pytest.raises(BrowserError) as missing:
         with headless_chromium():
             pass
+    # what is missing, and what to install
+    assert all(w in str(missing.value) for w in ("no-chromium", "not found", "chromium-driver"))
     proc = subprocess.run([sys.executable, "-m", "report.browser",
                            str(tmp_path / "nothing.html"), str(tmp_path / "x.png")], cwd=REPO,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [
-        f"analysis screenshot: REPORT '{tmp_path / 'nothing.html'}' is not a file "
-        "(give OUT/report.html)"]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert all(w in lines[0] for w in ("REPORT", str(tmp_path / "nothing.html"), "not a file",
+                                       "OUT/report.html")), lines

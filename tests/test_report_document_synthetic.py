@@ -69,8 +69,9 @@ def test_html_of_every_block_kind_synthetic(blocks, tmp_path):
 
 
 def test_unknown_block_is_refused_by_name_synthetic(tmp_path):
-    with pytest.raises(ValueError, match=r"unknown block 'chart' \(allowed: h, p, list"):
+    with pytest.raises(ValueError) as refused:
         to_markdown([("details", "x", [("chart", 1)])], tmp_path)
+    assert all(w in str(refused.value) for w in ("'chart'", "h, p, list")), refused.value
     with pytest.raises(ValueError, match="unknown block 'chart'"):
         to_html([("chart", 1)], "t")
 

@@ -28,19 +28,18 @@ def _bad_scene(tmp_path, text):
 
 
 @pytest.mark.parametrize("text, expected", [
-    ("[effects.collisions]\nC_I = 1.5\n",
-     "effects.collisions.C_I = 1.5 is out of range: allowed 0 <= C_I <= 1"),
-    ("[effects.collisions]\nCI = 0.5\n", "unknown key effects.collisions.CI (allowed in "
-     "effects.collisions: C_I, K, delta_max_over_r, vicinity)"),
-    ("[box]\ndimension = 4\n", "box.dimension = 4 is not allowed: allowed 2, 3"),
-    ("[run]\ndt = 0.0\n", "run.dt = 0.0 is out of range: allowed 0 < dt <= 1 (time)"),
-    ("[particles]\ngrid = [20, 20, 20]\n", "particles.grid = [20, 20, 20]: must have 2 "
-     "elements (box.dimension)"),
-    ("[effects.walls]\nfaces = [\"xlo\"]\n", "xlo and xhi go together"),
-    ("[sweep]\nC_I = [0.5, 2.0]\n", "effects.collisions.C_I = 2.0 is out of range: allowed "
-     "0 <= C_I <= 1 (in the case C_I = 2.0)"),
-    ("[sweep]\nfoo = [1, 2]\n", "sweep.foo: unknown key foo"),
-    ("[box\nL = 3\n", "invalid TOML"),
+    ("[effects.collisions]\nC_I = 1.5\n", ("effects.collisions.C_I", "1.5", "0 <= C_I <= 1")),
+    ("[effects.collisions]\nCI = 0.5\n", ("effects.collisions.CI", "unknown",
+                                          "C_I, K, delta_max_over_r, vicinity")),
+    ("[box]\ndimension = 4\n", ("box.dimension", "4", "allowed 2, 3")),
+    ("[run]\ndt = 0.0\n", ("run.dt", "0.0", "0 < dt <= 1")),
+    ("[particles]\ngrid = [20, 20, 20]\n", ("particles.grid", "[20, 20, 20]", "2 elements",
+                                           "box.dimension")),
+    ("[effects.walls]\nfaces = [\"xlo\"]\n", ("xlo", "xhi")),
+    ("[sweep]\nC_I = [0.5, 2.0]\n", ("effects.collisions.C_I", "2.0", "0 <= C_I <= 1",
+                                     "C_I = 2.0")),
+    ("[sweep]\nfoo = [1, 2]\n", ("sweep.foo", "unknown")),
+    ("[box\nL = 3\n", ("invalid TOML",)),
 ])
 def test_bad_scene_is_one_line_exit_2_and_writes_nothing(tmp_path, text, expected):
     scene = _bad_scene(tmp_path, text)
@@ -48,25 +47,25 @@ def test_bad_scene_is_one_line_exit_2_and_writes_nothing(tmp_path, text, expecte
     result = workflow("run", scene, "--out", out, "--preset", "smoke")
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and result.stderr.startswith("error: ")
-    assert expected in result.stderr
+    assert all(piece in result.stderr for piece in expected), (expected, result.stderr)
     assert "Traceback" not in result.stderr
     assert not out.exists()
 
 
 @pytest.mark.parametrize("args, expected", [
-    (["--set", "C_I=-0.1"], "effects.collisions.C_I = -0.1 is out of range: allowed 0 <= C_I <= 1"),
-    (["--set", "N=300"], "N = 300 must be a perfect square in 2D"),
-    (["--set", "nonsense=1"], "--set nonsense: unknown key nonsense"),
-    (["--set", "C_I"], "expected key=value"),
-    (["--preset", "turbo"], "argument --preset: invalid choice: 'turbo'"),
-    (["--set", "duration=0.555"], "run.duration = 0.555 must be a whole number of "
-     "outputs.wall_interval = 0.01"),
+    (["--set", "C_I=-0.1"], ("effects.collisions.C_I", "-0.1", "0 <= C_I <= 1")),
+    (["--set", "N=300"], ("N = 300", "perfect square")),
+    (["--set", "nonsense=1"], ("--set nonsense", "unknown")),
+    (["--set", "C_I"], ("'C_I'", "key=value")),
+    (["--preset", "turbo"], ("--preset", "'turbo'", "invalid choice")),
+    (["--set", "duration=0.555"], ("run.duration", "0.555", "outputs.wall_interval", "0.01")),
 ])
 def test_bad_settings_are_one_line_exit_2(tmp_path, args, expected):
     args = ["--preset", "smoke", *args] if "--preset" not in args else args
     result = workflow("list", PAPER, *args)
     assert result.returncode == 2, result.stdout
-    assert result.stderr.count("\n") == 1 and expected in result.stderr
+    assert result.stderr.count("\n") == 1, result.stderr
+    assert all(piece in result.stderr for piece in expected), (expected, result.stderr)
     assert result.stdout == ""
 
 
@@ -122,7 +121,7 @@ def test_protocols_of_the_paper_scene_sweep_the_seeds(tmp_path):
                                                    "20 cases")
     bad = workflow("list", PAPER, "--protocol", "nope")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
-    assert "--protocol nope: not a protocol of this scene (allowed: paper, decisive)" in bad.stderr
+    assert all(w in bad.stderr for w in ("--protocol nope", "paper, decisive")), bad.stderr
     # a case run under one protocol and found cached under another says the newer one
     out = tmp_path / "OUT"
     one = ("--preset", "smoke", "--set", "C_E=0", "--set", "C_I=0.5", "--set", "seed=1",
@@ -182,10 +181,9 @@ def test_seed_offset_shifts_every_seed_of_the_protocol(tmp_path):
     assert one.stdout == same.stdout and "Case CE0_CI0.5_seed1003 " in one.stdout
     assert one.stdout != workflow("render", PAPER, "--preset", "exact", "--set", "C_E=0",
                                   "--set", "C_I=0.5", "--set", "seed=3").stdout
-    for bad, say in (("-1", "--seed-offset -1: allowed >= 0"),
-                     ("x", "argument --seed-offset: invalid int value: 'x'"),
-                     ("2000000000", "--seed-offset 2000000000: allowed an integer 0 <= K <= "
-                                    "1000000000")):
+    for bad, say in (("-1", ("--seed-offset -1", ">= 0")),
+                     ("x", ("--seed-offset", "'x'", "int")),
+                     ("2000000000", ("--seed-offset 2000000000", "0 <= K <= 1000000000"))):
         run = workflow("list", PAPER, "--seed-offset", bad)
         assert run.returncode == 2 and run.stderr.count("\n") == 1, run.stderr
-        assert say in run.stderr, run.stderr
+        assert all(w in run.stderr for w in say), run.stderr

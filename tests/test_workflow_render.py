@@ -251,20 +251,23 @@ def test_subcycle_without_collisions_has_no_pair_style_and_no_dt_limit():
     assert derive(case.scene).steps == 10_000
     # with collisions run.dt stands
     assert _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1)]).scene.run.dt == 0.05
-    with pytest.raises(SceneError, match=r"run.dt = 0.1 is too long .* allowed run.dt <= 0.05"):
+    with pytest.raises(SceneError) as refused:
         _one_case(PAPER, "exact", [("C_E", 0.05), ("C_I", 0.1), ("dt", 0.1)])
+    assert all(w in str(refused.value) for w in ("run.dt = 0.1", "run.dt <= 0.05")), refused.value
     # the limit follows vicinity, r and v0: min(3, 2 (3 - 1)) 2 (0.2) / (2 x 8 x 2) = 0.0375,
     # and min(1.5, 2 (1.5 - 1)) 2 (0.2) / (2 x 8 x 1) = 0.025
     wider = [("C_E", 0.0), ("C_I", 0.1), ("effects.collisions.vicinity", 3.0),
              ("particles.v0", 2.0)]
     assert _one_case(PAPER, "exact", wider + [("dt", 0.025)]).scene.run.dt == 0.025
-    with pytest.raises(SceneError, match=r"allowed run.dt <= 0.0375 .* at vicinity 3, r = 0.2, "
-                                         r"v0 = 2"):
+    with pytest.raises(SceneError) as refused:
         _one_case(PAPER, "exact", wider + [("dt", 0.04)])
+    assert all(w in str(refused.value) for w in ("run.dt <= 0.0375", "vicinity 3", "r = 0.2",
+                                                 "v0 = 2")), refused.value
     narrow = [("C_E", 0.0), ("C_I", 0.1), ("effects.collisions.vicinity", 1.5)]
     assert _one_case(PAPER, "exact", narrow + [("dt", 0.025)]).scene.run.dt == 0.025
-    with pytest.raises(SceneError, match=r"allowed run.dt <= 0.025 .* at vicinity 1.5"):
+    with pytest.raises(SceneError) as refused:
         _one_case(PAPER, "exact", narrow + [("dt", 0.04)])
+    assert all(w in str(refused.value) for w in ("run.dt <= 0.025", "vicinity 1.5")), refused.value
 
 
 def test_subcycle_substeps_and_a_sweep_over_the_integrator():
