@@ -11,9 +11,12 @@ import concurrent.futures
 import multiprocessing
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .case import CaseResult, analyse_case
 from .io import OutputFormatError, case_folders, read_summary
+
+if TYPE_CHECKING:
+    from .case import CaseResult
 
 
 def split_completed(folders: list[Path]) -> tuple[list[Path], list[tuple[str, str]]]:
@@ -32,6 +35,8 @@ def split_completed(folders: list[Path]) -> tuple[list[Path], list[tuple[str, st
 def analyse_all(folders: list[Path], options: dict, jobs: int | None, say) -> list[CaseResult]:
     """:func:`analyse_case` of every folder, ``jobs`` at a time in child processes (None:
     one per core; 1: in this process), in the folders' order."""
+    from .case import analyse_case  # noqa: PLC0415 (SciPy, MDAnalysis: not for a bad OUT)
+
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(folders)))
     if jobs == 1:
         out = []
