@@ -22,7 +22,7 @@ from studies.accuracy import (COLUMNS, PLANS, REFERENCE, Setting, _scene_file, _
                               cases_for, long_settings, per_setting, recommend, tier_cases)
 from workflow.render import prepare
 from workflow.lammpstrj import read_dump
-from workflow.results import read_table
+from workflow.files import read_table
 from workflow.schema import load_scene
 
 REPO = Path(__file__).resolve().parent.parent

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from report_support import evidence, summary_row
-from workflow.results import read_table
+from workflow.files import read_table
 
 pytestmark = pytest.mark.lammps
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workflow.results import read_table
+from workflow.files import read_table
 
 pytestmark = [pytest.mark.lammps, pytest.mark.mpi]
 

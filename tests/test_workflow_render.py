@@ -305,7 +305,8 @@ def test_the_verlet_contact_guard_does_not_apply_to_subcycle():
 def test_subcycle_counts_reach_walls_csv_and_summary_synthetic(tmp_path):
     """walls_raw.csv as the exact input would write it (synthetic numbers, no LAMMPS):
     walls.csv keeps the five counts as integers, summary.json their final values."""
-    from workflow.results import read_table, summarize
+    from workflow.files import read_table
+    from workflow.results import summarize
 
     case = _one_case(GOLDEN / "no_dumps.toml", "exact", [("duration", 0.2)])
     rendered = prepare(case)

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from workflow.lammpstrj import read_dump
-from workflow.results import read_table
+from workflow.files import read_table
 from process_support import default_sigint, processes_mentioning, wait_for_progress
 
 pytestmark = pytest.mark.lammps

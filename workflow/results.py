@@ -21,7 +21,7 @@ import numpy as np
 
 import physics
 
-from .files import flatten, num, read_table, write_json_atomic, write_table_csv  # noqa: F401
+from .files import flatten, num, read_table, write_json_atomic, write_table_csv
 from .lammpstrj import count_frames
 from .render import MOMENT_COLUMNS, SUBCYCLE_COLUMNS, Derived
 from .schema import Case, case_seed, jitter_radius, longest_step
