@@ -1,7 +1,10 @@
 """The command lines' parser: every usage error is one line on stderr and exit status 2.
 
+A leaf of the project (it imports no other module of it), with :mod:`workflow.files` and
+:mod:`workflow.lammpstrj`: every package may use it.
+
 :class:`OneLineParser` is the argparse parser of ``python -m workflow``,
-``python -m studies bench`` and ``python -m analysis``; each says its errors
+``python -m analysis``, ``python -m report`` and ``python -m studies``; each says its errors
 its own way (``lead`` before the message, ``hint`` after it). Ranges are
 checked while parsing, by argparse ``type=`` functions (:func:`at_least`,
 :func:`above`) and, for a pair of numbers, the action :class:`IncreasingPair`:
