@@ -12,9 +12,9 @@ import base64
 
 import pytest
 
-from analysis.document import MARKS, to_html, to_markdown
+from report.document import MARKS, to_html, to_markdown
 from analysis.findings import Finding
-from analysis.report import short_claim, short_ours, summary_rows
+from report.build import short_claim, short_ours, summary_rows
 
 # the smallest valid PNG: one transparent pixel
 PIXEL = base64.b64decode("iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mNk"
@@ -69,8 +69,9 @@ def test_html_of_every_block_kind_synthetic(blocks, tmp_path):
 
 
 def test_unknown_block_is_refused_by_name_synthetic(tmp_path):
-    with pytest.raises(ValueError, match=r"unknown block 'chart' \(allowed: h, p, list"):
+    with pytest.raises(ValueError) as refused:
         to_markdown([("details", "x", [("chart", 1)])], tmp_path)
+    assert all(w in str(refused.value) for w in ("'chart'", "h, p, list")), refused.value
     with pytest.raises(ValueError, match="unknown block 'chart'"):
         to_html([("chart", 1)], "t")
 
@@ -108,7 +109,7 @@ def test_markdown_links_figures_relative_to_a_relative_out_synthetic():
     OUT/fig2_pressure.png (which would not resolve from the report's own folder)."""
     from pathlib import Path
 
-    from analysis.document import relative
+    from report.document import relative
 
     assert relative(Path("OUT") / "fig2_pressure.png", Path("OUT")) == "fig2_pressure.png"
     assert relative(Path("/x/OUT/fig2.png"), Path("/x/OUT")) == "fig2.png"
@@ -118,7 +119,7 @@ def test_markdown_links_figures_relative_to_a_relative_out_synthetic():
 def test_headline_names_the_start_and_the_seeding_synthetic():
     from types import SimpleNamespace
 
-    from analysis.report import start_and_seeding
+    from report.build import start_and_seeding
 
     def cases(*summaries):
         return [SimpleNamespace(summary=s) for s in summaries]
