@@ -79,7 +79,7 @@ struct FixNVESubcycle::Link {
 };
 
 struct FixNVESubcycle::Event {
-  int kind;    // 0 none, 1 link (entry or exit), 2 wall
+  EventKind kind;
   int id, dim, side;    // link, or member, dimension and side (-1 lower, 1 upper) of a wall
 };
 
@@ -184,7 +184,7 @@ void FixNVESubcycle::init()
                  "once an atom has moved half the skin, so that an encounter is seen on the step "
                  "it begins",
                  neighbor->every, neighbor->delay, neighbor->dist_check ? "yes" : "no");
-    // a cluster that reaches into the ghost region needs the partners of its
+    // a cluster that reachable into the ghost region needs the partners of its
     // ghost members too: two interaction ranges of ghosts
     const double need = 2.0 * (pair->cutforce + neighbor->skin);
     if (comm->cutghostuser < need) comm->cutghostuser = need;
@@ -287,7 +287,7 @@ double FixNVESubcycle::min_free_distance(int i, int j, double T) const
    distsq at the span start) may touch within T if they are closer than R
    plus their travel bounds and their free-flight distance comes below R plus
    their deviations. The free-flight distance is at least
-   the distance less reach_i + reach_j, so a pair farther apart than that (and
+   the distance less span_path_i + span_path_j, so a pair farther apart than that (and
    a margin for round-off) cannot, and its free-flight distance is computed
    (into dmin, NaN until then) only once it might.
 ------------------------------------------------------------------------- */
@@ -299,7 +299,7 @@ bool FixNVESubcycle::may_touch(int i, int j, double R, double distsq, double T,
   const double near = (R + travel[i] + travel[j]) * (1.0 + 1e-9);
   if (distsq >= near * near) return false;
   const double limit = R + deviation[i] + deviation[j];
-  const double bound = limit * (1.0 + 1e-9) + reach[i] + reach[j];
+  const double bound = limit * (1.0 + 1e-9) + span_path[i] + span_path[j];
   if (distsq >= bound * bound) return false;
   if (std::isnan(dmin)) dmin = min_free_distance(i, j, T);
   return dmin < limit;
@@ -370,7 +370,7 @@ void FixNVESubcycle::initial_integrate(int)
   x0.resize(3 * (std::size_t) nall);
   for (int i = 0; i < nall; i++)
     for (int d = 0; d < 3; d++) x0[3 * i + d] = x[i][d];
-  path.assign(nall, 0.0);
+  step_path.assign(nall, 0.0);
   moved = false;
   if (pair) {
     // the paths of the step, for count_passes
@@ -383,16 +383,16 @@ void FixNVESubcycle::initial_integrate(int)
   integrate_span(dt, 0);
 
   if (pair) {
-    // every encounter that reaches contact must be inside the vicinity at a
+    // every encounter that reachable contact must be inside the vicinity at a
     // step end, where the pair style sees it (and draws its decision, which the
     // search ahead drew for a contact within the step it began): a pair that
     // enters the vicinity, touches and leaves it again travels at least
     // 2 (F - 1)(r_i + r_j) relative to each other, and a pair crossing the
     // vicinity head-on 2 F (r_i + r_j). Checked on the paths the atoms
-    // actually took (reach, set by the integration), so that the run stops
+    // actually took (step_path, summed by the integration), so that the run stops
     // on the step that could miss one
     double local_path = 0.0, largest = 0.0;
-    for (int i = 0; i < nlocal; i++) local_path = std::max(local_path, path[i]);
+    for (int i = 0; i < nlocal; i++) local_path = std::max(local_path, step_path[i]);
     MPI_Allreduce(&local_path, &largest, 1, MPI_DOUBLE, MPI_MAX, world);
     const double margin = std::min(vicinity, 2.0 * (vicinity - 1.0)) * 2.0 * min_radius;
     const double ratio = 2.0 * largest / margin;
@@ -410,7 +410,7 @@ void FixNVESubcycle::initial_integrate(int)
 
 /* ----------------------------------------------------------------------
    one span of length h of the step (the whole step, or a half of a span
-   whose clusters grew too large): path bounds, clusters, their integration
+   whose clusters grew too large): the span's bounds, clusters, their integration
    and the free flight of the other atoms
 ------------------------------------------------------------------------- */
 
@@ -425,23 +425,23 @@ void FixNVESubcycle::integrate_span(double h, int depth)
   const int ndim = domain->dimension;
   const int wallbit = walls ? walls->groupbit : 0;
 
-  // path bound and deviation from free flight of each atom over the step
-  reach.assign(nall, 0.0);
+  // span_path, travel and deviation of each atom over the span
+  span_path.assign(nall, 0.0);
   deviation.assign(nall, 0.0);
   travel.resize(nall);
   for (int i = 0; i < nall; i++) {
     const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
     const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
-    reach[i] = speed * h + 0.5 * a * h * h;
-    // a wall hit keeps the speed, so the path bounds the distance moved
-    travel[i] = reach[i];
+    span_path[i] = speed * h + 0.5 * a * h * h;
+    // a wall hit keeps the speed, so the path bounds the distance moved (travel)
+    travel[i] = span_path[i];
     if (walls && (mask[i] & wallbit)) {
       for (int d = 0; d < ndim; d++) {
         const double gap = std::min(x[i][d] - (lo[d] + radius[i]), (hi[d] - radius[i]) - x[i][d]);
         // a reflection moves the sphere off its parabola by at most twice its path
         // after the first hit, which comes after a path of at least the gap
         const double flight = (speed + a * h) * h;
-        if (gap <= reach[i])
+        if (gap <= span_path[i])
           deviation[i] = std::max(deviation[i], 2.0 * (flight - std::max(gap, 0.0)));
       }
     }
@@ -481,9 +481,9 @@ void FixNVESubcycle::integrate_span(double h, int depth)
       for (int d = 0; d < 3; d++) diag[d] = hi3[d] - lo3[d];
       // (a member's interacting partners, which must be present too, lie inside
       // the vicinity)
-      // (travel_all: the largest travel bound, from build_clusters)
+      // (travel_max: the largest travel of all atoms, from build_clusters)
       const double range =
-          std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + travel_all);
+          std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + travel_max);
       local[1] = std::max(local[1], sqrt(dot3(diag, diag)) + range);
     }
     double all[2] = {local[0], local[1]};
@@ -524,7 +524,7 @@ void FixNVESubcycle::integrate_span(double h, int depth)
     for (int i : members)
       if (missing[i] > 0.0)
         error->one(FLERR,
-                   "Fix nve/subcycle: a contact cluster with atom {} reaches beyond the ghost "
+                   "Fix nve/subcycle: a contact cluster with atom {} reachable beyond the ghost "
                    "atoms of this rank (it needs a ghost cutoff of {:.4g}, the cutoff is {:.4g}); "
                    "enlarge comm_modify cutoff",
                    tag[i], missing[i], comm->cutghost[0]);
@@ -539,7 +539,7 @@ void FixNVESubcycle::integrate_span(double h, int depth)
       integrate_free(i, h);
       if (pair) tail_contact[i] = 0;
     }
-  for (int i = 0; i < nlocal; i++) path[i] += reach[i];
+  for (int i = 0; i < nlocal; i++) step_path[i] += span_path[i];
 
 }
 
@@ -566,8 +566,8 @@ void FixNVESubcycle::build_clusters(double dt)
   parent.resize(nall);
   missing.assign(nall, 0.0);
   root_of.resize(nall);
-  // first guess: the free path (a cluster member's travel is raised)
-  ahead = travel;
+  // first guess: the travel of free flight (a cluster member's travel is raised)
+  search_travel = travel;
 
   involved.assign(nall, 0);
   slot.assign(nall, -1);
@@ -616,25 +616,25 @@ void FixNVESubcycle::build_clusters(double dt)
     // monotone, so it still ends at the least closed set)
     raised.clear();
     for (int i : involved_atoms) {
-      if (travel[i] > ahead[i]) raised.push_back(i);
+      if (travel[i] > search_travel[i]) raised.push_back(i);
     }
     if (raised.empty()) break;
-    ahead_before = ahead;
-    for (int i : raised) ahead[i] = 1.1 * travel[i];
+    search_travel_before = search_travel;
+    for (int i : raised) search_travel[i] = 1.1 * travel[i];
     draw_ahead(&raised);
   }
   // the largest travel bound of all atoms (every rank takes part, also one
   // without ghosts): the ghost check below and the halving of wide clusters
   double tmax = 0.0;
   for (int i = 0; i < atom->nlocal; i++) tmax = std::max(tmax, travel[i]);
-  travel_all = tmax;
-  if (comm->nprocs > 1) MPI_Allreduce(&tmax, &travel_all, 1, MPI_DOUBLE, MPI_MAX, world);
+  travel_max = tmax;
+  if (comm->nprocs > 1) MPI_Allreduce(&tmax, &travel_max, 1, MPI_DOUBLE, MPI_MAX, world);
   // a ghost member of a cluster whose partners may lie beyond the ghost region:
   // its joining pairs are closer than r_i + r_j + T_i + T_j (T_j at most the
   // largest travel bound for an atom not on this rank)
   if (atom->nghost > 0 || comm->nprocs > 1) {
     for (int i = atom->nlocal; i < nall; i++) {
-      const double range = 2.0 * max_radius + travel[i] + travel_all;
+      const double range = 2.0 * max_radius + travel[i] + travel_max;
       for (int d = 0; d < domain->dimension; d++) {
         const double out = std::max(domain->sublo[d] - x[i][d], x[i][d] - domain->subhi[d]);
         if (out > comm->cutghost[d] - range) missing[i] = std::max(missing[i], out + range);
@@ -646,19 +646,19 @@ void FixNVESubcycle::build_clusters(double dt)
 /* ----------------------------------------------------------------------
    the search ahead: the pairs outside the vicinity at the step start (so
    without an encounter of the pair style) that may come closer than
-   r_i + r_j + ahead_i + ahead_j within the span. Their encounter would begin
+   r_i + r_j + A_i + A_j within the span (A = search_travel). Their encounter would begin
    within the step, and the pair style would see it begin at the step end:
    their decision is draw_interaction at the step end's number, drawn now.
    Those drawn to interact are candidates to join a cluster.
    Such a pair is at least F (r_i + r_j) apart at the step start and each atom
-   has moved by s_i since, so ahead_i + s_i + ahead_j + s_j > (F - 1)(r_i + r_j)
-   >= 2 (F - 1) r_min: one of the two has ahead + s above (F - 1) r_min. Only
-   these seekers search, and only among the atoms whose ahead + s reaches
+   has moved by s_i since, so A_i + s_i + A_j + s_j > (F - 1)(r_i + r_j)
+   >= 2 (F - 1) r_min: one of the two has A + s above (F - 1) r_min. Only
+   these seekers search, and only among the atoms whose A + s reaches
    the rest (the reachers; all pairs of the two sets, or a cell list of cells
    of the vicinity's size over all atoms, ghosts too, if they are many); at
    the paper's step there are no seekers in most steps.
    from = nullptr: every pair; else the pairs of the atoms in *from that have
-   become candidates since their bound was ahead_before.
+   become candidates since their bound was search_travel_before.
 ------------------------------------------------------------------------- */
 
 void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
@@ -673,8 +673,8 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   if (nall < 2) return;
 
   double amax = 0.0;
-  for (int i = 0; i < nall; i++) amax = std::max(amax, ahead[i]);
-  const double *_noalias const ahead_v = ahead.data();
+  for (int i = 0; i < nall; i++) amax = std::max(amax, search_travel[i]);
+  const double *_noalias const searched = search_travel.data();
   // s_i: the distance atom i has moved since the step start (0 in a span
   // that begins there)
   auto moved_by = [&](int i) {
@@ -697,12 +697,12 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     const double delz = x[i][2] - x[j][2];
     const double rsq = delx * delx + dely * dely + delz * delz;
     const double radsum = radius[i] + radius[j];
-    const double lim = radsum + ahead_v[i] + ahead_v[j];
+    const double lim = radsum + searched[i] + searched[j];
     if (rsq >= lim * lim) return;
-    const double reach_v = vicinity * radsum;
-    if (start_distsq(i, j) < reach_v * reach_v) return;
+    const double vdist = vicinity * radsum;
+    if (start_distsq(i, j) < vdist * vdist) return;
     if (from) {
-      const double before = radsum + ahead_before[i] + ahead_before[j];
+      const double before = radsum + search_travel_before[i] + search_travel_before[j];
       if (rsq < before * before) return;    // found already
     }
     if (!pair->draw_interaction(tag[i], tag[j], step)) return;
@@ -710,22 +710,22 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     involved[i] = involved[j] = 1;
   };
 
-  // a pair to draw has ahead + s of its two atoms above (F - 1)(r_i + r_j),
+  // a pair to draw has A + s of its two atoms above (F - 1)(r_i + r_j),
   // at least `full` (less a margin for round-off)
   const double full = (vicinity - 1.0) * 2.0 * min_radius * (1.0 - 1e-6);
 
-  // the pairs of the seekers: the other atom j of such a pair has ahead + s
+  // the pairs of the seekers: the other atom j of such a pair has A + s
   // above full less the seeker's, so only these "reachers" can be one. They
   // are few (the fast atoms and the raised cluster members): every seeker is
   // tried against every reacher, each pair once (from the seeker of the
   // smaller index if both seek); with many, through a cell list
   auto search_from_seekers = [&]() {
-    double most = 0.0;    // the largest ahead + s of a seeker
-    for (int i : seekers) most = std::max(most, ahead_v[i] + moved_by(i));
+    double most = 0.0;    // the largest A + s of a seeker
+    for (int i : seekers) most = std::max(most, searched[i] + moved_by(i));
     const double need = full - most;
     reachers.clear();
     for (int j = 0; j < nall; j++)
-      if (ahead_v[j] + moved_by(j) > need) reachers.push_back(j);
+      if (searched[j] + moved_by(j) > need) reachers.push_back(j);
     if (seekers.size() * reachers.size() <= BRUTE_FORCE_PAIRS) {
       for (int i : seekers)
         for (int j : reachers) {
@@ -736,13 +736,13 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     }
     if (!cells_built) build_cells();
     for (int i : seekers)
-      cells.visit(i, 2.0 * max_radius + ahead_v[i] + amax, [&](int j) {
+      cells.visit(i, 2.0 * max_radius + searched[i] + amax, [&](int j) {
         if (seeker[j] && j < i) return;
         candidate(i, j);
       });
   };
   if (!from) {
-    // the seekers: ahead + distance from the step start above (F - 1) r_min.
+    // the seekers: A + distance from the step start above (F - 1) r_min.
     // A span that begins at the step start has s = 0: no seeker if no two
     // bounds together reach `full`
     cells_built = 0;
@@ -761,10 +761,10 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
     const double threshold = 0.5 * full;
     seeker.assign(nall, 0);
     for (int i = 0; i < nall; i++) {
-      // ahead + s > threshold, without a square root where it is decided without
+      // A + s > threshold, without a square root where it is decided without
       const double *p = &x0[3 * (std::size_t) i];
       const double del[3] = {x[i][0] - p[0], x[i][1] - p[1], x[i][2] - p[2]};
-      const double short_of = threshold - ahead[i];
+      const double short_of = threshold - search_travel[i];
       if (short_of < 0.0 || dot3(del, del) > short_of * short_of) {
         seeker[i] = 1;
         seekers.push_back(i);
@@ -776,11 +776,11 @@ void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
   }
 
   // searching again: the pairs of the raised atoms that can have one to draw
-  // (their ahead + s and another atom's reach `full`), each found by the
+  // (their A + s and another atom's reach `full`), each found by the
   // searching atom of the smaller index if both search
   seekers.clear();
   for (int i : *from)
-    if (ahead[i] + smax + amax + smax > full) seekers.push_back(i);
+    if (search_travel[i] + smax + amax + smax > full) seekers.push_back(i);
   if (seekers.empty()) return;
   seeker.assign(nall, 0);
   for (int i : seekers) seeker[i] = 1;
@@ -886,7 +886,7 @@ void FixNVESubcycle::close_clusters(double dt)
 
 /* ----------------------------------------------------------------------
    the first wall plane a sphere of radius rad at x (velocity u, acceleration
-   a) reaches within rest on its parabola, among the planes `may` allows
+   a) reachable within rest on its parabola, among the planes `may` allows
    (2 flags per dimension, lower then upper); INFINITY and dim = -1 if none
 ------------------------------------------------------------------------- */
 
@@ -936,8 +936,8 @@ void FixNVESubcycle::integrate_free(int i, double T)
   const int ndim = domain->dimension;
   const bool walled = walls && (atom->mask[i] & walls->groupbit);
 
-  const double path = reach[i];
-  if (!walled || !near_wall(x, rad + path)) {
+  const double path_bound = span_path[i];
+  if (!walled || !near_wall(x, rad + path_bound)) {
     // no plane within reach: the whole step on the parabola (what the loop below
     // does when next_wall finds nothing)
     for (int d = 0; d < 3; d++) {
@@ -950,12 +950,12 @@ void FixNVESubcycle::integrate_free(int i, double T)
   double t = 0.0;
   for (int hit = 0;; hit++) {
     const double rest = T - t;
-    // a plane farther than the path bound of the step cannot be reached
+    // a plane farther than the span_path of the span cannot be reached
     int may[6] = {0, 0, 0, 0, 0, 0};
     if (walled)
       for (int d = 0; d < ndim; d++) {
-        may[2 * d] = x[d] - lo[d] <= rad + path;
-        may[2 * d + 1] = hi[d] - x[d] <= rad + path;
+        may[2 * d] = x[d] - lo[d] <= rad + path_bound;
+        may[2 * d + 1] = hi[d] - x[d] <= rad + path_bound;
       }
     int dim, side;
     const double s = next_wall(x, u, a, rad, rest, may, dim, side);
@@ -1075,8 +1075,8 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
         const double delz = x[i][2] - x[j][2];
         const double rsq = delx * delx + dely * dely + delz * delz;
         const double radsum = mem[p].radius + mem[q].radius;
-        const double reach_v = vicinity * radsum;
-        if (start_distsq(i, j) < reach_v * reach_v) continue;
+        const double vdist = vicinity * radsum;
+        if (start_distsq(i, j) < vdist * vdist) continue;
         // only a pair that may touch (the joining test of close_clusters, on
         // numbers every rank of the cluster has)
         double dmin = NAN;
@@ -1156,7 +1156,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
 
   // events: link l (entry or exit), or wall (member p, dim d, side)
   auto gap = [&](const Event &e, const double *P) {
-    if (e.kind == 1) {
+    if (e.kind == EventKind::LINK) {
       const auto &l = L[e.id];
       double del[D];
       for (int d = 0; d < D; d++) del[d] = P[D * l.a + d] - P[D * l.b + d];
@@ -1170,20 +1170,20 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   // within the span (the bounds of build_clusters)
   auto &candidates = cluster_events;
   candidates.clear();
-  wall_reach.assign(6 * n, 0);
-  int *reaches = wall_reach.data();
-  for (int l = 0; l < nlink; l++) candidates.push_back({1, l, 0, 0});
+  wall_reachable.assign(6 * n, 0);
+  int *reachable = wall_reachable.data();
+  for (int l = 0; l < nlink; l++) candidates.push_back({EventKind::LINK, l, 0, 0});
   for (int p = 0; p < n; p++) {
     if (!mem[p].walled) continue;
     const double span = travel[atoms[p]] + mem[p].radius;
     for (int d = 0; d < D; d++) {
       if (lo_face[d] >= 0 && X[D * p + d] - lo[d] <= span) {
-        candidates.push_back({2, p, d, -1});
-        reaches[6 * p + 2 * d] = 1;
+        candidates.push_back({EventKind::WALL, p, d, -1});
+        reachable[6 * p + 2 * d] = 1;
       }
       if (hi_face[d] >= 0 && hi[d] - X[D * p + d] <= span) {
-        candidates.push_back({2, p, d, 1});
-        reaches[6 * p + 2 * d + 1] = 1;
+        candidates.push_back({EventKind::WALL, p, d, 1});
+        reachable[6 * p + 2 * d + 1] = 1;
       }
     }
   }
@@ -1191,7 +1191,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
   const Event *E = candidates.data();
 
   auto apply = [&](const Event &e, double when) {
-    if (e.kind == 1) {
+    if (e.kind == EventKind::LINK) {
       auto &l = links[e.id];
       knot(l.a, when, nullptr, mcontact[l.a] > 0);
       knot(l.b, when, nullptr, mcontact[l.b] > 0);
@@ -1201,7 +1201,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
       mcontact[l.a] += l.active ? 1 : -1;
       mcontact[l.b] += l.active ? 1 : -1;
       if (l.active && atoms[l.a] < nlocal) stat[CONTACTS] += 1.0;
-    } else if (e.kind == 2) {
+    } else if (e.kind == EventKind::WALL) {
       const int p = e.id, d = e.dim;
       X[D * p + d] = e.side < 0 ? lo[d] + mem[p].radius : hi[d] - mem[p].radius;
       if (atoms[p] < nlocal) {
@@ -1292,9 +1292,9 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     }
     for (int ci = 0; ci < ncand; ci++) {
       const Event &e = E[ci];
-      if (e.kind == 1 && e.id == li) continue;
+      if (e.kind == EventKind::LINK && e.id == li) continue;
       const double closing =
-          (e.kind == 1 ? bound[L[e.id].a] + bound[L[e.id].b] : bound[e.id]) * within;
+          (e.kind == EventKind::LINK ? bound[L[e.id].a] + bound[L[e.id].b] : bound[e.id]) * within;
       if (!(gap(e, X) > closing + 1e-12 * l.R)) return false;
     }
     return true;
@@ -1353,7 +1353,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
       // a sphere that crossed a wall plane in it is put back onto the plane and
       // reflected there, its hit counted as any other
       for (int ci = 0; ci < ncand; ci++)
-        if (E[ci].kind == 2 && gap(E[ci], X) < 0.0) apply(E[ci], T);
+        if (E[ci].kind == EventKind::WALL && gap(E[ci], X) < 0.0) apply(E[ci], T);
       t = T;
       break;
     }
@@ -1361,7 +1361,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     if (nactive == 0 && linear) {
       // exact free flight to the next entry or wall
       double s = rest;
-      Event next{0, 0, 0, 0};
+      Event next{EventKind::NONE, 0, 0, 0};
       for (int li = 0; li < nlink; li++) {
         const auto &l = L[li];
         double p[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0};
@@ -1371,20 +1371,20 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
         }
         const double se = contact_entry(p, u, l.R, rest);
         if (li == exited && !(se > 0.0)) continue;
-        if (se < s) s = se, next = {1, li, 0, 0};
+        if (se < s) s = se, next = {EventKind::LINK, li, 0, 0};
       }
       for (int p = 0; p < n; p++) {
         if (!mem[p].walled) continue;
         int dim, side;
         const double sw = next_wall(&X[D * p], &V[D * p], &A[D * p], mem[p].radius, rest,
-                                    &reaches[6 * p], dim, side);
-        if (sw < s) s = sw, next = {2, p, dim, side};
+                                    &reachable[6 * p], dim, side);
+        if (sw < s) s = sw, next = {EventKind::WALL, p, dim, side};
       }
       for (int c = 0; c < nc; c++) {
         X[c] += (V[c] + 0.5 * A[c] * s) * s;
         V[c] += A[c] * s;
       }
-      if (binary_exact && next.kind == 1) {
+      if (binary_exact && next.kind == EventKind::LINK) {
         // a contact begins while no other pair overlaps: solved exactly if
         // nothing else can happen in the cluster meanwhile (else the sub-steps
         // below take it); one that goes on past the span's end is stopped there
@@ -1436,9 +1436,9 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
           continue;
         }
       }
-      t = (next.kind == 0) ? T : t + s;
+      t = (next.kind == EventKind::NONE) ? T : t + s;
       apply(next, t);
-      if (next.kind != 0) exited = -1;
+      if (next.kind != EventKind::NONE) exited = -1;
       sample_speeds();
       continue;
     }
@@ -1495,7 +1495,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     const double htrial = std::min(hsub, rest);
     double h = htrial;
     rk4(X, V, htrial, X1, V1);
-    Event first{0, 0, 0, 0};
+    Event first{EventKind::NONE, 0, 0, 0};
     for (int ci = 0; ci < ncand; ci++) {
       const Event &e = E[ci];
       const double g1 = gap(e, X1);
@@ -1536,12 +1536,12 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
           kept = 1;
         }
       }
-      if (first.kind == 0 || hb < h) {
+      if (first.kind == EventKind::NONE || hb < h) {
         h = hb;
         first = e;
       }
     }
-    if (first.kind != 0) rk4(X, V, h, X1, V1);
+    if (first.kind != EventKind::NONE) rk4(X, V, h, X1, V1);
     track_penetration(X, V, X1, V1, h);
     for (int p = 0; p < n; p++) {
       double dv[D];
@@ -1553,7 +1553,7 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     if (owner) stat[SUBSTEPS] += 1.0;
     std::swap(X, X1);
     std::swap(V, V1);
-    t = (first.kind == 0 && htrial >= rest) ? T : t + h;
+    t = (first.kind == EventKind::NONE && htrial >= rest) ? T : t + h;
     apply(first, t);
     sample_speeds();
   }
@@ -1571,10 +1571,10 @@ template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int>
     const int i = atoms[p];
     if (i >= nlocal) continue;
     tail_contact[i] = mcontact[p] > 0 ? 1 : 0;
-    // the path over the step: between two samples the speed exceeds theirs by
+    // span_path: between two samples the speed exceeds theirs by
     // at most about the velocity change of a sub-step (the force is smooth
     // within it), counted twice
-    reach[i] = (sqrt(vmax2[p]) + 2.0 * sqrt(dvmax2[p])) * T * (1.0 + 1e-9);
+    span_path[i] = (sqrt(vmax2[p]) + 2.0 * sqrt(dvmax2[p])) * T * (1.0 + 1e-9);
     for (int d = 0; d < D; d++) {
       atom->x[i][d] = X[D * p + d];
       atom->v[i][d] = V[D * p + d];
@@ -1738,7 +1738,7 @@ int FixNVESubcycle::count_entries(int i, int j, double V, bool s0, bool s1, doub
    straight line relative to each other, so a pair of atoms without knots
    outside at both ends entered and left if its closest approach in the step
    is inside; and both its ends are then within sqrt(V^2 + D^2) of each other
-   (D the two path bounds), which limits the pairs looked at. Pairs with an
+   (D the two step_path), which limits the pairs looked at. Pairs with an
    atom with knots are followed piece by piece (count_entries) if they are
    within V + D at the start. Counted on the rank that owns the atom of the
    smaller ID; the same on every rank count.
@@ -1779,7 +1779,7 @@ void FixNVESubcycle::count_passes(double T)
   const double vmax = vicinity * 2.0 * max_radius;
   const double shell_span = pair->shell_span;
   // two simple atoms farther apart than shell_span: D^2 above shell_span^2 -
-  // V^2, so one of them has a path bound above half of that root (fast)
+  // V^2, so one of them has a step_path above half of that root (fast)
   const double beyond = 0.5 * sqrt(std::max(0.0, shell_span * shell_span - vmax * vmax));
   const double *aref = &acc[0];
   simple.resize(nall);
@@ -1791,9 +1791,9 @@ void FixNVESubcycle::count_passes(double T)
     const bool plain = nknot[i] == 0 && !tail_contact[i] && a[0] == aref[0] &&
         a[1] == aref[1] && a[2] == aref[2];
     simple[i] = plain;
-    dmax = std::max(dmax, path[i]);
+    dmax = std::max(dmax, step_path[i]);
     if (!plain) others.push_back(i);
-    else if (path[i] > beyond) fast.push_back(i);
+    else if (step_path[i] > beyond) fast.push_back(i);
   }
 
   // the pairs just outside the vicinity at the step start (closer than
@@ -1839,7 +1839,7 @@ void FixNVESubcycle::count_passes(double T)
   auto simple_pair = [&](int a, int b, double rsq) {
     if (tag[a] == tag[b]) return;
     const double V = vicinity * (radius[a] + radius[b]);
-    const double D = path[a] + path[b];
+    const double D = step_path[a] + step_path[b];
     if (rsq >= (V * V + D * D) * (1.0 + 1e-9)) return;
     if (end_distsq(a, b) < V * V) return;    // inside at the end: it entered once
     double P[3], U[3];
@@ -1862,11 +1862,11 @@ void FixNVESubcycle::count_passes(double T)
   // them (each pair once)
   const double shellsq = shell_span * shell_span;
   for (int a : fast) {
-    const double reach_a = sqrt(vmax * vmax + (path[a] + dmax) * (path[a] + dmax));
-    grid->visit_within(a, reach_a, [&](int b, double rsq) {
+    const double search_a = sqrt(vmax * vmax + (step_path[a] + dmax) * (step_path[a] + dmax));
+    grid->visit_within(a, search_a, [&](int b, double rsq) {
       if (rsq < shellsq) return;    // in the shell list
       if (!simple[b] || (a >= nlocal && b >= nlocal)) return;
-      if (path[b] > beyond && b < a) return;
+      if (step_path[b] > beyond && b < a) return;
       simple_pair(a, b, rsq);
     });
   }
@@ -1874,12 +1874,12 @@ void FixNVESubcycle::count_passes(double T)
   // an atom with knots (or another acceleration): piece by piece with every
   // atom within reach, each pair once
   for (int i : others) {
-    grid->visit_within(i, (vmax + path[i] + dmax) * 1.001, [&](int j, double rsq) {
+    grid->visit_within(i, (vmax + step_path[i] + dmax) * 1.001, [&](int j, double rsq) {
       if (i >= nlocal && j >= nlocal) return;
       if (!simple[j] && j < i) return;
       if (tag[i] == tag[j]) return;
       const double V = vicinity * (radius[i] + radius[j]);
-      const double D = path[i] + path[j];
+      const double D = step_path[i] + step_path[j];
       const double lim = (V + D) * 1.001;
       if (rsq >= lim * lim) return;
       // inside all along: no entry
@@ -1913,7 +1913,7 @@ int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int pbc_fla
         const int j = list[k];
         for (int d = 0; d < 3; d++) buf[m++] = x1[3 * j + d] + shift[d];
         for (int d = 0; d < 3; d++) buf[m++] = v1[3 * j + d];
-        buf[m++] = path[j];
+        buf[m++] = step_path[j];
         buf[m++] = (double) tail_contact[j];
         buf[m++] = (double) nknot[j];
         for (int q = 0; q < nknot[j]; q++) {
@@ -1957,7 +1957,7 @@ void FixNVESubcycle::unpack_forward_comm(int n, int first, double *buf)
     for (int j = first; j < first + n; j++) {
       for (int d = 0; d < 3; d++) x1[3 * j + d] = buf[m++];
       for (int d = 0; d < 3; d++) v1[3 * j + d] = buf[m++];
-      path[j] = buf[m++];
+      step_path[j] = buf[m++];
       tail_contact[j] = (int) buf[m++];
       nknot[j] = (int) buf[m++];
       for (int q = 0; q < nknot[j]; q++) {
@@ -2053,13 +2053,13 @@ void FixNVESubcycle::restart(char *buf)
 double FixNVESubcycle::memory_usage()
 {
   double bytes = (double) (vel.capacity() + acc.capacity() + deviation.capacity() +
-                           reach.capacity() + travel.capacity() + ahead.capacity() +
-                           x0.capacity() + path.capacity()) * sizeof(double);
+                           span_path.capacity() + travel.capacity() + search_travel.capacity() +
+                           x0.capacity() + step_path.capacity()) * sizeof(double);
   bytes += cells.memory_usage();
   bytes += (double) work.capacity() * sizeof(double);
   bytes += (double) (partners.count.capacity() + partners.index.capacity() + parent.capacity() +
                      root_of.capacity() + slot.capacity() + involved_atoms.capacity() +
-                     wall_reach.capacity()) * sizeof(int);
+                     wall_reachable.capacity()) * sizeof(int);
   bytes += (double) partners.tag.capacity() * sizeof(tagint);
   bytes += (double) (missing.capacity() + involved.capacity() + in_cluster.capacity());
   bytes += (double) joinable.capacity() * sizeof(Candidate);

@@ -68,6 +68,9 @@ class FixNVESubcycle : public Fix {
 
   struct Member;
   struct Link;
+  // what happens to a cluster at an event: nothing (the span's end), a link's
+  // entry into contact or exit from it, a member's hit on a wall plane
+  enum class EventKind { NONE, LINK, WALL };
   struct Event;
 
   // knots of an atom's path per step (count_passes); beyond, the last is replaced
@@ -79,7 +82,7 @@ class FixNVESubcycle : public Fix {
 
   class PairHarmonicStochastic *pair;
   class FixWallImpulse *walls;
-  double vicinity;     // encounter reach F of the pair style
+  double vicinity;     // the vicinity factor F of the pair style
   double min_radius;   // smallest radius of any atom (global)
   double max_radius;   // largest radius of any atom (global)
 
@@ -95,13 +98,26 @@ class FixNVESubcycle : public Fix {
   PartnerTable partners;
   bool partners_indexed = false;       // the local rows' indices are the pair pass's
   std::vector<int> parent;             // union-find of clusters
-  std::vector<double> deviation;    // bound on |x - free flight| over the step
-  std::vector<double> reach;        // bound on the path length over the step
-  std::vector<double> travel;       // bound on the distance moved over the span
-  double travel_all = 0.0;          // its largest over all atoms of all ranks
-  std::vector<double> ahead;        // the search ahead pairs atoms closer than
-                                    // r_i + r_j + ahead_i + ahead_j
-  std::vector<double> ahead_before;    // the bounds before the last were raised
+  // The per-atom bounds of a span (the whole step, or a part of it once
+  // halved; local and ghost atoms), one name each; doc/fix_nve_subcycle.md
+  // calls deviation, travel and search_travel D, T and A:
+  //   span_path      bound on the length of the atom's path over the span:
+  //                  |v| h + |a| h^2 / 2 before the integration; after a
+  //                  cluster's, from the speeds its members passed through
+  //   step_path      the length of the path over the whole step: the sum of
+  //                  its spans' span_path (the check of the step's length and
+  //                  count_passes; sent with the ghosts' paths)
+  //   travel         T: bound on the distance from the span-start position at
+  //                  any time of the span (span_path in free flight, a wall hit
+  //                  keeping the speed; v_cap h for a cluster member)
+  //   deviation      D: bound on the distance from the free-flight parabola of
+  //                  the span start at any time of the span
+  //   search_travel  A: the travel the search ahead assumed (draw_ahead draws
+  //                  the pairs closer than r_i + r_j + A_i + A_j); raised to
+  //                  1.1 T for an atom whose T exceeds it
+  std::vector<double> span_path, step_path, travel, deviation, search_travel;
+  double travel_max = 0.0;                   // the largest travel of all atoms of all ranks
+  std::vector<double> search_travel_before;  // search_travel before it was last raised
   std::vector<int> raised;             // the atoms whose bound was raised
   CellList cells;    // its cell list over all atoms
   int cells_built;
@@ -111,7 +127,6 @@ class FixNVESubcycle : public Fix {
   double smax = 0.0;           // the largest distance an atom has moved since the step start
   bool moved = false;          // whether the span begins after the step start
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
-  std::vector<double> path;    // each local atom's path bound over the step (its spans)
 
   // The path of every atom over the step, for counting the encounters that
   // begin and end within it (count_passes): the step start (x0, vel0), knots
@@ -140,7 +155,7 @@ class FixNVESubcycle : public Fix {
   void count_passes(double);
   int count_entries(int, int, double, bool, bool, double) const;
   void piece_poly(int, int, double, double (*)[3]) const;
-  // a span whose largest cluster has more atoms than this (or reaches beyond
+  // a span whose largest cluster has more atoms than this (or reachable beyond
   // the ghost cutoff) is halved, at most MAX_SPLIT times
   static constexpr int SPLIT_SIZE = 16, MAX_SPLIT = 4;
   enum { COMM_STEP, COMM_STATE, COMM_PATH };
@@ -168,7 +183,7 @@ class FixNVESubcycle : public Fix {
 
   // scratch of one cluster integration
   std::vector<double> work;
-  std::vector<int> wall_reach;
+  std::vector<int> wall_reachable;    // per member: the wall planes within its travel
   std::vector<Member> cluster_members;
   std::vector<Link> cluster_links;
   std::vector<Event> cluster_events;
