@@ -124,6 +124,35 @@ inline double poly_eval(const double *c, int n, double s)
   return v;
 }
 
+// the smallest value on s in [0, 1] of the cubic Hermite curve of r(0) = r0,
+// r(1) = r1 with slopes d0 < 0 and d1 > 0 (derivatives times the interval),
+// at the root of its derivative; INFINITY if that root is not in [0, 1]
+inline double hermite_min(double r0, double d0, double r1, double d1)
+{
+  // p'(s) = qa s^2 + qb s + qc on s in [0, 1]
+  const double qa = 6.0 * r0 + 3.0 * d0 - 6.0 * r1 + 3.0 * d1;
+  const double qb = -6.0 * r0 - 4.0 * d0 + 6.0 * r1 - 2.0 * d1;
+  const double qc = d0;
+  double s = -1.0;
+  if (fabs(qa) < 1e-300) {
+    if (qb != 0.0) s = -qc / qb;
+  } else {
+    const double disc = qb * qb - 4.0 * qa * qc;
+    if (disc >= 0.0) {
+      const double sq = sqrt(disc);
+      const double big = -0.5 * (qb + (qb >= 0.0 ? sq : -sq));
+      const double c1 = big / qa, c2 = big != 0.0 ? qc / big : -1.0;
+      s = (c1 >= 0.0 && c1 <= 1.0) ? c1 : c2;
+    }
+  }
+  if (s >= 0.0 && s <= 1.0) {
+    const double s2 = s * s, s3 = s2 * s;
+    return (2 * s3 - 3 * s2 + 1) * r0 + (s3 - 2 * s2 + s) * d0 + (-2 * s3 + 3 * s2) * r1 +
+        (s3 - s2) * d1;
+  }
+  return INFINITY;
+}
+
 // the real roots of the polynomial c (degree n <= 6) in the open interval
 // (lo, hi), ascending, into out; returns how many
 int poly_roots(const double *c, int n, double lo, double hi, double *out);

@@ -28,6 +28,8 @@ FixStyle(nve/subcycle,FixNVESubcycle);
 
 namespace LAMMPS_NS {
 
+template <int D, int NM> class ClusterIntegrator;
+
 class FixNVESubcycle : public Fix {
  public:
   FixNVESubcycle(class LAMMPS *, int, char **);
@@ -155,7 +157,7 @@ class FixNVESubcycle : public Fix {
   void count_passes(double);
   int count_entries(int, int, double, bool, bool, double) const;
   void piece_poly(int, int, double, double (*)[3]) const;
-  // a span whose largest cluster has more atoms than this (or reachable beyond
+  // a span whose largest cluster has more atoms than this (or reaches beyond
   // the ghost cutoff) is halved, at most MAX_SPLIT times
   static constexpr int SPLIT_SIZE = 16, MAX_SPLIT = 4;
   enum { COMM_STEP, COMM_STATE, COMM_PATH };
@@ -204,7 +206,8 @@ class FixNVESubcycle : public Fix {
   void integrate_free(int, double);
   void build_clusters(double);
   void close_clusters(double);
-  template <int D, int NM> void integrate_cluster(std::vector<int> &, double);
+  // the integration of one cluster (cluster_integrator.h)
+  template <int D, int NM> friend class ClusterIntegrator;
   void integrate_span(double, int);
   double start_distsq(int, int) const;
   void sum_stats();

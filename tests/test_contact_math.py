@@ -7,7 +7,8 @@ any time of it) and the real roots of polynomials. tests/cpp/contact_math_test.c
 checks them against closed forms: known roots, the head-on time integral
 (2 / omega) asin(s / sqrt 2) and the harmonic half period pi / omega, the
 quadrature of an oblique orbit against Simpson's rule on 20000 intervals, and
-the energy, angular momentum and exit distance of an oblique contact. The test
+the energy, angular momentum and exit distance of an oblique contact, the least
+value of a Hermite cubic. The test
 compiles it with the compiler that built the plugin (the same -O3 as the
 plugin's Release build) and runs it.
 """
@@ -53,5 +54,5 @@ def test_contact_math_against_closed_forms(tmp_path):
     assert m and int(m.group(1)) == int(m.group(2)) == len(passed), lines[-1]
     assert len(passed) >= 30
     for name in ("first_descent", "contact_entry", "orbit_integrals", "orbit_depth",
-                 "exact_contact", "orbit_from_state", "orbit_state", "poly_roots"):
+                 "exact_contact", "orbit_from_state", "orbit_state", "poly_roots", "hermite_min"):
         assert any(name + ":" in line for line in passed), name

@@ -21,6 +21,8 @@ import sys
 from pathlib import Path
 
 SCOPE = re.compile(r"\b(namespace|class|struct|union|enum)\b")
+# a (qualified, possibly templated) function name at the end of a header
+NAME = re.compile(r"((?:[\w~]+(?:<[^<>()]*>)?\s*::\s*)*[\w~]+)\s*$")
 
 
 def blank(text: str) -> str:
@@ -86,8 +88,8 @@ def functions(path: Path):
                 elif "=" not in outside_parens(flat).replace("==", ""):
                     kind = "function"
                     first = header_start + (len(header) - len(header.lstrip()))
-                    words = flat.split("(")[0].split()
-                    start_of[len(stack)] = (words[-1] if words else "?",
+                    m = NAME.search(flat.split("(")[0])
+                    start_of[len(stack)] = (m.group(1).replace(" ", "") if m else "?",
                                             text.count("\n", 0, first) + 1)
             stack.append(kind)
             header_start = k + 1

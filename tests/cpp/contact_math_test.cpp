@@ -161,6 +161,12 @@ int main()
     check("poly_roots: none of 1 + s^2", poly_roots(none, 2, -5.0, 5.0, roots), 0, 0.0);
   }
 
+  // the Hermite cubic of r0 = r1 = 1, slopes -1 and 1: s^2 - s + 1, least 0.75 at s = 0.5
+  check("hermite_min: least of s^2 - s + 1", hermite_min(1.0, -1.0, 1.0, 1.0), 0.75, 1e-15);
+  // slopes -1 and 3 from r0 = 1 to r1 = 2: 2 s^2 - s + 1 (its derivative linear,
+  // the quadratic's leading coefficient zero), least 0.875 at s = 0.25
+  check("hermite_min: least of 2 s^2 - s + 1", hermite_min(1.0, -1.0, 2.0, 3.0), 0.875, 1e-15);
+
   printf("passed %d of %d\n", checks - failed, checks);
   return failed == 0 ? 0 : 1;
 }
