@@ -146,7 +146,7 @@ template <int D, int NM> void ClusterIntegrator<D, NM>::find_links()
         // only a pair that may touch (the joining test of close_clusters, on
         // numbers every rank of the cluster has)
         double dmin = NAN;
-        if (!fix.may_touch(i, j, radsum, rsq, T, dmin)) continue;
+        if (!fix.clustering.may_touch(i, j, radsum, rsq, T, dmin)) continue;
         if (pair->draw_interaction(tag[i], tag[j], step)) add_link(p, q, 1);
       }
     }

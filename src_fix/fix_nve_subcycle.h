@@ -21,6 +21,7 @@ FixStyle(nve/subcycle,FixNVESubcycle);
 #include "partner_table.h"
 
 #include "cell_list.h"
+#include "contact_clusters.h"
 
 #include <string>
 #include <utility>
@@ -99,7 +100,6 @@ class FixNVESubcycle : public Fix {
   // (-1: not on this rank); the pair style fills the local atoms' rows
   PartnerTable partners;
   bool partners_indexed = false;       // the local rows' indices are the pair pass's
-  std::vector<int> parent;             // union-find of clusters
   // The per-atom bounds of a span (the whole step, or a part of it once
   // halved; local and ghost atoms), one name each; doc/fix_nve_subcycle.md
   // calls deviation, travel and search_travel D, T and A:
@@ -120,13 +120,6 @@ class FixNVESubcycle : public Fix {
   std::vector<double> span_path, step_path, travel, deviation, search_travel;
   double travel_max = 0.0;                   // the largest travel of all atoms of all ranks
   std::vector<double> search_travel_before;  // search_travel before it was last raised
-  std::vector<int> raised;             // the atoms whose bound was raised
-  CellList cells;    // its cell list over all atoms
-  int cells_built;
-  std::vector<char> seeker;    // atoms that may have a pair to draw ahead
-  std::vector<int> seekers;
-  std::vector<int> reachers;   // atoms that can be the other atom of a seeker's pair
-  double smax = 0.0;           // the largest distance an atom has moved since the step start
   bool moved = false;          // whether the span begins after the step start
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
 
@@ -162,26 +155,10 @@ class FixNVESubcycle : public Fix {
   static constexpr int SPLIT_SIZE = 16, MAX_SPLIT = 4;
   enum { COMM_STEP, COMM_STATE, COMM_PATH };
   int comm_mode;    // forward communication: the step's data, or mid-step positions
-  std::vector<double> missing;      // > 0: a partner of the atom may not be on this rank
-                                    // (the ghost cutoff it needs; INFINITY: one is not)
-  std::vector<char> involved;       // the atom is in a candidate pair
-  std::vector<char> in_cluster;
-  std::vector<int> root_of, slot;    // cluster root of an atom; root -> its cluster
-
-  // the interacting pairs that may join a cluster: their smallest free-flight
-  // distance over the step (computed at most once per step, NaN until then)
-  // and squared distance at the step start
-  struct Candidate {
-    int i, j;
-    double R, dmin, distsq;
-  };
-  std::vector<Candidate> joinable;
-  std::vector<int> involved_atoms;    // the atoms of candidates, ascending index
-  std::vector<char> grown;            // close_clusters: bounds raised since the last test
-  std::vector<int> grown_atoms;
-  int ntested = 0;                    // candidates tested at least once
-  std::vector<std::vector<int>> clusters;    // the first nclusters are this step's
-  int nclusters;
+  std::vector<char> in_cluster;       // the atom is in one of the span's clusters
+  // the clustering of the span (contact_clusters.h)
+  friend class ContactClusters;
+  ContactClusters clustering;
 
   // scratch of one cluster integration
   std::vector<double> work;
@@ -195,17 +172,10 @@ class FixNVESubcycle : public Fix {
   double lo[3], hi[3];
   int lo_face[3], hi_face[3];
 
-  int find(int);
-  void unite(int, int);
-  double min_free_distance(int, int, double) const;
-  bool may_touch(int, int, double, double, double, double &) const;
-  void draw_ahead(const std::vector<int> *);
   double next_wall(const double *, const double *, const double *, double, double,
                    const int *, int &, int &) const;
   bool near_wall(const double *, double) const;
   void integrate_free(int, double);
-  void build_clusters(double);
-  void close_clusters(double);
   // the integration of one cluster (cluster_integrator.h)
   template <int D, int NM> friend class ClusterIntegrator;
   void integrate_span(double, int);

@@ -47,11 +47,15 @@ def test_no_function_of_src_fix_over_150_lines():
                           "--over", str(LIMIT), str(REPO / "src_fix")],
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, f"functions over {LIMIT} lines:\n{run.stdout}"
-    # the scan found the functions: every definition "FixNVESubcycle::name(" that
-    # starts a line of the source (after its return type)
-    source = REPO / "src_fix" / "fix_nve_subcycle.cpp"
-    rows = function_lengths.functions(source)
-    defined = set(re.findall(r"^[^\s/*#].*?\b(FixNVESubcycle::~?\w+)\(", source.read_text(), re.M))
-    assert len(defined) > 20
-    assert defined <= {name for name, _, _ in rows}
-    assert max(n for _, _, n in rows) <= LIMIT
+    # the scan found the functions: every definition "Class::name(" that starts a
+    # line of a source (after its return type), in every .cpp of src_fix/
+    total = 0
+    for source in sorted((REPO / "src_fix").glob("*.cpp")):
+        rows = function_lengths.functions(source)
+        found = {name for name, _, _ in rows}
+        defined = set(re.findall(r"^[^\s/*#].*?\b(\w+(?:<[^<>()]*>)?::~?\w+)\(",
+                                 source.read_text(), re.M))
+        assert {d.replace(" ", "") for d in defined} <= found, source.name
+        assert max(n for _, _, n in rows) <= LIMIT, source.name
+        total += len(defined)
+    assert total > 100
