@@ -103,7 +103,7 @@ template <int D, int NM> void ClusterIntegrator<D, NM>::add_link(int p, int q, i
 
 /* ----------------------------------------------------------------------
    the interacting pairs among the members: the pair style's interacting
-   encounters (partner indices of build_clusters) and the pairs outside the
+   encounters (partner indices of ContactClusters::build) and the pairs outside the
    vicinity at the step start drawn to interact ahead (draw_ahead: a pure
    function of the two atoms, so every rank finds the same links)
 ------------------------------------------------------------------------- */
@@ -143,7 +143,7 @@ template <int D, int NM> void ClusterIntegrator<D, NM>::find_links()
         const double radsum = mem[p].radius + mem[q].radius;
         const double vdist = fix.vicinity * radsum;
         if (fix.start_distsq(i, j) < vdist * vdist) continue;
-        // only a pair that may touch (the joining test of close_clusters, on
+        // only a pair that may touch (the joining test of ContactClusters::close, on
         // numbers every rank of the cluster has)
         double dmin = NAN;
         if (!fix.clustering.may_touch(i, j, radsum, rsq, T, dmin)) continue;
@@ -164,7 +164,7 @@ template <int D, int NM> void ClusterIntegrator<D, NM>::find_links()
    the events that may happen within the span: every link's entry or exit,
    and the walls within a member's travel (a wall plane farther than the
    member's travel cannot be reached within the span; the bounds of
-   build_clusters)
+   ContactClusters::build)
 ------------------------------------------------------------------------- */
 
 template <int D, int NM> void ClusterIntegrator<D, NM>::find_events()

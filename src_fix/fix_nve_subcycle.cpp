@@ -19,6 +19,12 @@
    3. After the step, the encounters that began and ended within it (and the
       pairs that left the vicinity and came back) are found on the atoms'
       paths and counted (count_passes).
+
+   The parts: this file holds the step, its spans (halved where clusters
+   grow too large) and the free flight; contact_clusters.cpp the clustering
+   and the search ahead (2.); cluster_integrator.cpp the integration of one
+   cluster (2.); contact_math.cpp its pure mathematics (roots, the orbit of a
+   binary contact); fix_nve_subcycle_passes.cpp the pass counting (3.).
 ------------------------------------------------------------------------- */
 
 #include "fix_nve_subcycle.h"
@@ -330,16 +336,45 @@ void FixNVESubcycle::initial_integrate(int)
 
 void FixNVESubcycle::integrate_span(double h, int depth)
 {
+  const int nlocal = atom->nlocal;
+  span_bounds(h);
+  clustering.nclusters = 0;
+  if (pair) clustering.build(h);
+
+  // a cluster of more than SPLIT_SIZE atoms costs more than halving the span:
+  // the deviation bounds, and with them the clusters, shrink with the span.
+  // So does a cluster too wide for the ghost cutoff: its members lie within
+  // its diameter of an owned one, and an atom that could join a member lies
+  // within 2 r_max + T_i + T_max of it (its interacting partners within the
+  // vicinity), so diameter plus the larger of the two below the ghost cutoff
+  // keeps every member's partners among the ghosts.
+  // Both are properties of the clusters, not of the ranks (T_max is the
+  // largest travel bound of all atoms): one rank and many split alike.
+  // Decided from the clusters with an atom of this rank (the same on every
+  // rank that has one), the largest over all ranks.
+  if (pair && depth < MAX_SPLIT && needs_halving()) {
+    halve_span(h, depth);
+    return;
+  }
+  if (pair) pair->carried.clear();
+  integrate_atoms(h);
+  for (int i = 0; i < nlocal; i++) step_path[i] += span_path[i];
+}
+
+/* ----------------------------------------------------------------------
+   span_path, travel and deviation of each atom over a span of length h,
+   before its integration
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::span_bounds(double h)
+{
   double **x = atom->x;
   double *radius = atom->radius;
   int *mask = atom->mask;
-  tagint *tag = atom->tag;
-  const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
+  const int nall = atom->nlocal + atom->nghost;
   const int ndim = domain->dimension;
   const int wallbit = walls ? walls->groupbit : 0;
 
-  // span_path, travel and deviation of each atom over the span
   span_path.assign(nall, 0.0);
   deviation.assign(nall, 0.0);
   travel.resize(nall);
@@ -360,75 +395,87 @@ void FixNVESubcycle::integrate_span(double h, int depth)
       }
     }
   }
+}
 
-  auto &clusters = clustering.clusters;
-  int &nclusters = clustering.nclusters;
-  const auto &missing = clustering.missing;
-  nclusters = 0;
-  if (pair) clustering.build(h);
+/* ----------------------------------------------------------------------
+   whether the span's clusters are too large or too wide (integrate_span)
+------------------------------------------------------------------------- */
 
-  // a cluster of more than SPLIT_SIZE atoms costs more than halving the span:
-  // the deviation bounds, and with them the clusters, shrink with the span.
-  // So does a cluster too wide for the ghost cutoff: its members lie within
-  // its diameter of an owned one, and an atom that could join a member lies
-  // within 2 r_max + T_i + T_max of it (its interacting partners within the
-  // vicinity), so diameter plus the larger of the two below the ghost cutoff
-  // keeps every member's partners among the ghosts.
-  // Both are properties of the clusters, not of the ranks (T_max is the
-  // largest travel bound of all atoms): one rank and many split alike.
-  // Decided from the clusters with an atom of this rank (the same on every
-  // rank that has one), the largest over all ranks.
-  if (pair && depth < MAX_SPLIT) {
-    double local[2] = {0.0, 0.0};    // the largest cluster, its widest reach
-    for (int c = 0; c < nclusters; c++) {
-      bool owned = false;
-      for (int i : clusters[c]) owned = owned || i < nlocal;
-      if (!owned) continue;
-      local[0] = std::max(local[0], (double) clusters[c].size());
-      double lo3[3] = {INFINITY, INFINITY, INFINITY}, hi3[3] = {-INFINITY, -INFINITY, -INFINITY};
-      double tc = 0.0;
-      for (int i : clusters[c]) {
-        for (int d = 0; d < 3; d++) {
-          lo3[d] = std::min(lo3[d], x[i][d]);
-          hi3[d] = std::max(hi3[d], x[i][d]);
-        }
-        tc = std::max(tc, travel[i]);
+bool FixNVESubcycle::needs_halving()
+{
+  double **x = atom->x;
+  const int nlocal = atom->nlocal;
+  const int ndim = domain->dimension;
+  const auto &clusters = clustering.clusters;
+  const int nclusters = clustering.nclusters;
+  double local[2] = {0.0, 0.0};    // the largest cluster, its widest reach
+  for (int c = 0; c < nclusters; c++) {
+    bool owned = false;
+    for (int i : clusters[c]) owned = owned || i < nlocal;
+    if (!owned) continue;
+    local[0] = std::max(local[0], (double) clusters[c].size());
+    double lo3[3] = {INFINITY, INFINITY, INFINITY}, hi3[3] = {-INFINITY, -INFINITY, -INFINITY};
+    double tc = 0.0;
+    for (int i : clusters[c]) {
+      for (int d = 0; d < 3; d++) {
+        lo3[d] = std::min(lo3[d], x[i][d]);
+        hi3[d] = std::max(hi3[d], x[i][d]);
       }
-      double diag[3];
-      for (int d = 0; d < 3; d++) diag[d] = hi3[d] - lo3[d];
-      // (a member's interacting partners, which must be present too, lie inside
-      // the vicinity)
-      // (travel_max: the largest travel of all atoms, from build_clusters)
-      const double range =
-          std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + travel_max);
-      local[1] = std::max(local[1], sqrt(dot3(diag, diag)) + range);
+      tc = std::max(tc, travel[i]);
     }
-    double all[2] = {local[0], local[1]};
-    if (comm->nprocs > 1) MPI_Allreduce(local, all, 2, MPI_DOUBLE, MPI_MAX, world);
-    double ghost = comm->cutghost[0];
-    for (int d = 1; d < ndim; d++) ghost = std::min(ghost, comm->cutghost[d]);
-    if (all[0] > SPLIT_SIZE || all[1] > ghost) {
-      stat[SPLITS] += comm->me == 0 ? 1.0 : 0.0;
-      integrate_span(0.5 * h, depth + 1);
-      moved = true;
-      // the second half starts from the first's end: the velocities of the
-      // local atoms, and the positions and velocities of the ghosts
-      for (int i = 0; i < nlocal; i++)
-        for (int d = 0; d < 3; d++) vel[3 * i + d] = atom->v[i][d];
-      if (comm->nprocs > 1 || atom->nghost > 0) {
-        comm_mode = COMM_STATE;
-        comm->forward_comm(this, 6);
-        comm_mode = COMM_STEP;
-      }
-      span_start += 0.5 * h;
-      integrate_span(0.5 * h, depth + 1);
-      span_start -= 0.5 * h;
-      return;
-    }
+    double diag[3];
+    for (int d = 0; d < 3; d++) diag[d] = hi3[d] - lo3[d];
+    // (a member's interacting partners, which must be present too, lie inside
+    // the vicinity)
+    // (travel_max: the largest travel of all atoms, from ContactClusters::build)
+    const double range =
+        std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + travel_max);
+    local[1] = std::max(local[1], sqrt(dot3(diag, diag)) + range);
   }
-  if (pair) pair->carried.clear();
+  double all[2] = {local[0], local[1]};
+  if (comm->nprocs > 1) MPI_Allreduce(local, all, 2, MPI_DOUBLE, MPI_MAX, world);
+  double ghost = comm->cutghost[0];
+  for (int d = 1; d < ndim; d++) ghost = std::min(ghost, comm->cutghost[d]);
+  return all[0] > SPLIT_SIZE || all[1] > ghost;
+}
 
-  // integrate the clusters this rank owns a member of, then the free atoms
+/* ----------------------------------------------------------------------
+   the span of length h as two halves, each clustered anew
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::halve_span(double h, int depth)
+{
+  const int nlocal = atom->nlocal;
+  stat[SPLITS] += comm->me == 0 ? 1.0 : 0.0;
+  integrate_span(0.5 * h, depth + 1);
+  moved = true;
+  // the second half starts from the first's end: the velocities of the
+  // local atoms, and the positions and velocities of the ghosts
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) vel[3 * i + d] = atom->v[i][d];
+  if (comm->nprocs > 1 || atom->nghost > 0) {
+    comm_mode = COMM_STATE;
+    comm->forward_comm(this, 6);
+    comm_mode = COMM_STEP;
+  }
+  span_start += 0.5 * h;
+  integrate_span(0.5 * h, depth + 1);
+  span_start -= 0.5 * h;
+}
+
+/* ----------------------------------------------------------------------
+   the clusters this rank owns a member of, then the free atoms, over h
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::integrate_atoms(double h)
+{
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int ndim = domain->dimension;
+  auto &clusters = clustering.clusters;
+  const int nclusters = clustering.nclusters;
+  const auto &missing = clustering.missing;
   in_cluster.assign(nall, 0);
   for (int c = 0; c < nclusters; c++) {
     auto &members = clusters[c];
@@ -458,8 +505,6 @@ void FixNVESubcycle::integrate_span(double h, int depth)
       integrate_free(i, h);
       if (pair) tail_contact[i] = 0;
     }
-  for (int i = 0; i < nlocal; i++) step_path[i] += span_path[i];
-
 }
 
 
@@ -557,311 +602,6 @@ void FixNVESubcycle::integrate_free(int i, double T)
 }
 
 
-
-/* ----------------------------------------------------------------------
-   a knot of local atom i's path at time t of the step (count_passes):
-   position, velocity before and after, and whether the piece that ends here
-   was in contact. Beyond MAX_KNOTS the last knot is replaced, and the piece
-   that ends at it followed as a contact (a cubic through its ends' states).
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::record_knot(int i, double t, const double *x, const double *vin,
-                                 const double *vout, int contact)
-{
-  int &n = nknot[i];
-  int slot = n;
-  if (n == MAX_KNOTS) {
-    slot = MAX_KNOTS - 1;
-    contact = 1;
-  } else {
-    n++;
-  }
-  Knot &k = knots[(std::size_t) i * MAX_KNOTS + slot];
-  k.t = std::min(std::max(t, 0.0), update->dt);
-  for (int d = 0; d < 3; d++) {
-    k.x[d] = x[d];
-    k.vin[d] = vin[d];
-    k.vout[d] = vout[d];
-  }
-  k.contact = contact;
-}
-
-/* ----------------------------------------------------------------------
-   the position of atom a on its piece k (from knot k to k + 1; knot 0 is the
-   step start, knot nknot + 1 its end) as a cubic c[0] + c[1] s + c[2] s^2 +
-   c[3] s^3 in s = t - ta: its parabola from knot k, or, for a piece in
-   contact, the cubic Hermite curve of the two knots' positions and velocities
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::piece_poly(int a, int k, double ta, double (*c)[3]) const
-{
-  const double T = update->dt;
-  const int m = nknot[a];
-  const Knot *K = &knots[(std::size_t) a * MAX_KNOTS];
-  const double t0 = k == 0 ? 0.0 : K[k - 1].t;
-  const double *X0 = k == 0 ? &x0[3 * (std::size_t) a] : K[k - 1].x;
-  const double *U0 = k == 0 ? &vel0[3 * (std::size_t) a] : K[k - 1].vout;
-  const bool last = k == m;
-  const int contact = last ? tail_contact[a] : K[k].contact;
-  const double sg = ta - t0;
-  if (!contact) {
-    const double *A = &acc[3 * (std::size_t) a];
-    for (int d = 0; d < 3; d++) {
-      c[0][d] = X0[d] + (U0[d] + 0.5 * A[d] * sg) * sg;
-      c[1][d] = U0[d] + A[d] * sg;
-      c[2][d] = 0.5 * A[d];
-      c[3][d] = 0.0;
-    }
-    return;
-  }
-  const double t1 = last ? T : K[k].t;
-  const double *X1 = last ? &xend[3 * (std::size_t) a] : K[k].x;
-  const double *U1 = last ? &vend[3 * (std::size_t) a] : K[k].vin;
-  const double h = t1 - t0;
-  for (int d = 0; d < 3; d++) {
-    const double b1 = U0[d];
-    const double b2 = h > 0.0 ? (3.0 * (X1[d] - X0[d]) / h - 2.0 * U0[d] - U1[d]) / h : 0.0;
-    const double b3 = h > 0.0 ? (2.0 * (X0[d] - X1[d]) / h + U0[d] + U1[d]) / (h * h) : 0.0;
-    c[0][d] = X0[d] + ((b3 * sg + b2) * sg + b1) * sg;
-    c[1][d] = b1 + (2.0 * b2 + 3.0 * b3 * sg) * sg;
-    c[2][d] = b2 + 3.0 * b3 * sg;
-    c[3][d] = b3;
-  }
-}
-
-/* ----------------------------------------------------------------------
-   how many times atoms i and j entered the vicinity V = F (r_i + r_j) during
-   the step, on their paths (knots): inside at the start (s0) and at the end
-   (s1) as the pair style tests them; in between, on each interval where both
-   follow one piece, |x_i - x_j|^2 - V^2 is a polynomial (degree 2 for two
-   parabolas of the same acceleration, at most 6), whose sign is read at its
-   extrema and at the interval's end
-------------------------------------------------------------------------- */
-
-int FixNVESubcycle::count_entries(int i, int j, double V, bool s0, bool s1, double T) const
-{
-  const int mi = nknot[i], mj = nknot[j];
-  const Knot *Ki = &knots[(std::size_t) i * MAX_KNOTS];
-  const Knot *Kj = &knots[(std::size_t) j * MAX_KNOTS];
-  auto end_of = [&](const Knot *K, int m, int k) { return k == m ? T : K[k].t; };
-  bool inside = s0;
-  int entries = 0;
-  auto state = [&](bool now) {
-    if (now != inside) {
-      if (now) entries++;
-      inside = now;
-    }
-  };
-  int ki = 0, kj = 0;
-  double ta = 0.0;
-  while (true) {
-    const double ei = end_of(Ki, mi, ki), ej = end_of(Kj, mj, kj);
-    const double tb = std::min(ei, ej);
-    const bool final = (ki == mi && ei <= tb) && (kj == mj && ej <= tb);
-    if (tb > ta) {
-      double ci[4][3], cj[4][3], p[4][3];
-      piece_poly(i, ki, ta, ci);
-      piece_poly(j, kj, ta, cj);
-      for (int k = 0; k < 4; k++)
-        for (int d = 0; d < 3; d++) p[k][d] = ci[k][d] - cj[k][d];
-      const double H = tb - ta;
-      // far from the vicinity's edge all along: one state
-      const double r0 = sqrt(dot3(p[0], p[0]));
-      const double move = (sqrt(dot3(p[1], p[1])) +
-                           (sqrt(dot3(p[2], p[2])) + sqrt(dot3(p[3], p[3])) * H) * H) * H;
-      if (r0 - move > V * (1.0 + 1e-9) || r0 + move < V * (1.0 - 1e-9)) {
-        if (!final) state(r0 < V);
-        if (final) break;
-        if (ei <= tb && ki < mi) ki++;
-        if (ej <= tb && kj < mj) kj++;
-        ta = tb;
-        continue;
-      }
-      double F[7] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-      for (int k = 0; k < 4; k++)
-        for (int l = 0; l < 4; l++) F[k + l] += dot3(p[k], p[l]);
-      F[0] -= V * V;
-      double dF[6], crit[6];
-      for (int k = 1; k <= 6; k++) dF[k - 1] = k * F[k];
-      const int ncrit = poly_roots(dF, 5, 0.0, H, crit);
-      for (int c = 0; c < ncrit; c++) state(poly_eval(F, 6, crit[c]) < 0.0);
-      if (!final) state(poly_eval(F, 6, H) < 0.0);
-    }
-    if (final) break;
-    if (ei <= tb && ki < mi) ki++;
-    if (ej <= tb && kj < mj) kj++;
-    ta = tb;
-  }
-  state(s1);
-  return entries;
-}
-
-/* ----------------------------------------------------------------------
-   The encounters that begin and end within the step. The pair style sees the
-   pairs inside the vicinity at the step ends only; an encounter whose whole
-   stay falls between two of them (a grazing pass: one that touches stays
-   longer than a step, which the step check ensures) is found here, on the
-   paths the atoms took, and drawn and counted like any other (ordinal k of
-   the pair's such encounters in the step). A pair inside at both ends that
-   left and came back has a new encounter (renewed, which the pair style
-   begins anew). Between knots two atoms of the same acceleration move on a
-   straight line relative to each other, so a pair of atoms without knots
-   outside at both ends entered and left if its closest approach in the step
-   is inside; and both its ends are then within sqrt(V^2 + D^2) of each other
-   (D the two step_path), which limits the pairs looked at. Pairs with an
-   atom with knots are followed piece by piece (count_entries) if they are
-   within V + D at the start. Counted on the rank that owns the atom of the
-   smaller ID; the same on every rank count.
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::count_passes(double T)
-{
-  double **x = atom->x;
-  double **v = atom->v;
-  double *radius = atom->radius;
-  tagint *tag = atom->tag;
-  const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
-  const bigint step = update->ntimestep;
-
-  // the end states: the atoms' own (LAMMPS keeps x and v contiguous), or with
-  // ghosts a copy that their paths from their owners complete
-  xend = nlocal > 0 ? x[0] : nullptr;
-  vend = nlocal > 0 ? v[0] : nullptr;
-  if (comm->nprocs > 1 || atom->nghost > 0) {
-    x1.resize(3 * (std::size_t) nall);
-    v1.resize(3 * (std::size_t) nall);
-    for (int i = 0; i < nlocal; i++)
-      for (int d = 0; d < 3; d++) {
-        x1[3 * i + d] = x[i][d];
-        v1[3 * i + d] = v[i][d];
-      }
-    comm_mode = COMM_PATH;
-    comm->forward_comm(this);
-    comm_mode = COMM_STEP;
-    xend = x1.data();
-    vend = v1.data();
-  }
-  if (nlocal == 0) return;
-
-  // simple: no knot, the step's parabola of a common acceleration (that of
-  // the first local atom; another only makes the atom followed piece by piece)
-  const double vmax = vicinity * 2.0 * max_radius;
-  const double shell_span = pair->shell_span;
-  // two simple atoms farther apart than shell_span: D^2 above shell_span^2 -
-  // V^2, so one of them has a step_path above half of that root (fast)
-  const double beyond = 0.5 * sqrt(std::max(0.0, shell_span * shell_span - vmax * vmax));
-  const double *aref = &acc[0];
-  simple.resize(nall);
-  fast.clear();
-  others.clear();
-  double dmax = 0.0;
-  for (int i = 0; i < nall; i++) {
-    const double *a = &acc[3 * i];
-    const bool plain = nknot[i] == 0 && !tail_contact[i] && a[0] == aref[0] &&
-        a[1] == aref[1] && a[2] == aref[2];
-    simple[i] = plain;
-    dmax = std::max(dmax, step_path[i]);
-    if (!plain) others.push_back(i);
-    else if (step_path[i] > beyond) fast.push_back(i);
-  }
-
-  // the pairs just outside the vicinity at the step start (closer than
-  // shell_span) and a cell list over the start: from the pair style's pass at
-  // the last step end if it made them, else made here
-  const std::vector<std::pair<int, int>> *shell = &pair->shell;
-  const CellList *grid = &pair->cell_list();
-  if (pair->shell_step != update->ntimestep - 1 || pair->shell_nall != nall) {
-    pass_cells.build(x0.data(), nall, domain->dimension, shell_span);
-    own_shell.clear();
-    pass_cells.pairs(shell_span, [&](int a, int b, double rsq) {
-      if (a >= nlocal) return;
-      const double V = vicinity * (radius[a] + radius[b]);
-      if (rsq >= V * V) own_shell.emplace_back(a, b);
-    });
-    shell = &own_shell;
-    grid = &pass_cells;
-  }
-
-  double *count = pair->encounter_fix()->count;
-  auto found = [&](int a, int b, int completed, bool renew) {
-    const tagint ta = tag[a], tb = tag[b];
-    if (renew) pair->renewed.emplace_back(std::min(ta, tb), std::max(ta, tb));
-    // a pair with a ghost is seen on two ranks: counted where the smaller ID is owned
-    const bool here = (a < nlocal && b < nlocal) || (a < nlocal ? ta < tb : tb < ta);
-    if (!here) return;
-    if (renew) stat[RENEWED] += 1.0;
-    stat[PASSES] += completed;
-    for (int k = 1; k <= completed; k++) {
-      count[FixStochasticEncounters::BEGUN] += 1.0;
-      if (pair->draw_interaction(ta, tb, step, k))
-        count[FixStochasticEncounters::INTERACTING] += 1.0;
-    }
-  };
-  auto end_distsq = [&](int a, int b) {
-    const double delx = xend[3 * a] - xend[3 * b];
-    const double dely = xend[3 * a + 1] - xend[3 * b + 1];
-    const double delz = xend[3 * a + 2] - xend[3 * b + 2];
-    return delx * delx + dely * dely + delz * delz;
-  };
-  // two simple atoms outside the vicinity at the start (squared distance rsq):
-  // a straight line relative to each other
-  auto simple_pair = [&](int a, int b, double rsq) {
-    if (tag[a] == tag[b]) return;
-    const double V = vicinity * (radius[a] + radius[b]);
-    const double D = step_path[a] + step_path[b];
-    if (rsq >= (V * V + D * D) * (1.0 + 1e-9)) return;
-    if (end_distsq(a, b) < V * V) return;    // inside at the end: it entered once
-    double P[3], U[3];
-    for (int d = 0; d < 3; d++) {
-      P[d] = x0[3 * a + d] - x0[3 * b + d];
-      U[d] = vel0[3 * a + d] - vel0[3 * b + d];
-    }
-    const double uu = dot3(U, U);
-    if (!(uu > 0.0)) return;
-    const double s = -dot3(P, U) / uu;
-    if (!(s > 0.0 && s < T)) return;
-    double Q[3];
-    for (int d = 0; d < 3; d++) Q[d] = P[d] + U[d] * s;
-    if (dot3(Q, Q) < V * V) found(a, b, 1, false);
-  };
-  for (const auto &pr : *shell)
-    if (simple[pr.first] && simple[pr.second])
-      simple_pair(pr.first, pr.second, start_distsq(pr.first, pr.second));
-  // two simple atoms farther apart than shell_span: the fast one looks for
-  // them (each pair once)
-  const double shellsq = shell_span * shell_span;
-  for (int a : fast) {
-    const double search_a = sqrt(vmax * vmax + (step_path[a] + dmax) * (step_path[a] + dmax));
-    grid->visit_within(a, search_a, [&](int b, double rsq) {
-      if (rsq < shellsq) return;    // in the shell list
-      if (!simple[b] || (a >= nlocal && b >= nlocal)) return;
-      if (step_path[b] > beyond && b < a) return;
-      simple_pair(a, b, rsq);
-    });
-  }
-
-  // an atom with knots (or another acceleration): piece by piece with every
-  // atom within reach, each pair once
-  for (int i : others) {
-    grid->visit_within(i, (vmax + step_path[i] + dmax) * 1.001, [&](int j, double rsq) {
-      if (i >= nlocal && j >= nlocal) return;
-      if (!simple[j] && j < i) return;
-      if (tag[i] == tag[j]) return;
-      const double V = vicinity * (radius[i] + radius[j]);
-      const double D = step_path[i] + step_path[j];
-      const double lim = (V + D) * 1.001;
-      if (rsq >= lim * lim) return;
-      // inside all along: no entry
-      const double deep = V - D * 1.001;
-      if (deep > 0.0 && rsq < deep * deep && end_distsq(i, j) < V * V) return;
-      const bool s0 = rsq < V * V, s1 = end_distsq(i, j) < V * V;
-      const int entries = count_entries(i, j, V, s0, s1, T);
-      const int completed = s1 ? std::max(entries - 1, 0) : entries;
-      found(i, j, completed, s0 && s1 && entries >= 1);
-    });
-  }
-}
 
 /* ---------------------------------------------------------------------- */
 

@@ -148,6 +148,10 @@ class FixNVESubcycle : public Fix {
   void record_knot(int i, double t, const double *x, const double *vin, const double *vout,
                    int contact);
   void count_passes(double);
+  void gather_end_states();
+  double end_distsq(int, int) const;
+  void found_pass(int, int, int, bool);
+  void simple_pass(int, int, double, double);
   int count_entries(int, int, double, bool, bool, double) const;
   void piece_poly(int, int, double, double (*)[3]) const;
   // a span whose largest cluster has more atoms than this (or reaches beyond
@@ -179,6 +183,10 @@ class FixNVESubcycle : public Fix {
   // the integration of one cluster (cluster_integrator.h)
   template <int D, int NM> friend class ClusterIntegrator;
   void integrate_span(double, int);
+  void span_bounds(double);
+  bool needs_halving();
+  void halve_span(double, int);
+  void integrate_atoms(double);
   double start_distsq(int, int) const;
   void sum_stats();
 };
