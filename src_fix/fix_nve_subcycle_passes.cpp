@@ -21,6 +21,23 @@
 using namespace LAMMPS_NS;
 using namespace contact_math;
 
+namespace {
+
+// count_entries: whether a pair is inside the vicinity, and how many times it entered
+struct Entries {
+  bool inside;
+  int entries = 0;
+  void see(bool now)
+  {
+    if (now != inside) {
+      if (now) entries++;
+      inside = now;
+    }
+  }
+};
+
+}    // namespace
+
 /* ----------------------------------------------------------------------
    a knot of local atom i's path at time t of the step (count_passes):
    position, velocity before and after, and whether the piece that ends here
@@ -106,19 +123,12 @@ int FixNVESubcycle::count_entries(int i, int j, double V, bool s0, bool s1, doub
   const int mi = nknot[i], mj = nknot[j];
   const Knot *Ki = &knots[(std::size_t) i * MAX_KNOTS];
   const Knot *Kj = &knots[(std::size_t) j * MAX_KNOTS];
-  auto end_of = [&](const Knot *K, int m, int k) { return k == m ? T : K[k].t; };
-  bool inside = s0;
-  int entries = 0;
-  auto state = [&](bool now) {
-    if (now != inside) {
-      if (now) entries++;
-      inside = now;
-    }
-  };
+  Entries state{s0};
   int ki = 0, kj = 0;
   double ta = 0.0;
   while (true) {
-    const double ei = end_of(Ki, mi, ki), ej = end_of(Kj, mj, kj);
+    // the ends of the two atoms' current pieces (the last ends with the step)
+    const double ei = ki == mi ? T : Ki[ki].t, ej = kj == mj ? T : Kj[kj].t;
     const double tb = std::min(ei, ej);
     const bool final = (ki == mi && ei <= tb) && (kj == mj && ej <= tb);
     if (tb > ta) {
@@ -133,7 +143,7 @@ int FixNVESubcycle::count_entries(int i, int j, double V, bool s0, bool s1, doub
       const double move = (sqrt(dot3(p[1], p[1])) +
                            (sqrt(dot3(p[2], p[2])) + sqrt(dot3(p[3], p[3])) * H) * H) * H;
       if (r0 - move > V * (1.0 + 1e-9) || r0 + move < V * (1.0 - 1e-9)) {
-        if (!final) state(r0 < V);
+        if (!final) state.see(r0 < V);
         if (final) break;
         if (ei <= tb && ki < mi) ki++;
         if (ej <= tb && kj < mj) kj++;
@@ -147,16 +157,16 @@ int FixNVESubcycle::count_entries(int i, int j, double V, bool s0, bool s1, doub
       double dF[6], crit[6];
       for (int k = 1; k <= 6; k++) dF[k - 1] = k * F[k];
       const int ncrit = poly_roots(dF, 5, 0.0, H, crit);
-      for (int c = 0; c < ncrit; c++) state(poly_eval(F, 6, crit[c]) < 0.0);
-      if (!final) state(poly_eval(F, 6, H) < 0.0);
+      for (int c = 0; c < ncrit; c++) state.see(poly_eval(F, 6, crit[c]) < 0.0);
+      if (!final) state.see(poly_eval(F, 6, H) < 0.0);
     }
     if (final) break;
     if (ei <= tb && ki < mi) ki++;
     if (ej <= tb && kj < mj) kj++;
     ta = tb;
   }
-  state(s1);
-  return entries;
+  state.see(s1);
+  return state.entries;
 }
 
 /* ----------------------------------------------------------------------

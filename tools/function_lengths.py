@@ -122,8 +122,11 @@ def main(argv=None) -> int:
     rows = [(n, f"{f}:{line}", name) for f in files for name, line, n in functions(f)]
     rows.sort(key=lambda r: -r[0])
     shown = [r for r in rows if r[0] > args.over]
-    for n, where, name in shown:
-        print(f"{n:6d}  {where}  {name}")
+    try:
+        for n, where, name in shown:
+            print(f"{n:6d}  {where}  {name}")
+    except BrokenPipeError:  # the reader stopped (| head)
+        sys.stdout = None
     return 1 if args.over and shown else 0
 
 
