@@ -19,9 +19,19 @@
    3. After the step, the encounters that began and ended within it (and the
       pairs that left the vicinity and came back) are found on the atoms'
       paths and counted (count_passes).
+
+   The parts: this file holds the step, its spans (halved where clusters
+   grow too large) and the free flight; contact_clusters.cpp the clustering
+   and the search ahead (2.); cluster_integrator.cpp the integration of one
+   cluster (2.); contact_math.cpp its pure mathematics (roots, the orbit of a
+   binary contact); fix_nve_subcycle_passes.cpp the pass counting (3.).
 ------------------------------------------------------------------------- */
 
 #include "fix_nve_subcycle.h"
+
+#include "cluster_integrator.h"
+#include "contact_clusters.h"
+#include "contact_math.h"
 
 #include "fix_stochastic_encounters.h"
 #include "fix_wall_impulse.h"
@@ -52,339 +62,11 @@ static constexpr int MAXPARTNER = PartnerTable::MAX;
 static constexpr int FORWARD_STEP = 7 + MAXPARTNER;
 static constexpr int FORWARD_PATH = 9 + 11 * FixNVESubcycle::MAX_KNOTS;
 static constexpr int FORWARD = FORWARD_STEP > FORWARD_PATH ? FORWARD_STEP : FORWARD_PATH;
-// the search ahead tries every seeker against every reacher up to this many
-// pairs (a few microseconds); beyond, it builds a cell list
-static constexpr std::size_t BRUTE_FORCE_PAIRS = 1024;
 // count_passes: the pair style lists the pairs closer than SHELL times the
 // vicinity; the faster atoms look for theirs beyond
 static constexpr double SHELL = 1.0625;
 
-namespace {
-
-inline double dot3(const double *a, const double *b)
-{
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-// the dot product over the first D components (D = 2: the plane of a 2D run,
-// where the z components are zero and dot3 gives the same number)
-template <int D> inline double dot(const double *a, const double *b)
-{
-  if constexpr (D == 2)
-    return a[0] * b[0] + a[1] * b[1];
-  else
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-/* first time s in [0, T] at which c + b s + q s^2 (c >= 0 at s = 0) reaches
-   zero while decreasing: a sphere's gap to a wall plane on its parabola.
-   Roots from the cancellation-safe form of the quadratic formula. */
-double first_descent(double c, double b, double q, double T)
-{
-  if (c < 0.0) c = 0.0;
-  double best = INFINITY;
-  if (q == 0.0) {
-    if (b < 0.0) best = -c / b;
-  } else if (c == 0.0 && b == 0.0) {
-    if (q < 0.0) best = 0.0;
-  } else {
-    const double disc = b * b - 4.0 * q * c;
-    if (disc >= 0.0) {
-      const double sq = sqrt(disc);
-      const double big = -0.5 * (b + (b >= 0.0 ? sq : -sq));
-      const double roots[2] = {big / q, big != 0.0 ? c / big : INFINITY};
-      for (double s : roots) {
-        if (!(s >= 0.0)) continue;
-        // a crossing downward; a root where the gap rises (just reflected) is not a hit
-        if (b + 2.0 * q * s < 0.0 && s < best) best = s;
-      }
-    }
-  }
-  return best <= T ? best : INFINITY;
-}
-
-/* first time s in [0, T] at which |p + u s| = R, approaching from outside */
-double contact_entry(const double *p, const double *u, double R, double T)
-{
-  const double B = dot3(p, u);
-  if (B >= 0.0) return INFINITY;
-  const double C = dot3(p, p) - R * R;
-  if (C <= 0.0) return 0.0;
-  const double A = dot3(u, u);
-  const double disc = B * B - A * C;
-  if (disc < 0.0) return INFINITY;
-  const double s = C / (-B + sqrt(disc));
-  return s <= T ? s : INFINITY;
-}
-
-
-/* Gauss-Legendre nodes and weights of 24 points on [-1, 1], the 12 positive
-   ones: for an even integrand f, the integral of f over [0, 1] is the sum of
-   w f(x) over them */
-constexpr double GL_NODE[12] = {
-    0.06405689286260563, 0.1911188674736163, 0.3150426796961634, 0.4337935076260451,
-    0.5454214713888396,  0.6480936519369755, 0.7401241915785544, 0.820001985973903,
-    0.8864155270044011,  0.9382745520027328, 0.9747285559713095, 0.9951872199970213};
-constexpr double GL_WEIGHT[12] = {
-    0.12793819534675202, 0.12583745634682825, 0.1216704729278033,  0.11550566805372552,
-    0.10744427011596556, 0.09761865210411393, 0.0861901615319532,  0.07334648141108016,
-    0.05929858491543636, 0.04427743881741941, 0.02853138862893356, 0.01234122979998869};
-
-/* The same contact as an orbit, to stop inside it and go on from there: a
-   contact that goes on past the end of a span (straddles it) is stopped there
-   exactly and continued exactly from that state in the next span. The orbit
-   is symmetric about its apsis (r = r_min, direction a; b is the direction
-   of motion there): at signed time sigma from the apsis the relative
-   coordinate is at r = r_min + delta s^2 and angle phi, with
-       |sigma| = 2 sqrt(delta) int_0^s ds' / sqrt(g),
-       |phi|   = 2 sqrt(delta) int_0^s l / r^2 ds' / sqrt(g),
-   (exact_contact takes them from 0 to 1; here from 0 to s, by the same
-   quadrature on [0, s]), radial speed sign(sigma) sqrt(delta) s sqrt(g) and
-   tangential speed l / r. */
-struct Orbit {
-  double a[3], b[3];      // apsis direction, direction of motion there
-  double l, omega2;       // angular momentum per unit reduced mass, K / mu
-  double delta, rmin;     // depth, closest distance
-  double half_time;       // from the apsis to the contact distance
-};
-
-inline double orbit_g(const Orbit &o, double s2)
-{
-  const double r = o.rmin + o.delta * s2;
-  return o.l * o.l * (r + o.rmin) / (o.rmin * o.rmin * r * r) + o.omega2 * o.delta * (2.0 - s2);
-}
-
-// time and angle from the apsis to s in [0, 1]
-inline void orbit_integrals(const Orbit &o, double s, double &time, double &angle)
-{
-  double tsum = 0.0, asum = 0.0;
-  for (int q = 0; q < 12; q++) {
-    const double x = s * GL_NODE[q], s2 = x * x;
-    const double r = o.rmin + o.delta * s2;
-    const double w = GL_WEIGHT[q] / sqrt(orbit_g(o, s2));
-    tsum += w;
-    asum += w * o.l / (r * r);
-  }
-  const double scale = 2.0 * sqrt(o.delta) * s;
-  time = scale * tsum;
-  angle = scale * asum;
-}
-
-// the depth of a contact whose radial speed at the contact distance R is
-// -sqrt(vr2), angular momentum l per unit reduced mass: the root of
-// F(delta) = delta (A(delta) + omega^2 delta / 2) - vr^2 / 2, A the centrifugal
-// part. F is increasing and convex, so Newton from the head-on depth
-// |vr| / omega (delta0, where F >= 0) falls monotonically onto the root.
-// False if it would reach half of R
-inline bool orbit_depth(double R, double vr2, double l2, double omega2, double delta0,
-                        double &delta)
-{
-  delta = delta0;
-  if (!(delta < 0.5 * R)) return false;
-  const double c = l2 / (2.0 * R * R);
-  for (int it = 0; it < 100; it++) {
-    const double rm = R - delta;
-    const double A = c * (2.0 * R - delta) / (rm * rm);
-    const double dA = c * (3.0 * R - delta) / (rm * rm * rm);
-    const double F = delta * (A + 0.5 * omega2 * delta) - 0.5 * vr2;
-    const double dF = A + delta * dA + omega2 * delta;
-    const double step = F / dF;
-    if (!(step > 0.0)) break;
-    delta -= step;
-    if (step <= 1e-16 * delta) break;
-  }
-  return delta > 0.0;
-}
-
-// the relative state p, u split into the radial direction e_r = p / |p| and
-// the tangential one e_t (unit, or zero head-on), with the radial speed vr and
-// the tangential speed ut; returns |p|
-template <int D>
-double radial_split(const double *p, const double *u, double *e_r, double *e_t, double &vr,
-                    double &ut)
-{
-  const double r = sqrt(dot<D>(p, p));
-  for (int d = 0; d < 3; d++) e_r[d] = e_t[d] = 0.0;
-  for (int d = 0; d < D; d++) e_r[d] = p[d] / r;
-  vr = dot<D>(u, e_r);
-  for (int d = 0; d < D; d++) e_t[d] = u[d] - vr * e_r[d];
-  ut = sqrt(dot<D>(e_t, e_t));
-  if (ut > 0.0)
-    for (int d = 0; d < D; d++) e_t[d] /= ut;
-  return r;
-}
-
-/* The exact binary contact of the harmonic repulsion (doc/fix_nve_subcycle.md,
-   "Binary contacts"). At entry the relative coordinate p has |p| = R and the
-   relative velocity u approaches; inside, the relative motion is the central
-   force problem mu r'' = K (R - r) + L^2 / (mu r^3), whose energy and angular
-   momentum are conserved. With delta = R - r_min the depth and
-   r = r_min + delta s^2, the time and the angle from r_min to R are
-       t = 2 sqrt(delta) int_0^1 ds / sqrt(g),
-       phi = 2 sqrt(delta) int_0^1 l / r^2 ds / sqrt(g),
-       g = l^2 (r + r_min) / (r_min^2 r^2) + omega^2 delta (2 - s^2)
-   (l = |p x u| per unit reduced mass, omega^2 = K / mu): g is smooth and
-   positive, so 24-point Gauss-Legendre is exact to round-off. The exit is the
-   entry mirrored about the direction of r_min: at angle 2 phi from p, radial
-   speed reversed. Returns false (and leaves the outputs alone) if the contact
-   would reach half the contact distance, which the sub-steps then resolve. */
-template <int D>
-bool exact_contact(const double *p, const double *u, double R, double omega2, double *pout,
-                   double *uout, double &duration, double &depth)
-{
-  double e_r[3], e_t[3], vr, ut;
-  radial_split<D>(p, u, e_r, e_t, vr, ut);
-  if (!(vr < 0.0)) return false;
-  // the orbit's depth and its integrals from the apsis to R (orbit_integrals at s = 1)
-  Orbit o;
-  o.l = R * ut;
-  o.omega2 = omega2;
-  if (!orbit_depth(R, vr * vr, o.l * o.l, omega2, -vr / sqrt(omega2), o.delta)) return false;
-  o.rmin = R - o.delta;
-  double half_time, half_angle;
-  orbit_integrals(o, 1.0, half_time, half_angle);
-  duration = 2.0 * half_time;
-  const double theta = 2.0 * half_angle;
-  const double ct = cos(theta), st = sin(theta);
-  for (int d = 0; d < D; d++) {
-    const double out_r = ct * e_r[d] + st * e_t[d];     // exit direction
-    const double out_t = -st * e_r[d] + ct * e_t[d];    // tangent there
-    pout[d] = R * out_r;
-    uout[d] = -vr * out_r + ut * out_t;
-  }
-  depth = o.delta;
-  return true;
-}
-
-// the orbit through a state p, u inside the contact (|p| < R); sigma: the
-// state's signed time from the apsis (< 0 on the way in)
-template <int D>
-bool orbit_from_state(const double *p, const double *u, double R, double omega2, Orbit &o,
-                      double &sigma)
-{
-  if (!(dot<D>(p, p) > 0.0)) return false;
-  double e_r[3], e_t[3], vr, ut;
-  const double r = radial_split<D>(p, u, e_r, e_t, vr, ut);
-  o.l = r * ut;
-  o.omega2 = omega2;
-  // the radial speed it had (and will have) at the contact distance
-  const double vr2 = vr * vr + ut * ut + omega2 * (R - r) * (R - r) - o.l * o.l / (R * R);
-  if (!(vr2 > 0.0) || !orbit_depth(R, vr2, o.l * o.l, omega2, sqrt(vr2 / omega2), o.delta))
-    return false;
-  o.rmin = R - o.delta;
-  const double s_now = std::min(1.0, sqrt(std::max(0.0, (r - o.rmin) / o.delta)));
-  double tau, phi, angle_half;
-  orbit_integrals(o, s_now, tau, phi);
-  orbit_integrals(o, 1.0, o.half_time, angle_half);
-  sigma = vr < 0.0 ? -tau : tau;
-  const double ps = vr < 0.0 ? -phi : phi;
-  const double c = cos(ps), sn = sin(ps);
-  for (int d = 0; d < 3; d++) {
-    o.a[d] = c * e_r[d] - sn * e_t[d];
-    o.b[d] = sn * e_r[d] + c * e_t[d];
-  }
-  return true;
-}
-
-// the relative state at signed time sigma from the apsis, |sigma| <= half_time
-template <int D> void orbit_state(const Orbit &o, double sigma, double *p, double *u)
-{
-  const double target = std::min(fabs(sigma), o.half_time);
-  // s of that time: Newton on the increasing time(s), kept inside a bracket
-  double lo = 0.0, hi = 1.0, s = target / o.half_time, time = 0.0, angle = 0.0;
-  for (int it = 0; it < 100; it++) {
-    orbit_integrals(o, s, time, angle);
-    const double f = time - target;
-    if (f > 0.0) hi = s; else lo = s;
-    const double slope = 2.0 * sqrt(o.delta) / sqrt(orbit_g(o, s * s));
-    double next = s - f / slope;
-    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-    const bool done = fabs(next - s) <= 1e-15 || hi - lo <= 1e-15;
-    s = next;
-    if (done) break;
-  }
-  orbit_integrals(o, s, time, angle);
-  const double r = o.rmin + o.delta * s * s;
-  const double phi = sigma < 0.0 ? -angle : angle;
-  const double vr = (sigma < 0.0 ? -1.0 : 1.0) * sqrt(o.delta) * s * sqrt(orbit_g(o, s * s));
-  const double vt = o.l / r;
-  const double c = cos(phi), sn = sin(phi);
-  for (int d = 0; d < D; d++) {
-    const double er = c * o.a[d] + sn * o.b[d], et = -sn * o.a[d] + c * o.b[d];
-    p[d] = r * er;
-    u[d] = vr * er + vt * et;
-  }
-}
-
-// c[0] + c[1] s + ... + c[n] s^n
-inline double poly_eval(const double *c, int n, double s)
-{
-  double v = c[n];
-  for (int k = n - 1; k >= 0; k--) v = v * s + c[k];
-  return v;
-}
-
-// the real roots of the polynomial c (degree n <= 6) in the open interval
-// (lo, hi), ascending, into out; returns how many. The roots of its
-// derivative cut the interval into pieces on which it is monotone, and each
-// piece whose ends differ in sign holds one root, found by bisection.
-int poly_roots(const double *c, int n, double lo, double hi, double *out)
-{
-  while (n > 0 && c[n] == 0.0) n--;
-  if (n == 0) return 0;
-  if (n == 1) {
-    const double r = -c[0] / c[1];
-    if (r > lo && r < hi) {
-      out[0] = r;
-      return 1;
-    }
-    return 0;
-  }
-  double d[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0}, crit[6];
-  for (int k = 1; k <= n; k++) d[k - 1] = k * c[k];
-  const int ncrit = poly_roots(d, n - 1, lo, hi, crit);
-  int count = 0;
-  double a = lo, fa = poly_eval(c, n, lo);
-  for (int k = 0; k <= ncrit; k++) {
-    const double b = k < ncrit ? crit[k] : hi;
-    const double fb = poly_eval(c, n, b);
-    if ((fa < 0.0) != (fb < 0.0)) {
-      const bool below = fa < 0.0;
-      double l = a, h = b;
-      for (int it = 0; it < 200; it++) {
-        const double m = 0.5 * (l + h);
-        if (!(m > l && m < h)) break;
-        if ((poly_eval(c, n, m) < 0.0) == below) l = m; else h = m;
-      }
-      out[count++] = 0.5 * (l + h);
-    }
-    a = b;
-    fa = fb;
-  }
-  return count;
-}
-
-}    // namespace
-
-/* per-cluster arrays of fix nve/subcycle */
-struct FixNVESubcycle::Member {
-  int index;    // atom index (local or ghost)
-  double m, radius;
-  int walled;    // in the group of fix wall/impulse
-};
-
-struct FixNVESubcycle::Link {
-  int a, b;    // member indices, tag of a < tag of b
-  double R, k;
-  int active;     // 1 while the pair overlaps (force on)
-  int fresh;      // 1: an encounter drawn ahead (outside the vicinity at the step start)
-  int touched;    // 1 once a contact began within the step
-};
-
-struct FixNVESubcycle::Event {
-  int kind;    // 0 none, 1 link (entry or exit), 2 wall
-  int id, dim, side;    // link, or member, dimension and side (-1 lower, 1 upper) of a wall
-};
+using namespace contact_math;
 
 /* ----------------------------------------------------------------------
    fix ID group nve/subcycle [substeps N] [binary exact|rk4]
@@ -392,8 +74,7 @@ struct FixNVESubcycle::Event {
 
 FixNVESubcycle::FixNVESubcycle(LAMMPS *lmp, int narg, char **arg) :
     Fix(lmp, narg, arg), substeps(200), binary_exact(1), pair(nullptr), walls(nullptr), vicinity(2.0),
-    min_radius(0.0), max_radius(0.0), total_step(-1), cells_built(0),
-    comm_mode(COMM_STEP), nclusters(0)
+    min_radius(0.0), max_radius(0.0), total_step(-1), comm_mode(COMM_STEP), clustering(*this)
 {
   if (!atom->radius_flag || !atom->rmass_flag)
     error->all(FLERR,
@@ -529,26 +210,6 @@ void FixNVESubcycle::init()
   if (pair) pair->shell_span = SHELL * vicinity * 2.0 * max_radius;
 }
 
-/* ---------------------------------------------------------------------- */
-
-int FixNVESubcycle::find(int i)
-{
-  while (parent[i] != i) {
-    parent[i] = parent[parent[i]];
-    i = parent[i];
-  }
-  return i;
-}
-
-void FixNVESubcycle::unite(int i, int j)
-{
-  i = find(i);
-  j = find(j);
-  if (i == j) return;
-  // the root is the atom of smaller ID, whatever the rank
-  if (atom->tag[j] < atom->tag[i]) std::swap(i, j);
-  parent[j] = i;
-}
 
 /* ----------------------------------------------------------------------
    the squared distance of atoms i and j at the step start, computed as the
@@ -563,50 +224,6 @@ double FixNVESubcycle::start_distsq(int i, int j) const
   return delx * delx + dely * dely + delz * delz;
 }
 
-/* ----------------------------------------------------------------------
-   smallest distance of atoms i and j over [0, T] in free flight (the
-   relative motion is a line; a relative acceleration is bounded away)
-------------------------------------------------------------------------- */
-
-double FixNVESubcycle::min_free_distance(int i, int j, double T) const
-{
-  double **x = atom->x;
-  double p[3], u[3], w[3];
-  for (int d = 0; d < 3; d++) {
-    p[d] = x[i][d] - x[j][d];
-    u[d] = vel[3 * i + d] - vel[3 * j + d];
-    w[d] = acc[3 * i + d] - acc[3 * j + d];
-  }
-  const double A = dot3(u, u);
-  double s = 0.0;
-  if (A > 0.0) s = std::min(T, std::max(0.0, -dot3(p, u) / A));
-  double q[3];
-  for (int d = 0; d < 3; d++) q[d] = p[d] + u[d] * s;
-  return sqrt(dot3(q, q)) - 0.5 * sqrt(dot3(w, w)) * T * T;
-}
-
-/* ----------------------------------------------------------------------
-   the joining test: atoms i and j (contact distance R, squared distance
-   distsq at the span start) may touch within T if they are closer than R
-   plus their travel bounds and their free-flight distance comes below R plus
-   their deviations. The free-flight distance is at least
-   the distance less reach_i + reach_j, so a pair farther apart than that (and
-   a margin for round-off) cannot, and its free-flight distance is computed
-   (into dmin, NaN until then) only once it might.
-------------------------------------------------------------------------- */
-
-bool FixNVESubcycle::may_touch(int i, int j, double R, double distsq, double T,
-                               double &dmin) const
-{
-  // each moves by at most its travel bound
-  const double near = (R + travel[i] + travel[j]) * (1.0 + 1e-9);
-  if (distsq >= near * near) return false;
-  const double limit = R + deviation[i] + deviation[j];
-  const double bound = limit * (1.0 + 1e-9) + reach[i] + reach[j];
-  if (distsq >= bound * bound) return false;
-  if (std::isnan(dmin)) dmin = min_free_distance(i, j, T);
-  return dmin < limit;
-}
 
 /* ---------------------------------------------------------------------- */
 
@@ -673,7 +290,7 @@ void FixNVESubcycle::initial_integrate(int)
   x0.resize(3 * (std::size_t) nall);
   for (int i = 0; i < nall; i++)
     for (int d = 0; d < 3; d++) x0[3 * i + d] = x[i][d];
-  path.assign(nall, 0.0);
+  step_path.assign(nall, 0.0);
   moved = false;
   if (pair) {
     // the paths of the step, for count_passes
@@ -692,10 +309,10 @@ void FixNVESubcycle::initial_integrate(int)
     // enters the vicinity, touches and leaves it again travels at least
     // 2 (F - 1)(r_i + r_j) relative to each other, and a pair crossing the
     // vicinity head-on 2 F (r_i + r_j). Checked on the paths the atoms
-    // actually took (reach, set by the integration), so that the run stops
+    // actually took (step_path, summed by the integration), so that the run stops
     // on the step that could miss one
     double local_path = 0.0, largest = 0.0;
-    for (int i = 0; i < nlocal; i++) local_path = std::max(local_path, path[i]);
+    for (int i = 0; i < nlocal; i++) local_path = std::max(local_path, step_path[i]);
     MPI_Allreduce(&local_path, &largest, 1, MPI_DOUBLE, MPI_MAX, world);
     const double margin = std::min(vicinity, 2.0 * (vicinity - 1.0)) * 2.0 * min_radius;
     const double ratio = 2.0 * largest / margin;
@@ -713,45 +330,16 @@ void FixNVESubcycle::initial_integrate(int)
 
 /* ----------------------------------------------------------------------
    one span of length h of the step (the whole step, or a half of a span
-   whose clusters grew too large): path bounds, clusters, their integration
+   whose clusters grew too large): the span's bounds, clusters, their integration
    and the free flight of the other atoms
 ------------------------------------------------------------------------- */
 
 void FixNVESubcycle::integrate_span(double h, int depth)
 {
-  double **x = atom->x;
-  double *radius = atom->radius;
-  int *mask = atom->mask;
-  tagint *tag = atom->tag;
   const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
-  const int ndim = domain->dimension;
-  const int wallbit = walls ? walls->groupbit : 0;
-
-  // path bound and deviation from free flight of each atom over the step
-  reach.assign(nall, 0.0);
-  deviation.assign(nall, 0.0);
-  travel.resize(nall);
-  for (int i = 0; i < nall; i++) {
-    const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
-    const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
-    reach[i] = speed * h + 0.5 * a * h * h;
-    // a wall hit keeps the speed, so the path bounds the distance moved
-    travel[i] = reach[i];
-    if (walls && (mask[i] & wallbit)) {
-      for (int d = 0; d < ndim; d++) {
-        const double gap = std::min(x[i][d] - (lo[d] + radius[i]), (hi[d] - radius[i]) - x[i][d]);
-        // a reflection moves the sphere off its parabola by at most twice its path
-        // after the first hit, which comes after a path of at least the gap
-        const double flight = (speed + a * h) * h;
-        if (gap <= reach[i])
-          deviation[i] = std::max(deviation[i], 2.0 * (flight - std::max(gap, 0.0)));
-      }
-    }
-  }
-
-  nclusters = 0;
-  if (pair) build_clusters(h);
+  span_bounds(h);
+  clustering.nclusters = 0;
+  if (pair) clustering.build(h);
 
   // a cluster of more than SPLIT_SIZE atoms costs more than halving the span:
   // the deviation bounds, and with them the clusters, shrink with the span.
@@ -764,57 +352,130 @@ void FixNVESubcycle::integrate_span(double h, int depth)
   // largest travel bound of all atoms): one rank and many split alike.
   // Decided from the clusters with an atom of this rank (the same on every
   // rank that has one), the largest over all ranks.
-  if (pair && depth < MAX_SPLIT) {
-    double local[2] = {0.0, 0.0};    // the largest cluster, its widest reach
-    for (int c = 0; c < nclusters; c++) {
-      bool owned = false;
-      for (int i : clusters[c]) owned = owned || i < nlocal;
-      if (!owned) continue;
-      local[0] = std::max(local[0], (double) clusters[c].size());
-      double lo3[3] = {INFINITY, INFINITY, INFINITY}, hi3[3] = {-INFINITY, -INFINITY, -INFINITY};
-      double tc = 0.0;
-      for (int i : clusters[c]) {
-        for (int d = 0; d < 3; d++) {
-          lo3[d] = std::min(lo3[d], x[i][d]);
-          hi3[d] = std::max(hi3[d], x[i][d]);
-        }
-        tc = std::max(tc, travel[i]);
-      }
-      double diag[3];
-      for (int d = 0; d < 3; d++) diag[d] = hi3[d] - lo3[d];
-      // (a member's interacting partners, which must be present too, lie inside
-      // the vicinity)
-      // (travel_all: the largest travel bound, from build_clusters)
-      const double range =
-          std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + travel_all);
-      local[1] = std::max(local[1], sqrt(dot3(diag, diag)) + range);
-    }
-    double all[2] = {local[0], local[1]};
-    if (comm->nprocs > 1) MPI_Allreduce(local, all, 2, MPI_DOUBLE, MPI_MAX, world);
-    double ghost = comm->cutghost[0];
-    for (int d = 1; d < ndim; d++) ghost = std::min(ghost, comm->cutghost[d]);
-    if (all[0] > SPLIT_SIZE || all[1] > ghost) {
-      stat[SPLITS] += comm->me == 0 ? 1.0 : 0.0;
-      integrate_span(0.5 * h, depth + 1);
-      moved = true;
-      // the second half starts from the first's end: the velocities of the
-      // local atoms, and the positions and velocities of the ghosts
-      for (int i = 0; i < nlocal; i++)
-        for (int d = 0; d < 3; d++) vel[3 * i + d] = atom->v[i][d];
-      if (comm->nprocs > 1 || atom->nghost > 0) {
-        comm_mode = COMM_STATE;
-        comm->forward_comm(this, 6);
-        comm_mode = COMM_STEP;
-      }
-      span_start += 0.5 * h;
-      integrate_span(0.5 * h, depth + 1);
-      span_start -= 0.5 * h;
-      return;
-    }
+  if (pair && depth < MAX_SPLIT && needs_halving()) {
+    halve_span(h, depth);
+    return;
   }
   if (pair) pair->carried.clear();
+  integrate_atoms(h);
+  for (int i = 0; i < nlocal; i++) step_path[i] += span_path[i];
+}
 
-  // integrate the clusters this rank owns a member of, then the free atoms
+/* ----------------------------------------------------------------------
+   span_path, travel and deviation of each atom over a span of length h,
+   before its integration
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::span_bounds(double h)
+{
+  double **x = atom->x;
+  double *radius = atom->radius;
+  int *mask = atom->mask;
+  const int nall = atom->nlocal + atom->nghost;
+  const int ndim = domain->dimension;
+  const int wallbit = walls ? walls->groupbit : 0;
+
+  span_path.assign(nall, 0.0);
+  deviation.assign(nall, 0.0);
+  travel.resize(nall);
+  for (int i = 0; i < nall; i++) {
+    const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
+    const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
+    span_path[i] = speed * h + 0.5 * a * h * h;
+    // a wall hit keeps the speed, so the path bounds the distance moved (travel)
+    travel[i] = span_path[i];
+    if (walls && (mask[i] & wallbit)) {
+      for (int d = 0; d < ndim; d++) {
+        const double gap = std::min(x[i][d] - (lo[d] + radius[i]), (hi[d] - radius[i]) - x[i][d]);
+        // a reflection moves the sphere off its parabola by at most twice its path
+        // after the first hit, which comes after a path of at least the gap
+        const double flight = (speed + a * h) * h;
+        if (gap <= span_path[i])
+          deviation[i] = std::max(deviation[i], 2.0 * (flight - std::max(gap, 0.0)));
+      }
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   whether the span's clusters are too large or too wide (integrate_span)
+------------------------------------------------------------------------- */
+
+bool FixNVESubcycle::needs_halving()
+{
+  double **x = atom->x;
+  const int nlocal = atom->nlocal;
+  const int ndim = domain->dimension;
+  const auto &clusters = clustering.clusters;
+  const int nclusters = clustering.nclusters;
+  double local[2] = {0.0, 0.0};    // the largest cluster, its widest reach
+  for (int c = 0; c < nclusters; c++) {
+    bool owned = false;
+    for (int i : clusters[c]) owned = owned || i < nlocal;
+    if (!owned) continue;
+    local[0] = std::max(local[0], (double) clusters[c].size());
+    double lo3[3] = {INFINITY, INFINITY, INFINITY}, hi3[3] = {-INFINITY, -INFINITY, -INFINITY};
+    double tc = 0.0;
+    for (int i : clusters[c]) {
+      for (int d = 0; d < 3; d++) {
+        lo3[d] = std::min(lo3[d], x[i][d]);
+        hi3[d] = std::max(hi3[d], x[i][d]);
+      }
+      tc = std::max(tc, travel[i]);
+    }
+    double diag[3];
+    for (int d = 0; d < 3; d++) diag[d] = hi3[d] - lo3[d];
+    // (a member's interacting partners, which must be present too, lie inside
+    // the vicinity)
+    // (travel_max: the largest travel of all atoms, from ContactClusters::build)
+    const double range =
+        std::max(vicinity * 2.0 * max_radius, 2.0 * max_radius + tc + travel_max);
+    local[1] = std::max(local[1], sqrt(dot3(diag, diag)) + range);
+  }
+  double all[2] = {local[0], local[1]};
+  if (comm->nprocs > 1) MPI_Allreduce(local, all, 2, MPI_DOUBLE, MPI_MAX, world);
+  double ghost = comm->cutghost[0];
+  for (int d = 1; d < ndim; d++) ghost = std::min(ghost, comm->cutghost[d]);
+  return all[0] > SPLIT_SIZE || all[1] > ghost;
+}
+
+/* ----------------------------------------------------------------------
+   the span of length h as two halves, each clustered anew
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::halve_span(double h, int depth)
+{
+  const int nlocal = atom->nlocal;
+  stat[SPLITS] += comm->me == 0 ? 1.0 : 0.0;
+  integrate_span(0.5 * h, depth + 1);
+  moved = true;
+  // the second half starts from the first's end: the velocities of the
+  // local atoms, and the positions and velocities of the ghosts
+  for (int i = 0; i < nlocal; i++)
+    for (int d = 0; d < 3; d++) vel[3 * i + d] = atom->v[i][d];
+  if (comm->nprocs > 1 || atom->nghost > 0) {
+    comm_mode = COMM_STATE;
+    comm->forward_comm(this, 6);
+    comm_mode = COMM_STEP;
+  }
+  span_start += 0.5 * h;
+  integrate_span(0.5 * h, depth + 1);
+  span_start -= 0.5 * h;
+}
+
+/* ----------------------------------------------------------------------
+   the clusters this rank owns a member of, then the free atoms, over h
+------------------------------------------------------------------------- */
+
+void FixNVESubcycle::integrate_atoms(double h)
+{
+  tagint *tag = atom->tag;
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  const int ndim = domain->dimension;
+  auto &clusters = clustering.clusters;
+  const int nclusters = clustering.nclusters;
+  const auto &missing = clustering.missing;
   in_cluster.assign(nall, 0);
   for (int c = 0; c < nclusters; c++) {
     auto &members = clusters[c];
@@ -833,359 +494,19 @@ void FixNVESubcycle::integrate_span(double h, int depth)
                    tag[i], missing[i], comm->cutghost[0]);
     const bool binary = members.size() == 2;
     if (ndim == 2)
-      binary ? integrate_cluster<2, 2>(members, h) : integrate_cluster<2, 0>(members, h);
+      binary ? ClusterIntegrator<2, 2>(*this, members, h).run()
+             : ClusterIntegrator<2, 0>(*this, members, h).run();
     else
-      binary ? integrate_cluster<3, 2>(members, h) : integrate_cluster<3, 0>(members, h);
+      binary ? ClusterIntegrator<3, 2>(*this, members, h).run()
+             : ClusterIntegrator<3, 0>(*this, members, h).run();
   }
   for (int i = 0; i < nlocal; i++)
     if (!in_cluster[i]) {
       integrate_free(i, h);
       if (pair) tail_contact[i] = 0;
     }
-  for (int i = 0; i < nlocal; i++) path[i] += reach[i];
-
 }
 
-/* ----------------------------------------------------------------------
-   the contact clusters of the step: the least set of joined pairs that is
-   closed under "may touch" (the first nclusters of clusters, members sorted
-   by ID). Only the interacting pairs are looked at: those of the pair
-   style's encounters and those drawn ahead (draw_ahead), each pair's
-   free-flight distance computed once; the union-find roots are the smallest
-   IDs, so the clusters do not depend on the order of the atoms or ranks.
-   The search ahead assumes a bound on each atom's travel; if a cluster
-   member's travel exceeds it, the bound is raised and the step's
-   clusters are built again (the clusters do not depend on the bound, only
-   the work does).
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::build_clusters(double dt)
-{
-  double **x = atom->x;
-  double *radius = atom->radius;
-  tagint *tag = atom->tag;
-  const int nall = atom->nlocal + atom->nghost;
-
-  parent.resize(nall);
-  missing.assign(nall, 0.0);
-  root_of.resize(nall);
-  // first guess: the free path (a cluster member's travel is raised)
-  ahead = travel;
-
-  involved.assign(nall, 0);
-  slot.assign(nall, -1);
-  nclusters = 0;
-  joinable.clear();
-  ntested = 0;
-  for (int i = 0; i < nall; i++) parent[i] = i;
-  // the partners' indices, and each interacting pair once (from its smaller ID)
-  // as a candidate
-  for (int i = 0; i < nall; i++) {
-    const int np = partners.count[i];
-    if (np == 0) continue;
-    const tagint *ptags = &partners.tag[(std::size_t) i * MAXPARTNER];
-    int *pindex = &partners.index[(std::size_t) i * MAXPARTNER];
-    // a local atom's partners were indexed by the pair style's pass
-    const bool indexed = partners_indexed && i < atom->nlocal;
-    for (int k = 0; k < np; k++) {
-      int j = indexed ? pindex[k] : atom->map(ptags[k]);
-      if (j >= 0 && atom->sametag[j] >= 0) j = domain->closest_image(i, j);
-      pindex[k] = j;
-      if (j < 0) {
-        missing[i] = INFINITY;
-        continue;
-      }
-      if (tag[j] < tag[i]) continue;
-      double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-      joinable.push_back({i, j, radius[i] + radius[j], NAN, dot3(del, del)});
-      involved[i] = involved[j] = 1;
-    }
-  }
-  draw_ahead(nullptr);
-  for (int attempt = 0; !joinable.empty(); attempt++) {
-    if (attempt > 100) error->one(FLERR, "Fix nve/subcycle: the search ahead did not settle");
-    // the involved atoms in ascending index (a store per atom, no branch)
-    involved_atoms.resize(nall);
-    int ninvolved = 0;
-    for (int i = 0; i < nall; i++) {
-      involved_atoms[ninvolved] = i;
-      ninvolved += involved[i] ? 1 : 0;
-    }
-    involved_atoms.resize(ninvolved);
-    close_clusters(dt);
-    // the search covered every pair that could join if no atom's travel
-    // exceeds its bound; else the atoms that exceed it search again
-    // with a larger one, and the closure goes on from where it stands (it is
-    // monotone, so it still ends at the least closed set)
-    raised.clear();
-    for (int i : involved_atoms) {
-      if (travel[i] > ahead[i]) raised.push_back(i);
-    }
-    if (raised.empty()) break;
-    ahead_before = ahead;
-    for (int i : raised) ahead[i] = 1.1 * travel[i];
-    draw_ahead(&raised);
-  }
-  // the largest travel bound of all atoms (every rank takes part, also one
-  // without ghosts): the ghost check below and the halving of wide clusters
-  double tmax = 0.0;
-  for (int i = 0; i < atom->nlocal; i++) tmax = std::max(tmax, travel[i]);
-  travel_all = tmax;
-  if (comm->nprocs > 1) MPI_Allreduce(&tmax, &travel_all, 1, MPI_DOUBLE, MPI_MAX, world);
-  // a ghost member of a cluster whose partners may lie beyond the ghost region:
-  // its joining pairs are closer than r_i + r_j + T_i + T_j (T_j at most the
-  // largest travel bound for an atom not on this rank)
-  if (atom->nghost > 0 || comm->nprocs > 1) {
-    for (int i = atom->nlocal; i < nall; i++) {
-      const double range = 2.0 * max_radius + travel[i] + travel_all;
-      for (int d = 0; d < domain->dimension; d++) {
-        const double out = std::max(domain->sublo[d] - x[i][d], x[i][d] - domain->subhi[d]);
-        if (out > comm->cutghost[d] - range) missing[i] = std::max(missing[i], out + range);
-      }
-    }
-  }
-}
-
-/* ----------------------------------------------------------------------
-   the search ahead: the pairs outside the vicinity at the step start (so
-   without an encounter of the pair style) that may come closer than
-   r_i + r_j + ahead_i + ahead_j within the span. Their encounter would begin
-   within the step, and the pair style would see it begin at the step end:
-   their decision is draw_interaction at the step end's number, drawn now.
-   Those drawn to interact are candidates to join a cluster.
-   Such a pair is at least F (r_i + r_j) apart at the step start and each atom
-   has moved by s_i since, so ahead_i + s_i + ahead_j + s_j > (F - 1)(r_i + r_j)
-   >= 2 (F - 1) r_min: one of the two has ahead + s above (F - 1) r_min. Only
-   these seekers search, and only among the atoms whose ahead + s reaches
-   the rest (the reachers; all pairs of the two sets, or a cell list of cells
-   of the vicinity's size over all atoms, ghosts too, if they are many); at
-   the paper's step there are no seekers in most steps.
-   from = nullptr: every pair; else the pairs of the atoms in *from that have
-   become candidates since their bound was ahead_before.
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::draw_ahead(const std::vector<int> *from)
-{
-  double **x = atom->x;
-  double *radius = atom->radius;
-  tagint *tag = atom->tag;
-  const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
-  const int ndim = domain->dimension;
-  const bigint step = update->ntimestep;
-  if (nall < 2) return;
-
-  double amax = 0.0;
-  for (int i = 0; i < nall; i++) amax = std::max(amax, ahead[i]);
-  const double *_noalias const ahead_v = ahead.data();
-  // s_i: the distance atom i has moved since the step start (0 in a span
-  // that begins there)
-  auto moved_by = [&](int i) {
-    if (!moved) return 0.0;
-    const double *p = &x0[3 * (std::size_t) i];
-    const double del[3] = {x[i][0] - p[0], x[i][1] - p[1], x[i][2] - p[2]};
-    return sqrt(dot3(del, del));
-  };
-
-  auto build_cells = [&]() {
-    cells_built = 1;
-    cells.build(x, nall, ndim, vicinity * 2.0 * max_radius);
-  };
-  // a pair outside the vicinity within the bound (and, searching again, not
-  // within the bound before), drawn to interact
-  auto candidate = [&](int i, int j) {
-    // within the bound now, outside the vicinity at the step start
-    const double delx = x[i][0] - x[j][0];
-    const double dely = x[i][1] - x[j][1];
-    const double delz = x[i][2] - x[j][2];
-    const double rsq = delx * delx + dely * dely + delz * delz;
-    const double radsum = radius[i] + radius[j];
-    const double lim = radsum + ahead_v[i] + ahead_v[j];
-    if (rsq >= lim * lim) return;
-    const double reach_v = vicinity * radsum;
-    if (start_distsq(i, j) < reach_v * reach_v) return;
-    if (from) {
-      const double before = radsum + ahead_before[i] + ahead_before[j];
-      if (rsq < before * before) return;    // found already
-    }
-    if (!pair->draw_interaction(tag[i], tag[j], step)) return;
-    joinable.push_back({i, j, radsum, NAN, rsq});
-    involved[i] = involved[j] = 1;
-  };
-
-  // a pair to draw has ahead + s of its two atoms above (F - 1)(r_i + r_j),
-  // at least `full` (less a margin for round-off)
-  const double full = (vicinity - 1.0) * 2.0 * min_radius * (1.0 - 1e-6);
-
-  // the pairs of the seekers: the other atom j of such a pair has ahead + s
-  // above full less the seeker's, so only these "reachers" can be one. They
-  // are few (the fast atoms and the raised cluster members): every seeker is
-  // tried against every reacher, each pair once (from the seeker of the
-  // smaller index if both seek); with many, through a cell list
-  auto search_from_seekers = [&]() {
-    double most = 0.0;    // the largest ahead + s of a seeker
-    for (int i : seekers) most = std::max(most, ahead_v[i] + moved_by(i));
-    const double need = full - most;
-    reachers.clear();
-    for (int j = 0; j < nall; j++)
-      if (ahead_v[j] + moved_by(j) > need) reachers.push_back(j);
-    if (seekers.size() * reachers.size() <= BRUTE_FORCE_PAIRS) {
-      for (int i : seekers)
-        for (int j : reachers) {
-          if (j == i || (seeker[j] && j < i)) continue;
-          candidate(i, j);
-        }
-      return;
-    }
-    if (!cells_built) build_cells();
-    for (int i : seekers)
-      cells.visit(i, 2.0 * max_radius + ahead_v[i] + amax, [&](int j) {
-        if (seeker[j] && j < i) return;
-        candidate(i, j);
-      });
-  };
-  if (!from) {
-    // the seekers: ahead + distance from the step start above (F - 1) r_min.
-    // A span that begins at the step start has s = 0: no seeker if no two
-    // bounds together reach `full`
-    cells_built = 0;
-    seekers.clear();
-    smax = 0.0;
-    if (moved) {
-      double s2 = 0.0;
-      for (int i = 0; i < nall; i++) {
-        const double *p = &x0[3 * (std::size_t) i];
-        const double del[3] = {x[i][0] - p[0], x[i][1] - p[1], x[i][2] - p[2]};
-        s2 = std::max(s2, dot3(del, del));
-      }
-      smax = sqrt(s2);
-    }
-    if (2.0 * (amax + smax) <= full) return;
-    const double threshold = 0.5 * full;
-    seeker.assign(nall, 0);
-    for (int i = 0; i < nall; i++) {
-      // ahead + s > threshold, without a square root where it is decided without
-      const double *p = &x0[3 * (std::size_t) i];
-      const double del[3] = {x[i][0] - p[0], x[i][1] - p[1], x[i][2] - p[2]};
-      const double short_of = threshold - ahead[i];
-      if (short_of < 0.0 || dot3(del, del) > short_of * short_of) {
-        seeker[i] = 1;
-        seekers.push_back(i);
-      }
-    }
-    if (seekers.empty()) return;
-    search_from_seekers();
-    return;
-  }
-
-  // searching again: the pairs of the raised atoms that can have one to draw
-  // (their ahead + s and another atom's reach `full`), each found by the
-  // searching atom of the smaller index if both search
-  seekers.clear();
-  for (int i : *from)
-    if (ahead[i] + smax + amax + smax > full) seekers.push_back(i);
-  if (seekers.empty()) return;
-  seeker.assign(nall, 0);
-  for (int i : seekers) seeker[i] = 1;
-  search_from_seekers();
-}
-
-/* ----------------------------------------------------------------------
-   the closure of build_clusters: join the candidate pairs that may touch,
-   with each member's deviation and travel bounded from its cluster's
-   energy, until no pair joins. A pair's test depends only on the bounds of
-   its two atoms, so after the first pass only the pairs of atoms whose bounds
-   grew (and candidates added since the last call) are tested again; and the
-   bounds depend only on the clusters, so a pass that joins nothing ends it.
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::close_clusters(double dt)
-{
-  double **x = atom->x;
-  double *rmass = atom->rmass;
-  double *radius = atom->radius;
-  tagint *tag = atom->tag;
-
-  grown.resize(atom->nlocal + atom->nghost, 0);
-  for (int pass = 0; pass < 1000; pass++) {
-    bool joined = false;
-    const int ncand = joinable.size();
-    for (int k = 0; k < ncand; k++) {
-      auto &c = joinable[k];
-      if (k < ntested && !grown[c.i] && !grown[c.j]) continue;
-      if (find(c.i) == find(c.j)) continue;
-      if (may_touch(c.i, c.j, c.R, c.distsq, dt, c.dmin)) {
-        unite(c.i, c.j);
-        joined = true;
-      }
-    }
-    ntested = ncand;
-    for (int i : grown_atoms) grown[i] = 0;
-    grown_atoms.clear();
-    if (!joined) return;
-
-    // the clusters of this pass, in the order of their first non-root member
-    for (int c = 0; c < nclusters; c++)    // forget the roots of the last pass
-      for (int i : clusters[c]) slot[root_of[i]] = -1;
-    nclusters = 0;
-    for (int i : involved_atoms) {
-      const int r = find(i);
-      root_of[i] = r;
-      if (r == i) continue;
-      if (slot[r] < 0) {
-        slot[r] = nclusters;
-        if ((int) clusters.size() <= nclusters) clusters.emplace_back();
-        clusters[nclusters].clear();
-        clusters[nclusters].push_back(r);
-        nclusters++;
-      }
-      clusters[slot[r]].push_back(i);
-    }
-    // the deviation and travel of a cluster member, from the cluster's energy
-    for (int c = 0; c < nclusters; c++) {
-      auto &members = clusters[c];
-      std::sort(members.begin(), members.end(), [&](int p, int q) { return tag[p] < tag[q]; });
-      double energy = 0.0;
-      for (int i : members) energy += 0.5 * rmass[i] * dot3(&vel[3 * i], &vel[3 * i]);
-      for (int i : members) {
-        const int *pindex = &partners.index[(std::size_t) i * MAXPARTNER];
-        for (int k = 0; k < partners.count[i]; k++) {
-          const int j = pindex[k];
-          if (j < 0 || tag[j] < tag[i] || root_of[j] != root_of[i]) continue;
-          double del[3] = {x[i][0] - x[j][0], x[i][1] - x[j][1], x[i][2] - x[j][2]};
-          const double overlap = radius[i] + radius[j] - sqrt(dot3(del, del));
-          if (overlap > 0.0)
-            energy += 0.5 * pair->stiffness(atom->type[i], atom->type[j]) * overlap * overlap;
-        }
-      }
-      // work of the external forces over the step, bounded with a speed cap
-      double work_bound = 0.0;
-      for (int i : members) {
-        const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
-        const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
-        work_bound += rmass[i] * a * dt * (speed + sqrt(2.0 * energy / rmass[i]) + a * dt);
-      }
-      energy += 2.0 * work_bound;
-      for (int i : members) {
-        const double a = sqrt(dot3(&acc[3 * i], &acc[3 * i]));
-        const double speed = sqrt(dot3(&vel[3 * i], &vel[3 * i]));
-        const double cap = sqrt(2.0 * energy / rmass[i]);
-        const double bound = (cap + speed + a * dt) * dt * (1.0 + 1e-9);
-        // the speed stays below the cap (a wall hit keeps it)
-        const double move = cap * dt * (1.0 + 1e-9);
-        bool grew = false;
-        if (bound > deviation[i]) deviation[i] = bound, grew = true;
-        if (move > travel[i]) travel[i] = move, grew = true;
-        if (grew && !grown[i]) {
-          grown[i] = 1;
-          grown_atoms.push_back(i);
-        }
-      }
-    }
-    if (grown_atoms.empty()) return;
-    if (pass == 999) error->one(FLERR, "Fix nve/subcycle: the contact clusters did not settle");
-  }
-}
 
 /* ----------------------------------------------------------------------
    the first wall plane a sphere of radius rad at x (velocity u, acceleration
@@ -1239,8 +560,8 @@ void FixNVESubcycle::integrate_free(int i, double T)
   const int ndim = domain->dimension;
   const bool walled = walls && (atom->mask[i] & walls->groupbit);
 
-  const double path = reach[i];
-  if (!walled || !near_wall(x, rad + path)) {
+  const double path_bound = span_path[i];
+  if (!walled || !near_wall(x, rad + path_bound)) {
     // no plane within reach: the whole step on the parabola (what the loop below
     // does when next_wall finds nothing)
     for (int d = 0; d < 3; d++) {
@@ -1253,12 +574,12 @@ void FixNVESubcycle::integrate_free(int i, double T)
   double t = 0.0;
   for (int hit = 0;; hit++) {
     const double rest = T - t;
-    // a plane farther than the path bound of the step cannot be reached
+    // a plane farther than the span_path of the span cannot be reached
     int may[6] = {0, 0, 0, 0, 0, 0};
     if (walled)
       for (int d = 0; d < ndim; d++) {
-        may[2 * d] = x[d] - lo[d] <= rad + path;
-        may[2 * d + 1] = hi[d] - x[d] <= rad + path;
+        may[2 * d] = x[d] - lo[d] <= rad + path_bound;
+        may[2 * d + 1] = hi[d] - x[d] <= rad + path_bound;
       }
     int dim, side;
     const double s = next_wall(x, u, a, rad, rest, may, dim, side);
@@ -1280,921 +601,7 @@ void FixNVESubcycle::integrate_free(int i, double T)
   for (int d = 0; d < 3; d++) v[d] = u[d];
 }
 
-/* ----------------------------------------------------------------------
-   one cluster over the whole step: analytic jumps between events while no
-   pair overlaps, RK4 sub-steps of t_c / substeps while one does; members
-   sorted by ID, so every rank that integrates it gets the same numbers.
-   D = the dimension: in 2D the z components (zero) are not carried.
-   NM = the number of members if known at compile time (2: a binary contact,
-   the usual cluster, whose loops the compiler then unrolls), else 0.
-------------------------------------------------------------------------- */
 
-template <int D, int NM> void FixNVESubcycle::integrate_cluster(std::vector<int> &atoms, double T)
-{
-  const int nlocal = atom->nlocal;
-  tagint *tag = atom->tag;
-  const int n = NM > 0 ? NM : (int) atoms.size();
-  const int nc = D * n;
-
-  // scratch, grown once: X V A X1 V1 Xa Va k1 k2 k3 k4 Y (nc each), vmax dvmax bound (n)
-  if ((int) work.size() < 12 * nc + 3 * n) work.resize(12 * nc + 3 * n);
-  double *X = work.data(), *V = X + nc, *A = V + nc, *X1 = A + nc, *V1 = X1 + nc,
-         *Xa = V1 + nc, *Va = Xa + nc, *k1 = Va + nc, *k2 = k1 + nc, *k3 = k2 + nc,
-         *k4 = k3 + nc, *Y = k4 + nc, *vmax2 = Y + nc, *dvmax2 = vmax2 + n,
-         *bound = dvmax2 + n;
-
-  auto &mem = cluster_members;
-  mem.resize(n);
-  for (int p = 0; p < n; p++) {
-    const int i = atoms[p];
-    mem[p] = {i, atom->rmass[i], atom->radius[i],
-              walls && (atom->mask[i] & walls->groupbit) ? 1 : 0};
-    for (int d = 0; d < D; d++) {
-      X[D * p + d] = atom->x[i][d];
-      V[D * p + d] = vel[3 * i + d];
-      A[D * p + d] = acc[3 * i + d];
-    }
-  }
-  auto member_of = [&](int i) {
-    for (int p = 0; p < n; p++)
-      if (atoms[p] == i) return p;
-    return -1;
-  };
-
-  // the interacting pairs among the members: the pair style's interacting
-  // encounters (partner indices of build_clusters) and the pairs outside the
-  // vicinity at the step start drawn to interact ahead (draw_ahead: a pure
-  // function of the two atoms, so every rank finds the same links)
-  auto &links = cluster_links;
-  links.clear();
-  double hsub = INFINITY;
-  bool linear = true;
-  int nactive = 0;
-  auto add_link = [&](int p, int q, int fresh) {
-    const int i = atoms[p], j = atoms[q];
-    Link l;
-    l.a = p;
-    l.b = q;
-    l.R = mem[p].radius + mem[q].radius;
-    l.k = pair->stiffness(atom->type[i], atom->type[j]);
-    double del[3] = {0.0, 0.0, 0.0};
-    for (int d = 0; d < D; d++) del[d] = X[D * p + d] - X[D * q + d];
-    l.active = dot3(del, del) < l.R * l.R ? 1 : 0;
-    l.fresh = fresh;
-    l.touched = 0;
-    nactive += l.active;
-    links.push_back(l);
-    const double mu = mem[p].m * mem[q].m / (mem[p].m + mem[q].m);
-    hsub = std::min(hsub, M_PI * sqrt(mu / l.k) / substeps);
-    double w[3] = {0.0, 0.0, 0.0};
-    for (int d = 0; d < D; d++) w[d] = A[D * p + d] - A[D * q + d];
-    if (0.5 * sqrt(dot3(w, w)) * T * T > 1e-13 * l.R) linear = false;
-  };
-  for (int p = 0; p < n; p++) {
-    const int i = atoms[p];
-    const tagint *ptags = &partners.tag[(std::size_t) i * MAXPARTNER];
-    const int *pindex = &partners.index[(std::size_t) i * MAXPARTNER];
-    for (int k = 0; k < partners.count[i]; k++) {
-      if (ptags[k] < tag[i]) continue;
-      const int j = pindex[k];
-      const int q = j >= 0 ? member_of(j) : -1;
-      if (q >= 0) add_link(p, q, 0);
-    }
-  }
-  // in the order of the members (sorted by ID), whatever the order of the
-  // partners: the forces of a member's links are summed in the same order on
-  // every rank and every run
-  std::sort(links.begin(), links.end(),
-            [](const Link &l, const Link &m) { return l.a != m.a ? l.a < m.a : l.b < m.b; });
-  {
-    double **x = atom->x;
-    const bigint step = update->ntimestep;
-    for (int p = 0; p < n; p++) {
-      for (int q = p + 1; q < n; q++) {
-        const int i = atoms[p], j = atoms[q];
-        // within the joining bound now, outside the vicinity at the step start
-        const double delx = x[i][0] - x[j][0];
-        const double dely = x[i][1] - x[j][1];
-        const double delz = x[i][2] - x[j][2];
-        const double rsq = delx * delx + dely * dely + delz * delz;
-        const double radsum = mem[p].radius + mem[q].radius;
-        const double reach_v = vicinity * radsum;
-        if (start_distsq(i, j) < reach_v * reach_v) continue;
-        // only a pair that may touch (the joining test of close_clusters, on
-        // numbers every rank of the cluster has)
-        double dmin = NAN;
-        if (!may_touch(i, j, radsum, rsq, T, dmin)) continue;
-        if (pair->draw_interaction(tag[i], tag[j], step)) add_link(p, q, 1);
-      }
-    }
-  }
-  const int nlink = links.size();
-  const Link *L = links.data();
-  const Member *M = mem.data();
-  // each member's links in contact, and the knots of its path (count_passes):
-  // where its motion leaves its parabola, with its state there
-  auto &mcontact = member_contacts;
-  mcontact.assign(n, 0);
-  for (const auto &l : links)
-    if (l.active) mcontact[l.a]++, mcontact[l.b]++;
-  auto knot = [&](int p, double when, const double *vin, int contact) {
-    const int i = atoms[p];
-    if (i >= nlocal) return;
-    double xk[3] = {0.0, 0.0, atom->x[i][2]}, vi[3] = {0.0, 0.0, 0.0}, vo[3] = {0.0, 0.0, 0.0};
-    for (int d = 0; d < D; d++) {
-      xk[d] = X[D * p + d];
-      vi[d] = vin ? vin[d] : V[D * p + d];
-      vo[d] = V[D * p + d];
-    }
-    record_knot(i, span_start + when, xk, vi, vo, contact);
-  };
-  const bool owner = atoms[0] < nlocal;
-  if (owner) {
-    stat[CLUSTERS] += 1.0;
-    stat[LARGEST_CLUSTER] = std::max(stat[LARGEST_CLUSTER], (double) n);
-  }
-
-  // accelerations of the members at positions P (forces of the active links)
-  auto accel = [&](const double *P, double *out) __attribute__((always_inline)) {
-    for (int c = 0; c < nc; c++) out[c] = A[c];
-    for (int li = 0; li < nlink; li++) {
-      const Link &l = L[li];
-      if (!l.active) continue;
-      double del[D];
-      for (int d = 0; d < D; d++) del[d] = P[D * l.a + d] - P[D * l.b + d];
-      const double r = sqrt(dot<D>(del, del));
-      if (r == 0.0) continue;
-      // the spring of the contact (paper, eq. springfrommd), continued smoothly
-      // past r_i + r_j until the exit is located
-      const double fpair = l.k * (l.R - r) / r;
-      const double ma = M[l.a].m, mb = M[l.b].m;
-      if (ma == 1.0 && mb == 1.0) {
-        // x / 1 is x exactly: the same numbers without two divisions on the
-        // critical path of every stage (the paper's unit masses)
-        for (int d = 0; d < D; d++) {
-          out[D * l.a + d] += fpair * del[d];
-          out[D * l.b + d] -= fpair * del[d];
-        }
-      } else {
-        for (int d = 0; d < D; d++) {
-          out[D * l.a + d] += fpair * del[d] / ma;
-          out[D * l.b + d] -= fpair * del[d] / mb;
-        }
-      }
-    }
-  };
-  auto rk4 = [&](const double *X0, const double *V0, double h, double *Xo, double *Vo) {
-    accel(X0, k1);
-    for (int c = 0; c < nc; c++) Y[c] = X0[c] + 0.5 * h * V0[c];
-    accel(Y, k2);
-    for (int c = 0; c < nc; c++) Y[c] = X0[c] + 0.5 * h * V0[c] + 0.25 * h * h * k1[c];
-    accel(Y, k3);
-    for (int c = 0; c < nc; c++) Y[c] = X0[c] + h * V0[c] + 0.5 * h * h * k2[c];
-    accel(Y, k4);
-    for (int c = 0; c < nc; c++) {
-      Xo[c] = X0[c] + h * V0[c] + h * h / 6.0 * (k1[c] + k2[c] + k3[c]);
-      Vo[c] = V0[c] + h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
-    }
-  };
-
-  // events: link l (entry or exit), or wall (member p, dim d, side)
-  auto gap = [&](const Event &e, const double *P) {
-    if (e.kind == 1) {
-      const auto &l = L[e.id];
-      double del[D];
-      for (int d = 0; d < D; d++) del[d] = P[D * l.a + d] - P[D * l.b + d];
-      const double g = sqrt(dot<D>(del, del)) - l.R;
-      return l.active ? -g : g;    // > 0 before the event, <= 0 once it happened
-    }
-    const double plane = e.side < 0 ? lo[e.dim] + M[e.id].radius : hi[e.dim] - M[e.id].radius;
-    return e.side < 0 ? P[D * e.id + e.dim] - plane : plane - P[D * e.id + e.dim];
-  };
-  // a wall plane farther than the member's travel bound cannot be reached
-  // within the span (the bounds of build_clusters)
-  auto &candidates = cluster_events;
-  candidates.clear();
-  wall_reach.assign(6 * n, 0);
-  int *reaches = wall_reach.data();
-  for (int l = 0; l < nlink; l++) candidates.push_back({1, l, 0, 0});
-  for (int p = 0; p < n; p++) {
-    if (!mem[p].walled) continue;
-    const double span = travel[atoms[p]] + mem[p].radius;
-    for (int d = 0; d < D; d++) {
-      if (lo_face[d] >= 0 && X[D * p + d] - lo[d] <= span) {
-        candidates.push_back({2, p, d, -1});
-        reaches[6 * p + 2 * d] = 1;
-      }
-      if (hi_face[d] >= 0 && hi[d] - X[D * p + d] <= span) {
-        candidates.push_back({2, p, d, 1});
-        reaches[6 * p + 2 * d + 1] = 1;
-      }
-    }
-  }
-  const int ncand = candidates.size();
-  const Event *E = candidates.data();
-
-  auto apply = [&](const Event &e, double when) {
-    if (e.kind == 1) {
-      auto &l = links[e.id];
-      knot(l.a, when, nullptr, mcontact[l.a] > 0);
-      knot(l.b, when, nullptr, mcontact[l.b] > 0);
-      l.active = !l.active;
-      if (l.active) l.touched = 1;
-      nactive += l.active ? 1 : -1;
-      mcontact[l.a] += l.active ? 1 : -1;
-      mcontact[l.b] += l.active ? 1 : -1;
-      if (l.active && atoms[l.a] < nlocal) stat[CONTACTS] += 1.0;
-    } else if (e.kind == 2) {
-      const int p = e.id, d = e.dim;
-      X[D * p + d] = e.side < 0 ? lo[d] + mem[p].radius : hi[d] - mem[p].radius;
-      if (atoms[p] < nlocal) {
-        walls->record_hit(e.side < 0 ? lo_face[d] : hi_face[d],
-                          2.0 * mem[p].m * fabs(V[D * p + d]));
-        stat[WALL_HITS] += 1.0;
-      }
-      double vin[D];
-      for (int c = 0; c < D; c++) vin[c] = V[D * p + c];
-      V[D * p + d] = -V[D * p + d];
-      knot(p, when, vin, mcontact[p] > 0);
-    }
-  };
-
-  // penetration: the smallest centre distance of an active link over a
-  // sub-step, from the cubic Hermite interpolant of r(t) and dr/dt
-  auto track_penetration = [&](const double *X0, const double *V0, const double *Xe,
-                               const double *Ve, double h) {
-    for (int li = 0; li < nlink; li++) {
-      const Link &l = L[li];
-      if (!l.active || atoms[l.a] >= nlocal) continue;
-      double p0[D], u0[D], p1[D], u1[D];
-      for (int d = 0; d < D; d++) {
-        p0[d] = X0[D * l.a + d] - X0[D * l.b + d];
-        u0[d] = V0[D * l.a + d] - V0[D * l.b + d];
-        p1[d] = Xe[D * l.a + d] - Xe[D * l.b + d];
-        u1[d] = Ve[D * l.a + d] - Ve[D * l.b + d];
-      }
-      const double r0 = sqrt(dot<D>(p0, p0)), r1 = sqrt(dot<D>(p1, p1));
-      double rmin = std::min(r0, r1);
-      if (r0 > 0.0 && r1 > 0.0) {
-        const double d0 = dot<D>(p0, u0) / r0 * h, d1 = dot<D>(p1, u1) / r1 * h;
-        if (d0 < 0.0 && d1 > 0.0) {
-          // p'(s) = qa s^2 + qb s + qc on s in [0, 1]
-          const double qa = 6.0 * r0 + 3.0 * d0 - 6.0 * r1 + 3.0 * d1;
-          const double qb = -6.0 * r0 - 4.0 * d0 + 6.0 * r1 - 2.0 * d1;
-          const double qc = d0;
-          double s = -1.0;
-          if (fabs(qa) < 1e-300) {
-            if (qb != 0.0) s = -qc / qb;
-          } else {
-            const double disc = qb * qb - 4.0 * qa * qc;
-            if (disc >= 0.0) {
-              const double sq = sqrt(disc);
-              const double big = -0.5 * (qb + (qb >= 0.0 ? sq : -sq));
-              const double c1 = big / qa, c2 = big != 0.0 ? qc / big : -1.0;
-              s = (c1 >= 0.0 && c1 <= 1.0) ? c1 : c2;
-            }
-          }
-          if (s >= 0.0 && s <= 1.0) {
-            const double s2 = s * s, s3 = s2 * s;
-            const double r = (2 * s3 - 3 * s2 + 1) * r0 + (s3 - 2 * s2 + s) * d0 +
-                (-2 * s3 + 3 * s2) * r1 + (s3 - s2) * d1;
-            rmin = std::min(rmin, r);
-          }
-        }
-      }
-      stat[PENETRATION] = std::max(stat[PENETRATION], l.R - rmin);
-    }
-  };
-
-  // largest speed of each member, sampled at every state it passes (squared:
-  // the square root of the largest square is the largest root)
-  for (int p = 0; p < n; p++) vmax2[p] = dvmax2[p] = 0.0;
-  auto sample_speeds = [&]() {
-    for (int p = 0; p < n; p++) vmax2[p] = std::max(vmax2[p], dot<D>(&V[D * p], &V[D * p]));
-  };
-  sample_speeds();
-  // whether nothing else can happen in the cluster within `within` of a
-  // contact of link li whose relative speed stays below `speed`: a bound on
-  // each member's speed meanwhile (the pair's at most that of its centre of
-  // mass plus its share of the relative speed, the others' that of their
-  // parabola), and every other gap larger than what its atoms can close
-  auto alone_for = [&](int li, double speed, double within) {
-    const Link &l = L[li];
-    const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
-    for (int q = 0; q < n; q++) {
-      double w[3] = {0.0, 0.0, 0.0};
-      double share = 0.0;
-      if (q == l.a || q == l.b) {
-        for (int d = 0; d < D; d++) w[d] = (ma * V[D * l.a + d] + mb * V[D * l.b + d]) / mass;
-        share = (q == l.a ? mb : ma) / mass;
-      } else {
-        for (int d = 0; d < D; d++) w[d] = V[D * q + d];
-      }
-      bound[q] = (sqrt(dot<D>(w, w)) + sqrt(dot<D>(&A[D * q], &A[D * q])) * within +
-                  share * speed) * (1.0 + 1e-9);
-    }
-    for (int ci = 0; ci < ncand; ci++) {
-      const Event &e = E[ci];
-      if (e.kind == 1 && e.id == li) continue;
-      const double closing =
-          (e.kind == 1 ? bound[L[e.id].a] + bound[L[e.id].b] : bound[e.id]) * within;
-      if (!(gap(e, X) > closing + 1e-12 * l.R)) return false;
-    }
-    return true;
-  };
-  // the cluster over `within` with link li in contact (alone_for's bounds),
-  // the pair ending in the relative state prel, urel: the others on their
-  // parabolas, the pair's centre of mass on its own
-  auto jump = [&](int li, double within, const double *prel, const double *urel) {
-    const Link &l = L[li];
-    const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
-    for (int q = 0; q < n; q++) vmax2[q] = std::max(vmax2[q], bound[q] * bound[q]);
-    for (int q = 0; q < n; q++) {
-      if (q == l.a || q == l.b) continue;
-      for (int d = 0; d < D; d++) {
-        X[D * q + d] += (V[D * q + d] + 0.5 * A[D * q + d] * within) * within;
-        V[D * q + d] += A[D * q + d] * within;
-      }
-    }
-    for (int d = 0; d < D; d++) {
-      const double acm = (ma * A[D * l.a + d] + mb * A[D * l.b + d]) / mass;
-      double xc = (ma * X[D * l.a + d] + mb * X[D * l.b + d]) / mass;
-      double vc = (ma * V[D * l.a + d] + mb * V[D * l.b + d]) / mass;
-      xc += (vc + 0.5 * acm * within) * within;
-      vc += acm * within;
-      X[D * l.a + d] = xc + (mb / mass) * prel[d];
-      X[D * l.b + d] = xc - (ma / mass) * prel[d];
-      V[D * l.a + d] = vc + (mb / mass) * urel[d];
-      V[D * l.b + d] = vc - (ma / mass) * urel[d];
-    }
-  };
-
-  double t = 0.0;
-  long iterations = 0;
-  // the link whose exact contact ended last, at the contact distance: an entry
-  // found for it at once (round-off of a grazing exit) is none
-  int exited = -1;
-  while (t < T) {
-    if (++iterations > 100000000L)
-      error->one(FLERR, "Fix nve/subcycle: a contact cluster of atom {} did not finish its step",
-                 tag[atoms[0]]);
-    const double rest = T - t;
-    if (rest <= 1e-13 * T) {
-      // the span's end up to the round-off of the event times summed into t: no
-      // event is resolved in what is left (it could only be found again at a
-      // sub-step too short to move the atoms, a sphere reflected back and forth)
-      if (nactive == 0) {
-        for (int c = 0; c < nc; c++) {
-          X[c] += (V[c] + 0.5 * A[c] * rest) * rest;
-          V[c] += A[c] * rest;
-        }
-      } else {
-        rk4(X, V, rest, X1, V1);
-        std::swap(X, X1);
-        std::swap(V, V1);
-      }
-      // a sphere that crossed a wall plane in it is put back onto the plane and
-      // reflected there, its hit counted as any other
-      for (int ci = 0; ci < ncand; ci++)
-        if (E[ci].kind == 2 && gap(E[ci], X) < 0.0) apply(E[ci], T);
-      t = T;
-      break;
-    }
-
-    if (nactive == 0 && linear) {
-      // exact free flight to the next entry or wall
-      double s = rest;
-      Event next{0, 0, 0, 0};
-      for (int li = 0; li < nlink; li++) {
-        const auto &l = L[li];
-        double p[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0};
-        for (int d = 0; d < D; d++) {
-          p[d] = X[D * l.a + d] - X[D * l.b + d];
-          u[d] = V[D * l.a + d] - V[D * l.b + d];
-        }
-        const double se = contact_entry(p, u, l.R, rest);
-        if (li == exited && !(se > 0.0)) continue;
-        if (se < s) s = se, next = {1, li, 0, 0};
-      }
-      for (int p = 0; p < n; p++) {
-        if (!mem[p].walled) continue;
-        int dim, side;
-        const double sw = next_wall(&X[D * p], &V[D * p], &A[D * p], mem[p].radius, rest,
-                                    &reaches[6 * p], dim, side);
-        if (sw < s) s = sw, next = {2, p, dim, side};
-      }
-      for (int c = 0; c < nc; c++) {
-        X[c] += (V[c] + 0.5 * A[c] * s) * s;
-        V[c] += A[c] * s;
-      }
-      if (binary_exact && next.kind == 1) {
-        // a contact begins while no other pair overlaps: solved exactly if
-        // nothing else can happen in the cluster meanwhile (else the sub-steps
-        // below take it); one that goes on past the span's end is stopped there
-        // on its orbit and continued from it in the next span
-        Link &l = links[next.id];
-        const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
-        const double omega2 = l.k * mass / (ma * mb);
-        double p[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0}, pout[3], uout[3];
-        for (int d = 0; d < D; d++) {
-          p[d] = X[D * l.a + d] - X[D * l.b + d];
-          u[d] = V[D * l.a + d] - V[D * l.b + d];
-        }
-        double duration = 0.0, depth = 0.0;
-        const bool solved = exact_contact<D>(p, u, l.R, omega2, pout, uout, duration, depth);
-        const bool ends = t + s + duration <= T;
-        const double within = ends ? duration : T - (t + s);
-        Orbit orbit;
-        double sigma = 0.0;
-        bool alone = solved && alone_for(next.id, sqrt(dot<D>(u, u)), within);
-        if (alone && !ends) {
-          alone = orbit_from_state<D>(p, u, l.R, omega2, orbit, sigma);
-          if (alone) orbit_state<D>(orbit, sigma + within, pout, uout);
-        }
-        if (alone) {
-          knot(l.a, t + s, nullptr, 0);
-          knot(l.b, t + s, nullptr, 0);
-          jump(next.id, within, pout, uout);
-          l.touched = 1;
-          if (atoms[l.a] < nlocal) {
-            stat[CONTACTS] += 1.0;
-            stat[CONTACT_TIME] += within;
-            stat[PENETRATION] = std::max(stat[PENETRATION], depth);
-            if (ends) stat[EXACT_CONTACTS] += 1.0;
-          }
-          if (ends) {
-            knot(l.a, t + s + duration, nullptr, 1);
-            knot(l.b, t + s + duration, nullptr, 1);
-            exited = next.id;
-            t += s + duration;
-            if (!(t < T)) t = T;
-          } else {
-            // in contact at the span's end
-            l.active = 1;
-            nactive = 1;
-            mcontact[l.a] = mcontact[l.b] = 1;
-            t = T;
-          }
-          sample_speeds();
-          continue;
-        }
-      }
-      t = (next.kind == 0) ? T : t + s;
-      apply(next, t);
-      if (next.kind != 0) exited = -1;
-      sample_speeds();
-      continue;
-    }
-
-    if (binary_exact && linear && nactive == 1 && t == 0.0) {
-      // one contact in progress (begun in an earlier span): continued exactly
-      // on its orbit to its exit, or to the span's end, if nothing else can
-      // happen in the cluster meanwhile
-      int li = 0;
-      while (!L[li].active) li++;
-      Link &l = links[li];
-      const double ma = M[l.a].m, mb = M[l.b].m, mass = ma + mb;
-      double p[3] = {0.0, 0.0, 0.0}, u[3] = {0.0, 0.0, 0.0}, pout[3], uout[3];
-      for (int d = 0; d < D; d++) {
-        p[d] = X[D * l.a + d] - X[D * l.b + d];
-        u[d] = V[D * l.a + d] - V[D * l.b + d];
-      }
-      Orbit orbit;
-      double sigma = 0.0;
-      if (orbit_from_state<D>(p, u, l.R, l.k * mass / (ma * mb), orbit, sigma)) {
-        const double left = std::max(0.0, orbit.half_time - sigma);
-        const bool ends = t + left <= T;
-        const double within = ends ? left : rest;
-        // the relative speed is largest at the contact distance
-        double overlap = l.R - sqrt(dot<D>(p, p));
-        const double speed = sqrt(dot<D>(u, u) + orbit.omega2 * overlap * overlap);
-        if (alone_for(li, speed, within)) {
-          orbit_state<D>(orbit, ends ? orbit.half_time : sigma + within, pout, uout);
-          jump(li, within, pout, uout);
-          if (atoms[l.a] < nlocal) {
-            stat[CONTACT_TIME] += within;
-            stat[PENETRATION] = std::max(stat[PENETRATION], orbit.delta);
-            if (ends) stat[EXACT_CONTACTS] += 1.0;
-          }
-          if (ends) {
-            knot(l.a, t + left, nullptr, 1);
-            knot(l.b, t + left, nullptr, 1);
-            l.active = 0;
-            nactive = 0;
-            mcontact[l.a] = mcontact[l.b] = 0;
-            exited = li;
-            t += left;
-            if (!(t < T)) t = T;
-          } else {
-            t = T;
-          }
-          sample_speeds();
-          continue;
-        }
-      }
-    }
-
-    // an RK4 sub-step, cut at the first event inside it
-    const double htrial = std::min(hsub, rest);
-    double h = htrial;
-    rk4(X, V, htrial, X1, V1);
-    Event first{0, 0, 0, 0};
-    for (int ci = 0; ci < ncand; ci++) {
-      const Event &e = E[ci];
-      const double g1 = gap(e, X1);
-      if (!(g1 <= 0.0)) continue;
-      // [ha, hb] brackets the event: gap > 0 at ha, <= 0 at hb. Just after an
-      // entry the gap starts at 0: halve until it is positive (a graze
-      // shorter than the sub-step ends inside it)
-      double ha = 0.0, ga = gap(e, X), hb = htrial, gb = g1;
-      for (int halve = 0; !(ga > 0.0) && halve < 60; halve++) {
-        const double hm = 0.5 * hb;
-        rk4(X, V, hm, Xa, Va);
-        const double gm = gap(e, Xa);
-        if (gm > 0.0) {
-          ha = hm;
-          ga = gm;
-        } else {
-          hb = hm;
-          gb = gm;
-        }
-      }
-      if (!(ga > 0.0)) ha = 0.0;
-      // Illinois iteration on the sub-step length
-      int kept = 0;
-      for (int it = 0; it < 200 && ga > 0.0 && hb - ha > 1e-15 * htrial; it++) {
-        double hc = (ga - gb != 0.0) ? hb - gb * (hb - ha) / (gb - ga) : 0.5 * (ha + hb);
-        if (!(hc > ha && hc < hb)) hc = 0.5 * (ha + hb);
-        rk4(X, V, hc, Xa, Va);
-        const double gc = gap(e, Xa);
-        if (gc <= 0.0) {
-          hb = hc;
-          gb = gc;
-          if (kept == -1) ga *= 0.5;
-          kept = -1;
-        } else {
-          ha = hc;
-          ga = gc;
-          if (kept == 1) gb *= 0.5;
-          kept = 1;
-        }
-      }
-      if (first.kind == 0 || hb < h) {
-        h = hb;
-        first = e;
-      }
-    }
-    if (first.kind != 0) rk4(X, V, h, X1, V1);
-    track_penetration(X, V, X1, V1, h);
-    for (int p = 0; p < n; p++) {
-      double dv[D];
-      for (int d = 0; d < D; d++) dv[d] = V1[D * p + d] - V[D * p + d];
-      dvmax2[p] = std::max(dvmax2[p], dot<D>(dv, dv));
-    }
-    for (int li = 0; li < nlink; li++)
-      if (L[li].active && atoms[L[li].a] < nlocal) stat[CONTACT_TIME] += h;
-    if (owner) stat[SUBSTEPS] += 1.0;
-    std::swap(X, X1);
-    std::swap(V, V1);
-    t = (first.kind == 0 && htrial >= rest) ? T : t + h;
-    apply(first, t);
-    sample_speeds();
-  }
-
-  // the encounters drawn ahead that touched: the pair style sees them begin at
-  // the step end (the step check keeps them in the vicinity there), interacting
-  // even if their contact goes on (carried)
-  for (const auto &l : links) {
-    if (!l.fresh) continue;
-    if (l.touched && atoms[l.a] < nlocal) stat[ANTICIPATED] += 1.0;
-    if (l.active) pair->carried.emplace_back(tag[atoms[l.a]], tag[atoms[l.b]]);
-  }
-
-  for (int p = 0; p < n; p++) {
-    const int i = atoms[p];
-    if (i >= nlocal) continue;
-    tail_contact[i] = mcontact[p] > 0 ? 1 : 0;
-    // the path over the step: between two samples the speed exceeds theirs by
-    // at most about the velocity change of a sub-step (the force is smooth
-    // within it), counted twice
-    reach[i] = (sqrt(vmax2[p]) + 2.0 * sqrt(dvmax2[p])) * T * (1.0 + 1e-9);
-    for (int d = 0; d < D; d++) {
-      atom->x[i][d] = X[D * p + d];
-      atom->v[i][d] = V[D * p + d];
-    }
-  }
-}
-
-template void FixNVESubcycle::integrate_cluster<2, 2>(std::vector<int> &, double);
-template void FixNVESubcycle::integrate_cluster<2, 0>(std::vector<int> &, double);
-template void FixNVESubcycle::integrate_cluster<3, 2>(std::vector<int> &, double);
-template void FixNVESubcycle::integrate_cluster<3, 0>(std::vector<int> &, double);
-
-
-/* ----------------------------------------------------------------------
-   a knot of local atom i's path at time t of the step (count_passes):
-   position, velocity before and after, and whether the piece that ends here
-   was in contact. Beyond MAX_KNOTS the last knot is replaced, and the piece
-   that ends at it followed as a contact (a cubic through its ends' states).
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::record_knot(int i, double t, const double *x, const double *vin,
-                                 const double *vout, int contact)
-{
-  int &n = nknot[i];
-  int slot = n;
-  if (n == MAX_KNOTS) {
-    slot = MAX_KNOTS - 1;
-    contact = 1;
-  } else {
-    n++;
-  }
-  Knot &k = knots[(std::size_t) i * MAX_KNOTS + slot];
-  k.t = std::min(std::max(t, 0.0), update->dt);
-  for (int d = 0; d < 3; d++) {
-    k.x[d] = x[d];
-    k.vin[d] = vin[d];
-    k.vout[d] = vout[d];
-  }
-  k.contact = contact;
-}
-
-/* ----------------------------------------------------------------------
-   the position of atom a on its piece k (from knot k to k + 1; knot 0 is the
-   step start, knot nknot + 1 its end) as a cubic c[0] + c[1] s + c[2] s^2 +
-   c[3] s^3 in s = t - ta: its parabola from knot k, or, for a piece in
-   contact, the cubic Hermite curve of the two knots' positions and velocities
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::piece_poly(int a, int k, double ta, double (*c)[3]) const
-{
-  const double T = update->dt;
-  const int m = nknot[a];
-  const Knot *K = &knots[(std::size_t) a * MAX_KNOTS];
-  const double t0 = k == 0 ? 0.0 : K[k - 1].t;
-  const double *X0 = k == 0 ? &x0[3 * (std::size_t) a] : K[k - 1].x;
-  const double *U0 = k == 0 ? &vel0[3 * (std::size_t) a] : K[k - 1].vout;
-  const bool last = k == m;
-  const int contact = last ? tail_contact[a] : K[k].contact;
-  const double sg = ta - t0;
-  if (!contact) {
-    const double *A = &acc[3 * (std::size_t) a];
-    for (int d = 0; d < 3; d++) {
-      c[0][d] = X0[d] + (U0[d] + 0.5 * A[d] * sg) * sg;
-      c[1][d] = U0[d] + A[d] * sg;
-      c[2][d] = 0.5 * A[d];
-      c[3][d] = 0.0;
-    }
-    return;
-  }
-  const double t1 = last ? T : K[k].t;
-  const double *X1 = last ? &xend[3 * (std::size_t) a] : K[k].x;
-  const double *U1 = last ? &vend[3 * (std::size_t) a] : K[k].vin;
-  const double h = t1 - t0;
-  for (int d = 0; d < 3; d++) {
-    const double b1 = U0[d];
-    const double b2 = h > 0.0 ? (3.0 * (X1[d] - X0[d]) / h - 2.0 * U0[d] - U1[d]) / h : 0.0;
-    const double b3 = h > 0.0 ? (2.0 * (X0[d] - X1[d]) / h + U0[d] + U1[d]) / (h * h) : 0.0;
-    c[0][d] = X0[d] + ((b3 * sg + b2) * sg + b1) * sg;
-    c[1][d] = b1 + (2.0 * b2 + 3.0 * b3 * sg) * sg;
-    c[2][d] = b2 + 3.0 * b3 * sg;
-    c[3][d] = b3;
-  }
-}
-
-/* ----------------------------------------------------------------------
-   how many times atoms i and j entered the vicinity V = F (r_i + r_j) during
-   the step, on their paths (knots): inside at the start (s0) and at the end
-   (s1) as the pair style tests them; in between, on each interval where both
-   follow one piece, |x_i - x_j|^2 - V^2 is a polynomial (degree 2 for two
-   parabolas of the same acceleration, at most 6), whose sign is read at its
-   extrema and at the interval's end
-------------------------------------------------------------------------- */
-
-int FixNVESubcycle::count_entries(int i, int j, double V, bool s0, bool s1, double T) const
-{
-  const int mi = nknot[i], mj = nknot[j];
-  const Knot *Ki = &knots[(std::size_t) i * MAX_KNOTS];
-  const Knot *Kj = &knots[(std::size_t) j * MAX_KNOTS];
-  auto end_of = [&](const Knot *K, int m, int k) { return k == m ? T : K[k].t; };
-  bool inside = s0;
-  int entries = 0;
-  auto state = [&](bool now) {
-    if (now != inside) {
-      if (now) entries++;
-      inside = now;
-    }
-  };
-  int ki = 0, kj = 0;
-  double ta = 0.0;
-  while (true) {
-    const double ei = end_of(Ki, mi, ki), ej = end_of(Kj, mj, kj);
-    const double tb = std::min(ei, ej);
-    const bool final = (ki == mi && ei <= tb) && (kj == mj && ej <= tb);
-    if (tb > ta) {
-      double ci[4][3], cj[4][3], p[4][3];
-      piece_poly(i, ki, ta, ci);
-      piece_poly(j, kj, ta, cj);
-      for (int k = 0; k < 4; k++)
-        for (int d = 0; d < 3; d++) p[k][d] = ci[k][d] - cj[k][d];
-      const double H = tb - ta;
-      // far from the vicinity's edge all along: one state
-      const double r0 = sqrt(dot3(p[0], p[0]));
-      const double move = (sqrt(dot3(p[1], p[1])) +
-                           (sqrt(dot3(p[2], p[2])) + sqrt(dot3(p[3], p[3])) * H) * H) * H;
-      if (r0 - move > V * (1.0 + 1e-9) || r0 + move < V * (1.0 - 1e-9)) {
-        if (!final) state(r0 < V);
-        if (final) break;
-        if (ei <= tb && ki < mi) ki++;
-        if (ej <= tb && kj < mj) kj++;
-        ta = tb;
-        continue;
-      }
-      double F[7] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-      for (int k = 0; k < 4; k++)
-        for (int l = 0; l < 4; l++) F[k + l] += dot3(p[k], p[l]);
-      F[0] -= V * V;
-      double dF[6], crit[6];
-      for (int k = 1; k <= 6; k++) dF[k - 1] = k * F[k];
-      const int ncrit = poly_roots(dF, 5, 0.0, H, crit);
-      for (int c = 0; c < ncrit; c++) state(poly_eval(F, 6, crit[c]) < 0.0);
-      if (!final) state(poly_eval(F, 6, H) < 0.0);
-    }
-    if (final) break;
-    if (ei <= tb && ki < mi) ki++;
-    if (ej <= tb && kj < mj) kj++;
-    ta = tb;
-  }
-  state(s1);
-  return entries;
-}
-
-/* ----------------------------------------------------------------------
-   The encounters that begin and end within the step. The pair style sees the
-   pairs inside the vicinity at the step ends only; an encounter whose whole
-   stay falls between two of them (a grazing pass: one that touches stays
-   longer than a step, which the step check ensures) is found here, on the
-   paths the atoms took, and drawn and counted like any other (ordinal k of
-   the pair's such encounters in the step). A pair inside at both ends that
-   left and came back has a new encounter (renewed, which the pair style
-   begins anew). Between knots two atoms of the same acceleration move on a
-   straight line relative to each other, so a pair of atoms without knots
-   outside at both ends entered and left if its closest approach in the step
-   is inside; and both its ends are then within sqrt(V^2 + D^2) of each other
-   (D the two path bounds), which limits the pairs looked at. Pairs with an
-   atom with knots are followed piece by piece (count_entries) if they are
-   within V + D at the start. Counted on the rank that owns the atom of the
-   smaller ID; the same on every rank count.
-------------------------------------------------------------------------- */
-
-void FixNVESubcycle::count_passes(double T)
-{
-  double **x = atom->x;
-  double **v = atom->v;
-  double *radius = atom->radius;
-  tagint *tag = atom->tag;
-  const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
-  const bigint step = update->ntimestep;
-
-  // the end states: the atoms' own (LAMMPS keeps x and v contiguous), or with
-  // ghosts a copy that their paths from their owners complete
-  xend = nlocal > 0 ? x[0] : nullptr;
-  vend = nlocal > 0 ? v[0] : nullptr;
-  if (comm->nprocs > 1 || atom->nghost > 0) {
-    x1.resize(3 * (std::size_t) nall);
-    v1.resize(3 * (std::size_t) nall);
-    for (int i = 0; i < nlocal; i++)
-      for (int d = 0; d < 3; d++) {
-        x1[3 * i + d] = x[i][d];
-        v1[3 * i + d] = v[i][d];
-      }
-    comm_mode = COMM_PATH;
-    comm->forward_comm(this);
-    comm_mode = COMM_STEP;
-    xend = x1.data();
-    vend = v1.data();
-  }
-  if (nlocal == 0) return;
-
-  // simple: no knot, the step's parabola of a common acceleration (that of
-  // the first local atom; another only makes the atom followed piece by piece)
-  const double vmax = vicinity * 2.0 * max_radius;
-  const double shell_span = pair->shell_span;
-  // two simple atoms farther apart than shell_span: D^2 above shell_span^2 -
-  // V^2, so one of them has a path bound above half of that root (fast)
-  const double beyond = 0.5 * sqrt(std::max(0.0, shell_span * shell_span - vmax * vmax));
-  const double *aref = &acc[0];
-  simple.resize(nall);
-  fast.clear();
-  others.clear();
-  double dmax = 0.0;
-  for (int i = 0; i < nall; i++) {
-    const double *a = &acc[3 * i];
-    const bool plain = nknot[i] == 0 && !tail_contact[i] && a[0] == aref[0] &&
-        a[1] == aref[1] && a[2] == aref[2];
-    simple[i] = plain;
-    dmax = std::max(dmax, path[i]);
-    if (!plain) others.push_back(i);
-    else if (path[i] > beyond) fast.push_back(i);
-  }
-
-  // the pairs just outside the vicinity at the step start (closer than
-  // shell_span) and a cell list over the start: from the pair style's pass at
-  // the last step end if it made them, else made here
-  const std::vector<std::pair<int, int>> *shell = &pair->shell;
-  const CellList *grid = &pair->cell_list();
-  if (pair->shell_step != update->ntimestep - 1 || pair->shell_nall != nall) {
-    pass_cells.build(x0.data(), nall, domain->dimension, shell_span);
-    own_shell.clear();
-    pass_cells.pairs(shell_span, [&](int a, int b, double rsq) {
-      if (a >= nlocal) return;
-      const double V = vicinity * (radius[a] + radius[b]);
-      if (rsq >= V * V) own_shell.emplace_back(a, b);
-    });
-    shell = &own_shell;
-    grid = &pass_cells;
-  }
-
-  double *count = pair->encounter_fix()->count;
-  auto found = [&](int a, int b, int completed, bool renew) {
-    const tagint ta = tag[a], tb = tag[b];
-    if (renew) pair->renewed.emplace_back(std::min(ta, tb), std::max(ta, tb));
-    // a pair with a ghost is seen on two ranks: counted where the smaller ID is owned
-    const bool here = (a < nlocal && b < nlocal) || (a < nlocal ? ta < tb : tb < ta);
-    if (!here) return;
-    if (renew) stat[RENEWED] += 1.0;
-    stat[PASSES] += completed;
-    for (int k = 1; k <= completed; k++) {
-      count[FixStochasticEncounters::BEGUN] += 1.0;
-      if (pair->draw_interaction(ta, tb, step, k))
-        count[FixStochasticEncounters::INTERACTING] += 1.0;
-    }
-  };
-  auto end_distsq = [&](int a, int b) {
-    const double delx = xend[3 * a] - xend[3 * b];
-    const double dely = xend[3 * a + 1] - xend[3 * b + 1];
-    const double delz = xend[3 * a + 2] - xend[3 * b + 2];
-    return delx * delx + dely * dely + delz * delz;
-  };
-  // two simple atoms outside the vicinity at the start (squared distance rsq):
-  // a straight line relative to each other
-  auto simple_pair = [&](int a, int b, double rsq) {
-    if (tag[a] == tag[b]) return;
-    const double V = vicinity * (radius[a] + radius[b]);
-    const double D = path[a] + path[b];
-    if (rsq >= (V * V + D * D) * (1.0 + 1e-9)) return;
-    if (end_distsq(a, b) < V * V) return;    // inside at the end: it entered once
-    double P[3], U[3];
-    for (int d = 0; d < 3; d++) {
-      P[d] = x0[3 * a + d] - x0[3 * b + d];
-      U[d] = vel0[3 * a + d] - vel0[3 * b + d];
-    }
-    const double uu = dot3(U, U);
-    if (!(uu > 0.0)) return;
-    const double s = -dot3(P, U) / uu;
-    if (!(s > 0.0 && s < T)) return;
-    double Q[3];
-    for (int d = 0; d < 3; d++) Q[d] = P[d] + U[d] * s;
-    if (dot3(Q, Q) < V * V) found(a, b, 1, false);
-  };
-  for (const auto &pr : *shell)
-    if (simple[pr.first] && simple[pr.second])
-      simple_pair(pr.first, pr.second, start_distsq(pr.first, pr.second));
-  // two simple atoms farther apart than shell_span: the fast one looks for
-  // them (each pair once)
-  const double shellsq = shell_span * shell_span;
-  for (int a : fast) {
-    const double reach_a = sqrt(vmax * vmax + (path[a] + dmax) * (path[a] + dmax));
-    grid->visit_within(a, reach_a, [&](int b, double rsq) {
-      if (rsq < shellsq) return;    // in the shell list
-      if (!simple[b] || (a >= nlocal && b >= nlocal)) return;
-      if (path[b] > beyond && b < a) return;
-      simple_pair(a, b, rsq);
-    });
-  }
-
-  // an atom with knots (or another acceleration): piece by piece with every
-  // atom within reach, each pair once
-  for (int i : others) {
-    grid->visit_within(i, (vmax + path[i] + dmax) * 1.001, [&](int j, double rsq) {
-      if (i >= nlocal && j >= nlocal) return;
-      if (!simple[j] && j < i) return;
-      if (tag[i] == tag[j]) return;
-      const double V = vicinity * (radius[i] + radius[j]);
-      const double D = path[i] + path[j];
-      const double lim = (V + D) * 1.001;
-      if (rsq >= lim * lim) return;
-      // inside all along: no entry
-      const double deep = V - D * 1.001;
-      if (deep > 0.0 && rsq < deep * deep && end_distsq(i, j) < V * V) return;
-      const bool s0 = rsq < V * V, s1 = end_distsq(i, j) < V * V;
-      const int entries = count_entries(i, j, V, s0, s1, T);
-      const int completed = s1 ? std::max(entries - 1, 0) : entries;
-      found(i, j, completed, s0 && s1 && entries >= 1);
-    });
-  }
-}
 
 /* ---------------------------------------------------------------------- */
 
@@ -2216,7 +623,7 @@ int FixNVESubcycle::pack_forward_comm(int n, int *list, double *buf, int pbc_fla
         const int j = list[k];
         for (int d = 0; d < 3; d++) buf[m++] = x1[3 * j + d] + shift[d];
         for (int d = 0; d < 3; d++) buf[m++] = v1[3 * j + d];
-        buf[m++] = path[j];
+        buf[m++] = step_path[j];
         buf[m++] = (double) tail_contact[j];
         buf[m++] = (double) nknot[j];
         for (int q = 0; q < nknot[j]; q++) {
@@ -2260,7 +667,7 @@ void FixNVESubcycle::unpack_forward_comm(int n, int first, double *buf)
     for (int j = first; j < first + n; j++) {
       for (int d = 0; d < 3; d++) x1[3 * j + d] = buf[m++];
       for (int d = 0; d < 3; d++) v1[3 * j + d] = buf[m++];
-      path[j] = buf[m++];
+      step_path[j] = buf[m++];
       tail_contact[j] = (int) buf[m++];
       nknot[j] = (int) buf[m++];
       for (int q = 0; q < nknot[j]; q++) {
@@ -2356,16 +763,13 @@ void FixNVESubcycle::restart(char *buf)
 double FixNVESubcycle::memory_usage()
 {
   double bytes = (double) (vel.capacity() + acc.capacity() + deviation.capacity() +
-                           reach.capacity() + travel.capacity() + ahead.capacity() +
-                           x0.capacity() + path.capacity()) * sizeof(double);
-  bytes += cells.memory_usage();
+                           span_path.capacity() + travel.capacity() + search_travel.capacity() +
+                           x0.capacity() + step_path.capacity()) * sizeof(double);
+  bytes += clustering.memory_usage();
   bytes += (double) work.capacity() * sizeof(double);
-  bytes += (double) (partners.count.capacity() + partners.index.capacity() + parent.capacity() +
-                     root_of.capacity() + slot.capacity() + involved_atoms.capacity() +
-                     wall_reach.capacity()) * sizeof(int);
+  bytes += (double) (partners.count.capacity() + partners.index.capacity() +
+                     wall_reachable.capacity()) * sizeof(int);
   bytes += (double) partners.tag.capacity() * sizeof(tagint);
-  bytes += (double) (missing.capacity() + involved.capacity() + in_cluster.capacity());
-  bytes += (double) joinable.capacity() * sizeof(Candidate);
-  for (const auto &c : clusters) bytes += (double) c.capacity() * sizeof(int);
+  bytes += (double) in_cluster.capacity();
   return bytes;
 }

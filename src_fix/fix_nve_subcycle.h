@@ -21,12 +21,15 @@ FixStyle(nve/subcycle,FixNVESubcycle);
 #include "partner_table.h"
 
 #include "cell_list.h"
+#include "contact_clusters.h"
 
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace LAMMPS_NS {
+
+template <int D, int NM> class ClusterIntegrator;
 
 class FixNVESubcycle : public Fix {
  public:
@@ -68,6 +71,9 @@ class FixNVESubcycle : public Fix {
 
   struct Member;
   struct Link;
+  // what happens to a cluster at an event: nothing (the span's end), a link's
+  // entry into contact or exit from it, a member's hit on a wall plane
+  enum class EventKind { NONE, LINK, WALL };
   struct Event;
 
   // knots of an atom's path per step (count_passes); beyond, the last is replaced
@@ -79,7 +85,7 @@ class FixNVESubcycle : public Fix {
 
   class PairHarmonicStochastic *pair;
   class FixWallImpulse *walls;
-  double vicinity;     // encounter reach F of the pair style
+  double vicinity;     // the vicinity factor F of the pair style
   double min_radius;   // smallest radius of any atom (global)
   double max_radius;   // largest radius of any atom (global)
 
@@ -94,24 +100,28 @@ class FixNVESubcycle : public Fix {
   // (-1: not on this rank); the pair style fills the local atoms' rows
   PartnerTable partners;
   bool partners_indexed = false;       // the local rows' indices are the pair pass's
-  std::vector<int> parent;             // union-find of clusters
-  std::vector<double> deviation;    // bound on |x - free flight| over the step
-  std::vector<double> reach;        // bound on the path length over the step
-  std::vector<double> travel;       // bound on the distance moved over the span
-  double travel_all = 0.0;          // its largest over all atoms of all ranks
-  std::vector<double> ahead;        // the search ahead pairs atoms closer than
-                                    // r_i + r_j + ahead_i + ahead_j
-  std::vector<double> ahead_before;    // the bounds before the last were raised
-  std::vector<int> raised;             // the atoms whose bound was raised
-  CellList cells;    // its cell list over all atoms
-  int cells_built;
-  std::vector<char> seeker;    // atoms that may have a pair to draw ahead
-  std::vector<int> seekers;
-  std::vector<int> reachers;   // atoms that can be the other atom of a seeker's pair
-  double smax = 0.0;           // the largest distance an atom has moved since the step start
+  // The per-atom bounds of a span (the whole step, or a part of it once
+  // halved; local and ghost atoms), one name each; doc/fix_nve_subcycle.md
+  // calls deviation, travel and search_travel D, T and A:
+  //   span_path      bound on the length of the atom's path over the span:
+  //                  |v| h + |a| h^2 / 2 before the integration; after a
+  //                  cluster's, from the speeds its members passed through
+  //   step_path      the length of the path over the whole step: the sum of
+  //                  its spans' span_path (the check of the step's length and
+  //                  count_passes; sent with the ghosts' paths)
+  //   travel         T: bound on the distance from the span-start position at
+  //                  any time of the span (span_path in free flight, a wall hit
+  //                  keeping the speed; v_cap h for a cluster member)
+  //   deviation      D: bound on the distance from the free-flight parabola of
+  //                  the span start at any time of the span
+  //   search_travel  A: the travel the search ahead assumed (draw_ahead draws
+  //                  the pairs closer than r_i + r_j + A_i + A_j); raised to
+  //                  1.1 T for an atom whose T exceeds it
+  std::vector<double> span_path, step_path, travel, deviation, search_travel;
+  double travel_max = 0.0;                   // the largest travel of all atoms of all ranks
+  std::vector<double> search_travel_before;  // search_travel before it was last raised
   bool moved = false;          // whether the span begins after the step start
   std::vector<double> x0;      // positions of local and ghost atoms at the step start
-  std::vector<double> path;    // each local atom's path bound over the step (its spans)
 
   // The path of every atom over the step, for counting the encounters that
   // begin and end within it (count_passes): the step start (x0, vel0), knots
@@ -138,6 +148,10 @@ class FixNVESubcycle : public Fix {
   void record_knot(int i, double t, const double *x, const double *vin, const double *vout,
                    int contact);
   void count_passes(double);
+  void gather_end_states();
+  double end_distsq(int, int) const;
+  void found_pass(int, int, int, bool);
+  void simple_pass(int, int, double, double);
   int count_entries(int, int, double, bool, bool, double) const;
   void piece_poly(int, int, double, double (*)[3]) const;
   // a span whose largest cluster has more atoms than this (or reaches beyond
@@ -145,30 +159,14 @@ class FixNVESubcycle : public Fix {
   static constexpr int SPLIT_SIZE = 16, MAX_SPLIT = 4;
   enum { COMM_STEP, COMM_STATE, COMM_PATH };
   int comm_mode;    // forward communication: the step's data, or mid-step positions
-  std::vector<double> missing;      // > 0: a partner of the atom may not be on this rank
-                                    // (the ghost cutoff it needs; INFINITY: one is not)
-  std::vector<char> involved;       // the atom is in a candidate pair
-  std::vector<char> in_cluster;
-  std::vector<int> root_of, slot;    // cluster root of an atom; root -> its cluster
-
-  // the interacting pairs that may join a cluster: their smallest free-flight
-  // distance over the step (computed at most once per step, NaN until then)
-  // and squared distance at the step start
-  struct Candidate {
-    int i, j;
-    double R, dmin, distsq;
-  };
-  std::vector<Candidate> joinable;
-  std::vector<int> involved_atoms;    // the atoms of candidates, ascending index
-  std::vector<char> grown;            // close_clusters: bounds raised since the last test
-  std::vector<int> grown_atoms;
-  int ntested = 0;                    // candidates tested at least once
-  std::vector<std::vector<int>> clusters;    // the first nclusters are this step's
-  int nclusters;
+  std::vector<char> in_cluster;       // the atom is in one of the span's clusters
+  // the clustering of the span (contact_clusters.h)
+  friend class ContactClusters;
+  ContactClusters clustering;
 
   // scratch of one cluster integration
   std::vector<double> work;
-  std::vector<int> wall_reach;
+  std::vector<int> wall_reachable;    // per member: the wall planes within its travel
   std::vector<Member> cluster_members;
   std::vector<Link> cluster_links;
   std::vector<Event> cluster_events;
@@ -178,19 +176,17 @@ class FixNVESubcycle : public Fix {
   double lo[3], hi[3];
   int lo_face[3], hi_face[3];
 
-  int find(int);
-  void unite(int, int);
-  double min_free_distance(int, int, double) const;
-  bool may_touch(int, int, double, double, double, double &) const;
-  void draw_ahead(const std::vector<int> *);
   double next_wall(const double *, const double *, const double *, double, double,
                    const int *, int &, int &) const;
   bool near_wall(const double *, double) const;
   void integrate_free(int, double);
-  void build_clusters(double);
-  void close_clusters(double);
-  template <int D, int NM> void integrate_cluster(std::vector<int> &, double);
+  // the integration of one cluster (cluster_integrator.h)
+  template <int D, int NM> friend class ClusterIntegrator;
   void integrate_span(double, int);
+  void span_bounds(double);
+  bool needs_halving();
+  void halve_span(double, int);
+  void integrate_atoms(double);
   double start_distsq(int, int) const;
   void sum_stats();
 };
