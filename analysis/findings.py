@@ -892,7 +892,7 @@ CLAIMS = (
                   resolved. A steady case whose own interval (t over seeds, at the
                   family-wise level over the cases) lies outside the margin -> not
                   reproduced (the law would depend on C_I)"""),
-    Claim("delta_p_slope", one_scope, judge_delta_p_slope,
+    Claim("delta_p_slope", one_scope, judge_delta_p_slope, paper_only=False,
           short="P_B - P_A grows as N m g / L",
           margin="1 +- 0.2: the delta_p margin over the law's span (0.005 / 0.025)",
           claim="""(a) P_B - P_A grows with C_E (panels A, F, K, P and the rest): measured

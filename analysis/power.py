@@ -153,6 +153,21 @@ def predict(pilot: list[dict], seeds) -> list[Prediction]:
                               mean, NMG_L_AT_001 - abs(mean - th),
                               float(_stats.norm.ppf(0.975)) * se, se))
 
+    # the slope of P_B - P_A against N m g / L over every steady run, inside 1 +- the
+    # delta_p margin over the largest N m g / L (analysis.findings.judge_delta_p_slope)
+    coll = [r for r in rows if r["C_I"] >= STEADY_C_I - 1e-9]
+    w = np.array([n[(r["C_E"], r["C_I"])] / r["delta_p_err"] ** 2 for r in coll])
+    x = np.array([r["delta_p_theory"] for r in coll])
+    y = np.array([r["delta_p_mean"] for r in coll])
+    if len(set(x)) >= 2:
+        xm = float((w * x).sum() / w.sum())
+        sxx = float((w * (x - xm) ** 2).sum())
+        slope = float((w * (x - xm) * (y - (w * y).sum() / w.sum())).sum() / sxx)
+        se = 1.0 / math.sqrt(sxx)
+        out.append(Prediction("delta_p_slope", "slope of P_B - P_A against N m g / L", 0.95,
+                              slope, NMG_L_AT_001 / float(x.max()) - abs(slope - 1.0),
+                              float(_stats.norm.ppf(0.975)) * se, se))
+
     def per_case(key, statistic, cis, value, margin, sd_key, single="none"):
         items = [r for r in rows if any(math.isclose(r["C_I"], c) for c in cis)]
         if not items:

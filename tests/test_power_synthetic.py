@@ -90,7 +90,7 @@ def test_power_project_pilot_under_make_runs_protocol():
                      for ci in (0.0, 0.1, 0.3, 0.5, 0.7)} | {(0.0, 1.0)}
     assert min(r["seeds"] for r in pilot) >= 15
     decisive = predict(pilot, protocols()["decisive (make run's)"])
-    assert len(decisive) == 12
+    assert len(decisive) == 13
     weak = {p.key: round(p.power, 4) for p in decisive if not p.decided or p.power < TARGET}
     assert not weak, weak
     five = {p.key: p.power for p in predict(pilot, protocols()["5 seeds"])}
