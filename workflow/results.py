@@ -29,9 +29,10 @@ LOG_TAIL_LINES = 30
 
 
 def read_table(path: Path) -> dict[str, np.ndarray]:
-    """A CSV with one header line -> column name -> float array (empty cells: NaN)."""
+    """A CSV with one header line -> column name -> float array (empty cells: NaN); lines
+    that begin with ``#`` (fix ave/time's comment line) are skipped."""
     with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
+        rows = list(csv.reader(line for line in fh if not line.startswith("#")))
     if not rows:
         raise ValueError(f"{path} is empty")
     header, body = rows[0], rows[1:]
