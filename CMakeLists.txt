@@ -47,8 +47,6 @@ add_library(rarefiedplugin MODULE
   src_fix/fix_stochastic_encounters.cpp
   src_fix/fix_wall_impulse.cpp
   src_fix/fix_nve_subcycle.cpp
-  src_fix/fix_print_csv.cpp
-  src_fix/fix_snapshots_text.cpp
   src_fix/compute_velocity_moments.cpp)
 set_target_properties(rarefiedplugin PROPERTIES PREFIX "" SUFFIX ".so")
 # only lammpsplugin_init is exported: calls inside the plugin then bind directly

@@ -212,7 +212,7 @@ _HEADER = ("ITEM: TIMESTEP", None, "ITEM: NUMBER OF ATOMS", None, "ITEM: BOX BOU
 
 
 def read_dump(path: str | os.PathLike, dt: float | None = None) -> DumpFrames:
-    """Read a LAMMPS text dump (``dump custom``, or the plugin's ``fix snapshots/text``) at once.
+    """Read a LAMMPS text dump (``dump custom``) at once.
 
     The format of doc/output_format.md: frames of ``ITEM: TIME`` (optional, in
     every frame or none), ``ITEM: TIMESTEP``, ``ITEM: NUMBER OF ATOMS``,

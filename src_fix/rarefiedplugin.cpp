@@ -1,10 +1,9 @@
 /* ----------------------------------------------------------------------
    Registration of the styles of the rarefied-gas plugin with LAMMPS:
    pair harmonic/stochastic (with its internal fix STOCHASTIC_ENCOUNTERS),
-   fix wall/impulse, fix nve/subcycle, the two output fixes print/csv and
-   snapshots/text, and compute velocity/moments. Loaded by `plugin load`, or
-   automatically from a folder in LAMMPS_PLUGIN_PATH (file name ends in
-   plugin.so).
+   fix wall/impulse, fix nve/subcycle and compute velocity/moments. Loaded
+   by `plugin load`, or automatically from a folder in LAMMPS_PLUGIN_PATH
+   (file name ends in plugin.so).
 
    Licensed under the GNU General Public License, version 2 or later (see
    LICENSE), as a plugin linked into LAMMPS (GPL-2.0) must be.
@@ -17,8 +16,6 @@
 #include "compute_velocity_moments.h"
 #include "fix_stochastic_encounters.h"
 #include "fix_nve_subcycle.h"
-#include "fix_print_csv.h"
-#include "fix_snapshots_text.h"
 #include "fix_wall_impulse.h"
 #include "pair_harmonic_stochastic.h"
 
@@ -42,16 +39,6 @@ static Fix *nve_subcycle_creator(LAMMPS *lmp, int argc, char **argv)
 static Fix *wall_impulse_creator(LAMMPS *lmp, int argc, char **argv)
 {
   return new FixWallImpulse(lmp, argc, argv);
-}
-
-static Fix *print_csv_creator(LAMMPS *lmp, int argc, char **argv)
-{
-  return new FixPrintCSV(lmp, argc, argv);
-}
-
-static Fix *snapshots_text_creator(LAMMPS *lmp, int argc, char **argv)
-{
-  return new FixSnapshotsText(lmp, argc, argv);
 }
 
 static Compute *velocity_moments_creator(LAMMPS *lmp, int argc, char **argv)
@@ -91,18 +78,6 @@ extern "C" void lammpsplugin_init(void *lmp, void *handle, void *regfunc)
   plugin.name = "nve/subcycle";
   plugin.info = "nve/subcycle: large steps, every contact resolved inside the step";
   plugin.creator.v2 = (lammpsplugin_factory2 *) &nve_subcycle_creator;
-  (*register_plugin)(&plugin, lmp);
-
-  plugin.style = "fix";
-  plugin.name = "print/csv";
-  plugin.info = "print/csv: a CSV row of global values every N steps";
-  plugin.creator.v2 = (lammpsplugin_factory2 *) &print_csv_creator;
-  (*register_plugin)(&plugin, lmp);
-
-  plugin.style = "fix";
-  plugin.name = "snapshots/text";
-  plugin.info = "snapshots/text: per-atom snapshots in the text format of dump custom";
-  plugin.creator.v2 = (lammpsplugin_factory2 *) &snapshots_text_creator;
   (*register_plugin)(&plugin, lmp);
 
   plugin.style = "compute";

@@ -96,10 +96,9 @@ def test_every_style_page_shows_a_whole_input_of_its_style():
         title = STYLE_PAGE.search(page.read_text())
         if title:
             pages[page.name] = (title.group(1), title.group(2), page_inputs(page))
-    # the plugin's six styles, each with its page
+    # the plugin's four styles, each with its page
     assert set(pages) >= {"pair_harmonic_stochastic.md", "fix_wall_impulse.md",
-                          "fix_nve_subcycle.md", "fix_print_csv.md", "fix_snapshots_text.md",
-                          "compute_velocity_moments.md"}
+                          "fix_nve_subcycle.md", "compute_velocity_moments.md"}
     missing = [name for name, (kind, style, inputs) in pages.items()
                if not any(uses_style(text, kind, style) for text, _ in inputs)]
     assert not missing, f"style pages without a whole input of their style: {missing}"

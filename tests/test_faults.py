@@ -281,7 +281,7 @@ def test_outputs_cut_short_by_the_test_are_refused_by_summarize(two_cases_out, t
     short_walls = tmp_path / "short_walls"
     shutil.copytree(two_cases_out / cid, short_walls)
     raw = (short_walls / "walls_raw.csv").read_text().splitlines(keepends=True)
-    assert len(raw) == 52  # the header and rows at steps 0, 100, ..., 5000
+    assert len(raw) == 53  # fix ave/time's comment, the header, rows at steps 0, ..., 5000
     (short_walls / "walls_raw.csv").write_text("".join(raw[:-1]))
     with pytest.raises(ValueError, match="walls_raw.csv is incomplete: 50 rows up to step "
                                          "4900, expected 51 up to step 5000"):

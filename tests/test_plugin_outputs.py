@@ -1,16 +1,14 @@
-"""The plugin's output fixes against LAMMPS's own: fix print/csv against fix print, fix
-snapshots/text against dump custom, in the same runs (doc/fix_print_csv.md,
-doc/fix_snapshots_text.md).
+"""The outputs of a case as the workflow writes them with LAMMPS's own commands
+(lammps_inputs/wall_data.lmp, dumps.lmp; doc/output_format.md), and the plugin's compute
+velocity/moments that they carry.
 
-Both write each double as the shortest decimal that reads back as the same double, so
-every number parsed from their files must equal the number parsed from LAMMPS's own
-output at %.17g, bit for bit; a run split by ``run N upto`` must write every row and
-every snapshot once.
+The wall rows of fix ave/time over one sample must be the doubles fix print's
+$(...:%.17g) gives, bit for bit; the dump's stride schedule must give the frames of its
+window, each the frame a plain dump writes at that step; a run split by ``run N upto`` must
+write every row and every frame once.
 """
 
 from __future__ import annotations
-
-import re
 
 import numpy as np
 import pytest
@@ -21,7 +19,7 @@ from plugin_support import (box_commands, lammps_instance, paper_state, run_on_r
 pytestmark = pytest.mark.lammps
 
 # the values of a walls_raw.csv row (lammps_inputs/wall_data.lmp), with computes in place
-# of the thermo keywords so that fix print and fix print/csv read the same numbers
+# of the thermo keywords so that fix print and fix ave/time read the same numbers
 VALUES = ["step", "time", "f_walls[1]", "f_walls[2]", "f_walls[3]", "f_walls[10]",
           "c_momentum[1]", "c_momentum[2]", "c_kinetic", "c_thermo_pe", "v_etotal",
           "c_encounters[1]", "c_encounters[2]", "f_integrate[1]", "f_integrate[9]"]
@@ -55,28 +53,40 @@ def gas_data(tmp_path):
     return write_data(tmp_path / "gas.data", x, v)
 
 
+def read_csv_lines(lines):
+    return np.array([[float(s) for s in line.split(",")] for line in lines[1:]])
+
+
 def read_csv(path):
     lines = path.read_text().splitlines()
-    return lines[0], np.array([[float(s) for s in line.split(",")] for line in lines[1:]])
+    return lines[0], read_csv_lines(lines)
 
 
-def test_print_csv_rows_equal_fix_print_rows_and_a_split_run_writes_each_once(gas_data, tmp_path):
+def test_wall_rows_of_fix_ave_time_are_fix_prints_doubles_and_a_split_run_writes_each_once(
+        gas_data, tmp_path):
+    """lammps_inputs/wall_data.lmp's fix ave/time over one sample, format ,%.17g: the doubles
+    fix print's $(...:%.17g) gives, row for row, in a run split into the runner's pieces."""
     ours, theirs = tmp_path / "ours.csv", tmp_path / "theirs.csv"
     # fix print's $(v_etotal) would pass the variable through its %.15g text, so it gets
-    # the variable's formula; print/csv reads the variable's double itself
+    # the variable's formula; fix ave/time reads the variable's double itself
     row = ",".join("$(step)" if v == "step" else "$(c_kinetic+c_thermo_pe:%.17g)"
                    if v == "v_etotal" else f"$({v}:%.17g)" for v in VALUES)
+    values = " ".join("v_time_row" if v == "time" else v for v in VALUES[1:])
     with lammps_instance() as lmp:
         lmp.commands_list([
             *gas_commands(gas_data),
-            f"fix rows all print/csv 2 {' '.join(VALUES)} file {ours} title \"{COLUMNS}\"",
+            "variable time_row equal time",
+            f"fix rows all ave/time 1 1 2 {values} file {ours} format ,%.17g "
+            f"title1 \"# rows\" title2 \"{COLUMNS}\"",
             f"fix print all print 2 \"{row}\" file {theirs} screen no title \"{COLUMNS}\"",
             # pieces as the workflow's runner makes them: no row may come twice
             "run 150",
             "run 301 upto pre no post no",
             "run 400 upto pre no",
         ])
-    head, a = read_csv(ours)
+    text = ours.read_text().splitlines()
+    assert text[0] == "# rows"
+    head, a = text[1], read_csv_lines(text[1:])
     head_b, b = read_csv(theirs)
     assert head == head_b == COLUMNS
     assert a.shape == b.shape == (201, len(VALUES))
@@ -87,44 +97,57 @@ def test_print_csv_rows_equal_fix_print_rows_and_a_split_run_writes_each_once(ga
     # the events the rows count happened: wall hits, encounters, contacts
     assert last["hits_A"] > 10 and last["encounters"] > 100 and last["contacts"] > 10
     assert abs(last["etotal"] - a[0, COLUMNS.split(",").index("etotal")]) < 1e-8 * 400
-    # the shortest form: the time of step 2 is written 0.1, not 0.10000000000000001
-    assert ours.read_text().splitlines()[2].split(",")[1] == "0.1"
-    assert theirs.read_text().splitlines()[2].split(",")[1] == "0.10000000000000001"
+    # %.17g: the time of step 2 is written 0.10000000000000001, which reads back as 0.1
+    assert text[3].split(",")[1] == "0.10000000000000001"
 
 
 def frames(path):
-    """(header lines, atom rows) of every frame of a text dump."""
+    """{step: (header lines, atom rows)} of every frame of a text dump with ITEM: TIME."""
     text = path.read_text()
-    out = []
+    out = {}
     for chunk in text.split("ITEM: TIME\n")[1:]:
         lines = chunk.splitlines()
-        out.append((lines[:10], np.array([[float(s) for s in ln.split()] for ln in lines[10:]])))
+        out[int(lines[2])] = (lines[:10],
+                              np.array([[float(s) for s in ln.split()] for ln in lines[10:]]))
     return out
 
 
-def test_snapshots_text_equal_dump_custom_on_one_and_two_ranks(gas_data, tmp_path):
+def test_dump_on_a_stride_schedule_writes_each_frame_once_on_one_and_two_ranks(
+        gas_data, tmp_path):
+    """lammps_inputs/dumps.lmp's schedule, dump_modify every v_ of stride(first, last, every):
+    from a first step that is no multiple of the interval to a last before the run's end, and
+    from step 0 with first yes, in a run split into the runner's pieces; each frame the
+    frame a dump of every 10 steps writes at that step, header and numbers."""
     runs = run_on_ranks(tmp_path, (1, 2), lambda n: [
         *gas_commands(gas_data),
-        f"fix snaps all snapshots/text 20 file ours.lammpstrj {COLUMNS_DUMP} first 40 last 200",
-        f"dump snaps all custom 20 theirs.lammpstrj {COLUMNS_DUMP}",
-        "dump_modify snaps sort id time yes format float %.17g",
-        # pieces as the workflow's runner makes them: no snapshot may come twice
+        "variable late equal stride(50,190,20)",
+        f"dump late all custom 20 late.lammpstrj {COLUMNS_DUMP}",
+        "dump_modify late sort id time yes every v_late format float %.17g",
+        "variable early equal stride(0,100,40)",
+        f"dump early all custom 40 early.lammpstrj {COLUMNS_DUMP}",
+        "dump_modify early sort id time yes every v_early first yes format float %.17g",
+        f"dump all all custom 10 all.lammpstrj {COLUMNS_DUMP}",
+        "dump_modify all sort id time yes format float %.17g",
+        # pieces as the workflow's runner makes them (110 ends one on a frame of late):
+        # no frame may come twice or be lost
         "run 50",
-        "run 130 upto pre no post no",
+        "run 110 upto pre no post no",
         "run 260 upto pre no"])
     contacts_seen = 0
     for n, (folder, _proc) in runs.items():
-        ours = frames(folder / "ours.lammpstrj")
-        theirs = {int(h[2]): (h, rows) for h, rows in frames(folder / "theirs.lammpstrj")}
-        steps = [int(h[2]) for h, _ in ours]
-        assert steps == list(range(40, 201, 20)), (n, steps)
-        for header, rows in ours:
-            t_header, t_rows = theirs[int(header[2])]
-            assert header == t_header, (n, header, t_header)
-            assert rows.shape == (400, 9)
-            assert np.array_equal(rows[:, 0], np.arange(1, 401))    # sorted by id
-            assert np.array_equal(rows, t_rows), n
-            contacts_seen += int(rows[:, 8].sum())
+        every = frames(folder / "all.lammpstrj")
+        assert sorted(every) == list(range(0, 261, 10)), n
+        for name, steps in (("late", range(50, 191, 20)), ("early", (0, 40, 80))):
+            ours = frames(folder / f"{name}.lammpstrj")
+            assert (folder / f"{name}.lammpstrj").read_text().count("ITEM: TIMESTEP") == \
+                len(steps), (n, name)
+            assert sorted(ours) == list(steps), (n, name, sorted(ours))
+            for step, (header, rows) in ours.items():
+                assert header == every[step][0], (n, name, header)
+                assert rows.shape == (400, 9)
+                assert np.array_equal(rows[:, 0], np.arange(1, 401))    # sorted by id
+                assert np.array_equal(rows, every[step][1]), (n, name, step)
+                contacts_seen += int(rows[:, 8].sum())
     # the per-atom column is the pair style's contacts: some were seen
     assert contacts_seen > 0
 
@@ -141,13 +164,13 @@ def test_velocity_moments_equal_the_sums_of_the_dumped_velocities_on_one_and_two
         *[f"variable {c}{k} atom {'*'.join([c] * k)}" for c, k in powers],
         "compute moments all velocity/moments",
         "compute reduced all reduce sum vx v_vx2 v_vx3 v_vx4 vy v_vy2 v_vy3 v_vy4",
-        "fix rows all print/csv 20 step " + " ".join(f"c_moments[{k}]" for k in range(1, 9))
-        + " " + " ".join(f"c_reduced[{k}]" for k in range(1, 9)) + " file m.csv",
+        "fix rows all ave/time 1 1 20 " + " ".join(f"c_moments[{k}]" for k in range(1, 9))
+        + " " + " ".join(f"c_reduced[{k}]" for k in range(1, 9)) + " file m.csv format ,%.17g",
         "dump snaps all custom 20 v.lammpstrj id vx vy",
         "dump_modify snaps sort id format float %.17g",
         "run 200"])
     for n, (folder, _proc) in runs.items():
-        rows = np.loadtxt(folder / "m.csv", delimiter=",", ndmin=2)
+        rows = np.loadtxt(folder / "m.csv", delimiter=",", ndmin=2)    # the # lines skipped
         text = (folder / "v.lammpstrj").read_text().split("ITEM: ATOMS id vx vy\n")[1:]
         assert len(rows) == len(text) == 11, n
         kurtosis = []
@@ -181,36 +204,3 @@ def error_of(commands: list[str]) -> str:
         with pytest.raises(Exception) as caught:
             lmp.commands_list(commands)
         return str(caught.value)
-
-
-@pytest.mark.parametrize("line, message", [
-    ("fix r all print/csv 0 step file r.csv", "N = 0 must be a positive number of steps"),
-    ("fix r all print/csv 2 step", "needs"),
-    ("fix r all print/csv 2 step ke file r.csv",
-     "value ke is not one of step, time, dt, c_ID, c_ID[I], f_ID, f_ID[I] or v_name"),
-    ("fix r all print/csv 2 c_kinetic[0] file r.csv", "index in c_kinetic[0] must be"),
-    ("fix r all print/csv 2 step file", "keyword file needs a value"),
-    ("fix r all print/csv 2 c_nothing file r.csv", "no compute with ID nothing"),
-    ("fix r all print/csv 2 c_kinetic[2] file r.csv", "compute kinetic has no global vector"),
-    ("fix r all print/csv 2 f_walls[13] file r.csv",
-     "f_walls[13] is beyond the 12 elements of fix walls's vector"),
-    ("fix r all print/csv 2 v_per_atom file r.csv", "variable per_atom is not equal-style"),
-    ("fix s all snapshots/text 10 file s.txt id mass",
-     "column mass is not one of id, type, x, y, z, vx, vy, vz"),
-    ("fix s all snapshots/text 10 s.txt id x", "needs"),
-    ("fix s all snapshots/text 10 file s.txt id x first 50 last 10", "last 10 is before first 50"),
-    ("fix s all snapshots/text 10 file s.txt id v_total", "variable total is not atom-style"),
-    ("fix s all snapshots/text 10 file s.txt id c_kinetic", "compute kinetic has no per-atom values"),
-    ("fix s all snapshots/text 10 file s.txt id f_walls", "fix walls has no per-atom values"),
-])
-def test_output_fix_arguments_are_checked(tmp_path, line, message):
-    x, v = paper_state(seed=1, nx=4)
-    data = write_data(tmp_path / "small.data", x, v)
-    commands = [*box_commands(data, 1e-3),
-                "fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE",
-                "fix integrate all nve", "compute kinetic all ke",
-                "variable per_atom atom vx", "variable total equal ke",
-                re.sub(r"(\S+\.(csv|txt))", str(tmp_path / r"\1"), line), "run 0"]
-    text = error_of(commands)
-    # one line (LAMMPS adds the input line it stopped at on the next)
-    assert text.startswith("ERROR") and message in text.splitlines()[0], text

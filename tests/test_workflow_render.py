@@ -85,9 +85,8 @@ def test_effects_that_are_off_leave_no_command():
     assert not any("gravity" in c for c in inputs["paper_CE0_CI0.5"])
     assert has("paper_CE0.05_CI0.5", "pair_style", "harmonic/stochastic")
     assert has("paper_CE0.05_CI0.5", "fix", "gravity", "all", "gravity")
-    assert not any(c.startswith("dump") or "snapshots/text" in c
-                   for c in inputs["no_dumps_CE0.05_CI0.5"])
-    assert has("paper_CE0.05_CI0.5", "fix", "snapshots", "all", "snapshots/text")
+    assert not any(c.startswith("dump") for c in inputs["no_dumps_CE0.05_CI0.5"])
+    assert has("paper_CE0.05_CI0.5", "dump", "snapshots", "all", "custom")
     for cmds in inputs.values():
         assert "fix walls all wall/impulse xlo EDGE xhi EDGE ylo EDGE yhi EDGE" in \
             re.sub(r"\s+", " ", "\n".join(cmds))
@@ -233,10 +232,11 @@ def test_subcycle_wall_columns_only_when_it_integrates():
         "contacts_resolved", "rk4_substeps", "wall_hits_resolved", "exact_contacts",
         "contacts_drawn_ahead"]
     exact = prepare(_one_case(*GOLDEN_CASES["paper_CE0.05_CI0.5_exact"])).input_text
-    header = re.search(r'title "([^"]+)"', exact).group(1).split(",")
+    header = re.search(r'title2 "([^"]+)"', exact).group(1).split(",")
     assert header == wall_columns(walls, 2, subcycle=True)
-    row = re.search(r'fix +wall_data all print/csv \d+ (.+) file walls_raw.csv', exact)
-    assert len(row.group(1).split()) == len(header)
+    # fix ave/time writes the step by itself, then one column per value
+    row = re.search(r'fix +wall_data all ave/time 1 1 \d+ (.+) file walls_raw.csv', exact)
+    assert len(row.group(1).split()) == len(header) - 1
 
 
 def test_subcycle_without_collisions_has_no_pair_style_and_no_dt_limit():

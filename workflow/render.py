@@ -244,8 +244,9 @@ def render_input(case: Case) -> str:
     if dim == 2:
         blocks.append(_block("flat"))
 
-    # the values of fix print/csv (lammps_inputs/wall_data.lmp), in the order of wall_columns
-    row = ["step", "time"]
+    # the values of fix ave/time (lammps_inputs/wall_data.lmp), in the order of wall_columns
+    # after step, which fix ave/time writes first by itself
+    row = ["v_time_row"]
     thermo_walls = []
     for w, _face in enumerate(d.walls):
         row += [f"f_walls[{3 * w + k}]" for k in (1, 2, 3)]
@@ -259,10 +260,11 @@ def render_input(case: Case) -> str:
     if d.subcycle:
         row += [f"f_integrate[{k}]" for k in SUBCYCLE_COLUMNS.values()]
     if d.adaptive:
-        row.append("dt")
+        row.append("v_dt_row")
     blocks.append(_block(
         "wall_data", wall_every=d.wall_every, wall_interval=num(s.outputs.wall_interval),
         thermo_walls=" ".join(thermo_walls), thermo_every=max(1, d.steps // 20),
+        dt_variable="\nvariable        dt_row equal dt" if d.adaptive else "",
         row=" ".join(row), header=",".join(wall_columns(d.walls, dim, d.adaptive, d.subcycle))))
     if s.outputs.penetration and col.C_I > 0:
         if d.subcycle:
@@ -279,6 +281,9 @@ def render_input(case: Case) -> str:
     if s.outputs.dumps is not None and not d.adaptive:
         blocks.append(_block(
             "dumps", dump_first=d.dump_first, dump_last=d.dump_last, dump_every=d.dump_every,
+            # stride() never gives the step it is evaluated at: a schedule that begins at
+            # step 0 has its first frame from dump_modify first yes
+            dump_first_yes=" first yes" if d.dump_first == 0 else "",
             window="-".join(num(x) for x in s.outputs.dumps.window)))
     elif s.outputs.dumps is not None:
         dumps = s.outputs.dumps

@@ -1,7 +1,7 @@
 """A finished case folder -> ``walls.csv`` and ``summary.json``; all folders -> ``summary.csv``.
 
 The formats are those of ``doc/output_format.md``. ``walls_raw.csv`` is what
-the LAMMPS input writes by itself (``fix print``); :func:`write_walls` derives
+the LAMMPS input writes by itself (``fix ave/time``); :func:`write_walls` derives
 ``walls.csv`` from it: ``time = step * dt`` (LAMMPS's own elapsed time carries
 round-off that depends on how the run was split into pieces), the running
 pressure ``P_W = I_W / (L_W t)`` recomputed from it, and the windowed pressure
@@ -54,8 +54,8 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
     steps = raw["step"]
     if len(steps) == 0 or steps[0] != 0:
         raise ValueError("walls_raw.csv does not start at step 0")
-    # fix print/csv stops LAMMPS on a failed write, but a run killed in between leaves
-    # fewer rows
+    # fix ave/time does not check its writes, and a run killed in between leaves fewer
+    # rows: the count catches both
     # (an adaptive run's rows go by time, not by a fixed number of steps)
     rows = derived.steps // derived.wall_every + 1
     fixed_dt = not getattr(derived, "adaptive", False)
