@@ -102,14 +102,18 @@ def test_wall_rows_of_fix_ave_time_are_fix_prints_doubles_and_a_split_run_writes
 
 
 def frames(path):
-    """{step: (header lines, atom rows)} of every frame of a text dump with ITEM: TIME."""
+    """(header lines, atom rows) of every frame of a text dump."""
     text = path.read_text()
-    out = {}
+    out = []
     for chunk in text.split("ITEM: TIME\n")[1:]:
         lines = chunk.splitlines()
-        out[int(lines[2])] = (lines[:10],
-                              np.array([[float(s) for s in ln.split()] for ln in lines[10:]]))
+        out.append((lines[:10], np.array([[float(s) for s in ln.split()] for ln in lines[10:]])))
     return out
+
+
+def frames_by_step(path):
+    """{step: (header lines, atom rows)} of a text dump's frames."""
+    return {int(header[2]): (header, rows) for header, rows in frames(path)}
 
 
 def test_dump_on_a_stride_schedule_writes_each_frame_once_on_one_and_two_ranks(
@@ -135,10 +139,10 @@ def test_dump_on_a_stride_schedule_writes_each_frame_once_on_one_and_two_ranks(
         "run 260 upto pre no"])
     contacts_seen = 0
     for n, (folder, _proc) in runs.items():
-        every = frames(folder / "all.lammpstrj")
+        every = frames_by_step(folder / "all.lammpstrj")
         assert sorted(every) == list(range(0, 261, 10)), n
         for name, steps in (("late", range(50, 191, 20)), ("early", (0, 40, 80))):
-            ours = frames(folder / f"{name}.lammpstrj")
+            ours = frames_by_step(folder / f"{name}.lammpstrj")
             assert (folder / f"{name}.lammpstrj").read_text().count("ITEM: TIMESTEP") == \
                 len(steps), (n, name)
             assert sorted(ours) == list(steps), (n, name, sorted(ours))
