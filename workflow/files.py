@@ -27,8 +27,9 @@ class OutputFormatError(ValueError):
 def read_table(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """A CSV with one header line -> column name -> float64 array (empty cells: nan).
 
-    Cells are read by Python's ``float`` (the doubles the text gives); blank lines are
-    skipped, names and cells stripped of spaces.
+    Cells are read by Python's ``float`` (the doubles the text gives); blank lines and
+    lines that begin with ``#`` (fix ave/time's comment line) are skipped, names and cells
+    stripped of spaces.
 
     Raises
     ------
@@ -40,7 +41,7 @@ def read_table(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise OutputFormatError(f"{path}: missing")
     with path.open(newline="") as fh:
-        reader = csv.reader(fh)
+        reader = csv.reader(line for line in fh if not line.startswith("#"))
         try:
             header = [h.strip() for h in next(reader)]
         except StopIteration:
