@@ -96,9 +96,9 @@ def test_protocols_of_the_paper_scene_sweep_the_seeds(tmp_path):
     decisive = workflow("list", PAPER, "--preset", "exact", "--protocol", "decisive")
     assert decisive.returncode == 0, decisive.stderr
     lines = decisive.stdout.splitlines()
-    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 570 cases, "
+    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 530 cases, "
                                "C_E (4) x C_I (4) x seed (10) + C_I (1) x seed (5) + C_I (1) x "
-                               "seed (10) + C_E (2) x C_I (1) x seed (130) + C_E (1) x C_I (3) x "
+                               "seed (10) + C_E (2) x C_I (1) x seed (110) + C_E (1) x C_I (3) x "
                                "seed (10) + C_E (1) x C_I (1) x seed (10) + C_E (1) x C_I (1) x "
                                "run.duration (1) x outputs.dumps.interval (1) x seed (10) + "
                                "C_I (1) x particles.start (1) x seed (10)")
@@ -112,7 +112,7 @@ def test_protocols_of_the_paper_scene_sweep_the_seeds(tmp_path):
         list(range(1, 21))
     assert sorted({s for e, c, s in lattice if c == "0"}) == list(range(1, 6))
     assert sorted({s for e, c, s in lattice if c == "0.1" and e in ("0", "0.05")}) == \
-        list(range(1, 151))
+        list(range(1, 131))
     assert sorted({s for e, c, s in lattice if c == "0.1" and e == "0.03"}) == list(range(1, 21))
     assert {(e, s) for e, c, s in lattice if c == "1"} == {("0", s) for s in range(1, 11)}
     ids = [ln.split()[0] for ln in lines[1:]]
@@ -127,7 +127,7 @@ def test_protocols_of_the_paper_scene_sweep_the_seeds(tmp_path):
     assert at_05.stdout.splitlines()[0].split(": ")[1].startswith("50 cases")
     at_01 = workflow("list", PAPER, "--protocol", "decisive", "--set", "C_I=0.1,0.3",
                      "--set", "C_E=0")
-    assert at_01.stdout.splitlines()[0].split(": ")[1].startswith("180 cases")
+    assert at_01.stdout.splitlines()[0].split(": ")[1].startswith("160 cases")
     paper = workflow("list", PAPER, "--protocol", "paper")
     assert paper.stdout.splitlines()[0].startswith("scene paper (preset none, protocol paper): "
                                                    "20 cases")
@@ -180,10 +180,10 @@ def test_seed_offset_shifts_every_seed_of_the_protocol(tmp_path):
 
     def seeds(run):
         return [int(ln.split("seed=")[1].split()[0]) for ln in run.stdout.splitlines()[1:]]
-    assert len(seeds(base)) == len(seeds(shifted)) == 570
+    assert len(seeds(base)) == len(seeds(shifted)) == 530
     assert seeds(shifted) == [s + 1000 for s in seeds(base)]
     ids = [ln.split()[0] for ln in shifted.stdout.splitlines()[1:]]
-    assert ids[0] == "CE0_CI0.1_seed1001" and {"CE0_CI0_seed1001", "CE0.05_CI0.1_seed1150"} <= set(ids)
+    assert ids[0] == "CE0_CI0.1_seed1001" and {"CE0_CI0_seed1001", "CE0.05_CI0.1_seed1130"} <= set(ids)
     # the rendered case runs the shifted seed: its data file's signs and the decision hash
     one = workflow("render", PAPER, "--preset", "exact", "--set", "C_E=0", "--set", "C_I=0.5",
                    "--set", "seed=3", "--seed-offset", "1000")
