@@ -32,7 +32,7 @@ $(STAMP): requirements.txt requirements.lock pyproject.toml
 	$(VENV)/bin/pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps -e .
 	touch $@
 
-$(PLUGIN): $(STAMP) CMakeLists.txt $(wildcard src_fix/*.cpp src_fix/*.h)
+$(PLUGIN): $(STAMP) CMakeLists.txt cmake/RarefiedLAMMPS.cmake $(wildcard src_fix/*.cpp src_fix/*.h)
 	cmake -S . -B build -DPython_EXECUTABLE=$(abspath $(PY)) -DCMAKE_BUILD_TYPE=Release > build.log 2>&1 || (cat build.log; exit 1)
 	cmake --build build -j 2 >> build.log 2>&1 || (cat build.log; exit 1)
 	@echo "built $(PLUGIN)"
