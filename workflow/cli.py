@@ -28,6 +28,7 @@ import sys
 from pathlib import Path
 
 from .cli_base import OneLineParser, at_least
+from .plugin import load_error
 from .schema import PRESETS, SceneError, describe_schema, load_scene, parse_sets
 
 
@@ -149,6 +150,10 @@ def cmd_run(args) -> int:
                          "how many cases run at a time; allowed --jobs without --scheduler")
     jobs = args.jobs or max(1, (os.cpu_count() or 1) // args.ranks)
     _, cases = _cases(args)
+    # LAMMPS skips a plugin that does not load without a word: say why before any case runs
+    problem = load_error()
+    if problem:
+        raise SceneError(problem)
 
     # a plain kill stops the children too, as Ctrl-C does
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))

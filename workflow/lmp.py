@@ -3,16 +3,18 @@
 ``import lammps`` alone is not enough in this venv: the wheel's liblammps.so
 needs libmpi.so.12 from the ``mpich`` wheel, which is not on the loader's
 search path of a running Python. :func:`preload_mpi` loads it first, with
-RTLD_GLOBAL, so that creating a :class:`lammps.lammps` instance works.
+RTLD_GLOBAL, so that creating a :class:`lammps.lammps` instance works. The
+older wheels (29Aug2024, 2Aug2023) bundle their MPI library and need none.
 """
 
 from __future__ import annotations
 
 import ctypes
+import importlib.util
 import sys
 from pathlib import Path
 
-from .plugin import PLUGIN_FILE
+from .plugin import PLUGIN_FILE, PLUGIN_STYLE, missing_plugin_message
 
 _MPI_LOADED = False
 
@@ -22,10 +24,18 @@ def mpi_library() -> Path:
     return Path(sys.prefix) / "lib" / "libmpi.so.12"
 
 
+def wheel_bundles_mpi() -> bool:
+    """True if the lammps wheel brings its own MPI library (lammps.libs/libmpi*)."""
+    spec = importlib.util.find_spec("lammps")
+    if spec is None:
+        return False
+    return any((Path(spec.submodule_search_locations[0]).parent / "lammps.libs").glob("libmpi*"))
+
+
 def preload_mpi() -> None:
     """Load libmpi.so.12 globally, once; a clear error if the wheel is missing."""
     global _MPI_LOADED
-    if _MPI_LOADED:
+    if _MPI_LOADED or wheel_bundles_mpi():
         return
     path = mpi_library()
     if not path.exists():
@@ -53,9 +63,11 @@ def make_lammps(args: list[str] | None = None, *, quiet: bool = True):
         cmdargs += ["-screen", "none"]
     cmdargs += list(args or [])
     lmp = lammps.lammps(cmdargs=cmdargs)
-    if not lmp.has_style("pair", "harmonic/stochastic"):
-        if not PLUGIN_FILE.exists():
+    if not lmp.has_style(*PLUGIN_STYLE):
+        if PLUGIN_FILE.exists():
+            # a failed load is only a line on the screen (none here): the check below says why
+            lmp.command(f"plugin load {PLUGIN_FILE}")
+        if not lmp.has_style(*PLUGIN_STYLE):
             lmp.close()
-            raise RuntimeError(f"{PLUGIN_FILE} is missing: run 'make setup' to build the plugin")
-        lmp.command(f"plugin load {PLUGIN_FILE}")
+            raise RuntimeError(missing_plugin_message(PLUGIN_FILE))
     return lmp
