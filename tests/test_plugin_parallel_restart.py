@@ -163,6 +163,8 @@ def test_wall_totals_follow_their_faces_across_a_restart(tmp_path):
     for face in "ABCD":
         assert before[face]["hits"] > 0
         assert after[face] == [before[face]["impulse"], before[face]["hits"]]
-    with lammps_instance() as lmp:
-        with pytest.raises(Exception, match=r"restarted with faces xlo xhi, but the restart file has faces xlo xhi ylo yhi"):
-            lmp.commands_list([f"read_restart {restart}", "fix walls all wall/impulse xlo EDGE xhi EDGE"])
+    # through lmp -in: the Python module of LAMMPS 29Aug2024 and older cuts the message of the
+    # exception it raises to 99 characters
+    proc = run_lmp(f"read_restart {restart}\nfix walls all wall/impulse xlo EDGE xhi EDGE\n", tmp_path)
+    assert proc.returncode != 0
+    assert "restarted with faces xlo xhi, but the restart file has faces xlo xhi ylo yhi" in proc.stdout
