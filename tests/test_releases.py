@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pytest
 
-from plugin_support import REPO
+from plugin_support import REPO, thermo_table
 
 # a release's first test waits for its environment and build (2-3 minutes on a loaded machine)
 pytestmark = [pytest.mark.releases, pytest.mark.lammps, pytest.mark.mpi, pytest.mark.timeout(1500)]
@@ -116,6 +116,44 @@ def test_the_release_loads_the_plugin(release, tmp_path):
     pair_styles, fix_styles = proc.stdout.split("Pair styles:")[1].split("Fix styles:")
     assert "harmonic/stochastic" in pair_styles.split()
     assert {"wall/impulse", "nve/subcycle"} <= set(fix_styles.split())
+
+
+def test_the_release_loads_the_plugin_with_plugin_load(release, tmp_path):
+    name, env_dir, build_dir = release
+    (tmp_path / "in.load").write_text(f"plugin load {build_dir / 'rarefiedplugin.so'}\ninfo styles pair\n")
+    env = {k: v for k, v in os.environ.items() if k != "LAMMPS_PLUGIN_PATH"}
+    proc = subprocess.run([str(env_dir / "bin" / "lmp"), "-in", "in.load", "-log", "none"], cwd=tmp_path,
+                          env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert RELEASES[name][1] in proc.stdout and "Loaded 1 plugins" not in proc.stdout
+    assert "Loading plugin: harmonic/stochastic: " in proc.stdout
+    assert "harmonic/stochastic" in proc.stdout.split("Pair styles:")[1].split()
+
+
+def test_the_page_run_commands_run_the_example_on_one_and_two_ranks(release, tmp_path):
+    """The page's two run lines with examples/in.paper_box cut to 31000 steps as in.yours (the
+    first encounters and wall hits come after 0.3 time units, 30000 steps)."""
+    name, env_dir, build_dir = release
+    text = (REPO / "examples" / "in.paper_box").read_text()
+    text = re.sub(r"^run\s+\d+", "run 31000", text, flags=re.MULTILINE)
+    text = re.sub(r"^thermo\s+\d+", "thermo 31000", text, flags=re.MULTILINE)
+    (tmp_path / "in.yours").write_text(text)
+    env = dict(os.environ, ENV=str(env_dir), BUILD=str(build_dir))
+    env.pop("LAMMPS_PLUGIN_PATH", None)
+    lines = page_commands("run")
+    assert len(lines) == 2 and "mpiexec\" -n 2" in lines[1], lines
+    for ranks, line in zip((1, 2), lines):
+        proc = subprocess.run(["bash", "-e", "-c", line], cwd=tmp_path, env=env, capture_output=True,
+                              text=True, timeout=300)
+        assert proc.returncode == 0, line + "\n" + proc.stdout[-2000:] + proc.stderr[-2000:]
+        assert RELEASES[name][1] in proc.stdout
+        assert f"{ranks} by 1 by 1 MPI processor grid" in proc.stdout
+        assert "ERROR" not in proc.stdout and "WARNING" not in proc.stdout
+        rows = thermo_table(proc.stdout)
+        assert rows[-1]["Step"] == 31000
+        # encounters begun and drawn to interact, and wall hits: the plugin's styles worked
+        assert rows[-1]["c_enc[1]"] > 0 and rows[-1]["c_enc[2]"] > 0
+        assert sum(rows[-1][f"f_walls[{k}]"] for k in (2, 5, 8, 11)) > 0
 
 
 def test_core_plugin_tests_pass_in_the_release(release):
