@@ -1,14 +1,23 @@
-"""CMakeLists.txt's refusals: a LAMMPS too old, a LAMMPS_DIR or build folder that holds no LAMMPS.
+"""CMakeLists.txt against a LAMMPS that is not a wheel: an installed one, and its refusals.
 
-The real cmake configures the project against folders made here: a source tree's src/ of
-two files (version.h, lammps.h) and a build folder with a CMakeCache.txt. They are not a
-LAMMPS, so no plugin is built; what is checked is the line cmake stops with. Building
-against a source-built LAMMPS itself is not tested (doc/plugin_in_your_lammps.md).
+An installed LAMMPS (-DLAMMPS_DIR=<prefix>/lib/cmake/LAMMPS) is the project's own
+22Jul2025 wheel laid out as an install prefix: links to its files, and its
+LAMMPSConfig.cmake (written by LAMMPS's CMake) in lib/cmake/LAMMPS, where its prefix
+comes out right (in the wheel it comes out one folder too high). The plugin is built
+through find_package(LAMMPS) and loaded with plugin load into the wheel's bare lmp.
+
+The refusals: the real cmake configures the project against folders made here, a source
+tree's src/ of two files (version.h, lammps.h) and a build folder with a CMakeCache.txt.
+They are not a LAMMPS; what is checked is the line cmake stops with. A LAMMPS build folder
+itself (-DLAMMPS_SOURCE_DIR, -DLAMMPS_BINARY_DIR) is not built against here: that needs a
+source build of LAMMPS (doc/plugin_in_your_lammps.md).
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -81,3 +90,39 @@ def test_no_lammps_given_names_the_three_ways(tmp_path):
     assert line.startswith("Give the LAMMPS to build against:")
     for option in ("-DPython_EXECUTABLE=", "-DLAMMPS_DIR=", "-DLAMMPS_SOURCE_DIR="):
         assert option in line
+
+
+@pytest.mark.lammps
+def test_an_installed_lammps_through_lammps_dir_builds_a_plugin_that_loads(tmp_path):
+    import lammps
+
+    wheel = Path(lammps.__file__).parent
+    prefix = tmp_path / "prefix"
+    (prefix / "lib" / "cmake").mkdir(parents=True)
+    for entry in wheel.iterdir():
+        if entry.name != "cmake":
+            (prefix / entry.name).symlink_to(entry)
+    config = prefix / "lib" / "cmake" / "LAMMPS"
+    config.mkdir()
+    for part in (wheel / "cmake" / "LAMMPS").iterdir():
+        (config / part.name).write_bytes(part.read_bytes())
+    # LAMMPSConfig.cmake finds its MPI (find_dependency(MPI)) through the mpicxx on the PATH
+    env = dict(os.environ, PATH=f"{Path(sys.prefix) / 'bin'}:{os.environ['PATH']}")
+    build = tmp_path / "build"
+    proc = subprocess.run(["cmake", "-S", str(REPO), "-B", str(build), f"-DLAMMPS_DIR={config}"],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert f"-- LAMMPS 20250722 (installed LAMMPS {config}); _GLIBCXX_USE_CXX11_ABI=1" in proc.stdout
+    proc = subprocess.run(["cmake", "--build", str(build), "-j", "2"], capture_output=True, text=True,
+                          timeout=900, env=env)
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    flags = (build / "CMakeFiles" / "rarefiedplugin.dir" / "flags.make").read_text()
+    assert f"{prefix}/include/lammps" in flags and "-DLAMMPS_SMALLBIG" in flags  # from the target
+    (tmp_path / "in.load").write_text(f"plugin load {build / 'rarefiedplugin.so'}\ninfo styles pair\n")
+    run_env = {k: v for k, v in os.environ.items() if k != "LAMMPS_PLUGIN_PATH"}
+    run_env["LD_LIBRARY_PATH"] = str(Path(sys.prefix) / "lib")  # the bare binary's libmpi.so.12
+    proc = subprocess.run([str(wheel / "lmp"), "-in", "in.load", "-log", "none"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60, env=run_env)
+    assert proc.returncode == 0, proc.stdout[-2000:]
+    assert "Loading plugin: harmonic/stochastic: " in proc.stdout
+    assert "harmonic/stochastic" in proc.stdout.split("Pair styles:")[1].split()
