@@ -6,11 +6,15 @@ LAMMPSConfig.cmake (written by LAMMPS's CMake) in lib/cmake/LAMMPS, where its pr
 comes out right (in the wheel it comes out one folder too high). The plugin is built
 through find_package(LAMMPS) and loaded with plugin load into the wheel's bare lmp.
 
+A LAMMPS build folder (-DLAMMPS_SOURCE_DIR=<lammps>/src, -DLAMMPS_BINARY_DIR=<build>) is
+made of the same wheel: its headers linked into a src/ with the version.h a source tree
+has, its liblammps.so linked into a build folder with the CMakeCache.txt entries that
+CMake reads (LAMMPS_SIZES, BUILD_MPI). The plugin is built and loaded as above.
+
 The refusals: the real cmake configures the project against folders made here, a source
 tree's src/ of two files (version.h, lammps.h) and a build folder with a CMakeCache.txt.
-They are not a LAMMPS; what is checked is the line cmake stops with. A LAMMPS build folder
-itself (-DLAMMPS_SOURCE_DIR, -DLAMMPS_BINARY_DIR) is not built against here: that needs a
-source build of LAMMPS (doc/plugin_in_your_lammps.md).
+They are not a LAMMPS; what is checked is the line cmake stops with. No LAMMPS is built
+from source here (longer than the suite may take; doc/plugin_in_your_lammps.md).
 """
 
 from __future__ import annotations
@@ -106,18 +110,45 @@ def test_an_installed_lammps_through_lammps_dir_builds_a_plugin_that_loads(tmp_p
     config.mkdir()
     for part in (wheel / "cmake" / "LAMMPS").iterdir():
         (config / part.name).write_bytes(part.read_bytes())
-    # LAMMPSConfig.cmake finds its MPI (find_dependency(MPI)) through the mpicxx on the PATH
+    assert_builds_and_loads(tmp_path, wheel, prefix, [f"-DLAMMPS_DIR={config}"],
+                            f"-- LAMMPS 20250722 (installed LAMMPS {config}); _GLIBCXX_USE_CXX11_ABI=1")
+
+
+@pytest.mark.lammps
+def test_a_lammps_build_folder_builds_a_plugin_that_loads(tmp_path):
+    import lammps
+
+    wheel = Path(lammps.__file__).parent
+    src = tmp_path / "lammps" / "src"
+    src.mkdir(parents=True)
+    for header in (wheel / "include" / "lammps").iterdir():
+        (src / header.name).symlink_to(header)
+    (src / "version.h").write_text('#define LAMMPS_VERSION "22 Jul 2025"\n#define LAMMPS_UPDATE "Update 4"\n')
+    binary = tmp_path / "lammps" / "build"
+    binary.mkdir()
+    (binary / "liblammps.so").symlink_to(wheel / "liblammps.so")
+    (binary / "CMakeCache.txt").write_text("LAMMPS_SIZES:STRING=smallbig\nBUILD_MPI:BOOL=ON\n"
+                                           "BUILD_SHARED_LIBS:BOOL=ON\n")
+    assert_builds_and_loads(tmp_path, wheel, src.parent, [f"-DLAMMPS_SOURCE_DIR={src}",
+                                                          f"-DLAMMPS_BINARY_DIR={binary}"],
+                            f"-- LAMMPS 20250722 (LAMMPS build {binary}); _GLIBCXX_USE_CXX11_ABI=1; "
+                            "LAMMPS_SMALLBIG")
+
+
+def assert_builds_and_loads(tmp_path: Path, wheel: Path, lammps_root: Path, options: list[str], status: str):
+    """Configure (checking cmake's LAMMPS line), build, and plugin load into the wheel's bare lmp."""
+    # LAMMPSConfig.cmake and the build-folder mode find MPI (FindMPI) through the mpicxx on the PATH
     env = dict(os.environ, PATH=f"{Path(sys.prefix) / 'bin'}:{os.environ['PATH']}")
     build = tmp_path / "build"
-    proc = subprocess.run(["cmake", "-S", str(REPO), "-B", str(build), f"-DLAMMPS_DIR={config}"],
+    proc = subprocess.run(["cmake", "-S", str(REPO), "-B", str(build), *options],
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    assert f"-- LAMMPS 20250722 (installed LAMMPS {config}); _GLIBCXX_USE_CXX11_ABI=1" in proc.stdout
+    assert status in proc.stdout, proc.stdout[-2000:]
     proc = subprocess.run(["cmake", "--build", str(build), "-j", "2"], capture_output=True, text=True,
                           timeout=900, env=env)
     assert proc.returncode == 0, proc.stdout[-3000:]
     flags = (build / "CMakeFiles" / "rarefiedplugin.dir" / "flags.make").read_text()
-    assert f"{prefix}/include/lammps" in flags and "-DLAMMPS_SMALLBIG" in flags  # from the target
+    assert str(lammps_root) in flags and "-DLAMMPS_SMALLBIG" in flags
     (tmp_path / "in.load").write_text(f"plugin load {build / 'rarefiedplugin.so'}\ninfo styles pair\n")
     run_env = {k: v for k, v in os.environ.items() if k != "LAMMPS_PLUGIN_PATH"}
     run_env["LD_LIBRARY_PATH"] = str(Path(sys.prefix) / "lib")  # the bare binary's libmpi.so.12
