@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import re
+import resource
 import subprocess
 import sys
 import time
@@ -55,18 +56,24 @@ def page_commands(marker: str) -> list[str]:
     return lines[start + 2:end]
 
 
-def run_shell(lines: list[str], env: dict, timeout: float) -> float:
-    """Run the lines with bash -e from the project folder; return the seconds taken."""
-    began = time.monotonic()
+def children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_shell(lines: list[str], env: dict, timeout: float) -> str:
+    """Run the lines with bash -e from the project folder; return the wall and CPU time taken."""
+    began, cpu = time.monotonic(), children_cpu()
     proc = subprocess.run(["bash", "-e", "-c", "\n".join(lines)], cwd=REPO, env=env,
                           capture_output=True, text=True, timeout=timeout)
     assert proc.returncode == 0, "\n".join(lines) + "\n" + proc.stdout[-3000:] + proc.stderr[-3000:]
-    return time.monotonic() - began
+    return f"{time.monotonic() - began:.0f} s ({children_cpu() - cpu:.0f} s CPU)"
 
 
 @pytest.fixture(scope="module", params=list(RELEASES), ids=list(RELEASES))
 def release(request):
-    """(name, env folder, build folder, seconds of set-up and of build) of a built release."""
+    """(name, env folder, build folder) of a release set up and built (the times are printed)."""
     name = request.param
     version, _ = RELEASES[name]
     folder = CACHE / version
@@ -80,7 +87,7 @@ def release(request):
     # the stamp holds what was installed: a changed page or list installs anew
     stamp = folder / "installed"
     wanted = "\n".join(setup + TEST_REQUIREMENTS) + "\n"
-    setup_seconds = 0.0
+    setup_seconds = "0 s (cached)"
     if not stamp.exists() or stamp.read_text() != wanted:
         folder.mkdir(parents=True, exist_ok=True)
         pip = f'"$ENV/bin/pip" install --quiet --disable-pip-version-check -c "{REPO}/requirements.lock"'
@@ -88,7 +95,7 @@ def release(request):
                                   env, timeout=900)
         stamp.write_text(wanted)
     build_seconds = run_shell(build, env, timeout=900)
-    print(f"{name}: environment {setup_seconds:.0f} s, build {build_seconds:.0f} s")
+    print(f"{name}: environment {setup_seconds}, build {build_seconds}")
     return name, env_dir, build_dir
 
 
@@ -160,11 +167,11 @@ def test_core_plugin_tests_pass_in_the_release(release):
     name, env_dir, build_dir = release
     env = dict(os.environ, LAMMPS_PLUGIN_PATH=str(build_dir),
                RAREFIED_PLUGIN=str(build_dir / "rarefiedplugin.so"))
-    began = time.monotonic()
+    began, cpu = time.monotonic(), children_cpu()
     proc = subprocess.run([str(env_dir / "bin" / "python"), "-m", "pytest", "-q", "-p", "no:cacheprovider",
                            *CORE_TESTS], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=1200)
-    print(f"{name}: core tests {time.monotonic() - began:.0f} s")
+    print(f"{name}: core tests {time.monotonic() - began:.0f} s ({children_cpu() - cpu:.0f} s CPU)")
     tail = proc.stdout[-4000:]
     assert proc.returncode == 0, tail + proc.stderr[-2000:]
     summary = proc.stdout.strip().splitlines()[-1]
