@@ -209,7 +209,7 @@ def test_a_plugin_built_for_the_release_is_refused_by_the_project_lammps_in_one_
     assert not (tmp_path / "OUT").exists() or not any((tmp_path / "OUT").glob("*/summary.json"))
     # a LAMMPS instance of the workflow (what every case's runner starts) says the same line
     probe = ("from workflow.lmp import make_lammps\n"
-             "try:\n    make_lammps()\nexcept RuntimeError as err:\n    print(err)\n")
+             "try:\n    make_lammps([\"-log\", \"none\"])\nexcept RuntimeError as err:\n    print(err)\n")
     proc = subprocess.run([sys.executable, "-c", probe], cwd=REPO, env=env, capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
