@@ -163,8 +163,8 @@ def test_wall_totals_follow_their_faces_across_a_restart(tmp_path):
     for face in "ABCD":
         assert before[face]["hits"] > 0
         assert after[face] == [before[face]["impulse"], before[face]["hits"]]
-    with lammps_instance() as lmp:
-        with pytest.raises(Exception) as refused:
-            lmp.commands_list([f"read_restart {restart}", "fix walls all wall/impulse xlo EDGE xhi EDGE"])
-    # the faces asked for and those the restart file has
-    assert all(w in str(refused.value) for w in ("restart", "xlo xhi,", "xlo xhi ylo yhi")), refused.value
+    # through lmp -in: the Python module of LAMMPS 29Aug2024 and older cuts the message of the
+    # exception it raises to 99 characters; the faces asked for and those the restart file has
+    proc = run_lmp(f"read_restart {restart}\nfix walls all wall/impulse xlo EDGE xhi EDGE\n", tmp_path)
+    assert proc.returncode != 0
+    assert all(w in proc.stdout for w in ("restart", "xlo xhi,", "xlo xhi ylo yhi")), proc.stdout
