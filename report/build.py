@@ -10,9 +10,12 @@ cases whose scene asked for one (``<case>/video.mp4``), ``report.md`` and
 from __future__ import annotations
 
 import math
+import os
 import re
 import textwrap
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -129,20 +132,27 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
     files.append(write_table_csv(out / "findings.csv", findings_rows(findings)))
 
     from .figures import make_figures  # noqa: PLC0415 (matplotlib only when drawing)
+    from .video import make_video, video_source  # noqa: PLC0415
 
-    say("drawing figures")
-    files += make_figures(groups, out)
-    video_paths = []
+    wanted = []
     for c in cases:
         ask = wants_video(c.summary) if videos is None else videos
-        from .video import make_video, video_source  # noqa: PLC0415
-
         if ask and video_source(c.folder) is not None:
-            say(f"video of {c.case_id}")
-            video_paths.append(make_video(c.folder, c.summary))
+            wanted.append(c)
         elif ask:
             c.notes.append("a video was asked for but the case has no video.lammpstrj or "
                            "dump.lammpstrj")
+    # the videos drawn by worker processes while this one draws the figures
+    workers = min(len(wanted), jobs or os.cpu_count() or 1) if len(wanted) > 1 else 0
+    with ProcessPoolExecutor(max_workers=workers) if workers else nullcontext() as pool:
+        pending = []
+        for c in wanted:
+            say(f"video of {c.case_id}")
+            pending.append(pool.submit(make_video, c.folder, c.summary) if pool else None)
+        say("drawing figures")
+        files += make_figures(groups, out)
+        video_paths = [p.result() if p is not None else make_video(c.folder, c.summary)
+                       for c, p in zip(wanted, pending)]
     files += video_paths
     report = AnalysedRun(cases, groups, findings, failed, files)
     blocks = report_blocks(report, out, video_paths)
