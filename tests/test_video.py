@@ -1,7 +1,7 @@
 """The paper's videos (outputs.video): chosen cases only, their own snapshots, a playable MP4.
 
 A real smoke run (``python -m workflow run --preset smoke``, then ``python -m
-analysis report``) of a tiny sweep, C_E = 0.05, C_I in {0, 0.7}, seeds 1 and 2,
+report``) of a tiny sweep, C_E = 0.05, C_I in {0, 0.7}, seeds 1 and 2,
 whose scene asks for a video of (0.05, 0.7) only (so of seed 1 only): that case,
 and no other, has ``video.lammpstrj`` and ``video.mp4``; ffprobe reads the
 frames and the duration the scene asked for; the frames with a particle in an

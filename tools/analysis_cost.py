@@ -7,7 +7,7 @@ C_I at C_E = 0.05 and C_I = 1 at C_E = 0, seeds 2 and 3) is rendered into OUT/<c
 simulated as the sweep does it (``python -m workflow.runner``, a child process: its CPU
 seconds, LAMMPS's start included), its summary.json written, and then analysed by
 ``analysis.case.analyse_case`` in this process (its CPU seconds; the imports are done once
-before, as ``python -m analysis report`` forks its workers after them). Prints one row per
+before, as ``python -m report`` forks its workers after them). Prints one row per
 case and the means per C_I: C_I, sim s, analysis s, analysis / sim.
 """
 
