@@ -134,31 +134,56 @@ def _welch_half(sa: float, na: int, sb: float, nb: int, level: float) -> tuple[f
     return _t(level, dof) * math.sqrt(va + vb), math.sqrt(va + vb)
 
 
+def long_weight(duration: float) -> float:
+    """What a steady run of ``duration`` weighs in P_B - P_A against one of the paper's 500
+    time units (the same window fraction): its error is a difference of two momenta over
+    the window's length, so the weight grows as the square of the length."""
+    return (float(duration) / PAPER_DURATION) ** 2
+
+
+def with_long_runs(seeds, long_runs):
+    """``seeds`` with the protocol's longer steady runs attached, ``long_runs`` a list of
+    ``(C_E, C_I, runs, duration)``: :func:`predict` adds them to P_B - P_A and its slope."""
+    def counted(ce, ci):
+        return seeds(ce, ci)
+    counted.long_runs = [tuple(r) for r in long_runs]
+    return counted
+
+
 def predict(pilot: list[dict], seeds) -> list[Prediction]:
-    """Every finding with an interval, under ``seeds(C_E, C_I)`` seeds per case."""
+    """Every finding with an interval, under ``seeds(C_E, C_I)`` seeds per case of the
+    paper's 500 time units, and the longer steady runs of ``seeds.long_runs``
+    (:func:`with_long_runs`, if any) in P_B - P_A and its slope."""
     rows = sorted(pilot, key=lambda r: (r["C_E"], r["C_I"]))
     ces = sorted({r["C_E"] for r in rows})
     at = {(r["C_E"], r["C_I"]): r for r in rows}
     n = {k: int(seeds(*k)) for k in at}
+    # the longer runs as rows of the pilot (its scatter at their (C_E, C_I)) with their weight
+    longer = [(at[(ce, ci)], runs * long_weight(d)) for ce, ci, runs, d in
+              getattr(seeds, "long_runs", ()) if (ce, ci) in at]
     out: list[Prediction] = []
     # P_B - P_A per gravity, pooled over the steady C_I, inside N m g / L +- the margin
     for ce in ces:
         coll = [r for r in rows if r["C_E"] == ce and r["C_I"] >= STEADY_C_I - 1e-9]
         w = sum(n[(ce, r["C_I"])] / r["delta_p_err"] ** 2 for r in coll)
+        w += sum(k / r["delta_p_err"] ** 2 for r, k in longer if r["C_E"] == ce)
         se = 1.0 / math.sqrt(w) if w > 0 else math.inf
         th = coll[0]["delta_p_theory"] if coll else math.nan
-        mean = (sum(n[(ce, r["C_I"])] * r["delta_p_mean"] / r["delta_p_err"] ** 2
-                    for r in coll) / w) if w > 0 else math.nan
+        mean = ((sum(n[(ce, r["C_I"])] * r["delta_p_mean"] / r["delta_p_err"] ** 2
+                     for r in coll)
+                 + sum(k * r["delta_p_mean"] / r["delta_p_err"] ** 2 for r, k in longer
+                       if r["C_E"] == ce)) / w) if w > 0 else math.nan
         out.append(Prediction(f"delta_p_CE{ce:g}", "P_B - P_A pooled over C_I >= 0.3", 0.95,
                               mean, NMG_L_AT_001 - abs(mean - th),
                               float(_stats.norm.ppf(0.975)) * se, se))
 
     # the slope of P_B - P_A against N m g / L over every steady run, inside 1 +- the
     # delta_p margin over the largest N m g / L (analysis.findings.judge_delta_p_slope)
-    coll = [r for r in rows if r["C_I"] >= STEADY_C_I - 1e-9]
-    w = np.array([n[(r["C_E"], r["C_I"])] / r["delta_p_err"] ** 2 for r in coll])
-    x = np.array([r["delta_p_theory"] for r in coll])
-    y = np.array([r["delta_p_mean"] for r in coll])
+    coll = [(r, n[(r["C_E"], r["C_I"])]) for r in rows if r["C_I"] >= STEADY_C_I - 1e-9]
+    coll += longer
+    w = np.array([k / r["delta_p_err"] ** 2 for r, k in coll])
+    x = np.array([r["delta_p_theory"] for r, _ in coll])
+    y = np.array([r["delta_p_mean"] for r, _ in coll])
     if len(set(x)) >= 2:
         xm = float((w * x).sum() / w.sum())
         sxx = float((w * (x - xm) ** 2).sum())
@@ -294,8 +319,19 @@ def decisive_text(scene: Path = PAPER_SCENE) -> str:
 
 
 def seeds_of_groups(groups):
-    """``seeds(C_E, C_I)`` of a run: its seeds per case (1 where it has no such case)."""
-    return seeds_per_case({(g.C_E, g.C_I): g.n_seeds for g in groups})
+    """``seeds(C_E, C_I)`` of a run: its seeds per case of the paper's 500 time units and
+    lattice start (1 where it has no such case), with its longer lattice runs attached."""
+    paper, longer = {}, []
+    for g in groups:
+        s = g.first.summary
+        if str(s.get("start") or "lattice") != "lattice":
+            continue
+        d = float(s.get("duration", PAPER_DURATION))
+        if d == PAPER_DURATION:
+            paper[(g.C_E, g.C_I)] = g.n_seeds
+        else:
+            longer.append((g.C_E, g.C_I, g.n_seeds, d))
+    return with_long_runs(seeds_per_case(paper), longer)
 
 
 def protocol_blocks(groups, findings, pilot_path: Path = PILOT) -> list:

@@ -21,7 +21,8 @@ import numpy as np
 from analysis.case import CaseResult
 from analysis.compare import CompareError, read_groups
 from analysis.ensemble import make_groups, start_of
-from analysis.power import PAPER_DURATION, PILOT_COLUMNS, predict, read_pilot, seeds_per_case
+from analysis.power import (PAPER_DURATION, PILOT_COLUMNS, predict, read_pilot, seeds_per_case,
+                            with_long_runs)
 from analysis.stats import fmt
 from workflow.plugin import REPO_ROOT
 from workflow.schema import load_scene
@@ -102,9 +103,14 @@ def seeds_of_scene_protocol(name: str, scene: Path = PAPER_SCENE):
     # the paper's findings' cases: its start and its 500 time units (not the longer runs
     # that the excess pressure's C_I = 0.1 needs)
     cases = [c for c in load_scene(scene, protocol=name).cases()
-             if c.scene.particles.start == "lattice" and c.scene.run.duration == PAPER_DURATION]
-    return seeds_per_case(Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
-                                  for c in cases))
+             if c.scene.particles.start == "lattice"]
+    paper = Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
+                    for c in cases if c.scene.run.duration == PAPER_DURATION)
+    longer = Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I,
+                      c.scene.run.duration) for c in cases
+                     if c.scene.run.duration != PAPER_DURATION)
+    return with_long_runs(seeds_per_case(paper),
+                          [(ce, ci, k, d) for (ce, ci, d), k in sorted(longer.items())])
 
 
 def protocols() -> dict:

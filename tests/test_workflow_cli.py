@@ -96,35 +96,34 @@ def test_protocols_of_the_paper_scene_sweep_the_seeds(tmp_path):
     decisive = workflow("list", PAPER, "--preset", "exact", "--protocol", "decisive")
     assert decisive.returncode == 0, decisive.stderr
     lines = decisive.stdout.splitlines()
-    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 530 cases, "
+    assert lines[0].startswith("scene paper (preset exact, protocol decisive): 510 cases, "
                                "C_E (4) x C_I (4) x seed (10) + C_I (1) x seed (5) + C_I (1) x "
-                               "seed (10) + C_E (2) x C_I (1) x seed (110) + C_E (1) x C_I (3) x "
-                               "seed (10) + C_E (1) x C_I (1) x seed (10) + C_E (1) x C_I (1) x "
+                               "seed (10) + C_E (2) x C_I (1) x seed (110) + C_E (1) x C_I (1) x "
+                               "seed (10) + C_E (1) x C_I (1) x run.duration (1) x "
+                               "outputs.dumps.interval (1) x seed (10) + C_E (1) x C_I (1) x "
                                "run.duration (1) x outputs.dumps.interval (1) x seed (10) + "
                                "C_I (1) x particles.start (1) x seed (10)")
     cases = {(ln.split("C_E=")[1].split()[0], ln.split("C_I=")[1].split()[0],
               int(ln.split("seed=")[1].split()[0]), ln.split()[0].count("_") > 2)
              for ln in lines[1:]}
     lattice = {(e, c, s) for e, c, s, other in cases if not other}
-    assert sorted({s for e, c, s in lattice if c not in ("0", "0.1", "1") and e != "0.05"}) == \
-        list(range(1, 11))
-    assert sorted({s for e, c, s in lattice if c not in ("0", "0.1", "1") and e == "0.05"}) == \
-        list(range(1, 21))
+    assert sorted({s for e, c, s in lattice if c not in ("0", "0.1", "1")}) == list(range(1, 11))
     assert sorted({s for e, c, s in lattice if c == "0"}) == list(range(1, 6))
     assert sorted({s for e, c, s in lattice if c == "0.1" and e in ("0", "0.05")}) == \
         list(range(1, 131))
     assert sorted({s for e, c, s in lattice if c == "0.1" and e == "0.03"}) == list(range(1, 21))
     assert {(e, s) for e, c, s in lattice if c == "1"} == {("0", s) for s in range(1, 11)}
     ids = [ln.split()[0] for ln in lines[1:]]
-    long = [i for i in ids if "duration2000" in i]
-    assert long == [f"CE0_CI0.1_seed{s}_duration2000_interval10" for s in range(1, 11)]
+    long = [i for i in ids if "duration2500" in i]
+    assert long == [f"CE{e}_CI{c}_seed{s}_duration2500_interval10"
+                    for e, c in (("0", "0.1"), ("0.05", "0.3")) for s in range(1, 11)]
     starts = [i for i in ids if i.endswith("_startrandom_directions")]
     assert len(starts) == 40 and {i.split("_")[1] for i in starts} == {"CI0.1"}
     # a --set narrows the extra sweeps (C_I = 0.1 only) or drops them; a video case of an
     # extra sweep (C_I = 0) stays a case of the scene
     at_05 = workflow("list", PAPER, "--protocol", "decisive", "--set", "C_I=0.5")
     assert at_05.returncode == 0, at_05.stderr
-    assert at_05.stdout.splitlines()[0].split(": ")[1].startswith("50 cases")
+    assert at_05.stdout.splitlines()[0].split(": ")[1].startswith("40 cases")
     at_01 = workflow("list", PAPER, "--protocol", "decisive", "--set", "C_I=0.1,0.3",
                      "--set", "C_E=0")
     assert at_01.stdout.splitlines()[0].split(": ")[1].startswith("160 cases")
@@ -180,7 +179,7 @@ def test_seed_offset_shifts_every_seed_of_the_protocol(tmp_path):
 
     def seeds(run):
         return [int(ln.split("seed=")[1].split()[0]) for ln in run.stdout.splitlines()[1:]]
-    assert len(seeds(base)) == len(seeds(shifted)) == 530
+    assert len(seeds(base)) == len(seeds(shifted)) == 510
     assert seeds(shifted) == [s + 1000 for s in seeds(base)]
     ids = [ln.split()[0] for ln in shifted.stdout.splitlines()[1:]]
     assert ids[0] == "CE0_CI0.1_seed1001" and {"CE0_CI0_seed1001", "CE0.05_CI0.1_seed1130"} <= set(ids)
