@@ -436,8 +436,8 @@ def judge_delta_p_slope(members: list[Group], groups, level: float = 0.95):
     summary = f"slope {ci_short(ci, '.3g')}, {ci.n} runs"
     lines = [f"{summary}; margin 1 +- {fmt(margin, '.3g')}"]
     if len(levels(x)) < 2:
-        return Judged(NOT_APPLICABLE, lines + ["fewer than two gravities with a steady case"],
-                      summary=summary, ci=ci)
+        return Judged(NOT_APPLICABLE, [f"fewer than two gravities with a steady case ({summary})"],
+                      summary="fewer than two gravities with a steady case", ci=ci)
     return Judged(within(ci, 1.0 - margin, 1.0 + margin), lines, summary=summary, ci=ci)
 
 

@@ -63,12 +63,16 @@ def test_own_scene_uses_its_window_and_the_paper_findings_are_not_applicable(tmp
         assert analysis["mb"]["r2"] > 0.9  # a histogram was made from those frames
     with (out / "findings.csv").open(newline="") as fh:
         findings = {r["id"]: r for r in csv.DictReader(fh)}
-    paper_only = ("delta_p_slope", "periodic", "free_flight", "r2_poor", "steady", "r2_mid",
+    paper_only = ("periodic", "free_flight", "r2_poor", "steady", "r2_mid",
                   "r2_low", "unsteady", "gravity_helps", "gravity_independent")
     for key in paper_only:
         assert findings[key]["verdict"] == "not applicable", findings[key]
         assert findings[key]["reason"].startswith("not the paper's scene (N = 100"), \
             findings[key]
+    # the slope of P_B - P_A fits any scene, but needs two gravities: this one has one
+    slope = findings["delta_p_slope"]
+    assert slope["verdict"] == "not applicable", slope
+    assert "fewer than two gravities" in slope["reason"], slope
     # the checks of any scene are judged: P_B - P_A against N m g / L of its own gravity
     # (N m g / L = 100 x 0.05 / 20 / 10 = 0.025, margin N m g / L at C_E = 0.01 = 0.005),
     # the momentum identity, the energy, the interacting fraction at C_I = 0.7, the MB fit

@@ -24,6 +24,34 @@ PLUGIN_FILE = Path(os.environ.get("RAREFIED_PLUGIN") or BUILD_DIR / "rarefiedplu
 PLUGIN_STYLE = ("pair", "harmonic/stochastic")
 
 
+_MPI_LOADED = False
+
+
+def mpi_library() -> Path:
+    """Path of the mpich wheel's libmpi.so.12 in this Python's prefix."""
+    return Path(sys.prefix) / "lib" / "libmpi.so.12"
+
+
+def wheel_bundles_mpi() -> bool:
+    """True if the lammps wheel brings its own MPI library (lammps.libs/libmpi*)."""
+    spec = importlib.util.find_spec("lammps")
+    if spec is None:
+        return False
+    return any((Path(spec.submodule_search_locations[0]).parent / "lammps.libs").glob("libmpi*"))
+
+
+def preload_mpi() -> None:
+    """Load libmpi.so.12 globally, once; a clear error if the wheel is missing."""
+    global _MPI_LOADED
+    if _MPI_LOADED or wheel_bundles_mpi():
+        return
+    path = mpi_library()
+    if not path.exists():
+        raise RuntimeError(f"libmpi.so.12 not found at {path}: run 'make setup' (mpich wheel)")
+    ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
+    _MPI_LOADED = True
+
+
 def plugin_dir() -> str:
     """Return the folder holding the plugin (the CMake build folder unless RAREFIED_PLUGIN)."""
     return str(PLUGIN_FILE.parent)
@@ -40,8 +68,6 @@ def load_error(path: Path = PLUGIN_FILE) -> str | None:
         return f"the lammps module is not installed in {sys.prefix}: run 'make setup'"
     if not path.exists():
         return f"{path} is missing: run 'make setup' to build the plugin"
-    from .lmp import preload_mpi  # noqa: PLC0415 (lmp imports this module)
-
     liblammps = Path(spec.submodule_search_locations[0]) / "liblammps.so"
     try:
         preload_mpi()
