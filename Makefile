@@ -39,7 +39,7 @@ $(PLUGIN): $(STAMP) CMakeLists.txt cmake/RarefiedLAMMPS.cmake $(wildcard src_fix
 
 # the paper's 20 cases (scenes/paper.toml) with the exact preset (the paper's springs,
 # every contact resolved inside the step by fix nve/subcycle) under the protocol
-# decisive (575 runs: 15 seeds per case and more where a finding needs them; doc/protocol.md);
+# decisive (510 runs: 10 seeds per case and more where a finding needs them; doc/protocol.md);
 # SEED_OFFSET=K shifts every seed by K (another block of seeds, into OUT-seedsK); cached:
 # a second `make run` (or one after an interruption) computes only the missing cases
 run: setup
