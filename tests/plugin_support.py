@@ -218,13 +218,17 @@ def _mix64(x: int) -> int:
     return x ^ (x >> 31)
 
 
-def encounter_interacts(seed: int, a: int, b: int, begin: int, ci: float) -> bool:
-    """Decision of the encounter of atoms a and b begun at step `begin`: both dice below CI."""
+def encounter_interacts(seed: int, a: int, b: int, begin: int, ci: float,
+                        ordinal: int = 0) -> bool:
+    """Decision of the encounter of atoms a and b begun at step `begin`: both dice below CI;
+    ordinal k >= 1 for the k-th encounter that began and ended within that step."""
     lo, hi = min(a, b), max(a, b)
     h = _mix64(seed)
     h = _mix64(h ^ lo)
     h = _mix64(h ^ hi)
     h = _mix64(h ^ (begin & _MASK64))
+    if ordinal:
+        h = _mix64(h ^ ((1 << 63) | ordinal))
     u_first = (_mix64(h ^ 1) >> 11) * 2.0**-53
     u_second = (_mix64(h ^ 2) >> 11) * 2.0**-53
     return u_first < ci and u_second < ci

@@ -16,8 +16,8 @@ import math
 import numpy as np
 import pytest
 
-from plugin_support import (atoms_by_id, box_commands, encounter_counts, fix_vector, lammps_instance, run_lmp,
-                            write_data)
+from plugin_support import (atoms_by_id, box_commands, encounter_counts, encounter_interacts,
+                            fix_vector, lammps_instance, run_lmp, write_data)
 from contact_reference import ContactReference
 from vicinity_reference import FreePaths, exact_count, step_end_count
 
@@ -139,28 +139,8 @@ def test_a_pair_that_leaves_and_comes_back_within_a_step_has_a_new_encounter(tmp
     np.testing.assert_allclose(vx[np.argsort(ids)], [-1.0, 0.0, 1.0], atol=1e-9)
 
 
-# --- with interaction: the model's draws, contacts resolved event by event -----------
-
-MASK64 = (1 << 64) - 1
-
-
-def _mix64(x: int) -> int:
-    """SplitMix64's finaliser (doc/pair_harmonic_stochastic.md, "Encounters")."""
-    x = (x + 0x9E3779B97F4A7C15) & MASK64
-    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
-    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & MASK64
-    return x ^ (x >> 31)
-
-
-def draws_interaction(seed: int, a: int, b: int, step: int, ordinal: int, ci: float) -> bool:
-    """The documented decision of the encounter of atom IDs a, b begun at `step`: both
-    atoms' numbers below C_I; ordinal k >= 1 for the k-th that began and ended within it."""
-    h = _mix64(seed)
-    for word in (min(a, b), max(a, b), step):
-        h = _mix64(h ^ word)
-    if ordinal:
-        h = _mix64(h ^ ((1 << 63) | ordinal))
-    return all((_mix64(h ^ k) >> 11) * 2.0**-53 < ci for k in (1, 2))
+# --- with interaction: the model's draws (plugin_support.encounter_interacts), contacts
+# resolved event by event ------------------------------------------------------------
 
 
 class StochasticReference(ContactReference):
@@ -192,7 +172,7 @@ class StochasticReference(ContactReference):
         return max(1, math.ceil(t / self.dt - 1e-12))
 
     def _begin(self, p, step):
-        decision = draws_interaction(self.seed, p[0] + 1, p[1] + 1, step, 0, self.ci)
+        decision = encounter_interacts(self.seed, p[0] + 1, p[1] + 1, step, self.ci)
         self.current[p] = (step, decision)
         self.encounters += 1
 
@@ -200,7 +180,7 @@ class StochasticReference(ContactReference):
         step, decision = self.current.pop(p)
         if self._step_of(t) == step and step > 0:  # begun and ended within one step
             k = self.within[(p, step)] = self.within.get((p, step), 0) + 1
-            decision = draws_interaction(self.seed, p[0] + 1, p[1] + 1, step, k, self.ci)
+            decision = encounter_interacts(self.seed, p[0] + 1, p[1] + 1, step, self.ci, k)
         self.interacting += decision
 
     def _interacting_pairs(self):
