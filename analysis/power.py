@@ -318,20 +318,28 @@ def decisive_text(scene: Path = PAPER_SCENE) -> str:
     return text
 
 
-def seeds_of_groups(groups):
-    """``seeds(C_E, C_I)`` of a run: its seeds per case of the paper's 500 time units and
-    lattice start (1 where it has no such case), with its longer lattice runs attached."""
-    paper, longer = {}, []
-    for g in groups:
-        s = g.first.summary
-        if str(s.get("start") or "lattice") != "lattice":
+def protocol_seeds(runs) -> object:
+    """``seeds(C_E, C_I)`` for :func:`predict` from ``runs``, each ``(C_E, C_I, start,
+    duration, count)``: the seeds per case of the paper's 500 time units and lattice start
+    (1 where there is none), with the longer lattice runs attached (:func:`with_long_runs`);
+    runs of another start are not the paper's findings' cases."""
+    paper, longer = Counter(), Counter()
+    for ce, ci, start, duration, count in runs:
+        if str(start or "lattice") != "lattice":
             continue
-        d = float(s.get("duration", PAPER_DURATION))
-        if d == PAPER_DURATION:
-            paper[(g.C_E, g.C_I)] = g.n_seeds
+        if float(duration) == PAPER_DURATION:
+            paper[(ce, ci)] += count
         else:
-            longer.append((g.C_E, g.C_I, g.n_seeds, d))
-    return with_long_runs(seeds_per_case(paper), longer)
+            longer[(ce, ci, float(duration))] += count
+    return with_long_runs(seeds_per_case(paper),
+                          [(ce, ci, k, d) for (ce, ci, d), k in sorted(longer.items())])
+
+
+def seeds_of_groups(groups):
+    """``seeds(C_E, C_I)`` of a run's groups (:func:`protocol_seeds`)."""
+    return protocol_seeds((g.C_E, g.C_I, g.first.summary.get("start"),
+                           g.first.summary.get("duration", PAPER_DURATION), g.n_seeds)
+                          for g in groups)
 
 
 def protocol_blocks(groups, findings, pilot_path: Path = PILOT) -> list:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import math
 import sys
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +20,7 @@ import numpy as np
 from analysis.case import CaseResult
 from analysis.compare import CompareError, read_groups
 from analysis.ensemble import make_groups, start_of
-from analysis.power import (PAPER_DURATION, PILOT_COLUMNS, predict, read_pilot, seeds_per_case,
-                            with_long_runs)
+from analysis.power import PAPER_DURATION, PILOT_COLUMNS, predict, protocol_seeds, read_pilot
 from analysis.stats import fmt
 from workflow.plugin import REPO_ROOT
 from workflow.schema import load_scene
@@ -100,17 +98,9 @@ PAPER_SCENE = REPO_ROOT / "scenes" / "paper.toml"
 def seeds_of_scene_protocol(name: str, scene: Path = PAPER_SCENE):
     """``seeds(C_E, C_I)`` of a named protocol of a scene, read from the scene itself (its
     sweep with ``--protocol name``), so the table shows what ``make run`` runs."""
-    # the paper's findings' cases: its start and its 500 time units (not the longer runs
-    # that the excess pressure's C_I = 0.1 needs)
-    cases = [c for c in load_scene(scene, protocol=name).cases()
-             if c.scene.particles.start == "lattice"]
-    paper = Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I)
-                    for c in cases if c.scene.run.duration == PAPER_DURATION)
-    longer = Counter((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I,
-                      c.scene.run.duration) for c in cases
-                     if c.scene.run.duration != PAPER_DURATION)
-    return with_long_runs(seeds_per_case(paper),
-                          [(ce, ci, k, d) for (ce, ci, d), k in sorted(longer.items())])
+    return protocol_seeds((c.scene.effects.gravity.C_E, c.scene.effects.collisions.C_I,
+                           c.scene.particles.start, c.scene.run.duration, 1)
+                          for c in load_scene(scene, protocol=name).cases())
 
 
 def protocols() -> dict:
