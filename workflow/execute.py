@@ -34,6 +34,7 @@ import json
 import math
 import os
 import re
+import select
 import socket
 import shutil
 import signal
@@ -50,7 +51,8 @@ from .render import Rendered, prepare
 from .runner import SWEEP_ENV
 from .schema import Case, SceneError
 
-#: how often the driver looks at its running cases (s)
+#: how often the driver looks at its running cases (s); a local case that ends is seen at
+#: once (LocalBackend.wait)
 POLL_SECONDS = 0.2
 #: how long a stopped child has to end before it is killed (s)
 STOP_GRACE_SECONDS = 5.0
@@ -495,6 +497,10 @@ class Backend:
         """How the case ended, or None while it runs."""
         raise NotImplementedError
 
+    def wait(self, handles: list, timeout: float) -> None:
+        """Return once a case of ``handles`` may have ended, or after ``timeout`` s."""
+        time.sleep(timeout)
+
     def stop(self, handles: list) -> dict:
         """Stop the cases of ``handles`` (an interrupt); returns the outcomes of those that
         ended completed or failed meanwhile, by handle."""
@@ -631,7 +637,7 @@ def _run(waiting: list[Rendered], out: Path, backend: Backend, bars: _Bars, repo
                     _record(out, rendered, Outcome("not run", error=unwritable(out, exc)),
                             report, say, keep=True)
                     bars.finished()
-            time.sleep(POLL_SECONDS)
+            backend.wait(list(running), POLL_SECONDS)
             for handle, rendered in list(running.items()):
                 bars.update(out, rendered)
                 outcome = backend.outcome(handle)
@@ -733,6 +739,19 @@ class _Child:
     rendered: Rendered
     folder: Path
     proc: subprocess.Popen
+    #: readable once the process has exited (None: no pidfd on this system)
+    pidfd: int | None = None
+
+    def __post_init__(self):
+        try:
+            self.pidfd = os.pidfd_open(self.proc.pid)
+        except (AttributeError, OSError):  # Linux < 5.3, or it has ended and been reaped
+            self.pidfd = None
+
+    def close(self) -> None:
+        if self.pidfd is not None:
+            os.close(self.pidfd)
+            self.pidfd = None
 
 
 class LocalBackend(Backend):
@@ -752,9 +771,18 @@ class LocalBackend(Backend):
         rendered.write(folder)
         return _Child(out, rendered, folder, start_child(folder, self.ranks, self.env))
 
+    def wait(self, handles: list, timeout: float) -> None:
+        # the next case starts as soon as one ends, not at the next poll
+        fds = [c.pidfd for c in handles if c.pidfd is not None]
+        if len(fds) < len(handles) or not fds:
+            time.sleep(timeout)
+        else:
+            select.select(fds, [], [], timeout)
+
     def outcome(self, child: _Child) -> Outcome | None:
         if child.proc.poll() is None:
             return None
+        child.close()
         summary, message = conclude_case(child.out, child.rendered, child.folder,
                                          child.proc.returncode, child.folder / "runner.err")
         return Outcome(summary["status"], message)
@@ -762,6 +790,7 @@ class LocalBackend(Backend):
     def stop(self, handles: list) -> dict:
         for child in handles:
             stop_child(child.proc)
+            child.close()
         return {}
 
 
