@@ -291,8 +291,13 @@ def test_outputs_cut_short_by_the_test_are_refused_by_summarize(two_cases_out, t
 
     dump = (two_cases_out / cid / "dump.lammpstrj").read_bytes()
     last_frame = dump.rindex(b"ITEM: TIMESTEP")
+    # frame 1 without its first atom line: the next frame's ITEM: TIME pair does not count
+    first_atom = dump.index(b"\n", dump.index(b"ITEM: ATOMS")) + 1
+    one_lost = dump[:first_atom] + dump[dump.index(b"\n", first_atom) + 1:]
+    assert dump.startswith(b"ITEM: TIME\n")
     for name, text, whole_frames, begun in [("cut_in_a_line", dump[:-7], 5, 6),
-                                            ("cut_at_a_frame", dump[:last_frame], 5, 5)]:
+                                            ("cut_at_a_frame", dump[:last_frame], 5, 5),
+                                            ("an_atom_line_lost", one_lost, 5, 6)]:
         folder = tmp_path / name
         shutil.copytree(two_cases_out / cid, folder)
         (folder / "dump.lammpstrj").write_bytes(text)

@@ -11,13 +11,18 @@ module of the project.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
+import re
+import sys
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 
 class OutputFormatError(ValueError):
@@ -27,9 +32,9 @@ class OutputFormatError(ValueError):
 def read_table(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """A CSV with one header line -> column name -> float64 array (empty cells: nan).
 
-    Cells are read by Python's ``float`` (the doubles the text gives); blank lines and
-    lines that begin with ``#`` (fix ave/time's comment line) are skipped, names and cells
-    stripped of spaces.
+    Cells are read as the doubles the text gives (correctly rounded, as Python's
+    ``float``); blank lines and lines that begin with ``#`` (fix ave/time's comment line)
+    are skipped, names and cells stripped of spaces.
 
     Raises
     ------
@@ -41,12 +46,48 @@ def read_table(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise OutputFormatError(f"{path}: missing")
     with path.open(newline="") as fh:
-        reader = csv.reader(line for line in fh if not line.startswith("#"))
-        try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise OutputFormatError(f"{path}: empty file, expected a header line") from None
-        rows = [row for row in reader if row]
+        lines = [line for line in fh if not line.startswith("#")]
+    try:
+        header = [h.strip() for h in next(csv.reader(lines[:1]))]
+    except StopIteration:
+        raise OutputFormatError(f"{path}: empty file, expected a header line") from None
+    data = _read_cells(lines[1:], len(header))
+    if data is None:  # not plain numbers: the slow reader says what is wrong, or reads it
+        data = _read_cells_checked(path, lines[1:], header)
+    return {name: data[:, j] for j, name in enumerate(header)}
+
+
+def _read_cells(lines: list[str], columns: int):
+    """The rows of a table of plain numbers by NumPy's reader (a ``(rows, columns)``
+    array), or None if it cannot read them as such (then the checked reader does)."""
+    import numpy as np  # noqa: PLC0415 (the case runner writes JSON only: no NumPy there)
+
+    text = "".join(line for line in lines if line.strip("\r\n"))
+    if "\r" in text:
+        text = text.replace("\r\n", "\n")
+    if not text or any(c in text for c in '"_ \t\r'):
+        return None
+    # empty cells are nan (twice: the second pass takes the ones that shared a comma)
+    text = "\n" + text
+    for _ in range(2):
+        text = text.replace(",,", ",nan,")
+    text = text.replace("\n,", "\nnan,").replace(",\n", ",nan\n")
+    if text.endswith(","):
+        text += "nan"
+    try:
+        data = np.loadtxt(io.StringIO(text), delimiter=",", comments=None, dtype=float,
+                          ndmin=2)
+    except ValueError:
+        return None
+    return data if data.shape[1] == columns else None
+
+
+def _read_cells_checked(path: Path, lines: list[str], header: list[str]):
+    """The rows of a table cell by cell, with Python's ``float``; raises
+    :class:`OutputFormatError` naming the first bad row and cell."""
+    import numpy as np  # noqa: PLC0415
+
+    rows = [row for row in csv.reader(lines) if row]
     if any(len(r) != len(header) for r in rows):
         raise OutputFormatError(f"{path}: a row has not {len(header)} cells")
     data = np.empty((len(rows), len(header)))
@@ -61,7 +102,7 @@ def read_table(path: str | os.PathLike) -> dict[str, np.ndarray]:
             except ValueError:
                 raise OutputFormatError(f"{path}: row {i + 2}, column {header[j]}: {cell!r} "
                                         "is not a number") from None
-    return {name: data[:, j] for j, name in enumerate(header)}
+    return data
 
 
 def num(x) -> str:
@@ -82,15 +123,24 @@ def _json_safe(obj):
         return {str(k): _json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [_json_safe(v) for v in obj]
+    # a process that never imported NumPy holds none of its objects
+    np = sys.modules.get("numpy")
+    if np is None:
+        return _finite_or_none(obj)
     if isinstance(obj, np.ndarray):
         return [_json_safe(v) for v in obj.tolist()]
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
+    if isinstance(obj, np.floating):
+        return _finite_or_none(float(obj))
     if isinstance(obj, np.integer):
         return int(obj)
     if isinstance(obj, np.bool_):
         return bool(obj)
+    return _finite_or_none(obj)
+
+
+def _finite_or_none(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
     return obj
 
 
@@ -143,6 +193,35 @@ def flatten(data: dict, prefix: str = "") -> dict:
         else:
             flat[name] = value
     return flat
+
+
+def write_columns_csv(path: str | os.PathLike, columns: dict, integer: Iterable[str] = ()
+                      ) -> Path:
+    """Equal-length numeric columns as a CSV table (``walls.csv``), written atomically.
+
+    The header is the names in order; a cell is the shortest text that reads back as the
+    same double (``repr``), the columns named in ``integer`` as integers, nan as empty.
+    """
+    import numpy as np  # noqa: PLC0415
+
+    integer = set(integer)
+    cells = []
+    for name, col in columns.items():
+        col = np.asarray(col, dtype=float)
+        missing = np.isnan(col)
+        if name in integer:
+            text = [str(int(x)) for x in np.where(missing, 0.0, col).tolist()]
+        else:
+            text = list(map(repr, col.tolist()))
+        for i in np.flatnonzero(missing).tolist():
+            text[i] = ""
+        cells.append(text)
+
+    def write(fh):
+        fh.write(",".join(columns) + "\n")
+        for row in zip(*cells):
+            fh.write(",".join(row) + "\n")
+    return _atomic(path, write)
 
 
 def write_table_csv(path: str | os.PathLike, rows: Iterable[dict]) -> Path:

@@ -251,19 +251,24 @@ def count_frames(path: str | os.PathLike, n_atoms: int) -> tuple[int, int, bool]
     line. What a write cut short leaves, without parsing a number (cheap enough to check
     every case as it finishes; :func:`read_dump` checks the rest).
     """
-    begun, whole = 0, 0
-    atom_lines = None  # lines since this frame's ITEM: ATOMS
-    last = b"\n"
-    with Path(path).open("rb") as fh:
-        for last in fh:
-            if last.startswith(b"ITEM: TIMESTEP"):
-                begun += 1
-                atom_lines = None
-            elif atom_lines is not None:
-                atom_lines += last.endswith(b"\n")  # a line cut short is no atom
-                if atom_lines == n_atoms:
-                    whole += 1
-                    atom_lines = None
-            elif last.startswith(b"ITEM: ATOMS"):
-                atom_lines = 0
-    return whole, begun, last.endswith(b"\n")
+    data = Path(path).read_bytes()
+    # where each frame begins: an ITEM: TIMESTEP at the start of a line
+    starts = [0] if data.startswith(b"ITEM: TIMESTEP") else []
+    at = data.find(b"\nITEM: TIMESTEP")
+    while at >= 0:
+        starts.append(at + 1)
+        at = data.find(b"\nITEM: TIMESTEP", at + 1)
+    whole = 0
+    for begin, end in zip(starts, starts[1:] + [len(data)]):
+        atoms = data.find(b"\nITEM: ATOMS", begin, end)
+        if atoms < 0:
+            continue
+        after = data.find(b"\n", atoms + 1, end)
+        # the next frame begins with its ITEM: TIME pair, if the dump writes one
+        time_item = data.rfind(b"\nITEM: TIME\n", after, end)
+        if time_item >= 0 and data.count(b"\n", time_item + 1, end) == 2:
+            end = time_item + 1
+        # whole lines after ITEM: ATOMS, up to the next frame (a line cut short is no atom)
+        if after >= 0 and data.count(b"\n", after + 1, end) >= n_atoms:
+            whole += 1
+    return whole, len(starts), data.endswith(b"\n") or not data

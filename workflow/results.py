@@ -10,18 +10,16 @@ pressure ``P_W = I_W / (L_W t)`` recomputed from it, and the windowed pressure
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
-import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 import physics
 
-from .files import flatten, num, read_table, write_json_atomic, write_table_csv
+from .files import (flatten, num, read_table, write_columns_csv, write_json_atomic,
+                    write_table_csv)
 from .lammpstrj import count_frames
 from .render import MOMENT_COLUMNS, SUBCYCLE_COLUMNS, Derived
 from .schema import Case, case_seed, jitter_radius, longest_step
@@ -69,22 +67,7 @@ def write_walls(folder: Path, case: Case, derived: Derived) -> dict[str, np.ndar
             out[name] = raw[name]
     integer = {"step", "encounters", "interacting", *SUBCYCLE_COLUMNS} | \
         {f"hits_{w}" for w in derived.walls}
-    tmp = folder / "walls.csv.tmp"
-    with tmp.open("w", newline="") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(out)
-        for i in range(len(t)):
-            row = []
-            for name, col in out.items():
-                x = col[i]
-                if math.isnan(x):
-                    row.append("")
-                elif name in integer:
-                    row.append(str(int(x)))
-                else:
-                    row.append(repr(float(x)))
-            writer.writerow(row)
-    os.replace(tmp, folder / "walls.csv")
+    write_columns_csv(folder / "walls.csv", out, integer)
     return out
 
 
