@@ -142,9 +142,12 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
         elif ask:
             c.notes.append("a video was asked for but the case has no video.lammpstrj or "
                            "dump.lammpstrj")
-    # the videos drawn by worker processes while this one draws the figures
-    workers = min(len(wanted), jobs or os.cpu_count() or 1) if len(wanted) > 1 else 0
-    with ProcessPoolExecutor(max_workers=workers) if workers else nullcontext() as pool:
+    # the R^2 sensitivity and the videos computed by worker processes while this one draws
+    # the figures (the longest first)
+    few = r2_groups(groups)
+    workers = 0 if jobs == 1 else min(len(wanted) + 1, jobs or os.cpu_count() or 1)
+    with ProcessPoolExecutor(max_workers=workers) if workers > 1 else nullcontext() as pool:
+        r2_rows = pool.submit(r2_sensitivity_rows, few) if pool else None
         pending = []
         for c in wanted:
             say(f"video of {c.case_id}")
@@ -153,9 +156,11 @@ def make_report(out: Path, window=None, bins: int = DEFAULT_BINS, n_null: int = 
         files += make_figures(groups, out)
         video_paths = [p.result() if p is not None else make_video(c.folder, c.summary)
                        for c, p in zip(wanted, pending)]
+        say("the R^2 sensitivity")
+        r2_rows = r2_rows.result() if r2_rows is not None else r2_sensitivity_rows(few)
     files += video_paths
     report = AnalysedRun(cases, groups, findings, failed, files)
-    blocks = report_blocks(report, out, video_paths)
+    blocks = report_blocks(report, out, video_paths, r2_rows)
     write_text_atomic(out / "report.md", to_markdown(blocks, out))
     write_text_atomic(out / "report.html", to_html(blocks, f"Report: {out.name}", out))
     report.files += [out / "report.md", out / "report.html"]
@@ -552,13 +557,28 @@ def rule_blocks(report: AnalysedRun, out: Path) -> list:
 R2_SENSITIVITY_SEEDS = 2
 
 
-def r2_blocks(groups: list[Group]) -> list:
+def r2_groups(groups: list[Group]) -> list[Group]:
+    """The groups with the first :data:`R2_SENSITIVITY_SEEDS` seeds of each case."""
+    return [Group(g.C_E, g.C_I, g.cases[:R2_SENSITIVITY_SEEDS]) for g in groups]
+
+
+def r2_sensitivity_rows(few: list[Group]) -> list | None:
+    """The R^2 sensitivity's rows over :func:`r2_groups` (None: no case at C_I = 0.3 with a
+    dump, nothing to compute)."""
+    from analysis.judging import same  # noqa: PLC0415
+    from analysis.r2_sensitivity import mid_groups, sensitivity  # noqa: PLC0415
+
+    sel = mid_groups(few)
+    return sensitivity(sel) if any(same(g.C_I, 0.3) for g in sel) else None
+
+
+def r2_blocks(groups: list[Group], rows: list | None = None) -> list:
     """The R^2 sensitivity section (analysis.r2_sensitivity) over the first
-    :data:`R2_SENSITIVITY_SEEDS` seeds of each case."""
+    :data:`R2_SENSITIVITY_SEEDS` seeds of each case (``rows``: its
+    :func:`r2_sensitivity_rows`, computed here otherwise)."""
     from analysis.r2_sensitivity import r2_section  # noqa: PLC0415
 
-    few = [Group(g.C_E, g.C_I, g.cases[:R2_SENSITIVITY_SEEDS]) for g in groups]
-    blocks = r2_section(few)
+    blocks = r2_section(r2_groups(groups), rows)
     seeds = max((g.n_seeds for g in groups), default=1)
     if seeds > R2_SENSITIVITY_SEEDS:
         blocks.insert(1, ("p", f"Over the first {R2_SENSITIVITY_SEEDS} seeds of each case (of "
@@ -566,7 +586,8 @@ def r2_blocks(groups: list[Group]) -> list:
     return blocks
 
 
-def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
+def report_blocks(report: AnalysedRun, out: Path, video_paths: list, r2_rows: list | None = None
+                  ) -> list:
     """The report as blocks of :mod:`report.document`, in reading order.
 
     First screen: the title line, the findings summary beside Figure 2; then
@@ -583,7 +604,7 @@ def report_blocks(report: AnalysedRun, out: Path, video_paths: list) -> list:
     b.append(("h", 2, "Evidence per finding"))
     b += [evidence_blocks(i, f) for i, f in enumerate(report.findings)]
     b += protocol_blocks(report.groups, report.findings)
-    b += r2_blocks(report.groups)
+    b += r2_blocks(report.groups, r2_rows)
     b += case_blocks(report)
     b += rule_blocks(report, out)
     return b
