@@ -354,6 +354,9 @@ class DaskBackend(Backend):
                                   key=f"rarefied-case-{rendered.case.case_id}-{self.token}",
                                   pure=False)
 
+    def ended(self, future) -> bool:
+        return future.done()
+
     def outcome(self, future) -> Outcome | None:
         if not future.done():
             return None

@@ -501,6 +501,11 @@ class Backend:
         """Return once a case of ``handles`` may have ended, or after ``timeout`` s."""
         time.sleep(timeout)
 
+    def ended(self, handle) -> bool:
+        """Whether the case has ended, cheaply (:meth:`outcome` then says how). A backend
+        with ``slots`` defines it: the driver starts the next case when it says so."""
+        return True
+
     def stop(self, handles: list) -> dict:
         """Stop the cases of ``handles`` (an interrupt); returns the outcomes of those that
         ended completed or failed meanwhile, by handle."""
@@ -626,33 +631,54 @@ def _sweep(rendered_cases: list[Rendered], out: Path, backend: Backend, bars: bo
 def _run(waiting: list[Rendered], out: Path, backend: Backend, bars: _Bars, report: Report,
          say) -> None:
     running: dict = {}  # handle -> Rendered
+    ended: list = []  # (handle, Rendered) ended, not yet recorded
+
+    def fill():
+        while waiting and (backend.slots is None or len(running) < backend.slots):
+            rendered = waiting.pop(0)
+            shutil.rmtree(tmp_folder(out, rendered.case.case_id), ignore_errors=True)
+            try:
+                running[backend.start(out, rendered)] = rendered
+            except OSError as exc:  # a full disk: this case fails, the others go on
+                _record(out, rendered, Outcome("not run", error=unwritable(out, exc)),
+                        report, say, keep=True)
+                bars.finished()
+
+    def record_ended():
+        while ended:
+            handle, rendered = ended[0]
+            outcome = backend.outcome(handle)
+            ended.pop(0)
+            if outcome is None:  # not ended after all
+                running[handle] = rendered
+                continue
+            bars.finished(rendered)
+            _record(out, rendered, outcome, report, say)
+
     try:
         while waiting or running:
-            while waiting and (backend.slots is None or len(running) < backend.slots):
-                rendered = waiting.pop(0)
-                shutil.rmtree(tmp_folder(out, rendered.case.case_id), ignore_errors=True)
-                try:
-                    running[backend.start(out, rendered)] = rendered
-                except OSError as exc:  # a full disk: this case fails, the others go on
-                    _record(out, rendered, Outcome("not run", error=unwritable(out, exc)),
-                            report, say, keep=True)
-                    bars.finished()
+            fill()
             backend.wait(list(running), POLL_SECONDS)
             for handle, rendered in list(running.items()):
                 bars.update(out, rendered)
-                outcome = backend.outcome(handle)
-                if outcome is None:
-                    continue
-                del running[handle]
-                bars.finished(rendered)
-                _record(out, rendered, outcome, report, say)
+                if backend.ended(handle):
+                    ended.append((handle, running.pop(handle)))
+            # the next cases start before the ended ones are concluded (a local case's
+            # walls.csv and summary.json are written by this process meanwhile)
+            fill()
+            record_ended()
     except KeyboardInterrupt:
         report.interrupted = True
-        ended = backend.stop(list(running))
+        stopped_handles = list(running)
+        ended_now = backend.stop(stopped_handles)
+        try:
+            record_ended()  # those that had ended are complete: kept
+        except KeyboardInterrupt:
+            pass
         stopped = 0
         for handle, rendered in running.items():
-            if handle in ended:  # it ended meanwhile
-                _record(out, rendered, ended[handle], report, say)
+            if handle in ended_now:  # it ended meanwhile
+                _record(out, rendered, ended_now[handle], report, say)
                 continue
             stopped += 1
             shutil.rmtree(tmp_folder(out, rendered.case.case_id), ignore_errors=True)
@@ -778,6 +804,9 @@ class LocalBackend(Backend):
             time.sleep(timeout)
         else:
             select.select(fds, [], [], timeout)
+
+    def ended(self, child: _Child) -> bool:
+        return child.proc.poll() is not None
 
     def outcome(self, child: _Child) -> Outcome | None:
         if child.proc.poll() is None:
