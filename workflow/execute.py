@@ -759,66 +759,167 @@ def stop_child(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
+class _Server:
+    """A ``python -m workflow.runner --serve FD OUT`` process: the single-rank cases of one slot,
+    one after another, each in a new LAMMPS instance (its stderr to the case's
+    ``runner.err``). It ends after a case that fails; the sweep then starts another."""
+
+    def __init__(self, out: Path, env: dict):
+        read, write = os.pipe()
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "workflow.runner", "--serve", str(write),
+                 str(out.resolve())],
+                cwd=out.resolve(), stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, env=env,
+                pass_fds=(write,), text=True, start_new_session=True)
+        except BaseException:
+            os.close(read)
+            raise
+        finally:
+            os.close(write)
+        self.replies = os.fdopen(read, "r")
+
+    def fileno(self) -> int:
+        """Readable once the case ended: its exit status, or the end of the pipe."""
+        return self.replies.fileno()
+
+    def send(self, folder: Path) -> None:
+        self.proc.stdin.write(f"{folder.resolve()}\n")
+        self.proc.stdin.flush()
+
+    def status(self) -> tuple[int, bool]:
+        """The ended case's exit status, and whether this process runs another."""
+        line = self.replies.readline()
+        if line.strip().lstrip("-").isdigit():
+            status = int(line)
+            return status, status == 0 and self.proc.poll() is None
+        self.close()
+        return self.proc.returncode, False  # it died in the case (a signal: negative)
+
+    def close(self) -> None:
+        """End it: no more cases (an idle one ends by itself), stopped if it does not."""
+        try:
+            self.proc.stdin.close()
+        except BrokenPipeError:
+            pass
+        try:
+            self.proc.wait(timeout=STOP_GRACE_SECONDS)
+        except subprocess.TimeoutExpired:
+            stop_child(self.proc)
+        self.replies.close()
+
+    def stop(self) -> None:
+        """Stop it in mid-case (an interrupt), and what it started."""
+        stop_child(self.proc)
+        self.close()
+
+
 @dataclass(eq=False)
 class _Child:
     out: Path
     rendered: Rendered
     folder: Path
-    proc: subprocess.Popen
-    #: readable once the process has exited (None: no pidfd on this system)
-    pidfd: int | None = None
+    #: a case of its own process (``ranks`` > 1: under mpiexec) ...
+    proc: subprocess.Popen | None = None
+    #: ... or a case of a slot's :class:`_Server`
+    server: _Server | None = None
+    #: readable once the case has ended (None: no pidfd on this system)
+    fd: int | None = None
+    #: its exit status, once read
+    status: int | None = None
 
     def __post_init__(self):
+        if self.server is not None:
+            self.fd = self.server.fileno()
+            return
         try:
-            self.pidfd = os.pidfd_open(self.proc.pid)
+            self.fd = os.pidfd_open(self.proc.pid)
         except (AttributeError, OSError):  # Linux < 5.3, or it has ended and been reaped
-            self.pidfd = None
+            self.fd = None
+
+    def ended(self) -> bool:
+        if self.server is not None:
+            return bool(select.select([self.fd], [], [], 0)[0])
+        return self.proc.poll() is not None
 
     def close(self) -> None:
-        if self.pidfd is not None:
-            os.close(self.pidfd)
-            self.pidfd = None
+        if self.server is None and self.fd is not None:
+            os.close(self.fd)
+        self.fd = None
 
 
 class LocalBackend(Backend):
-    """Each case a child process of this one, at most ``jobs`` at a time, on ``ranks`` ranks."""
+    """Each case a child process of this one, at most ``jobs`` at a time, on ``ranks`` ranks.
+
+    On one rank a slot's cases are run by one process in turn (:class:`_Server`); on more,
+    each case is an ``mpiexec`` of its own.
+    """
 
     def __init__(self, jobs: int, ranks: int = 1):
         self.slots, self.ranks = jobs, ranks
         # the cases watch this process: if it is killed outright, they stop too
         self.env = dict(os.environ, OMP_NUM_THREADS="1",
                         **{SWEEP_ENV: f"{socket.gethostname()}:{os.getpid()}"})
+        self.idle: list[_Server] = []
 
     def describe(self) -> str:
         return f"{self.slots} at a time, {self.ranks} rank{'s' if self.ranks > 1 else ''} each"
 
+    @contextlib.contextmanager
+    def session(self, out: Path):
+        try:
+            yield
+        finally:
+            while self.idle:
+                self.idle.pop().close()
+
     def start(self, out: Path, rendered: Rendered) -> _Child:
         folder = tmp_folder(out, rendered.case.case_id)
         rendered.write(folder)
-        return _Child(out, rendered, folder, start_child(folder, self.ranks, self.env))
+        if self.ranks > 1:
+            return _Child(out, rendered, folder, proc=start_child(folder, self.ranks, self.env))
+        server = self.idle.pop() if self.idle else _Server(out, self.env)
+        try:
+            server.send(folder)
+        except OSError:  # it had ended meanwhile: another
+            server.close()
+            server = _Server(out, self.env)
+            server.send(folder)
+        return _Child(out, rendered, folder, server=server)
 
     def wait(self, handles: list, timeout: float) -> None:
         # the next case starts as soon as one ends, not at the next poll
-        fds = [c.pidfd for c in handles if c.pidfd is not None]
+        fds = [c.fd for c in handles if c.fd is not None]
         if len(fds) < len(handles) or not fds:
             time.sleep(timeout)
         else:
             select.select(fds, [], [], timeout)
 
     def ended(self, child: _Child) -> bool:
-        return child.proc.poll() is not None
+        return child.ended()
 
     def outcome(self, child: _Child) -> Outcome | None:
-        if child.proc.poll() is None:
+        if not child.ended():
             return None
+        if child.server is not None:
+            status, again = child.server.status()
+            if again:
+                self.idle.append(child.server)
+            else:
+                child.server.close()
+        else:
+            status = child.proc.returncode
         child.close()
-        summary, message = conclude_case(child.out, child.rendered, child.folder,
-                                         child.proc.returncode, child.folder / "runner.err")
+        summary, message = conclude_case(child.out, child.rendered, child.folder, status,
+                                         child.folder / "runner.err")
         return Outcome(summary["status"], message)
 
     def stop(self, handles: list) -> dict:
         for child in handles:
-            stop_child(child.proc)
+            if child.server is None:
+                stop_child(child.proc)
+            else:
+                child.server.stop()
             child.close()
         return {}
 

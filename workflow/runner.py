@@ -14,6 +14,13 @@ time, not by steps: its ``run N`` is an upper bound, ``fix end_of_run`` halts
 it on the first row at or after the duration, and the pieces go on until it
 has (the same steps as ``lmp -in`` alone).
 
+``python -m workflow.runner --serve FD OUT`` runs the case folders named on its
+stdin one after another, answering each on the file descriptor FD (:func:`serve`;
+OUT, the sweep's folder, is its working folder between cases), each in a new
+LAMMPS instance: how a sweep
+runs its single-rank cases, without starting Python and the LAMMPS library for
+each.
+
 At the end rank 0 writes ``run.json``: wall seconds of the run and steps/s
 (and ``max_penetration``, ``max_step_safety`` if the input measures them).
 A LAMMPS error is printed to stderr and the exit status is 1.
@@ -182,19 +189,65 @@ def _halted(lmp, adaptive: dict, step: int, end: int) -> bool:
     return step < end or (step % row_every == 0 and lmp.extract_variable("time_left") <= 0)
 
 
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print("usage: python -m workflow.runner CASE_DIR", file=sys.stderr)
-        return 2
-    watch_sweep(os.environ.get(SWEEP_ENV))
+def run_folder(folder: str) -> int:
+    """Run one case folder; its error, if any, on stderr in one line. Returns the exit status."""
     try:
-        run_case(Path(argv[0]).resolve())
+        run_case(Path(folder).resolve())
     except Exception as err:  # noqa: BLE001 (LAMMPS raises plain Exception)
         message = str(err).strip()
-        print(message if message.startswith("ERROR") else f"error: {message}", file=sys.stderr)
+        print(message if message.startswith("ERROR") else f"error: {message}", file=sys.stderr,
+              flush=True)
         return 1
     return 0
+
+
+def serve(commands, replies) -> int:
+    """Run the case folders named by ``commands`` (stdin), one a line, each answered on
+    ``replies`` (a pipe of the sweep's) by its exit status, until ``commands`` ends; stop
+    after the first case that fails.
+
+    Each case writes its stderr to ``runner.err`` in its folder, as a process of its own
+    would. One process runs many cases: the LAMMPS library and MPI are loaded once, and each
+    case gets a new LAMMPS instance, so its files are those of a process of its own (a test
+    checks this). After a failure the process ends, so that what a failed LAMMPS instance
+    leaves behind never meets another case.
+    """
+    stderr_fd = os.dup(2)
+    cwd = os.getcwd()
+    for line in commands:
+        folder = line.rstrip("\n")
+        if not folder:
+            continue
+        err = os.open(os.path.join(folder, "runner.err"), os.O_WRONLY | os.O_CREAT | os.O_TRUNC,
+                      0o644)
+        sys.stderr.flush()
+        os.dup2(err, 2)
+        os.close(err)
+        try:
+            status = run_folder(folder)
+        finally:
+            sys.stderr.flush()
+            os.dup2(stderr_fd, 2)
+            os.chdir(cwd)
+        replies.write(f"{status}\n")
+        replies.flush()
+        if status != 0:
+            return status
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) == 3 and argv[0] == "--serve" and argv[1].isdigit():
+        watch_sweep(os.environ.get(SWEEP_ENV))
+        os.chdir(argv[2])
+        with os.fdopen(int(argv[1]), "w") as replies:
+            return serve(sys.stdin, replies)
+    if len(argv) != 1 or argv[0].startswith("-"):
+        print("usage: python -m workflow.runner CASE_DIR | --serve FD OUT", file=sys.stderr)
+        return 2
+    watch_sweep(os.environ.get(SWEEP_ENV))
+    return run_folder(argv[0])
 
 
 if __name__ == "__main__":
