@@ -41,6 +41,19 @@ def render(folder: Path, sets: list[tuple[str, object]]) -> Path:
     return folder
 
 
+def servers_of(out: Path) -> list[int]:
+    """PIDs of the running server processes of the sweep into ``out``."""
+    pids = []
+    for pid in processes_mentioning("--serve"):
+        try:
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:  # it ended meanwhile
+            continue
+        if b"workflow.runner" in cmdline and str(out).encode() in cmdline:
+            pids.append(pid)
+    return pids
+
+
 def serve(folders: list[Path], cwd: Path) -> tuple[list[str], int]:
     """Run ``folders`` through one server; its replies and exit status."""
     read, write = os.pipe()
@@ -101,8 +114,7 @@ def test_a_server_killed_in_a_case_fails_that_case_alone(tmp_path):
         while not (first / "progress.json").exists():  # seed 1 in mid-run
             assert sweep.poll() is None and time.monotonic() < deadline
             time.sleep(0.02)
-        (server,) = [p for p in processes_mentioning("--serve") if str(out) in
-                     Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace")]
+        (server,) = servers_of(out)
         os.kill(server, signal.SIGKILL)
         stdout, stderr = sweep.communicate(timeout=LIVENESS_SECONDS)
     finally:
@@ -120,3 +132,23 @@ def test_a_server_killed_in_a_case_fails_that_case_alone(tmp_path):
             assert done["status"] == "completed" and min(done["hits"].values()) > 0
     assert processes_mentioning(str(out)) == []  # no server outlives its sweep
     shutil.rmtree(out)
+
+
+def test_one_server_runs_all_the_cases_of_a_slot(tmp_path):
+    scene = tmp_path / "four.toml"
+    scene.write_text('name = "four"\n[sweep]\nseed = [1, 2, 3, 4]\n')
+    out = tmp_path / "OUT"
+    sweep = subprocess.Popen([sys.executable, "-m", "workflow", "run", str(scene), "--preset",
+                              "smoke", "--set", "duration=5", "--jobs", "1", "--out", str(out),
+                              "--no-bars"], cwd=REPO, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    seen: set[int] = set()
+    deadline = time.monotonic() + LIVENESS_SECONDS
+    while sweep.poll() is None:  # every server process of the sweep, while it runs
+        seen.update(servers_of(out))
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    stdout, stderr = sweep.communicate()
+    assert sweep.returncode == 0, stdout + stderr
+    assert "4 of 4 cases completed (0 cached, 4 run), 0 failed" in stdout
+    assert len(seen) == 1, seen

@@ -896,21 +896,27 @@ class LocalBackend(Backend):
             select.select(fds, [], [], timeout)
 
     def ended(self, child: _Child) -> bool:
-        return child.ended()
+        if child.status is None and child.ended():
+            self._collect(child)
+        return child.status is not None
 
-    def outcome(self, child: _Child) -> Outcome | None:
-        if not child.ended():
-            return None
+    def _collect(self, child: _Child) -> None:
+        """The ended case's exit status; its server goes back to the idle ones at once (the
+        next case, started before this one is concluded, takes it)."""
         if child.server is not None:
-            status, again = child.server.status()
+            child.status, again = child.server.status()
             if again:
                 self.idle.append(child.server)
             else:
                 child.server.close()
         else:
-            status = child.proc.returncode
+            child.status = child.proc.returncode
         child.close()
-        summary, message = conclude_case(child.out, child.rendered, child.folder, status,
+
+    def outcome(self, child: _Child) -> Outcome | None:
+        if not self.ended(child):
+            return None
+        summary, message = conclude_case(child.out, child.rendered, child.folder, child.status,
                                          child.folder / "runner.err")
         return Outcome(summary["status"], message)
 
