@@ -35,8 +35,10 @@ def _save(fig, out: Path, name: str) -> list[Path]:
     paths = []
     for ext in ("png", "svg"):
         p = out / f"{name}.{ext}"
-        fig.savefig(p, dpi=110 if ext == "png" else None, metadata={"Date": None}
-                    if ext == "svg" else None)
+        # an SVG's ids from a fixed salt, not a random one: the same figure, the same bytes
+        with plt.rc_context({"svg.hashsalt": name}):
+            fig.savefig(p, dpi=110 if ext == "png" else None, metadata={"Date": None}
+                        if ext == "svg" else None)
         paths.append(p)
     plt.close(fig)
     return paths

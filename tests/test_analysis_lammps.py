@@ -387,9 +387,15 @@ def test_report_rerun_is_idempotent_and_skips_failed(tiny_case, tmp_path):
     record = (case / "summary.json").read_bytes()
     first = make_report(out, n_null=20, videos=False)
     s1 = json.loads((case / "analysis.json").read_text())
+    written = {p.name: p.read_bytes() for p in out.iterdir()
+               if p.suffix in (".md", ".html", ".csv", ".png", ".svg")}
     second = make_report(out, n_null=20, videos=False)
     s2 = json.loads((case / "analysis.json").read_text())
     assert s1 == s2
+    # the same bytes again, figures too (an SVG's ids from a fixed salt)
+    assert {"fig2_pressure.svg", "fig2_pressure.png", "report.md"} <= set(written)
+    for name, text in written.items():
+        assert (out / name).read_bytes() == text, name
     assert (case / "summary.json").read_bytes() == record
     assert len(first.cases) == len(second.cases) == 1
     assert first.failed == [(bad.name, "LAMMPS stopped: lost atoms")]
