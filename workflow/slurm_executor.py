@@ -407,6 +407,10 @@ class SlurmBackend(DaskBackend):
             self.client.close()
             self.client = None
 
+    def ended(self, future) -> bool:
+        # a case whose worker jobs are all gone has ended too: outcome says "not run"
+        return future.done() or self._jobs_gone()
+
     def outcome(self, future) -> Outcome | None:
         result = super().outcome(future)
         if result is None and self._jobs_gone():
