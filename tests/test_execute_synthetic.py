@@ -63,3 +63,29 @@ def test_synthetic_case_complete_on_disk_counts_completed_when_the_backend_loses
     assert summary["status"] == "failed" and LOST in summary["error"]
     assert f"FAILED {lost}: {LOST}" in lines
     assert report.exit_status == 1
+
+
+def test_synthetic_finalize_keeps_a_replaced_case_of_other_code_but_not_a_twin(tmp_path):
+    """A completed case computed again by the same code (a Dask task run again after its
+    worker left, while the first run finished) is not kept in replaced/: the two are the
+    same result. One of other code is kept there."""
+    from workflow.execute import REPLACED, _finalize
+
+    out = tmp_path / "OUT"
+
+    def folder(name, key, version):
+        f = out / name
+        f.mkdir(parents=True)
+        files.write_json_atomic(f / "summary.json", {"status": "completed", "case_id": "c",
+                                                     "cache_key": key, "code_version": version})
+        (f / "walls.csv").write_text(name)
+        return f
+
+    folder("c", "k1", "v1")
+    _finalize(out, folder(".tmp-c", "k1", "v1"), "c")
+    assert (out / "c" / "walls.csv").read_text() == ".tmp-c" and not (out / REPLACED).exists()
+    _finalize(out, folder(".tmp-c", "k2", "v2"), "c")
+    assert (out / "c" / "walls.csv").read_text() == ".tmp-c"
+    kept = out / REPLACED / "v1" / "c"
+    assert json.loads((kept / "summary.json").read_text())["cache_key"] == "k1"
+    assert sorted(p.name for p in out.iterdir()) == ["c", REPLACED]

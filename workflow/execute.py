@@ -312,14 +312,18 @@ def _recover(out: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def _keep_aside(out: Path, final: Path) -> Path | None:
+def _keep_aside(out: Path, final: Path, cache_key: str | None = None) -> Path | None:
     """Where a completed case folder that a rerun replaces is kept
-    (``out/replaced/<code_version>/<case_id>``), or None if ``final`` is no completed case."""
+    (``out/replaced/<code_version>/<case_id>``), or None if ``final`` is no completed case,
+    or one of the same ``cache_key`` (the same case by the same code, computed twice: a
+    Dask task run again after its worker left, while the first run finished)."""
     try:
         data = json.loads((final / "summary.json").read_text())
     except (OSError, json.JSONDecodeError):
         return None
     if not isinstance(data, dict) or data.get("status") != "completed":
+        return None
+    if cache_key is not None and data.get("cache_key") == cache_key:
         return None
     version = str(data.get("code_version") or "unknown")
     if not _FOLDER_PART.fullmatch(version):
@@ -342,7 +346,11 @@ def _finalize(out: Path, folder: Path, case_id: str) -> None:
     final = out / case_id
     trash = None
     if final.exists():
-        kept = _keep_aside(out, final)
+        try:
+            key = json.loads((folder / "summary.json").read_text()).get("cache_key")
+        except (OSError, ValueError, AttributeError):
+            key = None
+        kept = _keep_aside(out, final, key)
         if kept is not None:
             os.replace(final, kept)
         else:
