@@ -15,11 +15,10 @@ it on the first row at or after the duration, and the pieces go on until it
 has (the same steps as ``lmp -in`` alone).
 
 ``python -m workflow.runner --serve FD OUT`` runs the case folders named on its
-stdin one after another, answering each on the file descriptor FD (:func:`serve`;
-OUT, the sweep's folder, is its working folder between cases), each in a new
-LAMMPS instance: how a sweep
-runs its single-rank cases, without starting Python and the LAMMPS library for
-each.
+stdin one after another, each in a new LAMMPS instance, answering each on the
+file descriptor FD (:func:`serve`; OUT, the sweep's folder, is its working folder
+between cases): how a sweep runs its single-rank cases, without starting Python
+and the LAMMPS library for each.
 
 At the end rank 0 writes ``run.json``: wall seconds of the run and steps/s
 (and ``max_penetration``, ``max_step_safety`` if the input measures them).
