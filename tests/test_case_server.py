@@ -54,6 +54,18 @@ def servers_of(out: Path) -> list[int]:
     return pids
 
 
+def start_sweep(tmp_path: Path, seeds: int, duration: float) -> tuple[subprocess.Popen, Path]:
+    """A sweep of ``seeds`` smoke cases one at a time, started; it and its OUT."""
+    scene = tmp_path / "seeds.toml"
+    scene.write_text(f'name = "seeds"\n[sweep]\nseed = {list(range(1, seeds + 1))}\n')
+    out = tmp_path / "OUT"
+    sweep = subprocess.Popen([sys.executable, "-m", "workflow", "run", str(scene), "--preset",
+                              "smoke", "--set", f"duration={duration}", "--jobs", "1", "--out",
+                              str(out), "--no-bars"], cwd=REPO, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    return sweep, out
+
+
 def serve(folders: list[Path], cwd: Path) -> tuple[list[str], int]:
     """Run ``folders`` through one server; its replies and exit status."""
     read, write = os.pipe()
@@ -101,13 +113,7 @@ def test_a_failed_case_ends_its_server(tmp_path):
 
 
 def test_a_server_killed_in_a_case_fails_that_case_alone(tmp_path):
-    scene = tmp_path / "three.toml"
-    scene.write_text('name = "three"\n[sweep]\nseed = [1, 2, 3]\n')
-    out = tmp_path / "OUT"
-    sweep = subprocess.Popen([sys.executable, "-m", "workflow", "run", str(scene), "--preset",
-                              "smoke", "--set", "duration=10", "--jobs", "1", "--out", str(out),
-                              "--no-bars"], cwd=REPO, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+    sweep, out = start_sweep(tmp_path, 3, 10)
     try:
         deadline = time.monotonic() + LIVENESS_SECONDS
         first = out / ".tmp-CE0_CI0_seed1"
@@ -135,13 +141,7 @@ def test_a_server_killed_in_a_case_fails_that_case_alone(tmp_path):
 
 
 def test_one_server_runs_all_the_cases_of_a_slot(tmp_path):
-    scene = tmp_path / "four.toml"
-    scene.write_text('name = "four"\n[sweep]\nseed = [1, 2, 3, 4]\n')
-    out = tmp_path / "OUT"
-    sweep = subprocess.Popen([sys.executable, "-m", "workflow", "run", str(scene), "--preset",
-                              "smoke", "--set", "duration=5", "--jobs", "1", "--out", str(out),
-                              "--no-bars"], cwd=REPO, stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True)
+    sweep, out = start_sweep(tmp_path, 4, 5)
     seen: set[int] = set()
     deadline = time.monotonic() + LIVENESS_SECONDS
     while sweep.poll() is None:  # every server process of the sweep, while it runs
