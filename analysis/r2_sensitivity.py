@@ -411,6 +411,18 @@ def verdict_text(rows: list[Row]) -> str:
     return text
 
 
+def has_mid_03(groups: list[Group]) -> bool:
+    """Whether :func:`r2_section` has something to show: a group of :func:`mid_groups` at
+    C_I = 0.3."""
+    return any(same(g.C_I, 0.3) for g in mid_groups(groups))
+
+
+def section_rows(groups: list[Group]) -> list[Row] | None:
+    """:func:`sensitivity` over the groups :func:`r2_section` reads (:func:`mid_groups`), or
+    None when it has nothing to show (:func:`has_mid_03`)."""
+    return sensitivity(mid_groups(groups)) if has_mid_03(groups) else None
+
+
 def r2_section(groups: list[Group], rows: list[Row] | None = None) -> list:
     """The report's section on the R^2 sensitivity: blocks ``("h" | "p" | "table", ...)``.
 
@@ -422,12 +434,11 @@ def r2_section(groups: list[Group], rows: list[Row] | None = None) -> list:
     rows : list of Row, optional
         Precomputed :func:`sensitivity` rows (computed here otherwise).
     """
-    sel = mid_groups(groups)
     blocks = [("h", 2, "R^2 at C_I = 0.3: sensitivity to the reading of the paper's method")]
-    if not any(same(g.C_I, 0.3) for g in sel):
+    if not has_mid_03(groups):
         blocks.append(("p", "No case at C_I = 0.3 with a dump: nothing to recompute."))
         return blocks
-    rows = sensitivity(sel) if rows is None else rows
+    rows = section_rows(groups) if rows is None else rows
     header, body = table(rows)
     blocks.append(("p", "R^2 of the Maxwell-Boltzmann fit of v_x recomputed from the dumps "
                         "under one change at a time from this project's reading (first row); "

@@ -565,11 +565,9 @@ def r2_groups(groups: list[Group]) -> list[Group]:
 def r2_sensitivity_rows(few: list[Group]) -> list | None:
     """The R^2 sensitivity's rows over :func:`r2_groups` (None: no case at C_I = 0.3 with a
     dump, nothing to compute)."""
-    from analysis.judging import same  # noqa: PLC0415
-    from analysis.r2_sensitivity import mid_groups, sensitivity  # noqa: PLC0415
+    from analysis.r2_sensitivity import section_rows  # noqa: PLC0415
 
-    sel = mid_groups(few)
-    return sensitivity(sel) if any(same(g.C_I, 0.3) for g in sel) else None
+    return section_rows(few)
 
 
 def r2_blocks(groups: list[Group], rows: list | None = None) -> list:
