@@ -73,19 +73,23 @@ def test_synthetic_finalize_keeps_a_replaced_case_of_other_code_but_not_a_twin(t
 
     out = tmp_path / "OUT"
 
-    def folder(name, key, version):
+    def folder(name, key, version, status="completed"):
         f = out / name
         f.mkdir(parents=True)
-        files.write_json_atomic(f / "summary.json", {"status": "completed", "case_id": "c",
+        files.write_json_atomic(f / "summary.json", {"status": status, "case_id": "c",
                                                      "cache_key": key, "code_version": version})
         (f / "walls.csv").write_text(name)
         return f
 
     folder("c", "k1", "v1")
-    _finalize(out, folder(".tmp-c", "k1", "v1"), "c")
+    _finalize(out, folder(".tmp-c", "k1", "v1"), "c", "k1")
     assert (out / "c" / "walls.csv").read_text() == ".tmp-c" and not (out / REPLACED).exists()
-    _finalize(out, folder(".tmp-c", "k2", "v2"), "c")
+    _finalize(out, folder(".tmp-c", "k2", "v2"), "c", "k2")
     assert (out / "c" / "walls.csv").read_text() == ".tmp-c"
     kept = out / REPLACED / "v1" / "c"
     assert json.loads((kept / "summary.json").read_text())["cache_key"] == "k1"
     assert sorted(p.name for p in out.iterdir()) == ["c", REPLACED]
+    # a failed run of the same key never takes the place of a completed one unkept
+    _finalize(out, folder(".tmp-c", "k2", "v2", status="failed"), "c")
+    kept = out / REPLACED / "v2" / "c"
+    assert json.loads((kept / "summary.json").read_text())["status"] == "completed"

@@ -340,17 +340,14 @@ def _keep_aside(out: Path, final: Path, cache_key: str | None = None) -> Path | 
 _FOLDER_PART = re.compile(r"[A-Za-z0-9_+-][A-Za-z0-9._+-]{0,99}")
 
 
-def _finalize(out: Path, folder: Path, case_id: str) -> None:
+def _finalize(out: Path, folder: Path, case_id: str, completed_key: str | None = None) -> None:
     """Move a finished ``.tmp-<id>`` folder to ``<id>``; a completed case it replaces is kept
-    in ``replaced/<code_version>/``, a failed one removed."""
+    in ``replaced/<code_version>/``, a failed one removed, and so is a completed one of the
+    same cache key when ``folder`` is completed too (``completed_key``: its cache key)."""
     final = out / case_id
     trash = None
     if final.exists():
-        try:
-            key = json.loads((folder / "summary.json").read_text()).get("cache_key")
-        except (OSError, ValueError, AttributeError):
-            key = None
-        kept = _keep_aside(out, final, key)
+        kept = _keep_aside(out, final, completed_key)
         if kept is not None:
             os.replace(final, kept)
         else:
@@ -423,7 +420,8 @@ def conclude_case(out: Path, rendered: Rendered, folder: Path, returncode: int,
                 continue
             path.unlink(missing_ok=True)
         files.write_json_atomic(folder / "summary.json", summary)
-        _finalize(out, folder, case_id)
+        _finalize(out, folder, case_id, summary.get("cache_key")
+                  if summary["status"] == "completed" else None)
     except OSError as exc:  # a full disk: no half-written folder may stand as a result
         shutil.rmtree(folder, ignore_errors=True)
         error = (f"cannot write its results in {out} ({exc.strerror or exc}); nothing of it "
